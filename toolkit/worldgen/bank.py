@@ -1,0 +1,210 @@
+"""``WorldBank``: many worlds in one versioned HDF5 file.
+
+Layout (format ``autosearch.worldbank``, version 1)::
+
+    /                      attrs: format, format_version, index (JSON list, one entry
+                           per world: its metadata plus free/reachable area and grid
+                           checksum, so that listing reads no grid)
+    /worlds/000000/grid    uint8 (H, W), gzip-compressed, chunked
+    /worlds/000000         attrs: meta (JSON, the same entry as in the index)
+    ...
+
+Arrays and JSON strings only, nothing pickled. No timestamps are stored, so the same
+worlds give the same file bytes. Every write goes to a temporary file renamed over the
+target, so an interrupted write leaves no file or the old one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import h5py
+
+from toolkit.atomic import atomic_path
+from toolkit.errors import AutosearchError
+from toolkit.worldgen.world import World, grid_checksum
+
+FORMAT = "autosearch.worldbank"
+FORMAT_VERSION = 1
+_GZIP_LEVEL = 4
+_CHUNK = 256
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file's bytes (names a bank or a source file in provenance)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _entry(world: World) -> dict[str, Any]:
+    entry = world.metadata()
+    entry["free_area_m2"] = world.free_area_m2
+    entry["reachable_area_m2"] = world.reachable_area_m2
+    entry["checksum"] = world.checksum
+    return entry
+
+
+def _open(path: str | os.PathLike) -> h5py.File:
+    """Open a bank for reading, checking that it is one and of our version."""
+    path = Path(path)
+    if not path.is_file():
+        raise AutosearchError(f"world bank {str(path)!r} not found: check the path, or create it with 'autosearch gen-worlds' or 'autosearch import-world'")
+    try:
+        fh = h5py.File(path, "r")
+    except OSError:
+        raise AutosearchError(f"{str(path)!r} is not a readable HDF5 file (truncated or another format): regenerate it") from None
+    fmt = fh.attrs.get("format")
+    version = fh.attrs.get("format_version")
+    if fmt != FORMAT:
+        fh.close()
+        raise AutosearchError(f"{str(path)!r} is not an autosearch world bank (format {fmt!r}): give a file written by 'autosearch gen-worlds' or 'import-world'")
+    if version != FORMAT_VERSION:
+        fh.close()
+        raise AutosearchError(
+            f"{str(path)!r} is a world bank of format version {version}, this toolkit reads version "
+            f"{FORMAT_VERSION}: regenerate it with this version of autosearch"
+        )
+    return fh
+
+
+def _index(fh: h5py.File, path: str | os.PathLike) -> list[dict[str, Any]]:
+    try:
+        index = json.loads(fh.attrs["index"])
+        assert isinstance(index, list)
+        return index
+    except (KeyError, ValueError, AssertionError):
+        raise AutosearchError(f"world bank {str(path)!r} has a missing or damaged index: regenerate it") from None
+
+
+def _read_world(fh: h5py.File, key: str, path: str | os.PathLike) -> World:
+    try:
+        group = fh["worlds"][key]
+        meta = json.loads(group.attrs["meta"])
+        grid = group["grid"][()]
+    except (KeyError, ValueError, OSError):
+        raise AutosearchError(f"world bank {str(path)!r}: world {key} is missing or damaged: regenerate the bank") from None
+    if grid_checksum(grid) != meta.get("checksum"):
+        raise AutosearchError(f"world bank {str(path)!r}: grid of world {meta['name']!r} does not match its checksum: the file is damaged, regenerate it")
+    return World(
+        grid=grid,
+        resolution=meta["resolution"],
+        origin=tuple(meta["origin"]),
+        start=tuple(meta["start"]),
+        name=meta["name"],
+        kind=meta["kind"],
+        difficulty=meta["difficulty"],
+        split=meta.get("split", ""),
+        provenance=meta["provenance"],
+    )
+
+
+class WorldBank(Sequence[World]):
+    """An ordered collection of uniquely named worlds, held in memory.
+
+    Build one from worlds, or ``WorldBank.load(path)``; ``save(path)`` writes it.
+    Index by position or by name.
+    """
+
+    def __init__(self, worlds: Iterable[World] = ()):
+        self._worlds: list[World] = []
+        self._by_name: dict[str, int] = {}
+        for world in worlds:
+            self.add(world)
+
+    def add(self, world: World) -> None:
+        """Append ``world``; its name must be new to the bank."""
+        if world.name in self._by_name:
+            raise AutosearchError(f"a world named {world.name!r} is already in the bank: choose another name (--name)")
+        self._by_name[world.name] = len(self._worlds)
+        self._worlds.append(world)
+
+    def __len__(self) -> int:
+        return len(self._worlds)
+
+    def __getitem__(self, key):  # type: ignore[override]
+        if isinstance(key, str):
+            if key not in self._by_name:
+                raise AutosearchError(f"no world named {key!r} in the bank; it holds: {', '.join(self.names)}")
+            return self._worlds[self._by_name[key]]
+        return self._worlds[key]
+
+    def __iter__(self) -> Iterator[World]:
+        return iter(self._worlds)
+
+    @property
+    def names(self) -> list[str]:
+        return [w.name for w in self._worlds]
+
+    # --- files ---------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the bank to ``path`` atomically (replacing any file there)."""
+        with atomic_path(path) as tmp:
+            # libver pinned so the same worlds give the same bytes across h5py builds.
+            with h5py.File(tmp, "w", libver=("earliest", "v110"), track_order=False) as fh:
+                fh.attrs["format"] = FORMAT
+                fh.attrs["format_version"] = FORMAT_VERSION
+                entries = [_entry(w) for w in self._worlds]
+                fh.attrs["index"] = json.dumps(entries, sort_keys=True)
+                worlds = fh.create_group("worlds")
+                for i, (world, entry) in enumerate(zip(self._worlds, entries)):
+                    group = worlds.create_group(f"{i:06d}")
+                    group.attrs["meta"] = json.dumps(entry, sort_keys=True)
+                    h, w = world.shape
+                    group.create_dataset(
+                        "grid",
+                        data=world.grid,
+                        chunks=(min(h, _CHUNK), min(w, _CHUNK)),
+                        compression="gzip",
+                        compression_opts=_GZIP_LEVEL,
+                        shuffle=False,
+                        track_times=False,
+                    )
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike,
+        names: Sequence[str] | None = None,
+        split: str | None = None,
+    ) -> WorldBank:
+        """Read worlds from a bank file: all, the given ``names`` (in that order), or
+        those of one ``split``."""
+        with _open(path) as fh:
+            index = _index(fh, path)
+            keys = {e["name"]: f"{i:06d}" for i, e in enumerate(index)}
+            if names is not None:
+                missing = [n for n in names if n not in keys]
+                if missing:
+                    raise AutosearchError(
+                        f"world(s) {', '.join(map(repr, missing))} not in {str(path)!r}; "
+                        f"it holds: {', '.join(keys)}"
+                    )
+                chosen = list(names)
+            else:
+                chosen = [e["name"] for e in index if split is None or e.get("split", "") == split]
+            return cls(_read_world(fh, keys[n], path) for n in chosen)
+
+    @staticmethod
+    def index(path: str | os.PathLike) -> list[dict[str, Any]]:
+        """Metadata of every world in a bank file, without reading any grid."""
+        with _open(path) as fh:
+            return _index(fh, path)
+
+    @classmethod
+    def append_to(cls, path: str | os.PathLike, worlds: Iterable[World]) -> WorldBank:
+        """Add ``worlds`` to the bank at ``path`` (created if missing) and return the
+        whole bank. The old file stays intact until the new one is complete."""
+        bank = cls.load(path) if Path(path).exists() else cls()
+        for world in worlds:
+            bank.add(world)
+        bank.save(path)
+        return bank
+

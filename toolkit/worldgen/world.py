@@ -1,0 +1,262 @@
+"""The ``World``: a ground-truth occupancy grid with its frame, start pose and provenance.
+
+Derived maps (clearance, the region a robot disc can reach from the start) are computed
+on demand with scipy's distance transforms and labelling and cached on the instance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import math
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from toolkit.errors import AutosearchError
+from toolkit.worldgen.constants import (
+    DEFAULT_RESOLUTION,
+    FREE,
+    GRID_DTYPE,
+    MAX_GRID_CELLS_PER_SIDE,
+    OCCUPIED,
+    ROBOT_RADIUS,
+    START_MARGIN,
+)
+
+# 8-connectivity for free space: a camera's line of sight can pass diagonally between
+# cells, so a region joined only at a corner is still one region for coverage.
+_EIGHT = np.ones((3, 3), dtype=bool)
+# 4-connectivity for the robot's centre: a disc that fits at two 4-adjacent cell centres
+# also fits everywhere between them on the grid (obstacle squares sit on integer
+# centres), which is not true of diagonal moves.
+_FOUR = ndimage.generate_binary_structure(2, 1)
+
+
+def disc_footprint(radius: float, resolution: float) -> np.ndarray:
+    """Cells whose square a disc of ``radius`` centred on a cell centre overlaps.
+
+    Returns a bool array (2k+1, 2k+1) of offsets (dr, dc), centre at (k, k). The
+    distance from a cell centre to the square at offset (dr, dc) is
+    ``res * hypot(max(|dr| - 1/2, 0), max(|dc| - 1/2, 0))``; the disc overlaps it when
+    that is strictly below the radius (touching is not overlapping).
+    """
+    k = max(int(math.ceil(radius / resolution)), 0)
+    d = np.abs(np.arange(-k, k + 1, dtype=np.float64))
+    gap = np.maximum(d - 0.5, 0.0) * resolution
+    return np.hypot(gap[:, None], gap[None, :]) < radius
+
+
+def disc_fits(grid: np.ndarray, radius: float, resolution: float) -> np.ndarray:
+    """Bool (H, W): a disc of ``radius`` centred on the cell overlaps no occupied cell.
+
+    Outside the grid counts as occupied.
+    """
+    foot = disc_footprint(radius, resolution)
+    k = foot.shape[0] // 2
+    occupied = np.pad(grid != FREE, k, constant_values=True)
+    hit = ndimage.binary_dilation(occupied, structure=foot)
+    return ~hit[k : k + grid.shape[0], k : k + grid.shape[1]]
+
+
+def grid_checksum(grid: np.ndarray) -> str:
+    """SHA-256 of a grid's shape and bytes, to name a world's content."""
+    h = hashlib.sha256(f"{grid.shape[0]}x{grid.shape[1]}:".encode())
+    h.update(np.ascontiguousarray(grid, dtype=GRID_DTYPE).tobytes())
+    return h.hexdigest()
+
+
+@dataclasses.dataclass(eq=False)
+class World:
+    """One search world.
+
+    Attributes:
+        grid: uint8 (H, W) ground truth, 0 free / 1 occupied, ``grid[row, col]``,
+            row 0 = lowest y. Stored read-only.
+        resolution: metres per cell.
+        origin: world (x, y) of the grid's lower-left corner, metres.
+        start: start pose (x, y, yaw) in metres and radians; its cell must leave room
+            for a disc of ``ROBOT_RADIUS + START_MARGIN``.
+        name: unique name inside a bank.
+        kind: where the world comes from: ``tunnel``, ``urban`` (procedural),
+            ``subt-urban``, ``subt-tunnel`` (SubT tile worlds), ``rosmap``, ``image``.
+        difficulty: in [0, 1]; procedural worlds map it to their knobs.
+        split: ``train``, ``test`` or ``""`` (no split), for held-out evaluation.
+        provenance: JSON-serialisable dict: generator, parameters and seed, or source
+            file and its SHA-256, plus what is approximate.
+    """
+
+    grid: np.ndarray
+    resolution: float = DEFAULT_RESOLUTION
+    origin: tuple[float, float] = (0.0, 0.0)
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    name: str = "world"
+    kind: str = "image"
+    difficulty: float = 0.0
+    split: str = ""
+    provenance: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        grid = np.asarray(self.grid)
+        if grid.ndim != 2 or grid.size == 0:
+            raise AutosearchError(f"world {self.name!r}: grid must be a non-empty 2-D array, got shape {grid.shape}")
+        if max(grid.shape) > MAX_GRID_CELLS_PER_SIDE:
+            raise AutosearchError(
+                f"world {self.name!r}: grid {grid.shape[0]}x{grid.shape[1]} exceeds the limit of "
+                f"{MAX_GRID_CELLS_PER_SIDE} cells per side; use a coarser resolution"
+            )
+        if not np.isin(grid, (FREE, OCCUPIED)).all():
+            raise AutosearchError(f"world {self.name!r}: grid values must be 0 (free) or 1 (occupied)")
+        grid = np.ascontiguousarray(grid, dtype=GRID_DTYPE)
+        grid.setflags(write=False)
+        self.grid = grid
+        if not (math.isfinite(self.resolution) and self.resolution > 0):
+            raise AutosearchError(f"world {self.name!r}: resolution must be positive, got {self.resolution}")
+        self.resolution = float(self.resolution)
+        self.origin = (float(self.origin[0]), float(self.origin[1]))
+        self.start = tuple(float(v) for v in self.start)  # type: ignore[assignment]
+        if not 0.0 <= self.difficulty <= 1.0:
+            raise AutosearchError(f"world {self.name!r}: difficulty must be in [0, 1], got {self.difficulty}")
+        self.difficulty = float(self.difficulty)
+        if self.split not in ("", "train", "test"):
+            raise AutosearchError(f"world {self.name!r}: split must be 'train', 'test' or '', got {self.split!r}")
+        r, c = self.cell_of(self.start[0], self.start[1])
+        if not (0 <= r < grid.shape[0] and 0 <= c < grid.shape[1]) or not self.start_fits[r, c]:
+            raise AutosearchError(
+                f"world {self.name!r}: start ({self.start[0]:.2f}, {self.start[1]:.2f}) is not in free space "
+                f"with {ROBOT_RADIUS + START_MARGIN:.2f} m clearance; choose another start "
+                f"(or a map with free space around it)"
+            )
+
+    # --- frame -------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        return self.grid.shape  # type: ignore[return-value]
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        """(width along x, height along y) in metres."""
+        return (self.grid.shape[1] * self.resolution, self.grid.shape[0] * self.resolution)
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        """(row, col) of the cell containing world point (x, y); may lie outside the grid."""
+        return (
+            int(math.floor((y - self.origin[1]) / self.resolution)),
+            int(math.floor((x - self.origin[0]) / self.resolution)),
+        )
+
+    def centre_of(self, row: int, col: int) -> tuple[float, float]:
+        """World (x, y) of the centre of cell (row, col)."""
+        return (
+            self.origin[0] + (col + 0.5) * self.resolution,
+            self.origin[1] + (row + 0.5) * self.resolution,
+        )
+
+    # --- derived maps ------------------------------------------------------------
+    @functools.cached_property
+    def clearance(self) -> np.ndarray:
+        """float32 (H, W): metres from each cell centre to the centre of the nearest
+        occupied cell (0 on occupied cells); outside the grid counts as occupied."""
+        free = np.pad(self.grid == FREE, 1, constant_values=False)
+        dist = ndimage.distance_transform_edt(free)[1:-1, 1:-1] * self.resolution
+        return dist.astype(np.float32)
+
+    @functools.cached_property
+    def start_fits(self) -> np.ndarray:
+        """Bool (H, W): cells where a start pose is allowed (robot radius plus margin)."""
+        return disc_fits(self.grid, ROBOT_RADIUS + START_MARGIN, self.resolution)
+
+    @functools.cached_property
+    def reachable(self) -> np.ndarray:
+        """Bool (H, W): cell centres a disc of the robot's radius can reach from the
+        start, moving between 4-adjacent cells without overlapping an occupied cell."""
+        fits = disc_fits(self.grid, ROBOT_RADIUS, self.resolution)
+        labels, _ = ndimage.label(fits, structure=_FOUR)
+        r, c = self.cell_of(self.start[0], self.start[1])
+        return labels == labels[r, c]
+
+    @functools.cached_property
+    def reachable_free(self) -> np.ndarray:
+        """Bool (H, W): free cells joined (8-connected through free cells) to a cell the
+        robot can reach: what a camera on the robot could possibly see. The denominator
+        of coverage."""
+        labels, _ = ndimage.label(self.grid == FREE, structure=_EIGHT)
+        ids = np.unique(labels[self.reachable])
+        return np.isin(labels, ids[ids > 0])
+
+    @property
+    def cell_area(self) -> float:
+        """Area of one cell, m²."""
+        return self.resolution**2
+
+    @property
+    def free_area_m2(self) -> float:
+        """Area of all free cells, m²."""
+        return float(np.count_nonzero(self.grid == FREE)) * self.cell_area
+
+    @property
+    def reachable_area_m2(self) -> float:
+        """Area of ``reachable_free``, m²."""
+        return float(np.count_nonzero(self.reachable_free)) * self.cell_area
+
+    @property
+    def checksum(self) -> str:
+        """SHA-256 of the grid."""
+        return grid_checksum(self.grid)
+
+    def metadata(self) -> dict[str, Any]:
+        """Everything but the grid, JSON-serialisable (what a bank lists)."""
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "shape": list(self.shape),
+            "resolution": self.resolution,
+            "origin": list(self.origin),
+            "start": list(self.start),
+            "difficulty": self.difficulty,
+            "split": self.split,
+            "provenance": self.provenance,
+        }
+
+
+def nearest_start(
+    grid: np.ndarray,
+    resolution: float,
+    origin: tuple[float, float],
+    x: float,
+    y: float,
+    yaw: float = 0.0,
+) -> tuple[float, float, float]:
+    """The allowed start pose nearest to world point (x, y).
+
+    Allowed: the cell leaves room for ``ROBOT_RADIUS + START_MARGIN``. Returns the cell
+    centre if the cell of (x, y) is not itself allowed. Raises ``AutosearchError`` when
+    no cell of the grid is allowed.
+    """
+    fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, resolution)
+    if not fits.any():
+        raise AutosearchError(
+            f"no free start: no cell leaves {ROBOT_RADIUS + START_MARGIN:.2f} m of clearance for the robot; "
+            "check the map's thresholds (negate, free_thresh) or its resolution"
+        )
+    r0 = math.floor((y - origin[1]) / resolution)
+    c0 = math.floor((x - origin[0]) / resolution)
+    if 0 <= r0 < grid.shape[0] and 0 <= c0 < grid.shape[1] and fits[r0, c0]:
+        return (float(x), float(y), float(yaw))
+    rows, cols = np.nonzero(fits)
+    i = int(np.argmin((rows - r0) ** 2 + (cols - c0) ** 2))
+    return (
+        origin[0] + (cols[i] + 0.5) * resolution,
+        origin[1] + (rows[i] + 0.5) * resolution,
+        float(yaw),
+    )
+
+
+def keep_reachable(world: World) -> World:
+    """A copy of ``world`` whose free cells outside ``reachable_free`` are occupied, so
+    that all its free space is one region the robot can search."""
+    grid = np.where(world.reachable_free, FREE, OCCUPIED).astype(GRID_DTYPE)
+    return dataclasses.replace(world, grid=grid)
