@@ -1,0 +1,228 @@
+"""``BatchSim``: N search environments stepped together by numba kernels.
+
+One step of every env: clip the action, drive the unicycle in sub-steps (a collision
+ends the episode with the penalty), then the camera marks newly searched cells (reward =
+new m² / dt) and the LiDAR scans and maps. Finished envs reset automatically; a hook
+may choose each one's next world and start first.
+
+Observations (float32, batch axis first; no observation reads the ground truth):
+
+- ``lidar`` (N, beams): distances / lidar_range, beam b at heading + 2 pi b / beams;
+- ``map`` (N, scales, S, S): egocentric crop of the robot's LiDAR map, codes as
+  ``MAP_OBS_VALUE`` (0 unknown, 0.5 free, 1 occupied); row 0 ahead, column 0 left;
+- ``searched`` (N, scales, S, S): the same crop of the searched layer (0 / 1);
+- ``last_action`` (N, 2): last (v / v_max, w / w_max);
+- ``time`` (N, 1): elapsed fraction of the episode.
+
+The returned arrays are the simulator's own buffers, overwritten by the next step:
+copy what you keep.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numba
+import numpy as np
+
+from toolkit.errors import AutosearchError
+from toolkit.sim import kernels
+from toolkit.sim.bits import unpack_plane
+from toolkit.sim.config import SimConfig
+from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
+from toolkit.sim.rng import env_states
+from toolkit.sim.worldstore import WorldStore
+from toolkit.worldgen.bank import WorldBank
+from toolkit.worldgen.world import World
+
+#: Columns of ``episode`` statistics.
+EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world")
+
+ResetHook = Callable[[np.ndarray, "BatchSim"], None]
+
+
+class BatchSim:
+    """N envs over the worlds of one bank.
+
+    Args:
+        worlds: a WorldBank (or list of World), held once for all envs.
+        config: simulator parameters.
+        num_envs: N.
+        seed: seed of the per-env random streams (random starts).
+        world_ids: (N,) initial world index per env; default env i on world i mod W.
+        env_offset: index of env 0 in the global stream numbering: a sim with
+            ``env_offset=k`` and one env behaves exactly as env k of a larger batch.
+        num_threads: numba threads (None: leave numba's setting).
+        reset_hook: called as ``hook(env_ids, sim)`` once per step with the envs that
+            just finished, before they reset; it may set ``sim.next_world[env_ids]``
+            and ``sim.next_start[env_ids]`` (NaN rows: default start).
+    """
+
+    def __init__(
+        self,
+        worlds: WorldBank | Sequence[World],
+        config: SimConfig | None = None,
+        num_envs: int = 1,
+        seed: int = 0,
+        world_ids: Sequence[int] | np.ndarray | None = None,
+        env_offset: int = 0,
+        num_threads: int | None = None,
+        reset_hook: ResetHook | None = None,
+    ):
+        self.config = config = config or SimConfig()
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise AutosearchError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.store = store = WorldStore.from_worlds(worlds, config)
+        self.num_envs = n = int(num_envs)
+        if num_threads is not None:
+            if not 1 <= num_threads <= numba.config.NUMBA_NUM_THREADS:
+                raise AutosearchError(f"num_threads must be in 1..{numba.config.NUMBA_NUM_THREADS}, got {num_threads}")
+            numba.set_num_threads(num_threads)
+        if world_ids is None:
+            world_ids = np.arange(n) % len(store)
+        self.next_world = self._check_world_ids(world_ids)
+        self.next_start = np.full((n, 3), np.nan, dtype=POSE_DTYPE)
+        self.reset_hook = reset_hook
+        self._params = kernels.params_vector(config, config.random_start)
+        self._beams = (2 * np.pi * np.arange(config.lidar_beams) / config.lidar_beams).astype(np.float64)
+        self._scales = np.array(config.crop_scales, dtype=np.int64)
+
+        b = store.max_words
+        self.known = np.zeros((n, b), PLANE_DTYPE)
+        self.occupied = np.zeros((n, b), PLANE_DTYPE)
+        self.searched = np.zeros((n, b), PLANE_DTYPE)
+        self.world = np.zeros(n, np.int64)
+        self.pose = np.zeros((n, 3), POSE_DTYPE)
+        self.t = np.zeros(n, np.int64)
+        self.searched_cells = np.zeros(n, np.int64)
+        self.path_m = np.zeros(n, np.float64)
+        self.rng = env_states(seed, n, env_offset)
+
+        s, k = config.crop_size, len(config.crop_scales)
+        self.obs = {
+            "lidar": np.zeros((n, config.lidar_beams), OBS_DTYPE),
+            "map": np.zeros((n, k, s, s), OBS_DTYPE),
+            "searched": np.zeros((n, k, s, s), OBS_DTYPE),
+            "last_action": np.zeros((n, 2), OBS_DTYPE),
+            "time": np.zeros((n, 1), OBS_DTYPE),
+        }
+        self.reward = np.zeros(n, np.float32)
+        self.terminated = np.zeros(n, bool)
+        self.truncated = np.zeros(n, bool)
+        self.done = np.zeros(n, bool)
+        self.episode = np.zeros((n, len(EPISODE_FIELDS)), np.float64)
+        self._act = np.zeros((n, 2), np.float64)
+        self._all = np.ones(n, bool)
+        self._limits = np.array([[config.v_min, -config.w_max], [config.v_max, config.w_max]], np.float64)
+
+    # --- boundary checks --------------------------------------------------------
+    def _check_world_ids(self, world_ids) -> np.ndarray:
+        ids = np.asarray(world_ids)
+        if ids.shape != (self.num_envs,) or not np.issubdtype(ids.dtype, np.integer):
+            raise AutosearchError(f"world_ids must be {self.num_envs} integers, got shape {ids.shape} of {ids.dtype}")
+        if ids.min() < 0 or ids.max() >= len(self.store):
+            raise AutosearchError(f"world_ids must lie in 0..{len(self.store) - 1}")
+        return ids.astype(np.int64).copy()
+
+    def _load_actions(self, actions) -> None:
+        a = np.asarray(actions)
+        n = self.num_envs
+        if self.config.discrete_actions:
+            if a.shape not in ((n,), (n, 1)) or not np.issubdtype(a.dtype, np.integer):
+                raise AutosearchError(f"discrete actions must be {n} integers in 0..6, got shape {a.shape} of {a.dtype}")
+            a = a.reshape(n)
+            if a.min() < 0 or a.max() >= len(DISCRETE_ACTIONS):
+                raise AutosearchError(f"discrete actions must lie in 0..{len(DISCRETE_ACTIONS) - 1}")
+            np.take(DISCRETE_ACTIONS, a, axis=0, out=self._act)
+        else:
+            if a.shape != (n, 2) or not np.issubdtype(a.dtype, np.floating):
+                raise AutosearchError(f"actions must be a float array of shape ({n}, 2) = (v, w), got shape {a.shape} of {a.dtype}")
+            if not np.isfinite(a).all():
+                raise AutosearchError("actions contain NaN or infinity")
+            np.copyto(self._act, a)
+        np.clip(self._act, self._limits[0], self._limits[1], out=self._act)
+
+    # --- stepping -----------------------------------------------------------------
+    def _reset_masked(self, mask: np.ndarray) -> None:
+        s = self.store
+        kernels.reset_envs(
+            mask, self.next_world, self.next_start, self.world, self.pose, self.t, self.searched_cells, self.path_m,
+            self.rng, s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.start, s.start_cells, s.start_offset,
+            self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
+            self.obs["last_action"],
+        )
+        self.next_start[mask] = np.nan
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        s = self.store
+        c = self.config
+        if c.crop_size > 0:
+            kernels.observe(
+                self.world, self.pose, self.t, s.grids, s.offset, s.rows, s.cols, s.res, s.origin,
+                self.known, self.occupied, self.searched, c.crop_size, c.crop_resolution, self._scales,
+                MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
+            )
+        else:
+            np.divide(self.t, c.max_steps, out=self.obs["time"][:, 0], casting="unsafe")
+        return self.obs
+
+    def reset(self) -> dict[str, np.ndarray]:
+        """Start a new episode in every env; return the observations."""
+        self._reset_masked(self._all)
+        self.done[:] = False
+        return self._observe()
+
+    def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Advance every env one step.
+
+        Args:
+            actions: float (N, 2) of (v m/s, w rad/s), clipped to the limits; or with
+                discrete actions, int (N,) indices into ``DISCRETE_ACTIONS``.
+
+        Returns:
+            (obs, reward float32 (N,), terminated bool (N,), truncated bool (N,), info)
+            where info["done"] marks the envs whose episode ended this step (they have
+            already been reset: obs is their new episode's first) and
+            info["episode"] (N, 7) holds those episodes' ``EPISODE_FIELDS``.
+        """
+        self._load_actions(actions)
+        s = self.store
+        kernels.step_envs(
+            self._act, self.world, self.pose, self.t, self.searched_cells, self.path_m,
+            s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.reachable_m2,
+            self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
+            self.reward, self.terminated, self.truncated, self.done, self.episode,
+        )
+        last = self.obs["last_action"]
+        np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
+        np.divide(self._act[:, 1], self.config.w_max, out=last[:, 1], casting="unsafe")
+        if self.done.any():
+            if self.reset_hook is not None:
+                self.reset_hook(np.flatnonzero(self.done), self)
+                self.next_world = self._check_world_ids(self.next_world)
+            self._reset_masked(self.done)
+        obs = self._observe()
+        return obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
+
+    # --- inspection (renderers, tests) ---------------------------------------------
+    def layer(self, env: int, which: str) -> np.ndarray:
+        """Env ``env``'s layer on its current world as a (H, W) array: ``searched`` (bool)
+        or ``map`` (uint8 codes ``MAP_UNKNOWN``/``MAP_FREE``/``MAP_OCCUPIED``)."""
+        w = self.world[env]
+        rows, cols = int(self.store.rows[w]), int(self.store.cols[w])
+        if which == "searched":
+            return unpack_plane(self.searched[env], rows, cols)
+        if which == "map":
+            known = unpack_plane(self.known[env], rows, cols)
+            occ = unpack_plane(self.occupied[env], rows, cols)
+            return np.where(known, np.where(occ, 2, 1), 0).astype(np.uint8)
+        raise ValueError(f"unknown layer {which!r}")
+
+    @property
+    def bytes_per_env(self) -> int:
+        """Memory of one env's state and observation buffers."""
+        per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes
+        per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
+        per += self.world.nbytes + self.t.nbytes + self.searched_cells.nbytes + self.path_m.nbytes + self.rng.nbytes
+        return math.ceil(per / self.num_envs)

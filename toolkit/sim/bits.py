@@ -1,0 +1,54 @@
+"""Bit planes in 8 x 8-cell tiles: one uint64 word per tile.
+
+Cell (r, c) of a world with ``tcols = ceil(cols / 8)`` tiles per row is bit
+``(r & 7) * 8 + (c & 7)`` of word ``(r >> 3) * tcols + (c >> 3)``. A ray or a camera
+window touches one word per 4 m x 4 m tile instead of one cache line per grid row, which
+is what keeps the per-env layers of thousands of envs from thrashing the cache.
+"""
+
+import numpy as np
+from numba import njit
+
+TILE = 8
+
+
+@njit(cache=True, inline="always")
+def tile_index(r, c, tcols):
+    """(word, bit mask) of cell (r, c)."""
+    return (r >> 3) * tcols + (c >> 3), np.uint64(1) << np.uint64(((r & 7) << 3) | (c & 7))
+
+
+@njit(cache=True, inline="always")
+def get_bit(plane, r, c, tcols):
+    """True when cell (r, c) is set in the uint64 tile plane."""
+    word, mask = tile_index(r, c, tcols)
+    return (plane[word] & mask) != 0
+
+
+@njit(cache=True, inline="always")
+def set_bit(plane, r, c, tcols):
+    """Set cell (r, c); return True when it was clear before."""
+    word, mask = tile_index(r, c, tcols)
+    old = plane[word]
+    plane[word] = old | mask
+    return (old & mask) == 0
+
+
+def tiles(rows: int, cols: int) -> tuple[int, int]:
+    """(tile rows, tile cols) of a rows x cols grid."""
+    return (rows + TILE - 1) // TILE, (cols + TILE - 1) // TILE
+
+
+def plane_words(rows: int, cols: int) -> int:
+    """uint64 words of one plane of a rows x cols grid."""
+    tr, tc = tiles(rows, cols)
+    return tr * tc
+
+
+def unpack_plane(plane: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """Bool (rows, cols) array of a tile plane (renderers, tests)."""
+    tr, tc = tiles(rows, cols)
+    # Little-endian words: byte j of a word is tile row j, its bits (little order) the
+    # tile's columns.
+    b = np.unpackbits(plane[: tr * tc].astype("<u8").view(np.uint8), bitorder="little")
+    return b.reshape(tr, tc, TILE, TILE).transpose(0, 2, 1, 3).reshape(tr * TILE, tc * TILE)[:rows, :cols].astype(bool)

@@ -1,0 +1,93 @@
+"""``SimConfig``: the simulator's parameters, with the paper's defaults."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from toolkit.errors import AutosearchError
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Parameters of a batched search simulation (SI units)."""
+
+    robot_radius: float = 0.35
+    """Robot disc radius, m (the paper's robot is 0.70 m across)."""
+    dt: float = 0.5
+    """Time per step, s (the paper acts twice a second)."""
+    max_steps: int = 1000
+    """Steps per episode before truncation (the paper: 1000 steps = 500 s)."""
+    lidar_beams: int = 36
+    """LiDAR beams, evenly spaced over 360 degrees, the first along the heading."""
+    lidar_range: float = 100.0
+    """LiDAR range, m."""
+    camera_range: float = 5.0
+    """Camera range, m: cells whose centre is within it can be searched."""
+    camera_fov: float = math.pi / 2
+    """Camera horizontal field of view, rad, centred on the heading."""
+    collision_penalty: float = -200.0
+    """Reward of a step that ends in a collision (which also terminates the episode)."""
+    v_min: float = 0.0
+    """Lowest linear speed, m/s (RobLearn's robot does not reverse)."""
+    v_max: float = 0.6
+    """Highest linear speed, m/s."""
+    w_max: float = 1.25
+    """Highest angular speed magnitude, rad/s."""
+    discrete_actions: bool = False
+    """Use RobLearn's 7 discrete actions (an index per env) instead of (v, w)."""
+    random_start: bool = False
+    """Start episodes at a uniformly drawn reachable cell with a random heading instead
+    of the world's start pose."""
+    substep_fraction: float = 0.25
+    """Longest motion sub-step as a fraction of the grid resolution: collisions are
+    checked after every sub-step, so no wall of one cell can be crossed."""
+    crop_size: int = 32
+    """Side of the egocentric map and searched-area crops, in crop cells (0: none)."""
+    crop_resolution: float = 0.5
+    """Metres per crop cell at the finest scale."""
+    crop_scales: tuple[int, ...] = (1,)
+    """Scale factors of the crops: scale k covers crop_size * crop_resolution * k m."""
+
+    def __post_init__(self) -> None:
+        positive = ("robot_radius", "dt", "lidar_range", "camera_range", "camera_fov", "v_max", "w_max",
+                    "substep_fraction", "crop_resolution")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise AutosearchError(f"SimConfig.{name} must be a positive number, got {value!r}")
+        for name in ("max_steps", "lidar_beams"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value > 0):
+                raise AutosearchError(f"SimConfig.{name} must be a positive integer, got {value!r}")
+        if not (isinstance(self.crop_size, int) and self.crop_size >= 0):
+            raise AutosearchError(f"SimConfig.crop_size must be a non-negative integer, got {self.crop_size!r}")
+        if self.camera_fov > 2 * math.pi:
+            raise AutosearchError(f"SimConfig.camera_fov must be at most 2 pi, got {self.camera_fov}")
+        if not 0 <= self.v_min <= self.v_max:
+            raise AutosearchError(f"SimConfig needs 0 <= v_min <= v_max, got {self.v_min} and {self.v_max}")
+        if self.substep_fraction > 0.5:
+            raise AutosearchError("SimConfig.substep_fraction must be at most 0.5 so walls cannot be crossed")
+        if not self.crop_scales or not all(isinstance(s, int) and s >= 1 for s in self.crop_scales):
+            raise AutosearchError(f"SimConfig.crop_scales must be integers >= 1, got {self.crop_scales!r}")
+        if self.lidar_beams > 4096:
+            raise AutosearchError(f"SimConfig.lidar_beams must be at most 4096, got {self.lidar_beams}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved config as plain JSON types."""
+        d = dataclasses.asdict(self)
+        d["crop_scales"] = list(self.crop_scales)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SimConfig:
+        """Build from a dict (e.g. a config file), naming unknown keys."""
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - fields)
+        if unknown:
+            raise AutosearchError(f"unknown simulator option(s) {', '.join(unknown)}; known: {', '.join(sorted(fields))}")
+        data = dict(data)
+        if "crop_scales" in data:
+            data["crop_scales"] = tuple(data["crop_scales"])
+        return cls(**data)
