@@ -134,8 +134,9 @@ def test_map_crop_is_egocentric():
     # a = 13 samples x = -0.25, outside the grid, which reads as occupied.
     assert (crop[4:13, 8] == 0.5).all() and crop[13, 8] == 1.0
     assert np.array_equal(crop, slow_crop(sim.layer(0, "map"), sim.pose[0], 16, 0.5, 0.5))
-    # Turn the robot to face +y: the same wall is now to its right (large b).
-    sim.pose[0, 2] = math.pi / 2
+    # Turn the robot to face +y: the same wall is now to its right (large b). (A hair
+    # past pi / 2, so that no sample falls exactly on a cell edge.)
+    sim.pose[0, 2] = math.pi / 2 + 1e-3
     obs = sim._observe()
     # Facing +y, the wall 2.25..2.75 m along +x is on the robot's right: left -2.5 m
     # -> b = 12 or 13; and 0 m ahead (y 2.0..2.5 vs robot 2.25): a = 7 or 8.

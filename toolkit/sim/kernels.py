@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from toolkit.sim.bits import get_bit
+from toolkit.sim.bits import tile_index
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -136,23 +136,27 @@ def observe(world, pose, t, grids, offset, rows, cols, res, origin, known, occ, 
         time_frac[i, 0] = t[i] / max_steps
         for s in range(scales.shape[0]):
             cs = crop_res * scales[s]
+            # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
+            x0 = (px + half * cs * ct - half * cs * st - ox) / rs
+            y0 = (py + half * cs * st + half * cs * ct - oy) / rs
+            dax = -cs * ct / rs
+            day = -cs * st / rs
+            dbx = cs * st / rs
+            dby = -cs * ct / rs
             for a in range(crop_size):
-                fwd = (half - a) * cs
                 for b in range(crop_size):
-                    left = (half - b) * cs
-                    x = px + fwd * ct - left * st
-                    y = py + fwd * st + left * ct
-                    c = int(math.floor((x - ox) / rs))
-                    r = int(math.floor((y - oy) / rs))
+                    c = int(math.floor(x0 + a * dax + b * dbx))
+                    r = int(math.floor(y0 + a * day + b * dby))
                     if r < 0 or c < 0 or r >= nr or c >= nc:
                         map_crop[i, s, a, b] = map_value[2]
                         searched_crop[i, s, a, b] = 0.0
                         continue
-                    if get_bit(known[i], r, c, tcols):
-                        map_crop[i, s, a, b] = map_value[2] if get_bit(occ[i], r, c, tcols) else map_value[1]
+                    word, mask = tile_index(r, c, tcols)
+                    if known[i, word] & mask:
+                        map_crop[i, s, a, b] = map_value[2] if occ[i, word] & mask else map_value[1]
                     else:
                         map_crop[i, s, a, b] = map_value[0]
-                    searched_crop[i, s, a, b] = 1.0 if get_bit(searched[i], r, c, tcols) else 0.0
+                    searched_crop[i, s, a, b] = 1.0 if searched[i, word] & mask else 0.0
 
 
 def params_vector(config, random_start: bool) -> np.ndarray:
