@@ -158,3 +158,22 @@ def slow_crop(codes, pose, size, cell, res):
             inside = 0 <= r < codes.shape[0] and 0 <= c < codes.shape[1]
             out[a, b] = value[int(codes[r, c])] if inside else 1.0
     return out
+
+
+def test_final_scan_after_a_collision_matches_the_final_pose():
+    # Regression: the scan used to stay at the previous step's pose while the heading
+    # moved on, so a replay drew rays through walls.
+    world = open_world(12, 12, (3.0, 3.0, 0.0), [(r, 9) for r in range(12)])
+    cfg = SimConfig(crop_size=0, lidar_beams=8)
+    sim = BatchSim([world], cfg, num_envs=1, autoreset=False)
+    sim.reset()
+    for _ in range(40):  # an arc of radius 3 m runs into the wall at x = 4.5 m
+        obs, r, term, _, _ = sim.step(np.array([[0.6, 0.2]]))
+        if term[0]:
+            break
+    assert term[0] and sim.pose[0, 2] != 0.0
+    x, y, yaw = sim.pose[0]
+    for b in range(8):
+        a = yaw + 2 * math.pi * b / 8
+        d, _ = ray_hit(world.grid, x / 0.5, y / 0.5, math.cos(a), math.sin(a), 200.0)
+        assert obs["lidar"][0, b] == pytest.approx(d * 0.5 / 100.0, abs=1e-6)

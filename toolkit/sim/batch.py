@@ -57,6 +57,8 @@ class BatchSim:
         reset_hook: called as ``hook(env_ids, sim)`` once per step with the envs that
             just finished, before they reset; it may set ``sim.next_world[env_ids]``
             and ``sim.next_start[env_ids]`` (NaN rows: default start).
+        autoreset: reset finished envs inside ``step`` (default). Without it a
+            finished env keeps its final state until ``reset()`` (recorders use this).
     """
 
     def __init__(
@@ -69,6 +71,7 @@ class BatchSim:
         env_offset: int = 0,
         num_threads: int | None = None,
         reset_hook: ResetHook | None = None,
+        autoreset: bool = True,
     ):
         self.config = config = config or SimConfig()
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
@@ -84,6 +87,7 @@ class BatchSim:
         self.next_world = self._check_world_ids(world_ids)
         self.next_start = np.full((n, 3), np.nan, dtype=POSE_DTYPE)
         self.reset_hook = reset_hook
+        self.autoreset = autoreset
         self._params = kernels.params_vector(config, config.random_start)
         self._beams = (2 * np.pi * np.arange(config.lidar_beams) / config.lidar_beams).astype(np.float64)
         self._scales = np.array(config.crop_scales, dtype=np.int64)
@@ -197,7 +201,7 @@ class BatchSim:
         last = self.obs["last_action"]
         np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
         np.divide(self._act[:, 1], self.config.w_max, out=last[:, 1], casting="unsafe")
-        if self.done.any():
+        if self.autoreset and self.done.any():
             if self.reset_hook is not None:
                 self.reset_hook(np.flatnonzero(self.done), self)
                 self.next_world = self._check_world_ids(self.next_world)

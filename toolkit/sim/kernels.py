@@ -91,15 +91,13 @@ def step_envs(actions, world, pose, t, searched_cells, path_m,
                          rows[w], cols[w], rs, origin[w, 0], origin[w, 1], params[P_RADIUS])
         path_m[i] += dist
         t[i] += 1
-        if hit:
-            reward[i] = params[P_PENALTY]
-            terminated[i] = True
-        else:
-            new = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
-                         known, occ, searched, lidar)
-            searched_cells[i] += new
-            reward[i] = new * rs * rs / dt
-            terminated[i] = False
+        # Sense even after a collision: the final observation then matches the final
+        # pose, and what the camera saw before the crash counts as searched.
+        new = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
+                     known, occ, searched, lidar)
+        searched_cells[i] += new
+        reward[i] = params[P_PENALTY] if hit else new * rs * rs / dt
+        terminated[i] = hit
         truncated[i] = (not terminated[i]) and t[i] >= max_steps
         done[i] = terminated[i] or truncated[i]
         if done[i]:
