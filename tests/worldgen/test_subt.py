@@ -1,4 +1,4 @@
-"""Tests of the SubT tile-world importer (toolkit/worldgen/subt.py).
+"""Tests of the SubT tile-world importer (toolkit/worldgen/subt/).
 
 Hand-made worlds in tmp_path check the geometry rules against areas computed by hand;
 the shipped osrf/subt worlds (read from ../shared/subt, skipped when absent) check the

@@ -1,0 +1,169 @@
+"""``import_subt``: a SubT world file to a ``World``, with its start pose and provenance."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from toolkit.errors import AutosearchError
+from toolkit.worldgen.constants import DEFAULT_RESOLUTION, OCCUPIED, ROBOT_RADIUS, START_MARGIN
+from toolkit.worldgen.subt.catalog import CATALOG_FIX, default_catalog, parse_catalog
+from toolkit.worldgen.subt.constants import (
+    BAND_HALF_WIDTH_CAP_M,
+    DIFFICULTY_AREA_M2,
+    DOOR_HALF_WIDTH_M,
+    JERSEY_BARRIER_SIZE_M,
+    SEAM_SLOP_M,
+    STAGING_SPAWN_M,
+    WALL_M,
+)
+from toolkit.worldgen.subt.dot import check_layout, parse_dot
+from toolkit.worldgen.subt.files import read_bytes
+from toolkit.worldgen.subt.layout import Layout, build_layout
+from toolkit.worldgen.subt.raster import paint, rasterise
+from toolkit.worldgen.subt.sdf import parse_sdf
+from toolkit.worldgen.subt.tile import tile_family
+from toolkit.worldgen.world import World, disc_fits, keep_reachable, nearest_start
+
+
+def _start(layout: Layout, grid: np.ndarray, res: float, origin: tuple[float, float]) -> tuple[tuple[float, float, float], str]:
+    st = layout.staging
+    if st is None:
+        t = layout.tiles[0]
+        return nearest_start(grid, res, origin, t.pose[0], t.pose[1], t.pose[3]), f"no staging area: {t.name}'s pose"
+    x, y, _z, yaw = st.pose
+    dx, dy = STAGING_SPAWN_M.get(st.type, (0.0, 0.0))
+    sx, sy = x + math.cos(yaw) * dx - math.sin(yaw) * dy, y + math.sin(yaw) * dx + math.cos(yaw) * dy
+    fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, res)
+    r, c = int(math.floor((sy - origin[1]) / res)), int(math.floor((sx - origin[0]) / res))
+    what = f"staging area spawn point ({sx:g}, {sy:g})"
+    if 0 <= r < grid.shape[0] and 0 <= c < grid.shape[1] and fits[r, c]:
+        return (sx, sy, yaw), what
+    own = np.zeros(grid.shape, dtype=bool)
+    for rect in st.rects:
+        paint(own, rect, origin, res)
+    try:
+        pose = nearest_start(np.where(own, grid, OCCUPIED), res, origin, sx, sy, yaw)
+        return pose, what + ", moved to the nearest allowed cell of the staging area"
+    except AutosearchError:
+        return nearest_start(grid, res, origin, sx, sy, yaw), what + ", moved to the nearest allowed cell"
+
+
+def import_subt(
+    sdf_path: str | os.PathLike,
+    catalog_path: str | os.PathLike | None = None,
+    resolution: float = DEFAULT_RESOLUTION,
+    name: str | None = None,
+) -> World:
+    """Import a SubT tile world (``.sdf``) as a ``World`` (see the package docstring,
+    ``toolkit.worldgen.subt``).
+
+    Args:
+        sdf_path: the world file, e.g. ``.../subt/worlds/urban_circuit_01.sdf``.
+        catalog_path: ``tile_catalog.json``; default: the one in the sdf's parent's parent
+            folder.
+        resolution: metres per cell.
+        name: world name; default: the sdf's stem.
+
+    Returns a world of kind ``subt-urban`` or ``subt-tunnel`` whose free space is the
+    region reachable from the staging area. Raises ``AutosearchError`` for a missing,
+    unreadable or malformed file, tile types missing from the catalog, or a bad resolution.
+    """
+    sdf_path = Path(sdf_path)
+    try:
+        res = float(resolution)
+    except (TypeError, ValueError):
+        res = float("nan")
+    if not (math.isfinite(res) and res > 0):
+        raise AutosearchError(f"resolution must be a positive number of metres per cell, got {resolution!r}")
+    raw = read_bytes(sdf_path, "SubT world", "pass the path of a SubT world .sdf (e.g. subt/worlds/urban_circuit_01.sdf)")
+    catalog_path = Path(catalog_path) if catalog_path is not None else default_catalog(sdf_path)
+    catalog_raw = read_bytes(catalog_path, "SubT tile catalog", CATALOG_FIX)
+    catalog = parse_catalog(catalog_raw, catalog_path)
+    includes = parse_sdf(raw, str(sdf_path))
+    layout = build_layout(includes, catalog, res, str(sdf_path))
+    grid, origin = rasterise(layout, res, str(sdf_path))
+
+    dot_path = sdf_path.with_suffix(".dot")
+    dot: dict[str, Any] | None = None
+    if dot_path.is_file():
+        vertices, edges = parse_dot(dot_path)
+        dot = check_layout(grid, res, origin, layout, vertices, edges).as_dict()
+
+    try:
+        start, start_source = _start(layout, grid, res, origin)
+    except AutosearchError:
+        raise AutosearchError(
+            f"SubT world {str(sdf_path)!r}: no cell at {res:g} m leaves room for the robot to start; "
+            "check the catalog footprints or use a finer --resolution"
+        ) from None
+    name = name if name is not None else sdf_path.stem
+    st_type = layout.staging.type if layout.staging is not None else ""
+    families = [t.family for t in layout.tiles if t is not layout.staging]
+    if st_type in STAGING_SPAWN_M:
+        kind = "subt-urban" if tile_family(st_type) == "urban" else "subt-tunnel"
+    else:
+        kind = "subt-urban" if families.count("urban") >= families.count("tunnel") else "subt-tunnel"
+
+    drawn = World(grid=grid, resolution=res, origin=origin, start=start, name=name, kind=kind)
+    free_before = drawn.free_area_m2
+    kept = keep_reachable(drawn)
+    reachable = kept.free_area_m2
+
+    openings = [o for t in layout.tiles for o in t.openings]
+    approximate = [
+        "wall meshes unavailable: tiles drawn from catalog footprints and openings",
+        "interiors schematic: rooms are open boxes, corridors are bands from the tile origin to each axial opening",
+        "floors projected: all z levels drawn on one 2-D map (stairs, ramps and shafts are flat floor)",
+        f"walls {WALL_M:g} m thick between touching tiles; corridor bands at most "
+        f"{2 * BAND_HALF_WIDTH_CAP_M['urban'] - WALL_M:g} m (urban) / "
+        f"{2 * BAND_HALF_WIDTH_CAP_M['tunnel'] - WALL_M:g} m (tunnel) wide; side doors {2 * DOOR_HALF_WIDTH_M:g} m wide",
+        f"blocked openings: {sum(o.blocked for o in openings)} of {len(openings)} closed by Tunnel Tile Blockers "
+        "(no opening carved)",
+    ]
+    if layout.guessed_types:
+        approximate.append("guessed footprints used for: " + ", ".join(layout.guessed_types))
+    if layout.extended_types:
+        approximate.append("footprints grown to contain their openings for: " + ", ".join(layout.extended_types))
+    if layout.barriers:
+        length, width = JERSEY_BARRIER_SIZE_M
+        approximate.append(f"{len(layout.barriers)} Jersey barriers drawn as occupied {length:g} x {width:g} m boxes")
+    if layout.tilted:
+        approximate.append("roll and pitch ignored for: " + ", ".join(layout.tilted))
+    if layout.seams:
+        approximate.append(f"{len(layout.seams)} walls drawn where two tiles' footprints overlap by at most {SEAM_SLOP_M:g} m")
+    if dot is not None and dot["unlisted_joins"]:
+        approximate.append(
+            f"{len(dot['unlisted_joins'])} tile pairs joined in 2-D that the .dot graph does not join "
+            "(storeys stacked or overhanging at one place, projected): see dot_check.unlisted_joins"
+        )
+    provenance: dict[str, Any] = {
+        "source": f"osrf/subt subt_ign/worlds/{sdf_path.name}",
+        "licence": "Apache-2.0",
+        "sha256": hashlib.sha256(raw).hexdigest(),
+        "catalog_sha256": hashlib.sha256(catalog_raw).hexdigest(),
+        "importer": "subt",
+        "label": "SubT layouts, schematic interiors",
+        "approximate": approximate,
+        "tiles": sum(1 for t in layout.tiles if t is not layout.staging),
+        "staging": st_type,
+        "start": start_source,
+        "openings": {
+            "total": len(openings),
+            "blocked": sum(o.blocked for o in openings),
+            "open_ends": sum(not o.blocked and not o.matched for o in openings),
+        },
+        "artifacts": [{"type": a.type, "x": a.x, "y": a.y, "z": a.z} for a in layout.artifacts],
+        "dot_check": dot,
+        "free_m2_drawn": free_before,
+        "free_m2_dropped": free_before - reachable,
+        "difficulty": f"reachable free area / {DIFFICULTY_AREA_M2:g} m2, clipped to [0, 1]",
+    }
+    difficulty = float(min(1.0, reachable / DIFFICULTY_AREA_M2))
+    return dataclasses.replace(kept, difficulty=round(difficulty, 4), provenance=provenance)
