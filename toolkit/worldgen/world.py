@@ -240,7 +240,7 @@ def nearest_start(
     if not fits.any():
         raise AutosearchError(
             f"no free start: no cell leaves {ROBOT_RADIUS + START_MARGIN:.2f} m of clearance for the robot; "
-            "check the map's thresholds (negate, free_thresh) or its resolution"
+            "the world is too cramped at this resolution (for a map, also check negate and free_thresh)"
         )
     r0 = math.floor((y - origin[1]) / resolution)
     c0 = math.floor((x - origin[0]) / resolution)
