@@ -3,8 +3,9 @@ PY ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+OUT ?= outputs
 
-.PHONY: run test test-nojit setup clean
+.PHONY: run test setup data clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -16,12 +17,23 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# The main job on the shipped default worlds: rebuild them from their sources (the same
+# bytes as data/worlds), list them, write previews, and draw an episode.
 run: $(STAMP)
-	$(BIN)/autosearch default-worlds --out data/worlds --preview outputs/previews
+	mkdir -p $(OUT)
+	$(BIN)/autosearch default-worlds --out $(OUT)/worlds --preview $(OUT)/previews
+	cmp $(OUT)/worlds/subt.h5 data/worlds/subt.h5 && cmp $(OUT)/worlds/procedural.h5 data/worlds/procedural.h5
+	$(BIN)/autosearch worlds data/worlds/subt.h5
+	$(BIN)/autosearch worlds data/worlds/procedural.h5
+	$(BIN)/autosearch view data/worlds/subt.h5 --world urban_circuit_practice_03 --steps 300 --every 2 --out $(OUT)/urban_circuit_practice_03.gif --force
 
 test: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q
-	OMP_NUM_THREADS=1 NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -m 'not slow and not jit_only' tests
+	OMP_NUM_THREADS=1 NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -m 'not slow and not jit_only'
+
+# Rewrite the shipped banks (after a deliberate change to an importer or generator).
+data: $(STAMP)
+	$(BIN)/autosearch default-worlds --out data/worlds
 
 clean:
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(OUT)

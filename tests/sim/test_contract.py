@@ -58,6 +58,7 @@ def test_random_rollouts_are_finite_and_in_range():
     assert ends > 6  # 200 steps of 60-step episodes: every env ended at least once
 
 
+@pytest.mark.jit_only
 def test_same_seed_same_trajectory_with_one_or_two_threads():
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")

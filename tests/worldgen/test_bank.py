@@ -130,3 +130,16 @@ def test_missing_names_are_listed(tmp_path):
     WorldBank([room("a")]).save(path)
     with pytest.raises(AutosearchError, match="'zz' not in"):
         WorldBank.load(path, names=["zz"])
+
+
+def test_written_files_get_the_usual_permissions(tmp_path):
+    # Regression: atomic writes through mkstemp left banks readable by their owner only.
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        WorldBank([room("a")]).save(tmp_path / "b.h5")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "b.h5").stat().st_mode) == 0o644

@@ -13,6 +13,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION
+from toolkit.worldgen.procedural import check_resolution, check_size
 from toolkit.worldgen.tunnel import TunnelGenerator
 from toolkit.worldgen.urban import UrbanGenerator
 from toolkit.worldgen.world import World
@@ -35,6 +36,20 @@ def parse_range(text: str, what: str = "difficulty") -> tuple[float, float]:
     return lo, hi
 
 
+def check_args(kind: str, count: int, seed: int, size_m: float, resolution: float, split: str = "") -> None:
+    """Refuse impossible options before any work starts (and before progress bars)."""
+    if kind not in KINDS:
+        raise AutosearchError(f"unknown world kind {kind!r}: use one of {', '.join(KINDS)}")
+    if count < 1:
+        raise AutosearchError(f"--count must be at least 1, got {count}")
+    if split not in ("", "train", "test"):
+        raise AutosearchError(f"split must be 'train', 'test' or '', got {split!r}")
+    if seed < 0:
+        raise AutosearchError(f"--seed must be non-negative, got {seed}")
+    check_size(size_m)
+    check_resolution(resolution, size_m)
+
+
 def generate_worlds(
     kind: str,
     count: int,
@@ -49,14 +64,7 @@ def generate_worlds(
     """Generate ``count`` worlds of ``kind`` (``tunnel``, ``urban`` or ``mixed``, which
     alternates the two). Names are ``<prefix or kind>_<seed>_<i>``. ``on_world`` is
     called after each world (progress bars)."""
-    if kind not in KINDS:
-        raise AutosearchError(f"unknown world kind {kind!r}: use one of {', '.join(KINDS)}")
-    if count < 1:
-        raise AutosearchError(f"--count must be at least 1, got {count}")
-    if split not in ("", "train", "test"):
-        raise AutosearchError(f"split must be 'train', 'test' or '', got {split!r}")
-    if seed < 0:
-        raise AutosearchError(f"--seed must be non-negative, got {seed}")
+    check_args(kind, count, seed, size_m, resolution, split)
     lo, hi = difficulty
     levels = np.linspace(lo, hi, count) if count > 1 else np.array([lo])
     children = np.random.SeedSequence(seed).spawn(count)

@@ -1,0 +1,368 @@
+"""autosearch command line: thin typer commands over the toolkit.
+
+Each command parses options, calls library functions, shows progress on stderr and
+results on stdout. A ``AutosearchError`` (bad file, bad option) is printed as one line
+and exits with status 1; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from toolkit.errors import AutosearchError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Autonomous search by mobile robots: worlds, simulator, frontier baselines, deep RL.",
+)
+# Not a terminal (pipes, CI logs): wide enough that tables do not wrap.
+out = Console(width=None if sys.stdout.isatty() else 160)
+err = Console(stderr=True)
+_state = {"debug": False}
+
+# The shared folder sits beside the repository (../shared from the repo root).
+DEFAULT_SUBT_DIR = Path(__file__).resolve().parent.parent / "shared" / "subt"
+
+
+@app.callback()
+def _main(debug: Annotated[bool, typer.Option(help="Show full tracebacks on errors.")] = False) -> None:
+    _state["debug"] = debug
+
+
+def guarded(fn):
+    """Wrap a command so that project errors print one line and exit 1."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except AutosearchError as exc:
+            if _state["debug"]:
+                raise
+            err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            err.print("interrupted: no output was written for the unfinished step")
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+def command(fn, group: typer.Typer = app, name: str | None = None):
+    """Register ``fn`` as a guarded command of ``group`` (named after the function)."""
+    return group.command(name=name or fn.__name__.replace("_", "-"))(guarded(fn))
+
+
+def _progress() -> Progress:
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("{task.fields[last]}"),
+        console=err,
+        transient=False,
+    )
+
+
+def _refuse_existing(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        raise AutosearchError(f"{str(path)!r} already exists: pass --force to replace it (or --append where offered)")
+
+
+def _parse_pose(text: Optional[str]) -> Optional[tuple[float, float, float]]:
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (2, 3):
+        raise AutosearchError(f"--start {text!r} is not X,Y or X,Y,YAW (metres, radians)")
+    return (values[0], values[1], values[2] if len(values) == 3 else 0.0)
+
+
+@command
+def gen_worlds(
+    out_file: Annotated[Path, typer.Option("--out", help="World bank to write (.h5).")],
+    kind: Annotated[str, typer.Option(help="tunnel, urban or mixed (alternating).")] = "mixed",
+    count: Annotated[int, typer.Option(help="Number of worlds.")] = 16,
+    seed: Annotated[int, typer.Option(help="Seed; same arguments give an identical file.")] = 0,
+    difficulty: Annotated[str, typer.Option(help="Difficulty range LO..HI in [0, 1], spread evenly.")] = "0..1",
+    size: Annotated[float, typer.Option(help="World side in metres (40 to 300).")] = 300.0,
+    resolution: Annotated[float, typer.Option(help="Metres per cell.")] = 0.5,
+    split: Annotated[str, typer.Option(help="Label the worlds train or test ('' for none).")] = "",
+    preview: Annotated[Optional[Path], typer.Option(help="Folder for PNG previews.")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing --out file.")] = False,
+) -> None:
+    """Generate procedural tunnel/urban worlds into a world bank.
+
+    Example: autosearch gen-worlds --kind tunnel --count 16 --seed 7 --difficulty 0..1 --size 300 --out tunnels.h5
+    """
+    from toolkit.atomic import check_output_path
+    from toolkit.worldgen.bank import WorldBank
+    from toolkit.worldgen.generate import check_args, generate_worlds, parse_range
+
+    check_output_path(out_file)
+    _refuse_existing(out_file, force)
+    lo_hi = parse_range(difficulty)
+    check_args(kind, count, seed, size, resolution, split)
+    with _progress() as bar:
+        task = bar.add_task(f"generating {kind} worlds", total=count, last="")
+        worlds = generate_worlds(
+            kind, count, seed, lo_hi, size, resolution, split=split,
+            on_world=lambda w: bar.update(task, advance=1, last=w.name),
+        )
+    WorldBank(worlds).save(out_file)
+    out.print(f"wrote {len(worlds)} worlds to {out_file}")
+    if preview is not None:
+        _write_previews(worlds, preview)
+
+
+def _write_previews(worlds, folder: Path) -> None:
+    from toolkit.worldgen.preview import write_previews
+
+    paths = write_previews(worlds, folder)
+    out.print(f"wrote {len(paths)} previews to {folder}")
+
+
+def _import_one(path: Path, resolution: Optional[float], name: Optional[str], start, catalog: Optional[Path]):
+    suffix = path.suffix.lower()
+    if not path.exists():
+        raise AutosearchError(f"{str(path)!r} not found: check the path")
+    if suffix in (".yaml", ".yml"):
+        from toolkit.worldgen.rosmap import import_ros_map
+
+        return import_ros_map(path, 0.5 if resolution is None else resolution, name=name, start=start)
+    if suffix in (".png", ".pgm"):
+        from toolkit.worldgen.rosmap import import_image
+
+        if resolution is None:
+            raise AutosearchError(f"{str(path)!r} is a plain image: give its metres per pixel with --resolution")
+        return import_image(path, resolution, name=name, start=start)
+    if suffix == ".sdf":
+        from toolkit.worldgen.subt import import_subt
+
+        if start is not None:
+            raise AutosearchError("--start is not used for SubT worlds: they start at the staging area")
+        return import_subt(path, catalog, 0.5 if resolution is None else resolution, name=name)
+    raise AutosearchError(f"cannot import {str(path)!r}: give a map_server .yaml, a .png/.pgm image or a SubT .sdf")
+
+
+@command
+def import_world(
+    path: Annotated[Path, typer.Argument(help="A ROS map .yaml, a plain .png/.pgm, or a SubT .sdf.")],
+    out_file: Annotated[Path, typer.Option("--out", help="World bank to write (.h5).")],
+    resolution: Annotated[
+        Optional[float],
+        typer.Option(help="Target m per cell for .yaml/.sdf (default 0.5); m per pixel for a plain image (required)."),
+    ] = None,
+    name: Annotated[Optional[str], typer.Option(help="World name (default: the file stem).")] = None,
+    start: Annotated[Optional[str], typer.Option(help="Preferred start X,Y[,YAW] for maps and images.")] = None,
+    catalog: Annotated[Optional[Path], typer.Option(help="SubT tile catalog (default: beside the worlds folder).")] = None,
+    append: Annotated[bool, typer.Option(help="Add to an existing bank instead of creating one.")] = False,
+    force: Annotated[bool, typer.Option(help="Replace an existing --out file.")] = False,
+    preview: Annotated[Optional[Path], typer.Option(help="Folder for a PNG preview.")] = None,
+) -> None:
+    """Import a map, image or SubT tile world into a world bank.
+
+    Example: autosearch import-world ../shared/subt/worlds/urban_circuit_practice_03.sdf --out subt.h5 --append
+    """
+    from toolkit.atomic import check_output_path
+    from toolkit.worldgen.bank import WorldBank
+
+    check_output_path(out_file)
+    if not append:
+        _refuse_existing(out_file, force)
+    world = _import_one(path, resolution, name, _parse_pose(start), catalog)
+    if append:
+        bank = WorldBank.append_to(out_file, [world])
+        out.print(f"added {world.name!r} to {out_file} ({len(bank)} worlds)")
+    else:
+        WorldBank([world]).save(out_file)
+        out.print(f"wrote {world.name!r} to {out_file}")
+    w, h = world.size_m
+    out.print(f"{world.name}: {w:.1f} x {h:.1f} m, free {world.free_area_m2:,.1f} m², reachable {world.reachable_area_m2:,.1f} m²")
+    if "dot_check" in world.provenance:
+        dot = world.provenance["dot_check"]
+        out.print(f"tiles {world.provenance.get('tiles')}, .dot edges joined {dot.get('edges_joined')}/{dot.get('edges')}")
+    if preview is not None:
+        _write_previews([world], preview)
+
+
+def _source(entry: dict) -> str:
+    prov = entry.get("provenance", {})
+    if "generator" in prov:
+        return f"{prov['generator']} seed {prov.get('seed')}"
+    return str(prov.get("source", "?"))
+
+
+@command
+def worlds(
+    bank_file: Annotated[Path, typer.Argument(help="World bank (.h5).")],
+    preview: Annotated[Optional[Path], typer.Option(help="Folder for PNG previews of every world.")] = None,
+) -> None:
+    """List the worlds of a bank (reads no grid unless --preview).
+
+    Example: autosearch worlds data/worlds/subt.h5 --preview previews/
+    """
+    from toolkit.worldgen.bank import WorldBank
+
+    index = WorldBank.index(bank_file)
+    table = Table(title=f"{bank_file} ({len(index)} worlds)")
+    for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "difficulty", "source"):
+        table.add_column(col, justify="right" if col in ("free (m²)", "reachable (m²)", "difficulty") else "left")
+    for e in index:
+        rows, cols = e["shape"]
+        res = e["resolution"]
+        table.add_row(
+            e["name"], e["kind"], e.get("split", ""), f"{cols * res:.1f} x {rows * res:.1f}",
+            f"{e['free_area_m2']:,.0f}", f"{e['reachable_area_m2']:,.0f}", f"{e['difficulty']:.2f}", _source(e),
+        )
+    out.print(table)
+    if preview is not None:
+        _write_previews(list(WorldBank.load(bank_file)), preview)
+
+
+@command
+def default_worlds(
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for subt.h5 and procedural.h5.")] = Path("data/worlds"),
+    subt_dir: Annotated[Path, typer.Option(help="Folder with the SubT worlds/ and tile_catalog.json.")] = DEFAULT_SUBT_DIR,
+    preview: Annotated[Optional[Path], typer.Option(help="Folder for PNG previews.")] = None,
+) -> None:
+    """Build the default world banks (SubT courses and the procedural train/test bank).
+
+    Example: autosearch default-worlds --out data/worlds --preview outputs/previews
+    """
+    from toolkit.worldgen.defaults import build_default_worlds, default_world_count
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with _progress() as bar:
+        task = bar.add_task("building default worlds", total=default_world_count(), last="")
+        banks = build_default_worlds(out_dir, subt_dir, on_world=lambda w: bar.update(task, advance=1, last=w.name))
+    for file, bank in banks.items():
+        out.print(f"wrote {len(bank)} worlds to {out_dir / file}")
+        if preview is not None:
+            _write_previews(list(bank), preview / Path(file).stem)
+
+
+@command
+def view(
+    bank_file: Annotated[Path, typer.Argument(help="World bank (.h5).")],
+    world: Annotated[str, typer.Option(help="Name of the world in the bank.")],
+    out_file: Annotated[Path, typer.Option("--out", help=".png (last frame) or .gif (the episode).")],
+    policy: Annotated[str, typer.Option(help="Policy driving the robot: random.")] = "random",
+    steps: Annotated[Optional[int], typer.Option(help="Steps to run (default: a whole episode).")] = None,
+    every: Annotated[int, typer.Option(help="GIF: one frame every this many steps.")] = 5,
+    beams: Annotated[int, typer.Option(help="LiDAR beams.")] = 36,
+    seed: Annotated[int, typer.Option(help="Seed of the policy and the sim.")] = 0,
+    force: Annotated[bool, typer.Option(help="Replace an existing --out file.")] = False,
+) -> None:
+    """Draw an episode: searched area (magenta), last LiDAR scan (green), path (blue).
+
+    Example: autosearch view data/worlds/subt.h5 --world urban_circuit_practice_03 --steps 400 --out episode.gif
+    """
+    from toolkit.atomic import check_output_path
+    from toolkit.sim.config import SimConfig
+    from toolkit.sim.policies import POLICIES
+    from toolkit.sim.render import save_recording
+    from toolkit.sim.replay import record_episode
+    from toolkit.worldgen.bank import WorldBank
+
+    check_output_path(out_file)
+    _refuse_existing(out_file, force)
+    if out_file.suffix.lower() not in (".png", ".gif"):
+        raise AutosearchError(f"--out {str(out_file)!r}: give a .png (last frame) or .gif (animation) file")
+    if policy not in POLICIES:
+        raise AutosearchError(f"unknown policy {policy!r}: use one of {', '.join(POLICIES)}")
+    if steps is not None and steps < 1 or every < 1:
+        raise AutosearchError("--steps and --every must be at least 1")
+    w = WorldBank.load(bank_file, names=[world])[0]
+    config = SimConfig(lidar_beams=beams)
+    rec = record_episode(w, config, POLICIES[policy](seed), steps=steps, every=every, seed=seed)
+    t = (len(rec.poses) - 1) * config.dt
+    title = f"{w.name}, {policy}: {rec.searched_m2:,.0f} m² searched in {t:.0f} s" + (" (collision)" if rec.terminated else "")
+    save_recording(out_file, rec, title)
+    out.print(f"wrote {out_file}: {title}")
+
+
+bench_app = typer.Typer(help="Speed benchmarks that print their figures.", no_args_is_help=True)
+app.add_typer(bench_app, name="bench")
+
+
+def bench_sim(
+    envs: Annotated[str, typer.Option(help="Comma-separated batch sizes.")] = "64,256,1024,4096",
+    beams: Annotated[str, typer.Option(help="Comma-separated LiDAR beam counts.")] = "36,180",
+    threads: Annotated[str, typer.Option(help="Comma-separated numba thread counts.")] = "1,2",
+    steps: Annotated[int, typer.Option(help="Steps per timed run.")] = 50,
+    repeats: Annotated[int, typer.Option(help="Timed runs per setting (the median is reported).")] = 5,
+    crop_size: Annotated[int, typer.Option(help="Map crop side in cells (0: no crops).")] = 32,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    compile_time: Annotated[bool, typer.Option("--compile/--no-compile", help="Also time JIT compilation (fresh interpreters).")] = True,
+) -> None:
+    """Env-steps/s of the simulator on 300 m worlds, memory per env, JIT compile time.
+
+    Example: autosearch bench sim --envs 1024 --beams 36,180 --threads 2
+    """
+    _bench_sim(envs, beams, threads, steps, repeats, crop_size, as_json, compile_time)
+
+
+command(bench_sim, bench_app, "sim")
+
+
+def _int_list(text: str, what: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or min(values) < 1:
+        raise AutosearchError(f"--{what} {text!r} must be comma-separated positive integers")
+    return values
+
+
+def _bench_sim(envs, beams, threads, steps, repeats, crop_size, as_json, compile_time) -> None:
+    import json
+
+    from toolkit.sim.bench import run_bench
+
+    if steps < 1 or repeats < 1 or crop_size < 0:
+        raise AutosearchError("--steps and --repeats must be at least 1, --crop-size at least 0")
+    with _progress() as bar:
+        ns, bs, ts = _int_list(envs, "envs"), _int_list(beams, "beams"), _int_list(threads, "threads")
+        task = bar.add_task("timing", total=len(ns) * len(bs) * len(ts), last="")
+        result = run_bench(ns, bs, ts, steps, repeats, crop_size, compile_time,
+                           on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"))
+    if as_json:
+        out.print_json(json.dumps(result))
+        return
+    table = Table(title=f"BatchSim.step, random actions, 300 m worlds, crops {crop_size}x{crop_size} "
+                        f"(median of {repeats} x {steps} steps)")
+    for col in ("N", "beams", "threads", "env-steps/s"):
+        table.add_column(col, justify="right")
+    for r in result["rows"]:
+        table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}")
+    out.print(table)
+    out.print(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
+              f"(4096 envs: {4096 * result['bytes_per_env_600x600'] / 2**30:.2f} GiB)")
+    out.print(f"numba threading layer: {result['threading_layer']}")
+    if "compile_s" in result:
+        c = result["compile_s"]
+        out.print(f"JIT compile + first step: cold {c['cold']:.1f} s, cached {c['cached']:.1f} s")
+
+
+def main() -> None:  # pragma: no cover - entry for `python cli.py`
+    app()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
