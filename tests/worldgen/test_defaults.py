@@ -21,15 +21,15 @@ def test_shipped_subt_bank_holds_every_course_with_its_dot_check():
 def test_shipped_procedural_bank_has_train_and_test_splits():
     index = WorldBank.index(DATA / PROCEDURAL_FILE)
     splits = {s: [e for e in index if e["split"] == s] for s in ("train", "test")}
-    assert len(splits["train"]) == 36 and len(splits["test"]) == 12
+    assert len(splits["train"]) == 36 and len(splits["test"]) == 18
     for split in splits.values():
         kinds = {e["kind"] for e in split}
         sizes = {e["shape"][0] * e["resolution"] for e in split}
         difficulties = [e["difficulty"] for e in split]
         assert kinds == {"tunnel", "urban"} and sizes == {100.0, 200.0, 300.0}
         assert min(difficulties) == 0.0 and max(difficulties) == 1.0
-    train_seeds = {e["provenance"]["seed"] for e in splits["train"]}
-    assert train_seeds.isdisjoint(e["provenance"]["seed"] for e in splits["test"])
+    seeds = [e["provenance"]["seed"] for e in index]
+    assert len(set(seeds)) == len(seeds)  # no two worlds share a layout seed
     for e in index:
         # generated worlds keep only the reachable region
         assert e["free_area_m2"] == e["reachable_area_m2"]

@@ -3,7 +3,8 @@
 - ``subt.h5``: the DARPA SubT courses of ``SUBT_WORLDS``, converted by the tile importer
   from the osrf/subt world files (Apache-2.0; SubT layouts, schematic interiors).
 - ``procedural.h5``: tunnel and urban worlds at 100, 200 and 300 m across difficulty
-  0..1, a ``train`` split (seed 1) and a held-out ``test`` split (seed 2).
+  0..1, a ``train`` split (6 per kind and size, seed 1) and a held-out ``test`` split
+  (3 per kind and size, seed 2); each (split, kind, size) group has its own seed.
 
 Rebuilding with the same toolkit gives byte-identical files.
 """
@@ -13,6 +14,8 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.bank import WorldBank
@@ -28,7 +31,7 @@ SUBT_WORLDS = (
 SUBT_FILE = "subt.h5"
 PROCEDURAL_FILE = "procedural.h5"
 #: (split, seed, worlds per kind and size)
-PROCEDURAL_SPLITS = (("train", 1, 6), ("test", 2, 2))
+PROCEDURAL_SPLITS = (("train", 1, 6), ("test", 2, 3))
 PROCEDURAL_SIZES_M = (100.0, 200.0, 300.0)
 
 
@@ -52,10 +55,13 @@ def procedural_worlds(on_world: Callable[[World], None] | None = None) -> list[W
     """The default procedural bank's worlds, train split first."""
     worlds: list[World] = []
     for split, seed, per in PROCEDURAL_SPLITS:
-        for kind in ("tunnel", "urban"):
+        for k, kind in enumerate(("tunnel", "urban")):
             for size in PROCEDURAL_SIZES_M:
+                # its own seed per (split, kind, size), so no two groups share layouts
+                group_seed = int(np.random.SeedSequence([seed, k, int(size)]).generate_state(1, np.uint32)[0])
                 prefix = f"{kind}{int(size)}_{split}"
-                worlds += generate_worlds(kind, per, seed, (0.0, 1.0), size, split=split, prefix=prefix, on_world=on_world)
+                worlds += generate_worlds(kind, per, group_seed, (0.0, 1.0), size, split=split, prefix=prefix,
+                                          on_world=on_world)
     return worlds
 
 
