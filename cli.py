@@ -261,7 +261,8 @@ def view(
     bank_file: Annotated[Path, typer.Argument(help="World bank (.h5).")],
     world: Annotated[str, typer.Option(help="Name of the world in the bank.")],
     out_file: Annotated[Path, typer.Option("--out", help=".png (last frame) or .gif (the episode).")],
-    policy: Annotated[str, typer.Option(help="Policy driving the robot: random.")] = "random",
+    policy: Annotated[str, typer.Option(help="random, camera-frontier, map-frontier, oracle-camera-frontier, oracle-map-frontier.")] = "random",
+    alpha: Annotated[float, typer.Option(help="Frontier planners' alpha (cost weight) in [0, 1].")] = 0.5,
     steps: Annotated[Optional[int], typer.Option(help="Steps to run (default: a whole episode).")] = None,
     every: Annotated[int, typer.Option(help="GIF: one frame every this many steps.")] = 5,
     beams: Annotated[int, typer.Option(help="LiDAR beams.")] = 36,
@@ -274,7 +275,8 @@ def view(
     """
     from toolkit.atomic import check_output_path
     from toolkit.sim.config import SimConfig
-    from toolkit.sim.policies import POLICIES
+    from toolkit.frontier.policy import check_alpha_range
+    from toolkit.sim.policies import make_policy, method_names
     from toolkit.sim.render import save_recording
     from toolkit.sim.replay import record_episode
     from toolkit.worldgen.bank import WorldBank
@@ -283,17 +285,84 @@ def view(
     _refuse_existing(out_file, force)
     if out_file.suffix.lower() not in (".png", ".gif"):
         raise AutosearchError(f"--out {str(out_file)!r}: give a .png (last frame) or .gif (animation) file")
-    if policy not in POLICIES:
-        raise AutosearchError(f"unknown policy {policy!r}: use one of {', '.join(POLICIES)}")
+    if policy not in method_names():
+        raise AutosearchError(f"unknown policy {policy!r}: use one of {', '.join(method_names())}")
+    check_alpha_range(alpha, alpha)
     if steps is not None and steps < 1 or every < 1:
         raise AutosearchError("--steps and --every must be at least 1")
     w = WorldBank.load(bank_file, names=[world])[0]
     config = SimConfig(lidar_beams=beams)
-    rec = record_episode(w, config, POLICIES[policy](seed), steps=steps, every=every, seed=seed)
+    rec = record_episode(w, config, lambda sim: make_policy(policy, sim, (alpha, alpha), seed), steps=steps,
+                         every=every, seed=seed)
     t = (len(rec.poses) - 1) * config.dt
     title = f"{w.name}, {policy}: {rec.searched_m2:,.0f} m² searched in {t:.0f} s" + (" (collision)" if rec.terminated else "")
     save_recording(out_file, rec, title)
     out.print(f"wrote {out_file}: {title}")
+
+
+@command
+def eval(  # noqa: A001 - the command's name
+    out_dir: Annotated[Path, typer.Option("--out", help="Run directory to create.")],
+    method: Annotated[str, typer.Option(help="camera-frontier, map-frontier, oracle-camera-frontier, oracle-map-frontier or random.")] = "camera-frontier",
+    alpha: Annotated[Optional[float], typer.Option(help="Fixed alpha in [0, 1].")] = None,
+    alpha_range: Annotated[Optional[tuple[float, float]], typer.Option(help="Draw alpha per episode uniformly from LO HI.")] = None,
+    config: Annotated[Optional[Path], typer.Option(help="Protocol file, e.g. data/configs/paper.yaml.")] = None,
+    worlds: Annotated[Optional[Path], typer.Option(help="World bank (default data/worlds/subt.h5).")] = None,
+    world: Annotated[Optional[list[str]], typer.Option(help="World name (repeat for several; default all).")] = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes per world.")] = None,
+    envs: Annotated[Optional[int], typer.Option(help="Environments stepped together.")] = None,
+    seed: Annotated[Optional[int], typer.Option(help="Seed.")] = None,
+    threads: Annotated[Optional[int], typer.Option(help="numba threads (default: numba's).")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing run directory.")] = False,
+) -> None:
+    """Evaluate a method: episodes.csv, curves.h5 and manifest.json in a run directory.
+
+    Example: autosearch eval --config data/configs/paper.yaml --method camera-frontier --out runs/cfe
+    """
+    from toolkit.evaluate.config import build_config, load_protocol
+    from toolkit.evaluate.rundir import check_run_dir, write_run
+    from toolkit.evaluate.runner import run_eval
+    from toolkit.worldgen.bank import WorldBank
+
+    if alpha is not None and alpha_range is not None:
+        raise AutosearchError("give --alpha or --alpha-range, not both")
+    settings = load_protocol(config, method) if config is not None else {}
+    overrides = {"worlds": str(worlds) if worlds else None, "world_names": world or None, "episodes": episodes,
+                 "envs": envs, "seed": seed,
+                 "alpha_range": (alpha, alpha) if alpha is not None else alpha_range}
+    settings.update({k: v for k, v in overrides.items() if v is not None})
+    cfg = build_config(method, settings)
+    check_run_dir(out_dir, force)
+    if threads is not None:
+        import numba
+
+        if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+            raise AutosearchError(f"--threads must be in 1..{numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(threads)
+    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    total = cfg.episodes * len(bank)
+    with _progress() as bar:
+        task = bar.add_task(f"{cfg.method}", total=total, last="")
+        result = run_eval(cfg, bank, on_episode=lambda r: bar.update(
+            task, advance=1, last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
+    write_run(out_dir, cfg, result, force)
+    _print_summary(result.rows, f"{cfg.method} -> {out_dir}")
+    out.print(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")
+
+
+def _print_summary(rows: list[dict], title: str) -> None:
+    import numpy as np
+
+    table = Table(title=title)
+    for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted"):
+        table.add_column(col, justify="left" if col == "world" else "right")
+    for name in dict.fromkeys(r["world"] for r in rows):
+        sel = [r for r in rows if r["world"] == name]
+        speed = np.array([r["search_speed"] for r in sel])
+        table.add_row(name, str(len(sel)), f"{speed.mean():.2f}", f"{speed.max():.2f}",
+                      f"{np.mean([r['coverage'] for r in sel]):.3f}", str(sum(r["collisions"] for r in sel)),
+                      str(sum(r["exhausted"] for r in sel)))
+    out.print(table)
 
 
 bench_app = typer.Typer(help="Speed benchmarks that print their figures.", no_args_is_help=True)

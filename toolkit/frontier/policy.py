@@ -125,7 +125,8 @@ class FrontierPolicy:
         q[planner.Q_CHECK_AHEAD] = config.check_ahead
         q[planner.Q_DISC_CELLS] = float(2 * self._half_widths.sum() + len(self._half_widths))
         self._params = q
-        self.rng = env_states(seed + 7919, n)  # its own streams, apart from the sim's
+        # Its own streams, apart from the sim's; env k's stream is the same in any batch.
+        self.rng = env_states(seed + 7919, n, sim.env_offset)
         self.alpha = np.zeros(n)
         self.waypoint = np.full(n, -1, np.int64)
         self.path = np.zeros((n, config.path_cap), np.int64)

@@ -101,6 +101,7 @@ class BatchSim:
         self.t = np.zeros(n, np.int64)
         self.searched_cells = np.zeros(n, np.int64)
         self.path_m = np.zeros(n, np.float64)
+        self.seed, self.env_offset = seed, env_offset
         self.rng = env_states(seed, n, env_offset)
 
         s, k = config.crop_size, len(config.crop_scales)

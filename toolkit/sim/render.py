@@ -98,12 +98,11 @@ def _upscale(img: np.ndarray, target: int = 700) -> Image.Image:
     return Image.fromarray(img).resize((img.shape[1] * k, img.shape[0] * k), Image.NEAREST)
 
 
-def recording_frames(rec: Recording, overlays_at=None) -> list[np.ndarray]:
-    """One frame per searched-layer snapshot of ``rec``; ``overlays_at(step)`` may give
-    overlays per frame."""
+def recording_frames(rec: Recording) -> list[np.ndarray]:
+    """One frame per searched-layer snapshot of ``rec``, with the policy's overlays."""
     frames = []
-    for snap, step in zip(rec.searched, rec.frame_steps):
-        extra = overlays_at(int(step)) if overlays_at is not None else ()
+    for j, (snap, step) in enumerate(zip(rec.searched, rec.frame_steps)):
+        extra = [Overlay(np.asarray(xy), colour, points) for xy, colour, points in rec.overlays[j]] if rec.overlays else []
         frames.append(compose_frame(rec.world, snap, rec.poses[step], rec.lidar_m[step], rec.beam_angles,
                                     rec.poses[: step + 1, :2], extra, rec.config.robot_radius))
     return frames
@@ -138,12 +137,12 @@ def save_gif(path: str | os.PathLike, frames: Sequence[np.ndarray], fps: float =
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
-def save_recording(path: str | os.PathLike, rec: Recording, title: str = "", overlays_at=None) -> None:
+def save_recording(path: str | os.PathLike, rec: Recording, title: str = "") -> None:
     """``.png``: the last moment of ``rec``; ``.gif``: every snapshot."""
     suffix = Path(path).suffix.lower()
     if suffix not in (".png", ".gif"):
         raise AutosearchError(f"cannot write {str(path)!r}: give a .png (last frame) or .gif (animation) file")
-    frames = recording_frames(rec, overlays_at)
+    frames = recording_frames(rec)
     if suffix == ".png":
         save_png(path, frames[-1], rec.world, title)
     else:
