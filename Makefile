@@ -18,14 +18,17 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 # The main job on the shipped default worlds: rebuild them from their sources (the same
-# bytes as data/worlds), list them, write previews, and draw an episode.
+# bytes as data/worlds), list them, write previews, run the paper's frontier protocol
+# and draw a camera-frontier episode.
 run: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/autosearch default-worlds --out $(OUT)/worlds --preview $(OUT)/previews
 	cmp $(OUT)/worlds/subt.h5 data/worlds/subt.h5 && cmp $(OUT)/worlds/procedural.h5 data/worlds/procedural.h5
 	$(BIN)/autosearch worlds data/worlds/subt.h5
 	$(BIN)/autosearch worlds data/worlds/procedural.h5
-	$(BIN)/autosearch view data/worlds/subt.h5 --world urban_circuit_practice_03 --steps 300 --every 2 --out $(OUT)/urban_circuit_practice_03.gif --force
+	$(BIN)/autosearch eval --config data/configs/paper.yaml --method camera-frontier --out $(OUT)/paper_cfe --force
+	$(BIN)/autosearch eval --config data/configs/paper.yaml --method map-frontier --out $(OUT)/paper_mfe --force
+	$(BIN)/autosearch view data/worlds/subt.h5 --world urban_circuit_practice_03 --policy camera-frontier --every 5 --out $(OUT)/urban_circuit_practice_03.gif --force
 
 test: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q

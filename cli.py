@@ -389,6 +389,43 @@ def bench_sim(
 command(bench_sim, bench_app, "sim")
 
 
+def bench_frontier(
+    worlds: Annotated[Path, typer.Option(help="World bank.")] = Path("data/worlds/procedural.h5"),
+    world: Annotated[Optional[list[str]], typer.Option(help="World names (default: the 300 m test worlds).")] = None,
+    steps: Annotated[int, typer.Option(help="Steps of the timed episode.")] = 1000,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+) -> None:
+    """Time of one planning decision (median over an episode, one thread) per method.
+
+    Example: autosearch bench frontier --worlds data/worlds/subt.h5 --world urban_circuit_practice_03
+    """
+    import json
+
+    from toolkit.frontier.bench import run_bench
+    from toolkit.worldgen.bank import WorldBank
+
+    if world:
+        bank = list(WorldBank.load(worlds, names=world))
+    else:
+        bank = [w for w in WorldBank.load(worlds, split="test") if w.shape == (600, 600)][:2]
+        if not bank:
+            raise AutosearchError(f"no 600 x 600-cell test worlds in {str(worlds)!r}: pass --world")
+    rows = run_bench(bank, steps=steps)
+    if as_json:
+        out.print_json(json.dumps(rows))
+        return
+    table = Table(title="one planning decision (Dijkstra + candidates + choice), 1 thread")
+    for col in ("world", "cells", "method", "decisions", "median ms", "p90 ms"):
+        table.add_column(col, justify="left" if col in ("world", "method") else "right")
+    for r in rows:
+        table.add_row(r["world"], f"{r['cells']:,}", r["method"], str(r["decisions"]), f"{r['median_ms']:.2f}",
+                      f"{r['p90_ms']:.2f}")
+    out.print(table)
+
+
+command(bench_frontier, bench_app, "frontier")
+
+
 def _int_list(text: str, what: str) -> list[int]:
     try:
         values = [int(v) for v in text.split(",") if v.strip()]

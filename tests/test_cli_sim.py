@@ -46,3 +46,24 @@ def test_bench_sim_prints_json_figures():
 
 def test_bench_sim_bad_list():
     one_line_error(runner.invoke(app, ["bench", "sim", "--envs", "many"]), "comma-separated positive integers")
+
+
+def test_view_a_frontier_episode_draws_its_path(tmp_path):
+    out = tmp_path / "cfe.gif"
+    r = runner.invoke(app, ["view", str(SUBT), "--world", "urban_circuit_practice_03", "--policy", "camera-frontier",
+                            "--steps", "20", "--every", "10", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    with Image.open(out) as gif:
+        gif.seek(gif.n_frames - 1)
+        colours = {c for _, c in gif.convert("RGB").getcolors(1 << 20)}
+    assert (255, 140, 0) in colours  # the planned path (orange)
+
+
+def test_bench_frontier_prints_decision_times():
+    r = runner.invoke(app, ["bench", "frontier", "--worlds", str(REPO / "data/worlds/procedural.h5"),
+                            "--world", "urban100_test_001", "--steps", "40", "--json"])
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)
+    assert {row["method"] for row in rows} == {"camera-frontier", "map-frontier", "oracle-camera-frontier",
+                                               "oracle-map-frontier"}
+    assert all(row["decisions"] >= 2 and row["median_ms"] > 0 for row in rows)  # replans every 10 steps at most

@@ -44,6 +44,11 @@ def file_sha256(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
+def _some(names: list[str], k: int = 8) -> str:
+    """At most ``k`` names, then how many there are in all."""
+    return ", ".join(names[:k]) + (f", ... ({len(names)} in all)" if len(names) > k else "")
+
+
 def _entry(world: World) -> dict[str, Any]:
     entry = world.metadata()
     entry["free_area_m2"] = world.free_area_m2
@@ -132,7 +137,7 @@ class WorldBank(Sequence[World]):
     def __getitem__(self, key):  # type: ignore[override]
         if isinstance(key, str):
             if key not in self._by_name:
-                raise AutosearchError(f"no world named {key!r} in the bank; it holds: {', '.join(self.names)}")
+                raise AutosearchError(f"no world named {key!r} in the bank; it holds: {_some(self.names)}")
             return self._worlds[self._by_name[key]]
         return self._worlds[key]
 
@@ -184,8 +189,8 @@ class WorldBank(Sequence[World]):
                 missing = [n for n in names if n not in keys]
                 if missing:
                     raise AutosearchError(
-                        f"world(s) {', '.join(map(repr, missing))} not in {str(path)!r}; "
-                        f"it holds: {', '.join(keys)}"
+                        f"world(s) {', '.join(map(repr, missing))} not in {str(path)!r}; it holds: {_some(list(keys))} "
+                        f"(list them with 'autosearch worlds {path}')"
                     )
                 chosen = list(names)
             else:

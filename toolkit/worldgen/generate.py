@@ -62,7 +62,7 @@ def generate_worlds(
     on_world: Callable[[World], None] | None = None,
 ) -> list[World]:
     """Generate ``count`` worlds of ``kind`` (``tunnel``, ``urban`` or ``mixed``, which
-    alternates the two). Names are ``<prefix or kind>_<seed>_<i>``. ``on_world`` is
+    alternates the two). Names are ``<kind>_<seed>_<i>``, or ``<prefix>_<i>``. ``on_world`` is
     called after each world (progress bars)."""
     check_args(kind, count, seed, size_m, resolution, split)
     lo, hi = difficulty
@@ -73,7 +73,7 @@ def generate_worlds(
         this_kind = ("tunnel", "urban")[i % 2] if kind == "mixed" else kind
         generator = GENERATORS[this_kind].from_difficulty(float(level), size_m, resolution)
         world_seed = int(child.generate_state(1, dtype=np.uint32)[0])
-        name = f"{prefix or this_kind}_{seed}_{i:03d}"
+        name = f"{prefix}_{i:03d}" if prefix else f"{this_kind}_{seed}_{i:03d}"
         world = generator.generate(world_seed, name=name)
         if split:
             world.split = split
