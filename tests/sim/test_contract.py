@@ -160,3 +160,16 @@ def test_memory_per_env_on_a_600_cell_world():
     # three bit planes of 600 * 600 / 8 = 45,000 bytes, plus a few hundred of state
     assert 135_000 <= sim.bytes_per_env < 136_000
     assert 4096 * sim.bytes_per_env < 4 * 2**30
+
+
+def test_manual_reset_keeps_final_observation():
+    cfg = SimConfig(max_steps=4, crop_size=6)
+    sim = BatchSim(WORLDS, cfg, num_envs=2, autoreset=False)
+    sim.reset()
+    for _ in range(4):
+        obs, _, _, trunc, info = sim.step(np.tile([[0.0, 0.5]], (2, 1)))
+    assert trunc.all() and (sim.t == 4).all()
+    final = obs["time"].copy()
+    assert (final == 1.0).all()  # the last observation of the episode, not a new one
+    obs = sim.reset_envs(np.array([True, False]))
+    assert sim.t.tolist() == [0, 4] and obs["time"][:, 0].tolist() == [0.0, 1.0]

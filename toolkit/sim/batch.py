@@ -178,6 +178,20 @@ class BatchSim:
         self.done[:] = False
         return self._observe()
 
+    def reset_envs(self, mask: np.ndarray) -> dict[str, np.ndarray]:
+        """Start a new episode in the envs where ``mask`` (bool (N,)) is set, calling the
+        reset hook for them first (for callers that step with ``autoreset=False`` and
+        keep each episode's final observation); return the observations."""
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (self.num_envs,):
+            raise AutosearchError(f"mask must be {self.num_envs} booleans, got shape {mask.shape}")
+        if mask.any():
+            if self.reset_hook is not None:
+                self.reset_hook(np.flatnonzero(mask), self)
+                self.next_world = self._check_world_ids(self.next_world)
+            self._reset_masked(mask)
+        return self._observe()
+
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every env one step.
 
@@ -203,10 +217,8 @@ class BatchSim:
         np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
         np.divide(self._act[:, 1], self.config.w_max, out=last[:, 1], casting="unsafe")
         if self.autoreset and self.done.any():
-            if self.reset_hook is not None:
-                self.reset_hook(np.flatnonzero(self.done), self)
-                self.next_world = self._check_world_ids(self.next_world)
-            self._reset_masked(self.done)
+            return self.reset_envs(self.done), self.reward, self.terminated, self.truncated, {
+                "done": self.done, "episode": self.episode}
         obs = self._observe()
         return obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
 
