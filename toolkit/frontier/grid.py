@@ -97,8 +97,9 @@ def dijkstra(mode, grids, off, rows, cols, known, occ, sr, sc, trav, dist, paren
     (else the distance is infinite) and ``done[k] == stamp`` marks settled cells; each
     plan brings a new stamp. ``order[:n]`` lists the settled cells by distance; returns
     n. The start cell is allowed even when not traversable (the robot may stand close to
-    a wall it has just seen), and from it any known-free side neighbour, so the robot
-    can always step back into traversable space. Ties settle last-in first.
+    a wall it has just seen), and then from it any known-free side neighbour, so the
+    robot can always step back into traversable space; from a traversable start only
+    traversable cells are entered. Ties settle last-in first.
     """
     tcols = (cols + 7) >> 3
     head = np.full(_RING, -1, np.int64)
@@ -133,7 +134,7 @@ def dijkstra(mode, grids, off, rows, cols, known, occ, sr, sc, trav, dist, paren
             kk = rr * cols + cc
             if done[kk] == stamp:
                 continue
-            if k == start and m < 4:
+            if k == start and m < 4 and not trav[start]:
                 ok = known_free(known, occ, rr, cc, tcols) if mode == ROBOT_MAP else grids[off + kk] == 0
             else:
                 ok = trav[kk] and (m < 4 or (trav[r * cols + cc] and trav[rr * cols + c]))  # no corner cutting
