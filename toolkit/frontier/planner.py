@@ -135,7 +135,8 @@ def frontier_actions(mode, method, params, pose, world, t, known, occ, searched,
             deadline[i] = int(steps) + int(params[Q_DEADLINE_SLACK])
         since_plan[i] += 1
         v, om, pos = follow(px, py, pose[i, 2], path[i], path_len[i], path_pos[i], cols, res, ox, oy,
-                            params[Q_LOOKAHEAD], params[Q_TURN], params[Q_VMAX], params[Q_WMAX], params[Q_DT])
+                            params[Q_LOOKAHEAD], params[Q_TURN], params[Q_VMAX], params[Q_WMAX], params[Q_DT],
+                            mode, grids, off, rows, known[i], occ[i], foot_dr, foot_dc)
         path_pos[i] = pos
         actions[i, 0] = v
         actions[i, 1] = om
