@@ -3,8 +3,9 @@
 
 Replanning happens when there is no waypoint, when it is reached, when a new obstacle
 makes a cell of the path ahead untraversable, every ``replan_interval`` steps, and when
-the waypoint's deadline passes (the waypoint is then blacklisted). When no candidate is
-left the env is *exhausted*: the robot stops and keeps its score.
+the waypoint's deadline passes (the waypoint is then blacklisted; a replan that keeps
+the same waypoint keeps its deadline). When no candidate is left the env is
+*exhausted*: the robot stops and keeps its score.
 """
 
 import math
@@ -12,7 +13,7 @@ import math
 import numba
 from numba import njit, prange
 
-from toolkit.frontier.candidates import choose
+from toolkit.frontier.candidates import CAMERA, choose
 from toolkit.frontier.control import follow
 from toolkit.frontier.grid import ORTH, dijkstra, traversable, traversable_map
 from toolkit.sim.rng import uniform
@@ -39,8 +40,19 @@ def plan_env(i, mode, method, alpha, grids, off, rows, cols, res, known, occ, se
     traversable_map(mode, grids, off, rows, cols, known, occ, foot_dr, foot_dc, trav[tid])
     settled = dijkstra(mode, grids, off, rows, cols, known, occ, sr, sc, trav[tid], dist, parent, order,
                        buf[3], buf[4], buf[5], buf[6], stamp)
-    wp = choose(method, alpha, known, occ, searched, rows, cols, order, settled, dist, half_widths,
-                params[Q_DISC_CELLS], params[Q_MIN_COST] * ORTH, black, n_black, int(params[Q_BLACK_RADIUS]), stats)
+    wp = -1
+    # Candidates under min_cost are a last resort (a pass with min_cost 0 keeps the
+    # robot from stopping beside an unsearched cell); a camera frontier with no
+    # candidate left falls back to map frontiers (unknown space its LiDAR has not
+    # mapped yet still holds unsearched cells) before it counts as exhausted.
+    for attempt in range(4):
+        m = method if attempt < 2 else 1 - method
+        if m == method or method == CAMERA:
+            wp = choose(m, alpha, known, occ, searched, rows, cols, order, settled, dist, half_widths,
+                        params[Q_DISC_CELLS], params[Q_MIN_COST] * ORTH if attempt % 2 == 0 else 1.0, black, n_black,
+                        int(params[Q_BLACK_RADIUS]), stats)
+        if wp >= 0:
+            break
     if wp < 0:
         return -1, 0, 0.0
     length = 0
@@ -124,6 +136,7 @@ def frontier_actions(mode, method, params, pose, world, t, known, occ, searched,
             got, length, cost = plan_env(i, mode, method, alpha[i], grids, off, rows, cols, res, known[i], occ[i],
                                          searched[i], sr, sc, foot_dr, foot_dc, half_widths, params,
                                          black[i], n_black[i], path, stats[i], scratch, trav, stamps)
+            changed = got != wp[i]
             wp[i] = got
             path_len[i] = length
             if got < 0:
@@ -131,8 +144,9 @@ def frontier_actions(mode, method, params, pose, world, t, known, occ, searched,
                 actions[i, 0] = 0.0
                 actions[i, 1] = 0.0
                 continue
-            steps = cost * res / (params[Q_DEADLINE_SPEED] * params[Q_VMAX]) / params[Q_DT]
-            deadline[i] = int(steps) + int(params[Q_DEADLINE_SLACK])
+            if changed:  # a periodic replan to the same waypoint keeps its deadline
+                steps = cost * res / (params[Q_DEADLINE_SPEED] * params[Q_VMAX]) / params[Q_DT]
+                deadline[i] = int(steps) + int(params[Q_DEADLINE_SLACK])
         since_plan[i] += 1
         v, om, pos = follow(px, py, pose[i, 2], path[i], path_len[i], path_pos[i], cols, res, ox, oy,
                             params[Q_LOOKAHEAD], params[Q_TURN], params[Q_VMAX], params[Q_WMAX], params[Q_DT],

@@ -1,0 +1,52 @@
+"""Tiny hand-made maps for the frontier tests: robot-map codes to the simulator's bit
+planes, literal worlds, and the planners' scratch buffers.
+
+Code arrays are written with row 0 first (row 0 is the lowest y, as in every grid of
+the project), so a literal's line k is row k.
+"""
+
+import numpy as np
+
+from toolkit.sim.bits import plane_words, tile_index, unpack_plane
+from toolkit.sim.constants import MAP_FREE, MAP_OCCUPIED, MAP_UNKNOWN
+from toolkit.worldgen.world import World
+
+U, F, O = MAP_UNKNOWN, MAP_FREE, MAP_OCCUPIED
+
+#: Footprint of radius 0.35 + 0.1 m at 0.5 m cells (checked in test_grid): 3 x 3.
+FOOT3_DR = np.array([-1, -1, -1, 0, 0, 0, 1, 1, 1], np.int64)
+FOOT3_DC = np.array([-1, 0, 1, -1, 0, 1, -1, 0, 1], np.int64)
+#: A point robot (footprint = its own cell), for maps whose distances are easy by hand.
+FOOT1_DR = np.zeros(1, np.int64)
+FOOT1_DC = np.zeros(1, np.int64)
+
+
+def set_bits(mask: np.ndarray) -> np.ndarray:
+    """uint64 tile plane with the cells of the bool (rows, cols) ``mask`` set, bit by
+    bit through ``tile_index`` (and checked against ``unpack_plane``)."""
+    rows, cols = mask.shape
+    tcols = (cols + 7) >> 3
+    plane = np.zeros(plane_words(rows, cols), np.uint64)
+    for r, c in zip(*np.nonzero(mask)):
+        word, bit = tile_index(int(r), int(c), tcols)
+        plane[word] |= np.uint64(bit)
+    assert np.array_equal(unpack_plane(plane, rows, cols), mask)
+    return plane
+
+
+def robot_planes(codes) -> tuple[np.ndarray, np.ndarray]:
+    """(known, occupied) planes of a robot map given as U/F/O codes."""
+    codes = np.asarray(codes, np.uint8)
+    return set_bits(codes != U), set_bits(codes == O)
+
+
+def world_from_rows(rows_art: list[str], start, name="w") -> World:
+    """A 0.5 m World from ASCII art ('#' wall, '.' free), line k = row k."""
+    g = np.array([[1 if ch == "#" else 0 for ch in line] for line in rows_art], np.uint8)
+    return World(g, 0.5, (0.0, 0.0), start, name=name)
+
+
+def buffers(cells: int):
+    """dist, parent, order, seen, done, nxt, prv: the scratch arrays of ``dijkstra``,
+    filled with -1 as the policy allocates them."""
+    return tuple(np.full(cells, -1, np.int64) for _ in range(7))

@@ -1,0 +1,250 @@
+"""``toolkit.frontier.candidates``: disc utilities against brute-force counts, the
+frontier tests by hand, and the choice by f = alpha d + (1 - alpha)(1 - u) on hand-made
+corridors whose every number is worked out in the comments."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.frontier.maps import F, FOOT1_DC, FOOT1_DR, O, U, buffers, robot_planes, set_bits
+from toolkit.frontier.candidates import CAMERA, MAP, choose, disc_count, disc_half_widths, is_candidate, utility_prefix
+from toolkit.frontier.grid import ROBOT_MAP, dijkstra, traversable_map
+
+
+def brute_disc(radius):
+    """Offsets (dy, dx) with dx² + dy² <= R²."""
+    k = int(math.floor(radius))
+    return [(dy, dx) for dy in range(-k, k + 1) for dx in range(-k, k + 1) if dx * dx + dy * dy <= radius * radius]
+
+
+@pytest.mark.parametrize("radius, expected", [
+    (1.0, [0, 1, 0]),  # the plus: 5 cells
+    (1.5, [1, 1, 1]),  # 3 x 3 (corner 2 <= 2.25)
+    (math.sqrt(2.0), [1, 1, 1]),  # corner on the circle; sqrt(2)² rounds just above 2
+    (2.5, [1, 2, 2, 2, 1]),  # dy = 1: sqrt(5.25) = 2.29; dy = 2: sqrt(2.25) = 1.5
+    (10.0, None),  # 5 m at 0.5 m, the paper's camera range
+])
+def test_disc_half_widths_match_a_brute_force_disc(radius, expected):
+    hw = disc_half_widths(radius)
+    k = len(hw) // 2
+    brute = brute_disc(radius)
+    for j, h in enumerate(hw):
+        assert h == max(abs(dx) for dy, dx in brute if dy == j - k)
+    assert 2 * int(hw.sum()) + len(hw) == len(brute)
+    if expected is not None:
+        assert hw.tolist() == expected
+    if radius == 10.0:
+        assert len(brute) == 317  # Gauss circle problem, N(10) = 317
+        assert hw[k] == 10 and hw[k + 6] == 8 and hw[k + 8] == 6  # 8² + 6² = 10²
+
+
+def slow_count(indicator, r, c, radius):
+    rows, cols = indicator.shape
+    return sum(1 for dy, dx in brute_disc(radius)
+               if 0 <= r + dy < rows and 0 <= c + dx < cols and indicator[r + dy, c + dx])
+
+
+@pytest.mark.parametrize("method", [CAMERA, MAP])
+@pytest.mark.parametrize("radius", [1.0, 2.5, 4.0])
+def test_disc_count_matches_brute_force_everywhere_including_edges(method, radius):
+    rng = np.random.default_rng(int(radius * 10) + method)
+    rows, cols = 13, 17
+    codes = rng.choice([U, F, O], size=(rows, cols), p=[0.3, 0.5, 0.2]).astype(np.uint8)
+    searched = (codes == F) & (rng.random((rows, cols)) < 0.5)
+    known, occ = robot_planes(codes)
+    plane = set_bits(searched)
+    if method == CAMERA:  # unsearched and not known-occupied (unknown counts)
+        indicator = ~searched & (codes != O)
+    else:  # unknown
+        indicator = codes == U
+    hw = disc_half_widths(radius)
+    # whole grid as the window
+    pre = utility_prefix(method, known, occ, plane, cols, 0, rows, 0, cols)
+    assert pre.shape == (rows, cols + 1) and (pre[:, 0] == 0).all()
+    assert np.array_equal(pre[:, -1], indicator.sum(1))
+    for r in range(rows):
+        for c in range(cols):
+            assert disc_count(pre, 0, 0, r, c, hw) == slow_count(indicator, r, c, radius), (r, c)
+    # a window that holds the discs of the cells in rows 4..8, cols 5..10 (as ``choose``
+    # builds it): the count must not change
+    k = len(hw) // 2
+    r0, r1, c0, c1 = max(4 - k, 0), min(9 + k, rows), max(5 - k, 0), min(11 + k, cols)
+    pre = utility_prefix(method, known, occ, plane, cols, r0, r1, c0, c1)
+    for r in range(4, 9):
+        for c in range(5, 11):
+            assert disc_count(pre, r0, c0, r, c, hw) == slow_count(indicator, r, c, radius), (r, c)
+
+
+def test_disc_count_at_a_corner_by_hand():
+    # 5 x 5, all unknown, the plus (R = 1): 5 cells in the middle, 3 at a corner (2
+    # outside), 4 on an edge.
+    known, occ = robot_planes(np.full((5, 5), U))
+    pre = utility_prefix(MAP, known, occ, set_bits(np.zeros((5, 5), bool)), 5, 0, 5, 0, 5)
+    hw = disc_half_widths(1.0)
+    assert [disc_count(pre, 0, 0, r, c, hw) for r, c in [(2, 2), (0, 0), (4, 4), (0, 2)]] == [5, 3, 3, 4]
+
+
+def test_is_candidate_by_hand():
+    # Row 0 first. Robot map and searched cells (S marks searched, all known free):
+    #   r0: F F F F
+    #   r1: F S F U
+    #   r2: F F F F
+    #   r3: F F U F
+    codes = np.array([[F, F, F, F], [F, F, F, U], [F, F, F, F], [F, F, U, F]], np.uint8)
+    searched = np.zeros((4, 4), bool)
+    searched[1, 1] = True
+    known, occ = robot_planes(codes)
+    s = set_bits(searched)
+
+    def cand(method):
+        return np.array([[is_candidate(method, known, occ, s, 4, 4, r, c) for c in range(4)] for r in range(4)])
+
+    # CAMERA: unsearched with a searched 8-neighbour: the ring around (1, 1), not (1, 1).
+    expected = np.zeros((4, 4), bool)
+    expected[0:3, 0:3] = True
+    expected[1, 1] = False
+    assert np.array_equal(cand(CAMERA), expected)
+    # MAP: an unknown 4-neighbour. (1, 3)'s: (0,3) (2,3) (1,2); (3, 2)'s: (2,2) (3,1)
+    # (3,3). (2, 3) and (2, 2) border both. A diagonal unknown does not count:
+    # (0, 2) touches (1, 3) only diagonally.
+    expected = np.zeros((4, 4), bool)
+    for cell in [(0, 3), (2, 3), (1, 2), (2, 2), (3, 1), (3, 3)]:
+        expected[cell] = True
+    assert np.array_equal(cand(MAP), expected)
+    # outside the grid is not unknown: a known 1 x 3 strip has no map frontier
+    k1, o1 = robot_planes(np.full((1, 3), F))
+    assert not any(is_candidate(MAP, k1, o1, set_bits(np.zeros((1, 3), bool)), 1, 3, 0, c) for c in range(3))
+
+
+def plan(codes, searched, start, method, alpha, min_cost=200, black=(), black_radius=1, radius=1.5):
+    """Point-robot Dijkstra then ``choose``; returns (waypoint (r, c) or None, stats, dist)."""
+    codes = np.asarray(codes, np.uint8)
+    rows, cols = codes.shape
+    known, occ = robot_planes(codes)
+    s = set_bits(np.asarray(searched, bool))
+    trav = np.zeros(rows * cols, bool)
+    grids = np.ones(rows * cols, np.uint8)  # robot-map mode never reads it
+    traversable_map(ROBOT_MAP, grids, 0, rows, cols, known, occ, FOOT1_DR, FOOT1_DC, trav)
+    dist, parent, order, seen, done, nxt, prv = buffers(rows * cols)
+    n = dijkstra(ROBOT_MAP, grids, 0, rows, cols, known, occ, start[0], start[1], trav, dist, parent, order,
+                 seen, done, nxt, prv, 1)
+    hw = disc_half_widths(radius)
+    stats = np.zeros(4)
+    bl = np.array([r * cols + c for r, c in black] + [0], np.int64)
+    wp = choose(method, alpha, known, occ, s, rows, cols, order, n, dist, hw,
+                float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius, stats)
+    return (None if wp < 0 else (wp // cols, wp % cols)), stats, dist
+
+
+# Map frontier corridor, row 0 first. Row 1 is a known-free corridor, the robot at
+# (1, 0); rows 0 and 2 are known walls with unknown pockets.
+#          c: 0  1  2  3  4  5  6  7  8  9 10 11 12
+CORRIDOR = [[U, O, O, O, U, U, U, O, O, O, U, U, U],  # r0
+            [F, F, F, F, F, F, F, F, F, F, F, F, U],  # r1
+            [O, O, U, O, O, U, O, O, O, O, U, U, U]]  # r2
+# A point robot walks the corridor: dist(1, c) = 100 c (rows 0 and 2 are never
+# traversable). Candidates (an unknown 4-neighbour) and their utility over the 3 x 3
+# disc (R = 1.5 cells, 9 cells; u = unknown cells / 9):
+#   (1, 0)   dist    0: below (0, 0)            -> skipped: nearer than min_cost 200
+#   (1, 2)   dist  200: (2, 2)                  u = 1/9  {(2,2)}
+#   (1, 4)   dist  400: (0, 4)                  u = 3/9  {(0,4) (0,5) (2,5)}
+#   (1, 5)   dist  500: (0, 5) (2, 5)           u = 4/9  {(0,4) (0,5) (0,6) (2,5)}
+#   (1, 6)   dist  600: (0, 6)                  u = 3/9  {(0,5) (0,6) (2,5)}
+#   (1, 10)  dist 1000: (0, 10) (2, 10)         u = 4/9  {(0,10) (0,11) (2,10) (2,11)}
+#   (1, 11)  dist 1100: (1, 12)                 u = 7/9  {(0..2, 12) (0, 10..11) (2, 10..11)}
+# (1,1) (1,3) (1,7..9) have only known 4-neighbours. 6 candidates, max cost 1100.
+# d + (1 - u) (= 2 f at alpha 0.5):
+#   (1,2)  0.1818 + 0.8889 = 1.0707     (1,4)  0.3636 + 0.6667 = 1.0303
+#   (1,5)  0.4545 + 0.5556 = 1.0101 <-  (1,6)  0.5455 + 0.6667 = 1.2121
+#   (1,10) 0.9091 + 0.5556 = 1.4646     (1,11) 1.0000 + 0.2222 = 1.2222
+# alpha = 1: f = d -> the nearest, (1, 2); alpha = 0: f = 1 - u -> the most unknown,
+# (1, 11); alpha = 0.5 -> (1, 5).
+NOTHING = np.zeros((3, 13), bool)
+
+
+def test_corridor_distances_by_hand():
+    _, _, dist = plan(CORRIDOR, NOTHING, (1, 0), MAP, 0.5)
+    assert [int(dist[13 + c]) for c in range(12)] == [100 * c for c in range(12)]
+
+
+@pytest.mark.parametrize("alpha, cell, d, u", [
+    (1.0, (1, 2), 200 / 1100, 1 / 9),
+    (0.0, (1, 11), 1.0, 7 / 9),
+    (0.5, (1, 5), 500 / 1100, 4 / 9),
+])
+def test_map_frontier_choice_by_alpha(alpha, cell, d, u):
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, alpha)
+    assert wp == cell
+    assert stats[0] == 6  # candidates
+    assert stats[1] == pytest.approx(d) and stats[2] == pytest.approx(u)
+    assert stats[3] == pytest.approx(cell[1])  # cost in cells: 100 c / 100
+
+
+def test_min_cost_skips_candidates_at_the_robot():
+    # min_cost 0: the robot's own cell (1, 0) (unknown (0, 0) below it) is a candidate
+    # at d = 0, the nearest: alpha = 1 takes it. 7 candidates.
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 1.0, min_cost=0)
+    assert wp == (1, 0) and stats[0] == 7 and stats[3] == 0.0
+    # min_cost 201 drops (1, 2) at 200 too: the nearest left is (1, 4); 5 candidates.
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 1.0, min_cost=201)
+    assert wp == (1, 4) and stats[0] == 5
+
+
+def test_blacklist_skips_candidates_near_a_blacklisted_cell():
+    # Blacklist (1, 11) with radius 1 (Chebyshev): (1, 10) and (1, 11) go; 4 candidates
+    # left, max cost 600. alpha = 0 -> the most unknown left, (1, 5) with 4/9, at
+    # d = 500 / 600.
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 0.0, black=[(1, 11)], black_radius=1)
+    assert wp == (1, 5) and stats[0] == 4
+    assert stats[1] == pytest.approx(500 / 600) and stats[2] == pytest.approx(4 / 9)
+    # radius 0: only (1, 11) itself; (1, 5) and (1, 10) tie at 4/9 and the nearer
+    # (settled first) wins. 5 candidates.
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 0.0, black=[(1, 11)], black_radius=0)
+    assert wp == (1, 5) and stats[0] == 5
+    # blacklisting (1, 5) with radius 1 removes (1, 4) (1, 5) (1, 6): alpha = 0.5 then
+    # compares (1,2) 1.0707, (1,10) 1.4646, (1,11) 1.2222 -> (1, 2); 3 candidates.
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 0.5, black=[(1, 5)], black_radius=1)
+    assert wp == (1, 2) and stats[0] == 3
+    # Chebyshev, not Manhattan: a blacklisted (0, 3) at radius 1 reaches (1, 2) and (1, 4)
+    wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 1.0, black=[(0, 3)], black_radius=1)
+    assert wp == (1, 5) and stats[0] == 4
+
+
+# Camera frontier corridor, row 0 first: known walls around a known-free corridor,
+# except an unknown stretch above its far end; searched: (1, 0..3) and (1, 7..8).
+#          c: 0  1  2  3  4  5  6  7  8  9 10 11 12
+CAM_MAP = [[O, O, O, O, O, O, O, O, O, O, O, O, O],  # r0
+           [F, F, F, F, F, F, F, F, F, F, F, F, F],  # r1
+           [O, O, O, O, O, O, O, O, O, U, U, U, U]]  # r2
+CAM_SEARCHED = np.zeros((3, 13), bool)
+CAM_SEARCHED[1, 0:4] = CAM_SEARCHED[1, 7:9] = True
+# Candidates (unsearched, a searched 8-neighbour) and utility (unsearched and not known
+# occupied, over the 9 cells of the 3 x 3 disc):
+#   (1, 4) dist 400: next to (1, 3)   u = 2/9 {(1,4) (1,5)}
+#   (1, 6) dist 600: next to (1, 7)   u = 2/9 {(1,5) (1,6)}
+#   (1, 9) dist 900: next to (1, 8)   u = 4/9 {(1,9) (1,10) (2,9) (2,10)}  (unknown counts)
+# (1, 5) has no searched neighbour. Max cost 900; d + (1 - u):
+#   (1,4) 0.4444 + 0.7778 = 1.2222 <-  (1,6) 0.6667 + 0.7778 = 1.4444  (1,9) 1 + 0.5556 = 1.5556
+@pytest.mark.parametrize("alpha, cell", [(1.0, (1, 4)), (0.5, (1, 4)), (0.0, (1, 9))])
+def test_camera_frontier_choice_by_alpha(alpha, cell):
+    wp, stats, _ = plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, alpha)
+    assert wp == cell and stats[0] == 3
+    u = {(1, 4): 2 / 9, (1, 9): 4 / 9}[cell]
+    assert stats[1] == pytest.approx(100 * cell[1] / 900) and stats[2] == pytest.approx(u)
+
+
+def test_alpha_trades_distance_for_utility_where_it_should():
+    # On the camera corridor (1, 9) beats (1, 4) when
+    # alpha * 1 + (1 - alpha) 5/9 < alpha 4/9 + (1 - alpha) 7/9, i.e. alpha < 2/7 = 0.2857
+    # ((1, 6) never wins: same utility as (1, 4), farther).
+    assert plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, 0.28)[0] == (1, 9)
+    assert plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, 0.29)[0] == (1, 4)
+
+
+def test_no_candidate_returns_minus_one():
+    # everything searched: no camera frontier; everything known: no map frontier
+    codes = np.full((3, 5), F, np.uint8)
+    for method, searched in [(CAMERA, np.ones((3, 5), bool)), (MAP, np.zeros((3, 5), bool))]:
+        wp, stats, _ = plan(codes, searched, (1, 0), method, 0.5)
+        assert wp is None and stats[0] == 0
