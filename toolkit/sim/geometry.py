@@ -55,6 +55,16 @@ def _axis_start(g, d):
     return 0, math.inf, math.inf
 
 
+@njit(cache=True, inline="always")
+def _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy):
+    """One traversal step: (t at entry, r, c, tmx, tmy) of the next cell crossed."""
+    if tmx < tmy:
+        return tmx, r, c + sc, tmx + tdx, tmy
+    if tmy < tmx:
+        return tmy, r + sr, c, tmx, tmy + tdy
+    return tmx, r + sr, c + sc, tmx + tdx, tmy + tdy  # exactly through a corner
+
+
 @njit(cache=True)
 def cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ, mark):
     """Distance (cells) from (gx, gy) along the unit vector (dx, dy) to the first
@@ -79,20 +89,7 @@ def cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ, m
             if mark:
                 occ[word] |= mask
             return t
-        if tmx < tmy:
-            t = tmx
-            c += sc
-            tmx += tdx
-        elif tmy < tmx:
-            t = tmy
-            r += sr
-            tmy += tdy
-        else:  # exactly through a corner
-            t = tmx
-            c += sc
-            r += sr
-            tmx += tdx
-            tmy += tdy
+        t, r, c, tmx, tmy = _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy)
         if t >= max_t:
             return max_t
 
@@ -119,18 +116,5 @@ def line_of_sight(grids, off, rows, cols, gx, gy, tr, tc):
             return True
         if occupied(grids, off, rows, cols, r, c):
             return False
-        if tmx < tmy:
-            t = tmx
-            c += sc
-            tmx += tdx
-        elif tmy < tmx:
-            t = tmy
-            r += sr
-            tmy += tdy
-        else:
-            t = tmx
-            c += sc
-            r += sr
-            tmx += tdx
-            tmy += tdy
+        t, r, c, tmx, tmy = _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy)
     return False
