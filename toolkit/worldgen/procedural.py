@@ -1,10 +1,12 @@
 """What the procedural generators (``tunnel``, ``urban``) share.
 
 Argument checks that name the allowed range, the per-attempt random stream, smooth
-noise, and :func:`finalise`, which turns a raw occupancy grid into a validated
+noise, :func:`finalise`, which turns a raw occupancy grid into a validated
 :class:`~toolkit.worldgen.world.World` whose free space is one region the robot can
-reach. A generator is an object with ``generate(seed, name=...) -> World`` and a
-``from_difficulty(difficulty, size_m, resolution)`` classmethod (:class:`WorldGenerator`).
+reach, and :class:`ProceduralGenerator`, the base of both generators (knob dict,
+attempt loop, provenance). A generator is an object with ``generate(seed, name=...) ->
+World`` and a ``from_difficulty(difficulty, size_m, resolution)`` classmethod
+(:class:`WorldGenerator`).
 
 Determinism: every random draw of a world comes from
 ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(attempt,)))``; no global RNG,
@@ -13,9 +15,10 @@ no iteration over sets, nothing that depends on the number of threads.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
-from typing import Any, Callable, Protocol
+from typing import Any, Callable, ClassVar, Protocol
 
 import numpy as np
 from scipy import ndimage
@@ -208,3 +211,93 @@ def generate_in_range(
             best = (miss, world)
     assert best is not None
     return best[1]
+
+
+class ProceduralGenerator:
+    """Base of the procedural generators (frozen dataclasses of knobs).
+
+    A subclass sets ``kind`` and ``REACHABLE_FRACTION_RANGE``, declares the fields
+    ``size_m``, ``resolution`` and ``difficulty`` among its knobs, checks its own knobs
+    in :meth:`_check_knobs` and draws the free mask of one layout attempt in
+    :meth:`_draw`; this class checks the common knobs, lists them (:meth:`params`),
+    runs the attempt loop (:meth:`generate`) and records the provenance.
+    """
+
+    kind: ClassVar[str]
+    """World kind, also the default name prefix and the provenance's ``generator``."""
+    REACHABLE_FRACTION_RANGE: ClassVar[tuple[float, float]]
+    """Accepted reachable area / size_m² (see :func:`generate_in_range`)."""
+
+    size_m: float
+    resolution: float
+    difficulty: float
+
+    def __post_init__(self) -> None:
+        size = check_size(self.size_m)
+        check_resolution(self.resolution, size)
+        check_difficulty(self.difficulty)
+        self._check_knobs(size)
+
+    def _check_knobs(self, size: float) -> None:
+        """``AutosearchError`` unless the generator's own knobs are valid for ``size`` m."""
+        raise NotImplementedError
+
+    def _check_units(self, *names: str) -> None:
+        """``AutosearchError`` unless each knob of ``names`` is in [0, 1]."""
+        for name in names:
+            check_unit(name, getattr(self, name))
+
+    @staticmethod
+    def _check_difficulty_args(difficulty: Any, size_m: Any, resolution: Any) -> tuple[float, float]:
+        """The checked ``(difficulty, size_m)`` of a ``from_difficulty`` call."""
+        d = check_difficulty(difficulty)
+        size = check_size(size_m)
+        check_resolution(resolution, size)
+        return d, size
+
+    def params(self) -> dict[str, Any]:
+        """All knobs (JSON-serialisable), without the difficulty label."""
+        out = dataclasses.asdict(self)  # type: ignore[call-overload]
+        out.pop("difficulty")
+        return out
+
+    def generate(self, seed: int, name: str | None = None) -> World:
+        """The world of ``seed``: same seed and knobs, byte-identical grid.
+
+        Its name defaults to ``f"{kind}-{seed}"``; its provenance is ``{"generator":
+        kind, "params": ..., "seed": ..., "difficulty": ..., "attempt": ...}``
+        (``attempt``: which layout stream passed the area check).
+        """
+        seed = check_seed(seed)
+        name = name if name is not None else f"{self.kind}-{seed}"
+        return generate_in_range(lambda a: self._build(seed, a, name), self.REACHABLE_FRACTION_RANGE, self.size_m)
+
+    @staticmethod
+    def _layout_rng(seed: int, attempt: int) -> np.random.Generator:
+        """The random stream of layout attempt ``attempt`` of a checked ``seed``."""
+        return attempt_rng(check_seed(seed), attempt)
+
+    def _draw(self, rng: np.random.Generator) -> tuple[np.ndarray, tuple[float, float], float]:
+        """``(free, start_xy, yaw)`` of one layout attempt: the bool (H, W) free mask,
+        where the robot should start (metres) and its heading, all drawn from ``rng``."""
+        raise NotImplementedError
+
+    def _build(self, seed: int, attempt: int, name: str) -> World:
+        free, start_xy, yaw = self._draw(attempt_rng(seed, attempt))
+        provenance = {
+            "generator": self.kind,
+            "params": self.params(),
+            "seed": seed,
+            "difficulty": self.difficulty,
+            "attempt": attempt,
+        }
+        return finalise(
+            free,
+            resolution=self.resolution,
+            start_xy=start_xy,
+            yaw=yaw,
+            name=name,
+            kind=self.kind,
+            difficulty=self.difficulty,
+            provenance=provenance,
+        )

@@ -34,28 +34,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from scipy import ndimage
 from skimage import draw
 
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION
-from toolkit.worldgen.procedural import (
-    attempt_rng,
-    check_between,
-    check_difficulty,
-    check_resolution,
-    check_seed,
-    check_size,
-    check_unit,
-    finalise,
-    generate_in_range,
-    grid_side,
-    lerp,
-    smooth_noise,
-)
-from toolkit.worldgen.world import World
+from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, smooth_noise
 
 #: Accepted reachable area / size_m² of a tunnel world (worlds of ``from_difficulty``).
 REACHABLE_FRACTION_RANGE = (0.06, 0.14)
@@ -72,10 +58,11 @@ _STEPS = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 
 @dataclasses.dataclass(frozen=True)
-class TunnelGenerator:
+class TunnelGenerator(ProceduralGenerator):
     """Knobs of a tunnel world; ``generate(seed)`` draws one (deterministic per seed)."""
 
     kind: ClassVar[str] = "tunnel"
+    REACHABLE_FRACTION_RANGE: ClassVar[tuple[float, float]] = REACHABLE_FRACTION_RANGE
 
     size_m: float = 300.0
     """Side of the square world, metres (40–300)."""
@@ -115,15 +102,11 @@ class TunnelGenerator:
     difficulty: float = 0.0
     """Difficulty label stored on the world ([0, 1]); ``from_difficulty`` sets it with the knobs."""
 
-    def __post_init__(self) -> None:
-        size = check_size(self.size_m)
-        check_resolution(self.resolution, size)
-        check_difficulty(self.difficulty)
+    def _check_knobs(self, size: float) -> None:
         check_between("width_min_m", self.width_min_m, 2.0, 6.0)
         check_between("width_max_m", self.width_max_m, self.width_min_m, 6.0)
         check_between("node_spacing_m", self.node_spacing_m, max(12.0, 2 * self.width_max_m + 2), size / 2)
-        for name in ("straightness", "branching", "loop_probability", "dead_end_probability", "cavern_probability"):
-            check_unit(name, getattr(self, name))
+        self._check_units("straightness", "branching", "loop_probability", "dead_end_probability", "cavern_probability")
         check_between("wiggle", self.wiggle, 0.0, 0.2, unit="")
         check_between("roughness_m", self.roughness_m, 0.0, 1.0)
         check_between("cavern_radius_m", self.cavern_radius_m, 3.0, max(3.0, 0.35 * self.node_spacing_m))
@@ -143,9 +126,7 @@ class TunnelGenerator:
         stronger meander and wall roughness, and boulders (0 → 10 per 1000 m²). The target
         floor area grows a little (8 → 10 % of the square).
         """
-        d = check_difficulty(difficulty)
-        size = check_size(size_m)
-        check_resolution(resolution, size)
+        d, size = cls._check_difficulty_args(difficulty, size_m, resolution)
         spacing = min(lerp(34.0, 24.0, d), max(size / 4.0, 14.0))
         width_max = min(lerp(6.0, 4.0, d), (spacing - 2.0) / 2.0)
         width_min = min(lerp(3.0, 2.0, d), width_max)
@@ -168,49 +149,14 @@ class TunnelGenerator:
             difficulty=d,
         )
 
-    def params(self) -> dict[str, Any]:
-        """All knobs (JSON-serialisable), without the difficulty label."""
-        out = dataclasses.asdict(self)
-        out.pop("difficulty")
-        return out
-
-    # --- generation --------------------------------------------------------------
-    def generate(self, seed: int, name: str | None = None) -> World:
-        """The tunnel world of ``seed``: same seed and knobs, byte-identical grid.
-
-        Its provenance is ``{"generator": "tunnel", "params": ..., "seed": ...,
-        "difficulty": ..., "attempt": ...}`` (``attempt``: which layout stream passed the
-        area check).
-        """
-        seed = check_seed(seed)
-        name = name if name is not None else f"tunnel-{seed}"
-        return generate_in_range(lambda a: self._build(seed, a, name), REACHABLE_FRACTION_RANGE, self.size_m)
-
+    # --- generation (``generate`` and ``params``: ProceduralGenerator) -------------
     def layout(self, seed: int, attempt: int = 0) -> "TunnelLayout":
         """The tunnel network (in metres) of layout attempt ``attempt`` of ``seed``."""
-        return _grow_network(self, attempt_rng(check_seed(seed), attempt))
+        return _grow_network(self, self._layout_rng(seed, attempt))
 
-    def _build(self, seed: int, attempt: int, name: str) -> World:
-        rng = attempt_rng(seed, attempt)
+    def _draw(self, rng: np.random.Generator) -> tuple[np.ndarray, tuple[float, float], float]:
         net = _grow_network(self, rng)
-        free = _rasterise(self, net, rng)
-        provenance = {
-            "generator": self.kind,
-            "params": self.params(),
-            "seed": seed,
-            "difficulty": self.difficulty,
-            "attempt": attempt,
-        }
-        return finalise(
-            free,
-            resolution=self.resolution,
-            start_xy=net.start,
-            yaw=0.0,
-            name=name,
-            kind=self.kind,
-            difficulty=self.difficulty,
-            provenance=provenance,
-        )
+        return _rasterise(self, net, rng), net.start, 0.0
 
 
 @dataclasses.dataclass

@@ -52,38 +52,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION
-from toolkit.worldgen.procedural import (
-    attempt_rng,
-    check_between,
-    check_difficulty,
-    check_resolution,
-    check_seed,
-    check_size,
-    check_unit,
-    finalise,
-    generate_in_range,
-    grid_side,
-    lerp,
-    passage_cells,
-)
+from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, passage_cells
 from toolkit.worldgen.urban_lattice import UNIT_M
 from toolkit.worldgen.urban_site import Plan, UrbanLayout, plan_site
-from toolkit.worldgen.world import World
 
 #: Accepted reachable area / size_m² of an urban world (worlds of ``from_difficulty``).
 REACHABLE_FRACTION_RANGE = (0.18, 0.42)
 
 
 @dataclasses.dataclass(frozen=True)
-class UrbanGenerator:
+class UrbanGenerator(ProceduralGenerator):
     """Knobs of an urban world; ``generate(seed)`` draws one (deterministic per seed)."""
 
     kind: ClassVar[str] = "urban"
+    REACHABLE_FRACTION_RANGE: ClassVar[tuple[float, float]] = REACHABLE_FRACTION_RANGE
 
     size_m: float = 300.0
     """Side of the square world, metres (40–300)."""
@@ -127,10 +114,7 @@ class UrbanGenerator:
     difficulty: float = 0.0
     """Difficulty label stored on the world ([0, 1]); ``from_difficulty`` sets it with the knobs."""
 
-    def __post_init__(self) -> None:
-        size = check_size(self.size_m)
-        check_resolution(self.resolution, size)
-        check_difficulty(self.difficulty)
+    def _check_knobs(self, size: float) -> None:
         check_between("building_coverage", self.building_coverage, 0.05, 0.6, unit="")
         check_between("street_gap_m", self.street_gap_m, 4.0, 20.0)
         check_between("passage_width_m", self.passage_width_m, 2.0, self.street_gap_m - 2.0)
@@ -141,11 +125,10 @@ class UrbanGenerator:
         check_between("lot_min_m", self.lot_min_m, 12.0, size)
         check_between("lot_max_m", self.lot_max_m, self.lot_min_m, 2 * size)
         check_between("cross_corridor_spacing_m", self.cross_corridor_spacing_m, 10.0, 500.0)
-        for name in (
+        self._check_units(
             "extra_door_probability", "corridor_door_probability", "hall_probability",
             "stairwell_probability", "outdoor_loop_probability",
-        ):
-            check_unit(name, getattr(self, name))
+        )
         check_between("clutter_density", self.clutter_density, 0.0, 20.0, unit="per 100 m²")
         check_between("entrances_max", self.entrances_max, 1, 4, unit="")
 
@@ -163,9 +146,7 @@ class UrbanGenerator:
         (0 → 5 pieces per 100 m²). Lots and streets scale with the size (lots 14–36 m to
         30–90 m, streets 6–10 m).
         """
-        d = check_difficulty(difficulty)
-        size = check_size(size_m)
-        check_resolution(resolution, size)
+        d, size = cls._check_difficulty_args(difficulty, size_m, resolution)
         street = float(np.clip(0.04 * size, 6.0, 10.0))
         return cls(
             size_m=size,
@@ -190,48 +171,15 @@ class UrbanGenerator:
             difficulty=d,
         )
 
-    def params(self) -> dict[str, Any]:
-        """All knobs (JSON-serialisable), without the difficulty label."""
-        out = dataclasses.asdict(self)
-        out.pop("difficulty")
-        return out
-
-    # --- generation --------------------------------------------------------------
-    def generate(self, seed: int, name: str | None = None) -> World:
-        """The urban world of ``seed``: same seed and knobs, byte-identical grid.
-
-        Its provenance is ``{"generator": "urban", "params": ..., "seed": ...,
-        "difficulty": ..., "attempt": ...}`` (``attempt``: which layout stream passed the
-        area check).
-        """
-        seed = check_seed(seed)
-        name = name if name is not None else f"urban-{seed}"
-        return generate_in_range(lambda a: self._build(seed, a, name), REACHABLE_FRACTION_RANGE, self.size_m)
-
+    # --- generation (``generate`` and ``params``: ProceduralGenerator) -------------
     def layout(self, seed: int, attempt: int = 0) -> "UrbanLayout":
         """The site plan (in metres) of layout attempt ``attempt`` of ``seed``."""
-        return plan_site(self, attempt_rng(check_seed(seed), attempt)).to_metres()
+        return plan_site(self, self._layout_rng(seed, attempt)).to_metres()
 
-    def _build(self, seed: int, attempt: int, name: str) -> World:
-        plan = plan_site(self, attempt_rng(seed, attempt))
+    def _draw(self, rng: np.random.Generator) -> tuple[np.ndarray, tuple[float, float], float]:
+        plan = plan_site(self, rng)
         free = _rasterise(plan, self.resolution, grid_side(self.size_m, self.resolution))
-        provenance = {
-            "generator": self.kind,
-            "params": self.params(),
-            "seed": seed,
-            "difficulty": self.difficulty,
-            "attempt": attempt,
-        }
-        return finalise(
-            free,
-            resolution=self.resolution,
-            start_xy=(plan.start[0] * UNIT_M, plan.start[1] * UNIT_M),
-            yaw=plan.start[2],
-            name=name,
-            kind=self.kind,
-            difficulty=self.difficulty,
-            provenance=provenance,
-        )
+        return free, (plan.start[0] * UNIT_M, plan.start[1] * UNIT_M), plan.start[2]
 
 
 def _rasterise(plan: Plan, resolution: float, side: int) -> np.ndarray:
