@@ -391,7 +391,7 @@ command(bench_sim, bench_app, "sim")
 
 def bench_frontier(
     worlds: Annotated[Path, typer.Option(help="World bank.")] = Path("data/worlds/procedural.h5"),
-    world: Annotated[Optional[list[str]], typer.Option(help="World names (default: the 300 m test worlds).")] = None,
+    world: Annotated[Optional[list[str]], typer.Option(help="World names (default: a 300 m tunnel and urban test world).")] = None,
     steps: Annotated[int, typer.Option(help="Steps of the timed episode.")] = 1000,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
@@ -407,7 +407,8 @@ def bench_frontier(
     if world:
         bank = list(WorldBank.load(worlds, names=world))
     else:
-        bank = [w for w in WorldBank.load(worlds, split="test") if w.shape == (600, 600)][:2]
+        big = [w for w in WorldBank.load(worlds, split="test") if w.shape == (600, 600)]
+        bank = [next(w for w in big if w.kind == k) for k in ("tunnel", "urban") if any(w.kind == k for w in big)]
         if not bank:
             raise AutosearchError(f"no 600 x 600-cell test worlds in {str(worlds)!r}: pass --world")
     rows = run_bench(bank, steps=steps)
@@ -464,6 +465,261 @@ def _bench_sim(envs, beams, threads, steps, repeats, crop_size, as_json, compile
     if "compile_s" in result:
         c = result["compile_s"]
         out.print(f"JIT compile + first step: cold {c['cold']:.1f} s, cached {c['cached']:.1f} s")
+
+
+# --- rollout datasets (toolkit/dataset) -------------------------------------------------
+def _set_threads(threads: Optional[int]) -> None:
+    if threads is not None:
+        import numba
+
+        if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+            raise AutosearchError(f"--threads must be in 1..{numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(threads)
+
+
+@command
+def collect(
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create (e.g. datasets/cfe-v0).")],
+    method: Annotated[str, typer.Option(help="camera-frontier, map-frontier, oracle-camera-frontier, oracle-map-frontier or random.")] = "camera-frontier",
+    alpha: Annotated[Optional[float], typer.Option(help="Fixed alpha in [0, 1].")] = None,
+    alpha_range: Annotated[Optional[tuple[float, float]], typer.Option(help="Draw alpha per episode uniformly from LO HI.")] = None,
+    config: Annotated[Optional[Path], typer.Option(help="Protocol file (e.g. data/configs/paper.yaml): worlds, sim, alpha range; its episodes are per world.")] = None,
+    worlds: Annotated[Optional[Path], typer.Option(help="World bank (default data/worlds/subt.h5).")] = None,
+    world: Annotated[Optional[list[str]], typer.Option(help="World name (repeat for several; default all), used round-robin.")] = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes of the whole run (all shards together).")] = None,
+    envs: Annotated[Optional[int], typer.Option(help="Environments stepped together (does not change the episodes).")] = None,
+    seed: Annotated[Optional[int], typer.Option(help="Seed of the run.")] = None,
+    shard: Annotated[str, typer.Option(help="I/M: collect the I-th of M blocks of the run's episodes.")] = "0/1",
+    max_steps: Annotated[Optional[int], typer.Option(help="Steps per episode (default the config's, 1000).")] = None,
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
+    author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
+    threads: Annotated[Optional[int], typer.Option(help="numba threads (default: numba's).")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing dataset folder.")] = False,
+) -> None:
+    """Collect rollouts of a policy into a dataset folder (Minari layout, HDF5).
+
+    Every finished episode is on disk at once: a killed run keeps them.
+
+    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
+    """
+    from toolkit.dataset.collect import build_collect_config, collect as run_collect, parse_shard
+    from toolkit.dataset.writer import check_folder
+    from toolkit.worldgen.bank import WorldBank
+
+    if alpha is not None and alpha_range is not None:
+        raise AutosearchError("give --alpha or --alpha-range, not both")
+    overrides = {"worlds": str(worlds) if worlds else None, "world_names": world or None, "episodes": episodes,
+                 "envs": envs, "seed": seed, "shard": parse_shard(shard), "max_steps": max_steps,
+                 "alpha_range": (alpha, alpha) if alpha is not None else alpha_range, "dataset_id": dataset_id,
+                 "description": description, "author": author or None}
+    cfg = build_collect_config(method, config, overrides)
+    check_folder(out_dir, force)
+    _set_threads(threads)
+    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    todo = len(cfg.episode_range)
+    with _progress() as bar:
+        task = bar.add_task(f"collecting {cfg.method}", total=todo, last="")
+        result = run_collect(cfg, bank, out_dir, force=force, on_episode=lambda a: bar.update(
+            task, advance=1, last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
+    out.print(f"wrote {result.episodes} episodes ({result.steps:,} transitions) to {out_dir}: "
+              f"{result.bytes / 1e6:.1f} MB, {result.bytes / result.steps:.0f} B/transition")
+    out.print(f"{result.seconds:.1f} s ({result.steps / result.seconds:,.0f} transitions/s; writing "
+              f"{result.write_seconds + result.finish_seconds:.1f} s)")
+
+
+dataset_app = typer.Typer(help="Inspect, check, join and convert rollout datasets.", no_args_is_help=True)
+app.add_typer(dataset_app, name="dataset")
+
+
+def dataset_info(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+) -> None:
+    """Episodes, steps, size, policy, worlds and search speed of a dataset.
+
+    Example: autosearch dataset info datasets/cfe-v0
+    """
+    import json
+
+    from toolkit.dataset.info import dataset_info as info_of
+
+    info = info_of(path)
+    if as_json:
+        out.print_json(json.dumps(info))
+        return
+    c = info["collection"]
+    state = "complete" if c.get("complete") else f"incomplete ({info['episodes']} of {c.get('episodes_planned')} episodes)"
+    out.print(f"{info['dataset_id']} ({info['format']}) at {info['path']}: {state}")
+    out.print(info["description"], highlight=False)
+    out.print(f"{info['episodes']} episodes, {info['steps']:,} transitions, {info['size_mb']:.1f} MB "
+              f"({info['bytes_per_transition']:.0f} B/transition); policy {info['policy']} "
+              f"alpha {info['alpha_range']}, seed {info['seed']}, shard {c.get('shard')}; sim {info['sim']}")
+    table = Table(title="per world")
+    for col in ("world", "episodes", "steps", "speed mean (m²/s)", "speed max", "coverage mean", "collisions"):
+        table.add_column(col, justify="left" if col == "world" else "right")
+    for w in info["worlds"]:
+        table.add_row(w["world"], str(w["episodes"]), f"{w['steps']:,}", f"{w['speed_mean']:.2f}",
+                      f"{w['speed_max']:.2f}", f"{w['coverage_mean']:.3f}", str(w["collisions"]))
+    out.print(table)
+
+
+command(dataset_info, dataset_app, "info")
+
+
+def dataset_validate(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+) -> None:
+    """Check every rule of the format; list each problem on one line, exit 1 if any.
+
+    Example: autosearch dataset validate datasets/cfe-v0
+    """
+    from toolkit.dataset.validate import validate
+
+    report = validate(path)
+    for note in report.notes:
+        out.print(f"note: {note}", highlight=False, soft_wrap=True)
+    for problem in report.problems:
+        out.print(f"problem: {problem}", highlight=False, soft_wrap=True)
+    if report.problems:
+        raise AutosearchError(f"{str(path)!r} is not a valid dataset: {len(report.problems)} problem(s) listed above")
+    out.print(f"{path}: valid, {report.episodes} episodes, {report.steps:,} transitions")
+
+
+command(dataset_validate, dataset_app, "validate")
+
+
+def dataset_merge(
+    sources: Annotated[list[Path], typer.Argument(help="Dataset folders (e.g. shards).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create.")],
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    description: Annotated[Optional[str], typer.Option(help="Human description (default: the sources').")] = None,
+    force: Annotated[bool, typer.Option(help="Replace an existing dataset folder.")] = False,
+) -> None:
+    """Join datasets (shards of one run in the run's order) into one, by copy.
+
+    Example: autosearch dataset merge shards/cfe-0 shards/cfe-1 --out datasets/cfe-v0
+    """
+    from toolkit.dataset.merge import check_out, merge_datasets
+    from toolkit.dataset.reader import RolloutReader
+
+    check_out(out_dir, force)
+    for source in sources:  # refuse what is not a dataset before showing progress
+        RolloutReader(source).close()
+    with _progress() as bar:
+        task = bar.add_task("merging", total=None, last="")
+        result = merge_datasets(sources, out_dir, dataset_id, description, force,
+                                on_episode=lambda k: bar.update(task, advance=1, last=f"episode {k}"))
+    how = "shards of one run, in episode order" if result.shards_of_one_run else "concatenated"
+    out.print(f"merged {result.sources} datasets ({how}): {result.episodes} episodes, {result.steps:,} transitions "
+              f"-> {out_dir}")
+
+
+command(dataset_merge, dataset_app, "merge")
+
+
+def dataset_export(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    out_file: Annotated[Path, typer.Option("--out", help="File to write (.h5).")],
+    fmt: Annotated[str, typer.Option("--format", help="Export format: d4rl.")] = "d4rl",
+    obs_layout: Annotated[str, typer.Option(help="flat: observations (N, D) float32; dict: a group per key, as stored.")] = "flat",
+    next_observations: Annotated[bool, typer.Option(help="Also write next_observations.")] = True,
+    force: Annotated[bool, typer.Option(help="Replace an existing --out file.")] = False,
+) -> None:
+    """Export to D4RL's flat layout (observations, actions, rewards, terminals, timeouts, infos/*).
+
+    Example: autosearch dataset export --format d4rl datasets/cfe-v0 --out cfe_d4rl.h5
+    """
+    from toolkit.atomic import check_output_path
+    from toolkit.dataset.export import export_d4rl
+
+    if fmt != "d4rl":
+        raise AutosearchError(f"unknown export format {fmt!r}: use d4rl")
+    from toolkit.dataset.reader import RolloutReader
+
+    check_output_path(out_file)
+    _refuse_existing(out_file, force)
+    RolloutReader(path).close()  # refuse what is not a dataset before showing progress
+    with _progress() as bar:
+        task = bar.add_task("exporting", total=None, last="")
+        result = export_d4rl(path, out_file, obs_layout, next_observations,
+                             on_episode=lambda k: bar.update(task, advance=1, last=f"episode {k}"))
+    out.print(f"wrote {result.rows:,} rows of {result.episodes} episodes to {out_file} ({result.bytes / 1e6:.1f} MB)")
+
+
+command(dataset_export, dataset_app, "export")
+
+
+def bench_dataset(
+    worlds: Annotated[Path, typer.Option(help="World bank.")] = Path("data/worlds/subt.h5"),
+    world: Annotated[Optional[list[str]], typer.Option(help="World names (default urban_circuit_practice_03).")] = None,
+    method: Annotated[str, typer.Option(help="Policy that collects.")] = "camera-frontier",
+    episodes: Annotated[int, typer.Option(help="Episodes collected.")] = 32,
+    envs: Annotated[int, typer.Option(help="Environments stepped together.")] = 16,
+    max_steps: Annotated[int, typer.Option(help="Steps per episode.")] = 1000,
+    batch_size: Annotated[int, typer.Option(help="Mini-batch size of the read benchmark.")] = 256,
+    passes: Annotated[int, typer.Option(help="Read passes over the dataset per reader.")] = 2,
+    buffer: Annotated[int, typer.Option(help="Transitions per shuffle buffer of the read benchmark.")] = 16384,
+    threads: Annotated[Optional[int], typer.Option(help="numba threads (default: numba's).")] = None,
+    keep: Annotated[Optional[Path], typer.Option(help="Keep the collected dataset in this folder.")] = None,
+    read: Annotated[Optional[Path], typer.Option(help="Only time shuffled reads of this existing dataset.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+) -> None:
+    """Collection and write throughput, bytes per transition, shuffled mini-batch reads.
+
+    Example: autosearch bench dataset --episodes 32 --envs 16 --threads 1
+    """
+    import json
+
+    from toolkit.dataset.bench import read_bench, run_bench
+
+    if min(episodes, envs, max_steps, batch_size, passes, buffer) < 1:
+        raise AutosearchError("--episodes, --envs, --max-steps, --batch-size, --passes and --buffer must be at least 1")
+    _set_threads(threads)
+    if read is not None:
+        r = read_bench(read, batch_size, passes, buffer)
+        if as_json:
+            out.print_json(json.dumps(r))
+            return
+        table = Table(title=f"shuffled reads of {read} ({r['read_dataset_transitions']:,} transitions, "
+                            f"batches of {batch_size}, buffer {buffer:,}, {passes} passes)")
+        table.add_column("reader")
+        table.add_column("transitions/s", justify="right")
+        for name, key in (("numpy, uint8 codes", "read_numpy_codes_per_s"), ("numpy, float32", "read_numpy_float_per_s"),
+                          ("torch TransitionDataset, float32", "read_torch_per_s")):
+            table.add_row(name, f"{r[key]:,.0f}")
+        out.print(table)
+        return
+    names = tuple(world) if world else ("urban_circuit_practice_03",)
+    alpha = (0.25, 0.75) if method != "map-frontier" else (0.0, 1.0)
+    with _progress() as bar:
+        task = bar.add_task(f"collecting {method}", total=episodes, last="")
+        r = run_bench(str(worlds), names, method, alpha, episodes, envs, max_steps, batch_size, passes, buffer, out=keep,
+                      on_episode=lambda a: bar.update(task, advance=1, last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
+    if as_json:
+        out.print_json(json.dumps(r))
+        return
+    table = Table(title=f"dataset: {r['method']} on {', '.join(r['worlds'])}, {r['episodes']} episodes x "
+                        f"{r['max_steps']} steps, {r['envs']} envs, numba threads {r['numba_threads']}, "
+                        f"torch threads {r['torch_threads']}")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    rows = [
+        ("transitions collected", f"{r['transitions']:,}"),
+        ("collection (sim + planner + writing), transitions/s", f"{r['collect_per_s']:,.0f}"),
+        ("1,000,000 transitions would take, minutes", f"{r['minutes_per_million']:.1f}"),
+        ("writing alone (incl. consolidation), transitions/s", f"{r['write_per_s']:,.0f}"),
+        ("bytes per transition on disk", f"{r['bytes_per_transition']:.0f}"),
+        (f"shuffled batches of {r['batch_size']}, numpy codes, transitions/s", f"{r['read_numpy_codes_per_s']:,.0f}"),
+        (f"shuffled batches of {r['batch_size']}, numpy float32, transitions/s", f"{r['read_numpy_float_per_s']:,.0f}"),
+        (f"shuffled batches of {r['batch_size']}, torch TransitionDataset, transitions/s", f"{r['read_torch_per_s']:,.0f}"),
+    ]
+    for name, value in rows:
+        table.add_row(name, value)
+    out.print(table)
+
+
+command(bench_dataset, bench_app, "dataset")
 
 
 def main() -> None:  # pragma: no cover - entry for `python cli.py`

@@ -53,10 +53,13 @@ def test_view_a_frontier_episode_draws_its_path(tmp_path):
     r = runner.invoke(app, ["view", str(SUBT), "--world", "urban_circuit_practice_03", "--policy", "camera-frontier",
                             "--steps", "20", "--every", "10", "--out", str(out)])
     assert r.exit_code == 0, r.output
+    colours = set()
     with Image.open(out) as gif:
-        gif.seek(gif.n_frames - 1)
-        colours = {c for _, c in gif.convert("RGB").getcolors(1 << 20)}
-    assert (255, 140, 0) in colours  # the planned path (orange)
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            colours |= {c for _, c in gif.convert("RGB").getcolors(1 << 20)}
+    assert (0, 160, 255) in colours  # the planner's waypoint
+    assert (255, 140, 0) in colours  # its planned path (orange), in some frame
 
 
 def test_bench_frontier_prints_decision_times():

@@ -78,6 +78,11 @@ def compose_frame(
             _polyline(img, np.stack([rc0, end]), SCAN)
     if path_xy is not None and len(path_xy) > 1:
         _polyline(img, _to_cells(world, path_xy), PATH)
+    rr, cc = disk(tuple(rc0), max(robot_radius / world.resolution, 1.0), shape=world.shape)
+    img[rr, cc] = ROBOT
+    head = rc0 + 2.5 * max(robot_radius / world.resolution, 1.0) * np.array([math.sin(yaw), math.cos(yaw)])
+    _polyline(img, np.stack([rc0, head]), ROBOT)
+    # Overlays last: a planner's path starts under the robot and runs along its heading.
     for ov in overlays:
         rc = _to_cells(world, ov.xy)
         if ov.points:
@@ -86,10 +91,6 @@ def compose_frame(
                 img[rr, cc] = ov.colour
         else:
             _polyline(img, rc, ov.colour)
-    rr, cc = disk(tuple(rc0), max(robot_radius / world.resolution, 1.0), shape=world.shape)
-    img[rr, cc] = ROBOT
-    head = rc0 + 2.5 * max(robot_radius / world.resolution, 1.0) * np.array([math.sin(yaw), math.cos(yaw)])
-    _polyline(img, np.stack([rc0, head]), ROBOT)
     return np.flipud(img)  # the one flip: grid row 0 is the lowest y
 
 

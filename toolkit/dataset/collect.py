@@ -1,0 +1,401 @@
+"""Collect rollouts: drive a ``BatchSim`` with a policy and write every finished
+episode to a dataset folder (``DatasetWriter``).
+
+Episodes are numbered 0 .. K-1 over the whole run; episode j runs on world j mod W and
+draws its random streams (the sim's start, the frontier planner's alpha) from stream j
+of the run's seed, whichever env slot and shard it runs in. So a run's episodes do not
+depend on ``envs`` or on sharding: ``--shard I/M`` collects the contiguous block
+[I K / M, (I + 1) K / M) and the merged shards equal one run, episode for episode (for
+the frontier methods; ``random`` draws from one stream per batch). Each env steps with
+``autoreset=False`` and is reset by hand, so every episode keeps its final observation
+(N + 1 observations for N steps). Finished episodes are flushed to disk at once, or,
+when flushes get expensive (tens of thousands of episodes), within ``FLUSH_SPACING``
+times the last flush's duration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from toolkit.dataset import schema
+from toolkit.dataset.episode import Episode
+from toolkit.dataset.writer import DatasetWriter, check_folder
+from toolkit.errors import AutosearchError
+from toolkit.frontier.policy import METHODS, FrontierConfig, check_alpha_range
+from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
+from toolkit.sim.config import SimConfig
+from toolkit.sim.policies import make_policy, method_names
+from toolkit.sim.rng import env_states
+from toolkit.worldgen.bank import WorldBank, file_sha256
+
+#: A flush waits until this many times the previous flush's duration has passed since
+#: it: frontier episodes that end together are written at once, and runs of many short
+#: episodes (whose main_data.hdf5 rewrite grows with the episode count) spend at most
+#: about 1/(1 + FLUSH_SPACING) of their time writing. Finished episodes wait in memory
+#: for that long at most; Ctrl-C writes them before stopping.
+FLUSH_SPACING = 10.0
+#: FrontierPolicy seeds its alpha streams from ``seed + 7919`` (toolkit.frontier.policy):
+#: reseeding with the same derivation makes episode j equal the first episode of env j
+#: of any batch built with ``env_offset=0``.
+POLICY_SEED_OFFSET = 7919
+_EP = {name: i for i, name in enumerate(EPISODE_FIELDS)}
+
+
+@dataclasses.dataclass(frozen=True)
+class CollectConfig:
+    """What a collection runs."""
+
+    method: str = "camera-frontier"
+    """Policy: a frontier method (``toolkit.frontier.policy.METHODS``) or ``random``."""
+    alpha_range: tuple[float, float] = (0.5, 0.5)
+    """Each episode draws its alpha uniformly from this range (LO == HI: fixed)."""
+    worlds: str = "data/worlds/subt.h5"
+    """World bank file."""
+    world_names: tuple[str, ...] = ()
+    """Worlds of the bank to collect on, round-robin over episodes (empty: all)."""
+    episodes: int = 64
+    """Episodes of the whole run (all shards together)."""
+    envs: int = 16
+    """Environments stepped together (does not change the episodes)."""
+    seed: int = 0
+    """Seed of the run's random streams."""
+    shard: tuple[int, int] = (0, 1)
+    """(I, M): collect the I-th of M contiguous blocks of the run's episodes."""
+    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
+    """Robot, sensors, episode length."""
+    frontier: FrontierConfig = dataclasses.field(default_factory=FrontierConfig)
+    """Planner parameters (frontier methods)."""
+    dataset_id: str | None = None
+    """'namespace/name-vN' (default: autosearch/<folder name>, with -v0 added if needed)."""
+    description: str = ""
+    """Human description (default: one written from the settings)."""
+    author: tuple[str, ...] = ()
+    """Authors (Minari's ``author``, shown by ``minari list``)."""
+
+    def __post_init__(self) -> None:
+        if self.method not in method_names():
+            raise AutosearchError(f"unknown method {self.method!r}: use one of {', '.join(method_names())}")
+        check_alpha_range(*self.alpha_range)
+        if self.episodes < 1 or self.envs < 1:
+            raise AutosearchError(f"--episodes and --envs must be at least 1, got {self.episodes} and {self.envs}")
+        if self.seed < 0:
+            raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
+        i, m = self.shard
+        if not (m >= 1 and 0 <= i < m):
+            raise AutosearchError(f"--shard {i}/{m}: give I/M with 0 <= I < M")
+        if m > self.episodes:
+            raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {self.episodes} episodes")
+        if self.dataset_id is not None:
+            schema.parse_dataset_id(self.dataset_id)
+
+    @property
+    def episode_range(self) -> range:
+        """The run's episode indices this shard collects."""
+        i, m = self.shard
+        return range(i * self.episodes // m, (i + 1) * self.episodes // m)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["sim"] = self.sim.to_dict()
+        d["alpha_range"] = list(self.alpha_range)
+        d["world_names"] = list(self.world_names)
+        d["shard"] = list(self.shard)
+        d["author"] = list(self.author)
+        return d
+
+
+def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
+                         overrides: dict[str, Any] | None = None) -> CollectConfig:
+    """A CollectConfig from an evaluation protocol file (``data/configs/*.yaml``: its
+    worlds, seed, envs, sim and frontier settings and the method's alpha range; its
+    per-world ``episodes`` times the number of worlds) and command-line ``overrides``
+    (None values ignored; ``max_steps`` overrides the sim's)."""
+    from toolkit.evaluate.config import load_protocol
+
+    settings = load_protocol(protocol, method) if protocol is not None else {}
+    per_world = settings.pop("episodes", None)
+    overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+    max_steps = overrides.pop("max_steps", None)
+    settings.update(overrides)
+    sim = settings.get("sim") or {}
+    if isinstance(sim, SimConfig):
+        sim = sim.to_dict()
+    if max_steps is not None:
+        sim = {**sim, "max_steps": max_steps}
+    settings["sim"] = SimConfig.from_dict(sim)
+    if isinstance(settings.get("frontier"), dict):
+        try:
+            settings["frontier"] = FrontierConfig(**settings["frontier"])
+        except TypeError as exc:
+            raise AutosearchError(f"frontier settings: {exc}") from None
+    for key in ("alpha_range", "world_names", "shard", "author"):
+        if key in settings:
+            settings[key] = tuple(settings[key])
+    if "episodes" not in settings and per_world is not None:
+        names = settings.get("world_names") or ()
+        count = len(names) or len(WorldBank.index(settings.get("worlds", CollectConfig.worlds)))
+        settings["episodes"] = int(per_world) * count
+    known = {f.name for f in dataclasses.fields(CollectConfig)} - {"method"}
+    unknown = sorted(set(settings) - known)
+    if unknown:
+        raise AutosearchError(f"unknown collect setting(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+    return CollectConfig(method=method, **settings)
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'I/M' -> (I, M)."""
+    try:
+        i, m = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise AutosearchError(f"--shard {text!r} must look like I/M, e.g. 0/4 (the first of four shards)") from None
+    if not (m >= 1 and 0 <= i < m):
+        raise AutosearchError(f"--shard {text!r}: give I/M with 0 <= I < M")
+    return i, m
+
+
+@dataclasses.dataclass
+class CollectResult:
+    path: Path
+    episodes: int
+    steps: int
+    seconds: float
+    write_seconds: float
+    """Time spent writing and committing flushes."""
+    finish_seconds: float
+    """Time of the final consolidation into one file."""
+    bytes: int
+    """Size of data/ on disk at the end."""
+
+
+def _description(cfg: CollectConfig, bank: WorldBank) -> str:
+    lo, hi = cfg.alpha_range
+    alpha = "" if cfg.method == "random" else (f", alpha {lo:g}" if lo == hi else f", alpha ~ U({lo:g}, {hi:g})")
+    names = ", ".join(bank.names[:4]) + (f" and {len(bank) - 4} more" if len(bank) > 4 else "")
+    shard = "" if cfg.shard[1] == 1 else f", shard {cfg.shard[0]}/{cfg.shard[1]}"
+    return (f"{cfg.method} rollouts{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
+            f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
+
+
+def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:
+    """Every metadata key except the totals and size (the writer adds those)."""
+    from toolkit.evaluate.rundir import git_commit, package_versions
+
+    r = cfg.episode_range
+    commit, versions = git_commit(), package_versions()
+    return {
+        "dataset_id": dataset_id,
+        "data_format": schema.DATA_FORMAT,
+        "minari_version": schema.MINARI_VERSION,
+        "observation_space": schema.space_json(schema.observation_space(cfg.sim)),
+        "action_space": schema.space_json(schema.action_space(cfg.sim)),
+        "jpeg_encoding": False,
+        "format": schema.FORMAT,
+        "format_version": schema.FORMAT_VERSION,
+        "description": cfg.description or _description(cfg, bank),
+        "algorithm_name": cfg.method,
+        "author": list(cfg.author),
+        "author_email": [],
+        "code_permalink": f"autosearch {versions.get('autosearch', '?')}, git {commit or 'unknown'}",
+        "sim_config": cfg.sim.to_dict(),
+        "policy": {
+            "method": cfg.method,
+            "alpha_range": list(cfg.alpha_range),
+            "frontier": dataclasses.asdict(cfg.frontier) if cfg.method in METHODS else None,
+        },
+        "seed": cfg.seed,
+        "worlds": [{"name": w.name, "bank": 0, "reachable_area_m2": float(w.reachable_area_m2)} for w in bank],
+        "world_banks": [{"file": str(cfg.worlds), "sha256": file_sha256(cfg.worlds)}],
+        "collection": {
+            "episodes_planned": cfg.episodes,
+            "shard": list(cfg.shard),
+            "episode_indices": [r.start, r.stop],
+            "envs": cfg.envs,
+            "complete": False,
+            "command": list(argv if argv is not None else sys.argv),
+            "config": cfg.to_dict(),
+        },
+        "info_fields": {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in schema.INFO_FIELDS.items()},
+        "packages": versions,
+        "git_commit": commit,
+    }
+
+
+class _Recorder:
+    """Per-slot buffers of the episode in progress, written in place every step."""
+
+    def __init__(self, sim: BatchSim, obs: dict[str, np.ndarray]):
+        n, t = sim.num_envs, sim.config.max_steps
+        self.sim = sim
+        stored = schema.encode_observations({k: v[:1] for k, v in obs.items()})
+        self.obs = {k: np.zeros((n, t + 1, *v.shape[1:]), v.dtype) for k, v in stored.items()}
+        act_shape = () if sim.config.discrete_actions else (2,)
+        self.actions = np.zeros((n, t, *act_shape), np.int64 if sim.config.discrete_actions else np.float32)
+        self.rewards = np.zeros((n, t), np.float32)
+        self.terminations = np.zeros((n, t), bool)
+        self.truncations = np.zeros((n, t), bool)
+        self.pose = np.zeros((n, t + 1, 3), np.float32)
+        self.searched_m2 = np.zeros((n, t + 1), np.float32)
+        self.coverage = np.zeros((n, t + 1), np.float32)
+        self.world = np.zeros((n, t + 1), np.int32)
+        self._rows = np.arange(n)
+        s = sim.store
+        self._cell_m2 = (s.res.astype(np.float64) ** 2)
+        self._reach = s.reachable_m2.astype(np.float64)
+
+    def observe(self, obs: dict[str, np.ndarray], envs: np.ndarray | None = None) -> None:
+        """Record row ``sim.t`` (the observation and state) of ``envs`` (default all)."""
+        sim = self.sim
+        e = self._rows if envs is None else envs
+        rows = (e, sim.t[e])
+        schema.encode_observations({k: v[e] for k, v in obs.items()}, self.obs, rows)
+        w = sim.world[e]
+        self.pose[rows] = sim.pose[e]
+        area = sim.searched_cells[e] * self._cell_m2[w]
+        self.searched_m2[rows] = area
+        self.coverage[rows] = np.where(self._reach[w] > 0, area / np.maximum(self._reach[w], 1e-12), 0.0)
+        self.world[rows] = w
+
+    def act(self, t_before: np.ndarray, actions: np.ndarray, reward, terminated, truncated) -> None:
+        rows = (self._rows, t_before)
+        self.actions[rows] = actions
+        self.rewards[rows] = reward
+        self.terminations[rows] = terminated
+        self.truncations[rows] = truncated
+
+    def episode(self, i: int, alpha: float, attrs: dict[str, Any]) -> Episode:
+        """Env i's finished episode as views of the buffers (contiguous: slot-major):
+        valid until the env is reset; ``copy_episode`` it to keep it longer."""
+        n = int(self.sim.t[i])
+        return Episode(
+            observations={k: v[i, : n + 1] for k, v in self.obs.items()},
+            actions=self.actions[i, :n],
+            rewards=self.rewards[i, :n],
+            terminations=self.terminations[i, :n],
+            truncations=self.truncations[i, :n],
+            infos={
+                "pose": self.pose[i, : n + 1],
+                "searched_m2": self.searched_m2[i, : n + 1],
+                "coverage": self.coverage[i, : n + 1],
+                "world": self.world[i, : n + 1],
+                "alpha": np.full(n + 1, alpha, np.float32),
+            },
+            attrs=attrs,
+        )
+
+
+def copy_episode(e: Episode) -> Episode:
+    return Episode({k: v.copy() for k, v in e.observations.items()}, e.actions.copy(), e.rewards.copy(),
+                   e.terminations.copy(), e.truncations.copy(), {k: v.copy() for k, v in e.infos.items()},
+                   dict(e.attrs))
+
+
+def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: bool = False,
+            on_episode: Callable[[dict[str, Any]], None] | None = None, argv: list[str] | None = None,
+            consolidate: bool = True) -> CollectResult:
+    """Collect this shard's episodes of ``cfg`` on ``bank`` into the dataset folder ``out``."""
+    t0 = time.perf_counter()
+    out = check_folder(out, force)
+    dataset_id = cfg.dataset_id or schema.default_dataset_id(out.name)
+    todo = list(cfg.episode_range)
+    n = min(cfg.envs, len(todo))
+    queue = iter(todo)
+    slot_episode = np.full(n, -1, np.int64)
+    holder: dict[str, Any] = {}
+
+    def assign(env_ids: np.ndarray, sim: BatchSim) -> None:
+        policy_rng = holder.get("policy_rng")
+        for i in env_ids:
+            j = next(queue, -1)
+            slot_episode[i] = j
+            if j < 0:
+                sim.next_world[i] = 0  # idle: steps along, never recorded
+                continue
+            sim.next_world[i] = j % len(bank)
+            sim.rng[i] = env_states(cfg.seed, 1, j)[0]
+            if policy_rng is not None:
+                policy_rng[i] = env_states(cfg.seed + POLICY_SEED_OFFSET, 1, j)[0]
+
+    sim = BatchSim(bank, cfg.sim, num_envs=n, seed=cfg.seed, reset_hook=assign, autoreset=False)
+    policy = make_policy(cfg.method, sim, cfg.alpha_range, cfg.seed, cfg.frontier)
+    rng = getattr(policy, "rng", None)
+    if isinstance(rng, np.ndarray) and rng.shape == (n,) and rng.dtype == np.uint64:
+        holder["policy_rng"] = rng
+    limits = (np.array([cfg.sim.v_min, -cfg.sim.w_max]), np.array([cfg.sim.v_max, cfg.sim.w_max]))
+
+    writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
+    timing = {"write": 0.0, "last_end": time.perf_counter(), "last_cost": 0.0}
+    pending: list[Episode] = []
+
+    def flush() -> None:
+        batch = pending[:]
+        pending.clear()
+        tw = time.perf_counter()
+        writer.add(batch)
+        done_at = time.perf_counter()
+        timing["write"] += done_at - tw
+        timing["last_cost"], timing["last_end"] = done_at - tw, done_at
+        if on_episode is not None:
+            for e in batch:
+                on_episode(e.attrs)
+
+    obs = sim.reset_envs(np.ones(n, bool))
+    rec = _Recorder(sim, obs)
+    rec.observe(obs)
+    steps = 0
+    try:
+        while (slot_episode >= 0).any():
+            actions = policy(obs, sim)
+            applied = actions if cfg.sim.discrete_actions else np.clip(actions, *limits).astype(np.float32)
+            t_before = sim.t.copy()
+            obs, reward, terminated, truncated, info = sim.step(actions)
+            rec.act(t_before, applied, reward, terminated, truncated)
+            rec.observe(obs)
+            steps += int((slot_episode >= 0).sum())
+            done = info["done"]
+            if not done.any():
+                continue
+            ids = np.flatnonzero(done)
+            extra = policy.episode_info(ids)
+            finished = []
+            for k, i in enumerate(ids):
+                j = int(slot_episode[i])
+                if j < 0:
+                    continue
+                ep = sim.episode[i]
+                alpha = float(extra["alpha"][k])
+                attrs = {
+                    "seed": cfg.seed, "episode_index": j, "world": bank[int(sim.world[i])].name,
+                    "method": cfg.method, "alpha": alpha, "searched_m2": float(ep[_EP["searched_m2"]]),
+                    "search_speed": float(ep[_EP["search_speed"]]), "coverage": float(ep[_EP["coverage"]]),
+                    "collision": bool(terminated[i]),
+                }
+                finished.append(rec.episode(i, alpha, attrs))
+            if time.perf_counter() - timing["last_end"] >= FLUSH_SPACING * timing["last_cost"]:
+                pending.extend(finished)  # written now, straight from the buffers
+                if pending:
+                    flush()
+            else:
+                pending.extend(copy_episode(e) for e in finished)  # their envs reset below
+            obs = sim.reset_envs(done)
+            rec.observe(obs, ids)
+        if pending:
+            flush()
+    except KeyboardInterrupt:
+        if pending:
+            flush()  # keep every finished episode
+        raise
+    write_s = timing["write"]
+    tf = time.perf_counter()
+    writer.finish(consolidate=consolidate, complete=True)
+    finish_s = time.perf_counter() - tf
+    size = sum(p.stat().st_size for p in writer.files.data.rglob("*") if p.is_file())
+    return CollectResult(out, writer.total_episodes, writer.total_steps, time.perf_counter() - t0, write_s, finish_s,
+                         size)

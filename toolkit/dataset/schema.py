@@ -1,0 +1,222 @@
+"""The rollout dataset format: names, version, spaces, dtypes and metadata keys.
+
+A dataset is a folder in the layout of Minari 0.5 (Farama), written with plain h5py::
+
+    DATASET_DIR/                       e.g. <minari root>/autosearch/cfe-v0
+      data/metadata.json               JSON object, rewritten atomically (temp + rename)
+      data/main_data.hdf5              groups episode_0 ... episode_{K-1}
+      data/parts/part_000000.h5 ...    only while collecting (see ``writer``)
+
+Episode group ``episode_k`` (attributes ``id`` = k, ``total_steps`` = N, ``seed`` and
+the scalars in ``EPISODE_ATTRS``)::
+
+    observations/<key>   (N + 1, ...)  the observation after reset and after each step
+    actions              (N, 2) float32 (v m/s, w rad/s) as applied (clipped); with
+                         discrete actions (N,) int64 indices
+    rewards              (N,) float32
+    terminations         (N,) bool     collision (the last step only)
+    truncations          (N,) bool     time limit (the last step only)
+    infos/<key>          (N + 1, ...)  the state at each observation (``INFO_FIELDS``)
+
+Every dataset is gzip-compressed and chunked per episode (a chunk never spans two
+episodes). Arrays and JSON strings only, never pickles.
+
+Observations are the simulator's (``toolkit.sim.batch``), the crops stored as codes:
+``map`` uint8 0 unknown / 1 free / 2 occupied (the sim's float 0 / 0.5 / 1,
+``MAP_OBS_VALUE``), ``searched`` uint8 0 / 1; their spaces declare these true bounds
+(high 2 and 1, not 255) and ``jpeg_encoding`` is false, so that no Minari version takes
+them for JPEG images. ``decode_observations`` gives back the simulator's float32 values.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+import numpy as np
+
+from toolkit.errors import AutosearchError
+from toolkit.sim.config import SimConfig
+from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE
+
+#: Our format name and version (metadata keys ``format`` and ``format_version``).
+FORMAT = "autosearch.rollouts"
+FORMAT_VERSION = 1
+#: Stamped as ``minari_version``: the oldest Minari release we test against. Minari
+#: 0.5.0, 0.5.3 and 0.5.4 all read a dataset stamped "0.5.0" (0.5.0 refuses "0.5.4").
+MINARI_VERSION = "0.5.0"
+DATA_FORMAT = "hdf5"
+
+DATA_DIR = "data"
+MAIN_FILE = "main_data.hdf5"
+METADATA_FILE = "metadata.json"
+PARTS_DIR = "parts"
+
+#: Metadata keys Minari needs to load (and ``dataset_size`` to list) a dataset.
+MINARI_KEYS = ("dataset_id", "data_format", "minari_version", "total_episodes", "total_steps",
+               "observation_space", "action_space", "dataset_size", "jpeg_encoding")
+#: Keys that ``minari list`` and ``minari show`` display (not needed to load).
+MINARI_DISPLAY_KEYS = ("author", "author_email", "code_permalink", "algorithm_name")
+#: Our own metadata keys, written by ``collect`` and ``merge``.
+OWN_KEYS = ("format", "format_version", "description", "sim_config", "policy", "seed",
+            "worlds", "world_banks", "collection", "info_fields", "packages", "git_commit")
+
+#: Observation keys in stored order (gymnasium's Dict space sorts its keys).
+OBS_KEYS = ("last_action", "lidar", "map", "searched", "time")
+CROP_KEYS = ("map", "searched")
+
+#: Per-step infos (N + 1 rows: the state after reset and after each step, like the
+#: observations): key -> (dtype, per-row shape, description).
+INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
+    "pose": ("float32", (3,), "robot pose (x m, y m, yaw rad) in the world frame"),
+    "searched_m2": ("float32", (), "searched area so far, m²"),
+    "coverage": ("float32", (), "searched area / reachable free area of the world"),
+    "world": ("int32", (), "index of the world in metadata 'worlds'"),
+    "alpha": ("float32", (), "frontier planner's alpha this episode (NaN: the method has none)"),
+}
+#: Info keys that may hold NaN (everything else must be finite).
+NAN_ALLOWED = frozenset({"alpha"})
+
+#: Episode attributes besides Minari's ``id``, ``total_steps`` and ``seed``.
+EPISODE_ATTRS = {
+    "episode_index": "index of the episode in its collection run (its random streams derive from it)",
+    "world": "name of the world",
+    "method": "policy that acted",
+    "alpha": "frontier alpha (NaN: none)",
+    "searched_m2": "area searched in the episode, m²",
+    "search_speed": "searched m² / episode duration s (the paper's figure)",
+    "coverage": "searched area / reachable free area",
+    "collision": "the episode ended in a collision",
+}
+
+_ID = re.compile(r"^(?P<ns>[A-Za-z0-9_.-]+)/(?P<name>[A-Za-z0-9_.-]+)-v(?P<version>\d+)$")
+
+
+# --- spaces, in Minari's JSON form (minari.serialization.serialize_space) ------------------
+def box(low, high, shape: tuple[int, ...], dtype: str) -> dict[str, Any]:
+    """A gymnasium Box as Minari serialises it: full nested lists of bounds."""
+    lo = np.broadcast_to(np.asarray(low, dtype=dtype), shape)
+    hi = np.broadcast_to(np.asarray(high, dtype=dtype), shape)
+    return {"type": "Box", "dtype": dtype, "shape": list(shape), "low": lo.tolist(), "high": hi.tolist()}
+
+
+def discrete(n: int) -> dict[str, Any]:
+    return {"type": "Discrete", "dtype": "int64", "start": 0, "n": int(n)}
+
+
+def observation_space(config: SimConfig) -> dict[str, Any]:
+    """The Dict space of stored observations for a simulator config."""
+    s, k = config.crop_size, len(config.crop_scales)
+    sub = {
+        "last_action": box([config.v_min / config.v_max, -1.0], [1.0, 1.0], (2,), "float32"),
+        "lidar": box(0.0, 1.0, (config.lidar_beams,), "float32"),
+        "time": box(0.0, 1.0, (1,), "float32"),
+    }
+    if s > 0:
+        sub["map"] = box(0, 2, (k, s, s), "uint8")
+        sub["searched"] = box(0, 1, (k, s, s), "uint8")
+    return {"type": "Dict", "subspaces": {key: sub[key] for key in sorted(sub)}}
+
+
+def action_space(config: SimConfig) -> dict[str, Any]:
+    if config.discrete_actions:
+        return discrete(len(DISCRETE_ACTIONS))
+    return box([config.v_min, -config.w_max], [config.v_max, config.w_max], (2,), "float32")
+
+
+def space_json(space: dict[str, Any]) -> str:
+    """The string Minari keeps in metadata.json (a JSON document inside a JSON string)."""
+    return json.dumps(space)
+
+
+def parse_space(text: Any, what: str) -> dict[str, Any]:
+    """A serialised space back as a dict, checked enough to be used."""
+    try:
+        space = json.loads(text) if isinstance(text, str) else None
+    except json.JSONDecodeError:
+        space = None
+    if not isinstance(space, dict) or space.get("type") not in ("Box", "Discrete", "Dict"):
+        raise AutosearchError(f"metadata {what} is not a serialised gymnasium space: rewrite the dataset with 'autosearch collect'")
+    return space
+
+
+def space_arrays(space: dict[str, Any]) -> tuple[np.dtype, tuple[int, ...], np.ndarray, np.ndarray]:
+    """(dtype, shape, low, high) of a Box or Discrete space dict."""
+    if space["type"] == "Discrete":
+        return np.dtype("int64"), (), np.array(space["start"]), np.array(space["start"] + space["n"] - 1)
+    dtype = np.dtype(space["dtype"])
+    return dtype, tuple(space["shape"]), np.asarray(space["low"], dtype), np.asarray(space["high"], dtype)
+
+
+# --- observations ---------------------------------------------------------------------------
+def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] | None = None,
+                        rows=None) -> dict[str, np.ndarray]:
+    """The simulator's float32 observations as stored: crops as uint8 codes.
+
+    ``obs`` holds (B, ...) arrays. With ``out`` given (arrays of the stored dtypes), the
+    rows are written into ``out[key][rows]`` instead (``rows`` an index or tuple of index
+    arrays) and ``out`` is returned.
+    """
+    result = {} if out is None else out
+    for key, value in obs.items():
+        if key == "map":
+            code = np.rint(value * 2.0).astype(np.uint8)  # 0, 0.5, 1 -> 0, 1, 2 exactly
+        elif key == "searched":
+            code = value.astype(np.uint8)
+        else:
+            code = value
+        if value.size == 0 and key in CROP_KEYS:
+            continue
+        if out is None:
+            result[key] = np.array(code, dtype=code.dtype)
+        else:
+            out[key][rows] = code
+    return result
+
+
+def decode_observations(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Stored observations back as the simulator's float32 values (what a policy sees)."""
+    result = {}
+    for key, value in obs.items():
+        if key == "map":
+            # code / 2 is MAP_OBS_VALUE[code] exactly (0, 0.5, 1), and 3x faster than a lookup
+            result[key] = np.multiply(value, np.float32(0.5), dtype=np.float32)
+        elif key == "searched":
+            result[key] = value.astype(np.float32)
+        else:
+            result[key] = value
+    return result
+
+
+# --- the simulator config an observation spec depends on -----------------------------------
+#: SimConfig fields that change what an observation means or its shape.
+SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "max_steps", "v_min",
+               "v_max", "w_max", "discrete_actions")
+
+
+def spec_mismatch(dataset_config: dict[str, Any], config: SimConfig) -> list[str]:
+    """'field=dataset vs config' for every observation-relevant field that differs."""
+    mine = config.to_dict()
+    diffs = []
+    for name in SPEC_FIELDS:
+        theirs = dataset_config.get(name)
+        if theirs != mine[name]:
+            diffs.append(f"{name}={theirs!r} (dataset) vs {mine[name]!r} (config)")
+    return diffs
+
+
+# --- dataset ids -------------------------------------------------------------------------------
+def parse_dataset_id(dataset_id: str) -> tuple[str, str, int]:
+    """(namespace, name, version) of an id 'namespace/name-vN'."""
+    m = _ID.match(dataset_id or "")
+    if not m:
+        raise AutosearchError(f"dataset id {dataset_id!r} must look like 'namespace/name-vN' (e.g. autosearch/cfe-v0)")
+    return m["ns"], m["name"], int(m["version"])
+
+
+def default_dataset_id(folder_name: str, namespace: str = "autosearch") -> str:
+    """``namespace/<folder>`` when the folder is named 'name-vN', else ``namespace/<folder>-v0``."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", folder_name) or "rollouts"
+    candidate = f"{namespace}/{name}"
+    return candidate if _ID.match(candidate) else f"{candidate}-v0"

@@ -1,0 +1,322 @@
+"""Check a dataset folder against every rule of the format, reading only.
+
+``validate(path)`` returns a ``Report``: ``problems`` (the dataset breaks a rule: one
+line each, naming the episode and array) and ``notes`` (harmless: episodes flushed but
+not yet committed by an interrupted writer, leftover part files, a folder name that
+differs from the dataset id). Files are opened read-only; nothing is ever modified.
+
+Rules: a dataset folder with data/metadata.json and data/main_data.hdf5; our format and
+version; every metadata key Minari needs, of the right type and value; spaces that
+parse and equal those of the recorded simulator config; ``episode_0 .. episode_{K-1}``
+present and readable, attributes ``id`` (= k), ``total_steps`` (= N) and ``seed``;
+observations for exactly the space's keys with N + 1 rows, actions, rewards,
+terminations and truncations with N rows, infos with N + 1 rows, each of the declared
+dtype and shape; values inside the spaces' bounds, no NaN or infinity (except the
+documented NaN alpha of methods without one); one flag (termination xor truncation) on
+the last step and none before; totals in the metadata equal to the file's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from toolkit.dataset import schema
+from toolkit.dataset.files import data_size_mb, load_metadata, locate
+from toolkit.errors import AutosearchError
+from toolkit.sim.config import SimConfig
+
+_EPISODE = re.compile(r"^episode_(\d+)$")
+
+
+@dataclasses.dataclass
+class Report:
+    path: str
+    problems: list[str] = dataclasses.field(default_factory=list)
+    notes: list[str] = dataclasses.field(default_factory=list)
+    episodes: int = 0
+    steps: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+class _Problems(list):
+    def __init__(self, limit: int):
+        super().__init__()
+        self.limit = limit
+        self.dropped = 0
+
+    def add(self, text: str) -> None:
+        if len(self) < self.limit:
+            self.append(text)
+        else:
+            self.dropped += 1
+
+
+def validate(path: str | os.PathLike, max_problems: int = 100) -> Report:
+    """Check the dataset at ``path``; see the module docstring for the rules."""
+    report = Report(str(path))
+    problems = _Problems(max_problems)
+    try:
+        files = locate(path)
+        meta = load_metadata(files)
+    except AutosearchError as exc:
+        report.problems.append(str(exc))
+        return report
+    spaces = _check_metadata(meta, files.root, problems, report.notes)
+    if not files.main.is_file():
+        problems.add("data/main_data.hdf5 is missing: the dataset is incomplete, re-collect it")
+    else:
+        try:
+            fh = h5py.File(files.main, "r")
+        except OSError:
+            problems.add("data/main_data.hdf5 is not a readable HDF5 file (truncated or half-written): "
+                         "re-collect or restore it")
+        else:
+            with fh:
+                _check_file(fh, meta, spaces, files, problems, report)
+    report.problems = list(problems)
+    if problems.dropped:
+        report.problems.append(f"... and {problems.dropped} more problems")
+    return report
+
+
+# --- metadata ------------------------------------------------------------------------------------
+def _check_metadata(meta: dict[str, Any], root: Path, problems: _Problems, notes: list[str]):
+    """Check metadata.json; return (observation space, action space) dicts or None."""
+    for key in schema.MINARI_KEYS + ("sim_config", "worlds"):
+        if key not in meta:
+            problems.add(f"metadata.json has no {key!r} (Minari and autosearch readers need it): re-collect or restore it")
+    did = meta.get("dataset_id")
+    if isinstance(did, str):
+        try:
+            ns, name, version = schema.parse_dataset_id(did)
+        except AutosearchError as exc:
+            problems.add(f"metadata dataset_id: {exc}")
+        else:
+            if root.name != f"{name}-v{version}":
+                notes.append(f"dataset_id {did!r}: Minari finds it at <MINARI_DATASETS_PATH>/{ns}/{name}-v{version}; "
+                             f"this folder is named {root.name!r}")
+    elif did is not None:
+        problems.add(f"metadata dataset_id must be a string 'namespace/name-vN', got {did!r}")
+    if "data_format" in meta and meta["data_format"] != schema.DATA_FORMAT:
+        problems.add(f"metadata data_format is {meta['data_format']!r}, must be {schema.DATA_FORMAT!r}")
+    if "minari_version" in meta and meta["minari_version"] != schema.MINARI_VERSION:
+        problems.add(f"metadata minari_version is {meta['minari_version']!r}, must be {schema.MINARI_VERSION!r} "
+                     "(Minari 0.5.0 refuses datasets stamped with later versions)")
+    if "jpeg_encoding" in meta and meta["jpeg_encoding"] is not False:
+        problems.add("metadata jpeg_encoding must be false (the crops are codes, not JPEG images)")
+    for key in ("total_episodes", "total_steps"):
+        v = meta.get(key)
+        if key in meta and not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+            problems.add(f"metadata {key} must be a non-negative integer, got {v!r}")
+    if "dataset_size" in meta and not isinstance(meta["dataset_size"], (int, float)):
+        problems.add(f"metadata dataset_size must be a number of MB, got {meta['dataset_size']!r}")
+    if "worlds" in meta and not (isinstance(meta["worlds"], list)
+                                 and all(isinstance(w, dict) and "name" in w for w in meta["worlds"])):
+        problems.add("metadata worlds must be a list of {name, ...} entries")
+    config = None
+    if isinstance(meta.get("sim_config"), dict):
+        try:
+            config = SimConfig.from_dict(meta["sim_config"])
+        except (AutosearchError, TypeError) as exc:
+            problems.add(f"metadata sim_config is not a valid simulator config: {exc}")
+    elif "sim_config" in meta:
+        problems.add("metadata sim_config must be an object of SimConfig fields")
+    spaces = []
+    for key, expected in (("observation_space", schema.observation_space), ("action_space", schema.action_space)):
+        if key not in meta:
+            spaces.append(None)
+            continue
+        try:
+            space = schema.parse_space(meta[key], key)
+        except AutosearchError as exc:
+            problems.add(str(exc))
+            spaces.append(None)
+            continue
+        if config is not None and space != expected(config):
+            problems.add(f"metadata {key} does not match the one of its sim_config "
+                         f"({_space_summary(space)} vs {_space_summary(expected(config))})")
+            space = expected(config)  # check the episodes against what the simulator made
+        spaces.append(space)
+    if spaces[0] is not None and spaces[0]["type"] != "Dict":
+        problems.add("metadata observation_space must be a Dict space")
+        spaces[0] = None
+    return spaces[0], spaces[1]
+
+
+def _space_summary(space: dict[str, Any]) -> str:
+    if space.get("type") == "Dict":
+        return "{" + ", ".join(f"{k}: {_space_summary(v)}" for k, v in space.get("subspaces", {}).items()) + "}"
+    if space.get("type") == "Box":
+        return f"{space.get('dtype')}{tuple(space.get('shape', ()))}"
+    return f"Discrete({space.get('n')})"
+
+
+# --- the HDF5 file ------------------------------------------------------------------------------
+def _check_file(fh: h5py.File, meta, spaces, files, problems: _Problems, report: Report) -> None:
+    total = meta.get("total_episodes") if isinstance(meta.get("total_episodes"), int) else 0
+    names = list(fh.keys())
+    extra = []
+    for name in names:
+        m = _EPISODE.match(name)
+        if not m:
+            problems.add(f"main_data.hdf5 holds {name!r}, which is not an episode group")
+        elif int(m[1]) >= total:
+            extra.append(name)
+    if extra:
+        report.notes.append(f"{len(extra)} episode(s) past total_episodes={total} (flushed but not committed when the "
+                            "writer stopped); readers ignore them")
+    steps = checked = 0
+    n_worlds = len(meta.get("worlds") or [])
+    for k in range(total):
+        name = f"episode_{k}"
+        if name not in fh:
+            problems.add(f"{name} is missing (metadata lists {total} episodes)")
+            continue
+        try:
+            group = fh[name]
+        except (KeyError, OSError):
+            problems.add(f"{name} cannot be opened: its part file is missing, truncated or half-written")
+            continue
+        if not isinstance(group, h5py.Group):
+            problems.add(f"{name} is not a group")
+            continue
+        n = _check_episode(group, name, k, spaces, n_worlds, problems)
+        steps += n
+        checked += n > 0
+    report.episodes = total
+    report.steps = steps
+    if isinstance(meta.get("total_steps"), int) and checked == total and steps != meta["total_steps"]:
+        problems.add(f"metadata total_steps={meta['total_steps']} but the episodes hold {steps} steps")
+    _check_leftovers(fh, files, meta, report)
+
+
+def _check_leftovers(fh: h5py.File, files, meta, report: Report) -> None:
+    linked = set()
+    for name in fh:
+        link = fh.get(name, getlink=True)
+        if isinstance(link, h5py.ExternalLink):
+            linked.add(Path(link.filename).name)
+    if files.parts.is_dir():
+        for p in sorted(files.parts.iterdir()):
+            if p.name.startswith("."):
+                report.notes.append(f"parts/{p.name}: a temporary file of an interrupted flush (safe to delete)")
+            elif p.name not in linked:
+                report.notes.append(f"parts/{p.name} is not referenced by main_data.hdf5 (safe to delete)")
+    size = meta.get("dataset_size")
+    if isinstance(size, (int, float)) and abs(data_size_mb(files) - size) > 0.15:
+        report.notes.append(f"metadata dataset_size={size} MB, the files hold {data_size_mb(files)} MB")
+
+
+def _read(ds: h5py.Dataset, where: str, problems: _Problems):
+    try:
+        return ds[()]
+    except (OSError, ValueError, TypeError) as exc:
+        problems.add(f"{where}: unreadable ({str(exc).splitlines()[0]}): the file is corrupted or truncated")
+        return None
+
+
+def _get_dataset(group: h5py.Group, path: str, where: str, problems: _Problems):
+    try:
+        obj = group.get(path)
+    except (OSError, KeyError):
+        obj = None
+    if obj is None:
+        problems.add(f"{where}/{path} is missing")
+        return None
+    if not isinstance(obj, h5py.Dataset):
+        problems.add(f"{where}/{path} is a group, must be an array")
+        return None
+    return obj
+
+
+def _check_array(group, path, where, rows, shape, dtype, problems, low=None, high=None, nan_ok=False):
+    """Check one array's shape, dtype and values; return it (or None)."""
+    ds = _get_dataset(group, path, where, problems)
+    if ds is None:
+        return None
+    want = (rows, *shape)
+    if ds.shape != want:
+        problems.add(f"{where}/{path} has shape {ds.shape}, must be {want} "
+                     f"({'N + 1' if rows else 'N'} rows for N = total_steps)")
+        return None
+    if ds.dtype != dtype:
+        problems.add(f"{where}/{path} has dtype {ds.dtype}, must be {dtype}")
+        return None
+    data = _read(ds, f"{where}/{path}", problems)
+    if data is None:
+        return None
+    if data.dtype.kind == "f" and not nan_ok:
+        bad = int(np.count_nonzero(~np.isfinite(data)))
+        if bad:
+            problems.add(f"{where}/{path} holds {bad} NaN or infinite value(s)")
+            return data
+    if low is not None and data.size:
+        with np.errstate(invalid="ignore"):
+            below = data < low
+            above = data > high
+        if below.any() or above.any():
+            problems.add(f"{where}/{path} has values in [{data.min()}, {data.max()}] outside the space's bounds "
+                         f"[{np.min(low)}, {np.max(high)}]")
+    return data
+
+
+def _plain(value):
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems) -> int:
+    attrs = group.attrs
+    if "id" not in attrs or int(attrs["id"]) != k:
+        problems.add(f"{where}: attribute id is {_plain(attrs.get('id'))!r}, must be {k}")
+    n = attrs.get("total_steps")
+    if n is None or not np.issubdtype(np.asarray(n).dtype, np.integer) or int(n) < 1:
+        problems.add(f"{where}: attribute total_steps is {_plain(n)!r}, must be the episode's step count (>= 1)")
+        return 0
+    n = int(n)
+    if "seed" not in attrs:
+        problems.add(f"{where}: attribute seed is missing")
+    obs_space, act_space = spaces
+    obs = group.get("observations")
+    if not isinstance(obs, h5py.Group):
+        problems.add(f"{where}/observations is missing (a group with one array per observation key)")
+    elif obs_space is not None:
+        want = set(obs_space["subspaces"])
+        have = set(obs.keys())
+        for key in sorted(have - want):
+            problems.add(f"{where}/observations/{key} is not in the observation space ({', '.join(sorted(want))})")
+        for key in sorted(want):
+            dtype, shape, low, high = schema.space_arrays(obs_space["subspaces"][key])
+            _check_array(group, f"observations/{key}", where, n + 1, shape, dtype, problems, low, high)
+    if act_space is not None:
+        dtype, shape, low, high = schema.space_arrays(act_space)
+        _check_array(group, "actions", where, n, shape, dtype, problems, low, high)
+    _check_array(group, "rewards", where, n, (), np.dtype("float32"), problems)
+    term = _check_array(group, "terminations", where, n, (), np.dtype("bool"), problems)
+    trunc = _check_array(group, "truncations", where, n, (), np.dtype("bool"), problems)
+    if term is not None and trunc is not None:
+        if term[:-1].any() or trunc[:-1].any():
+            first = int(np.flatnonzero(term[:-1] | trunc[:-1])[0])
+            problems.add(f"{where}: the episode ends at step {first} (a flag is set) but goes on to step {n - 1}")
+        if term[-1] == trunc[-1]:
+            problems.add(f"{where}: the last step must be terminated (collision) or truncated (time limit), "
+                         f"exactly one; it has terminations={bool(term[-1])}, truncations={bool(trunc[-1])}")
+    infos = group.get("infos")
+    if not isinstance(infos, h5py.Group):
+        problems.add(f"{where}/infos is missing (the group must exist, even empty)")
+        return n
+    for key, (dtype, shape, _) in schema.INFO_FIELDS.items():
+        data = _check_array(group, f"infos/{key}", where, n + 1, shape, np.dtype(dtype), problems,
+                            nan_ok=key in schema.NAN_ALLOWED)
+        if key == "world" and data is not None and data.size and (data.min() < 0 or data.max() >= n_worlds):
+            problems.add(f"{where}/infos/world has indices outside 0..{n_worlds - 1} (the metadata's worlds)")
+    return n
