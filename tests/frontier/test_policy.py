@@ -11,7 +11,7 @@ import pytest
 
 from tests.frontier.maps import set_bits, world_from_rows
 from toolkit.errors import AutosearchError
-from toolkit.frontier.policy import METHODS, FrontierConfig, FrontierPolicy
+from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS, FrontierConfig, FrontierPolicy
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.bits import unpack_plane
 from toolkit.sim.config import SimConfig
@@ -253,8 +253,8 @@ def test_camera_frontier_does_not_give_up_with_a_reachable_map_frontier():
 # --- alpha --------------------------------------------------------------------------
 def expected_alphas(seed, n, lo, hi, draws):
     """The k-th alpha of env i: lo + (hi - lo) * the k-th uniform of its stream,
-    ``env_states(seed + 7919, n)`` (the policy's own streams)."""
-    state = env_states(seed + 7919, n)
+    ``env_states(seed + ALPHA_SEED_OFFSET, n)`` (the policy's own streams)."""
+    state = env_states(seed + ALPHA_SEED_OFFSET, n)
     return [[lo + (hi - lo) * uniform(state, i) for i in range(n)] for _ in range(draws)]
 
 

@@ -29,7 +29,7 @@ from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.writer import DatasetWriter, check_folder
 from toolkit.errors import AutosearchError
-from toolkit.frontier.policy import METHODS, FrontierConfig, check_alpha_range
+from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS, FrontierConfig, check_alpha_range
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.config import SimConfig
 from toolkit.sim.policies import make_policy, method_names
@@ -42,10 +42,6 @@ from toolkit.worldgen.bank import WorldBank, file_sha256
 #: about 1/(1 + FLUSH_SPACING) of their time writing. Finished episodes wait in memory
 #: for that long at most; Ctrl-C writes them before stopping.
 FLUSH_SPACING = 10.0
-#: FrontierPolicy seeds its alpha streams from ``seed + 7919`` (toolkit.frontier.policy):
-#: reseeding with the same derivation makes episode j equal the first episode of env j
-#: of any batch built with ``env_offset=0``.
-POLICY_SEED_OFFSET = 7919
 _EP = {name: i for i, name in enumerate(EPISODE_FIELDS)}
 
 
@@ -321,7 +317,7 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             sim.next_world[i] = j % len(bank)
             sim.rng[i] = env_states(cfg.seed, 1, j)[0]
             if policy_rng is not None:
-                policy_rng[i] = env_states(cfg.seed + POLICY_SEED_OFFSET, 1, j)[0]
+                policy_rng[i] = env_states(cfg.seed + ALPHA_SEED_OFFSET, 1, j)[0]  # as FrontierPolicy seeds env j
 
     sim = BatchSim(bank, cfg.sim, num_envs=n, seed=cfg.seed, reset_hook=assign, autoreset=False)
     policy = make_policy(cfg.method, sim, cfg.alpha_range, cfg.seed, cfg.frontier)

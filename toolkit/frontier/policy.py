@@ -69,6 +69,11 @@ class FrontierConfig:
             raise AutosearchError(f"FrontierConfig.{f.name} must be positive (margin non-negative), got {v!r}")
 
 
+#: The policy's alpha streams are those of ``seed + ALPHA_SEED_OFFSET``, apart from the
+#: sim's streams of ``seed``.
+ALPHA_SEED_OFFSET = 7919
+
+
 def check_alpha_range(lo: float, hi: float) -> tuple[float, float]:
     """Validate an alpha range inside [0, 1]."""
     if not (0.0 <= lo <= 1.0 and 0.0 <= hi <= 1.0):
@@ -126,7 +131,7 @@ class FrontierPolicy:
         q[planner.Q_DISC_CELLS] = float(2 * self._half_widths.sum() + len(self._half_widths))
         self._params = q
         # Its own streams, apart from the sim's; env k's stream is the same in any batch.
-        self.rng = env_states(seed + 7919, n, sim.env_offset)
+        self.rng = env_states(seed + ALPHA_SEED_OFFSET, n, sim.env_offset)
         self.alpha = np.zeros(n)
         self.waypoint = np.full(n, -1, np.int64)
         self.path = np.zeros((n, config.path_cap), np.int64)
