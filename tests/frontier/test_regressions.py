@@ -3,24 +3,8 @@
 import numpy as np
 import pytest
 
+from tests.frontier.maps import FOOT3_DC, FOOT3_DR, buffers, robot_planes
 from toolkit.frontier.grid import ROBOT_MAP, dijkstra, traversable_map
-from toolkit.sim.bits import plane_words, tile_index
-from toolkit.worldgen.world import disc_footprint
-
-
-def planes(codes):
-    """uint64 known/occupied tile planes from a (rows, cols) array of 0 unknown, 1 free, 2 occupied."""
-    rows, cols = codes.shape
-    known = np.zeros(plane_words(rows, cols), np.uint64)
-    occ = np.zeros_like(known)
-    for r in range(rows):
-        for c in range(cols):
-            word, mask = tile_index(r, c, (cols + 7) // 8)
-            if codes[r, c]:
-                known[word] |= mask
-            if codes[r, c] == 2:
-                occ[word] |= mask
-    return known, occ
 
 
 def test_traversable_start_does_not_step_next_to_a_wall():
@@ -31,14 +15,13 @@ def test_traversable_start_does_not_step_next_to_a_wall():
     # but not traversable (wall (3, 3) is diagonal to it).
     codes = np.ones((10, 10), np.uint8)
     codes[0:4, 0:4] = 2
-    known, occ = planes(codes)
-    foot = disc_footprint(0.45, 0.5)
-    dr, dc = (np.nonzero(foot)[0] - 1), (np.nonzero(foot)[1] - 1)
+    known, occ = robot_planes(codes)
+    dr, dc = FOOT3_DR, FOOT3_DC
     n = 100
     trav = np.zeros(n, bool)
     traversable_map(ROBOT_MAP, np.zeros(n, np.uint8), 0, 10, 10, known, occ, dr, dc, trav)
     assert trav[5 * 10 + 4] and not trav[4 * 10 + 4]
-    bufs = [np.full(n, -1, np.int64) for _ in range(7)]
+    bufs = buffers(n)
     settled = dijkstra(ROBOT_MAP, np.zeros(n, np.uint8), 0, 10, 10, known, occ, 5, 4, trav, *bufs, 1)
     reached = set(bufs[2][:settled].tolist())
     assert all(trav[k] for k in reached)  # only traversable cells, the start included
@@ -54,9 +37,8 @@ def test_path_following_does_not_cut_a_wall_corner():
 
     codes = np.ones((12, 12), np.uint8)
     codes[0:5, 0:5] = 2
-    known, occ = planes(codes)
-    foot = disc_footprint(0.45, 0.5)
-    dr, dc = (np.nonzero(foot)[0] - 1), (np.nonzero(foot)[1] - 1)
+    known, occ = robot_planes(codes)
+    dr, dc = FOOT3_DR, FOOT3_DC
     path = np.array([r * 12 + c for r, c in [(5, 6), (6, 6), (7, 6), (7, 5), (7, 4), (7, 3), (7, 2)]], np.int64)
     v, w, pos = follow(6.6 * 0.5, 5.2 * 0.5, np.pi / 2, path, len(path), 0, 12, 0.5, 0.0, 0.0, 2.0, 0.6, 0.6, 1.25,
                        0.5, ROBOT_MAP, np.zeros(144, np.uint8), 0, 12, known, occ, dr, dc)
