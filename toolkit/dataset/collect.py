@@ -29,10 +29,11 @@ from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.writer import DatasetWriter, check_folder
 from toolkit.errors import AutosearchError
-from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS, FrontierConfig, check_alpha_range
+from toolkit.evaluate.config import RolloutConfig, typed_settings
+from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.config import SimConfig
-from toolkit.sim.policies import make_policy, method_names
+from toolkit.sim.policies import make_policy
 from toolkit.sim.rng import env_states
 from toolkit.worldgen.bank import WorldBank, file_sha256
 
@@ -46,29 +47,14 @@ _EP = {name: i for i, name in enumerate(EPISODE_FIELDS)}
 
 
 @dataclasses.dataclass(frozen=True)
-class CollectConfig:
-    """What a collection runs."""
+class CollectConfig(RolloutConfig):
+    """What a collection runs: ``episodes`` of the whole run (all shards together), on
+    world j mod W for episode j; ``envs`` does not change the episodes."""
 
-    method: str = "camera-frontier"
-    """Policy: a frontier method (``toolkit.frontier.policy.METHODS``) or ``random``."""
-    alpha_range: tuple[float, float] = (0.5, 0.5)
-    """Each episode draws its alpha uniformly from this range (LO == HI: fixed)."""
-    worlds: str = "data/worlds/subt.h5"
-    """World bank file."""
-    world_names: tuple[str, ...] = ()
-    """Worlds of the bank to collect on, round-robin over episodes (empty: all)."""
-    episodes: int = 64
-    """Episodes of the whole run (all shards together)."""
     envs: int = 16
     """Environments stepped together (does not change the episodes)."""
-    seed: int = 0
-    """Seed of the run's random streams."""
     shard: tuple[int, int] = (0, 1)
     """(I, M): collect the I-th of M contiguous blocks of the run's episodes."""
-    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
-    """Robot, sensors, episode length."""
-    frontier: FrontierConfig = dataclasses.field(default_factory=FrontierConfig)
-    """Planner parameters (frontier methods)."""
     dataset_id: str | None = None
     """'namespace/name-vN' (default: autosearch/<folder name>, with -v0 added if needed)."""
     description: str = ""
@@ -77,13 +63,7 @@ class CollectConfig:
     """Authors (Minari's ``author``, shown by ``minari list``)."""
 
     def __post_init__(self) -> None:
-        if self.method not in method_names():
-            raise AutosearchError(f"unknown method {self.method!r}: use one of {', '.join(method_names())}")
-        check_alpha_range(*self.alpha_range)
-        if self.episodes < 1 or self.envs < 1:
-            raise AutosearchError(f"--episodes and --envs must be at least 1, got {self.episodes} and {self.envs}")
-        if self.seed < 0:
-            raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
+        super().__post_init__()
         i, m = self.shard
         if not (m >= 1 and 0 <= i < m):
             raise AutosearchError(f"--shard {i}/{m}: give I/M with 0 <= I < M")
@@ -97,15 +77,6 @@ class CollectConfig:
         """The run's episode indices this shard collects."""
         i, m = self.shard
         return range(i * self.episodes // m, (i + 1) * self.episodes // m)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["sim"] = self.sim.to_dict()
-        d["alpha_range"] = list(self.alpha_range)
-        d["world_names"] = list(self.world_names)
-        d["shard"] = list(self.shard)
-        d["author"] = list(self.author)
-        return d
 
 
 def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
@@ -127,14 +98,7 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
     if max_steps is not None:
         sim = {**sim, "max_steps": max_steps}
     settings["sim"] = SimConfig.from_dict(sim)
-    if isinstance(settings.get("frontier"), dict):
-        try:
-            settings["frontier"] = FrontierConfig(**settings["frontier"])
-        except TypeError as exc:
-            raise AutosearchError(f"frontier settings: {exc}") from None
-    for key in ("alpha_range", "world_names", "shard", "author"):
-        if key in settings:
-            settings[key] = tuple(settings[key])
+    settings = typed_settings(settings)
     if "episodes" not in settings and per_world is not None:
         names = settings.get("world_names") or ()
         count = len(names) or len(WorldBank.index(settings.get("worlds", CollectConfig.worlds)))

@@ -40,6 +40,13 @@ from toolkit.errors import AutosearchError
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE
 
+#: The sim's map values are evenly spaced codes (0, 0.5, 1 = code * step), so encoding
+#: and decoding are one multiply, 3x faster than a table lookup; checked here so a
+#: change of ``MAP_OBS_VALUE`` cannot silently corrupt datasets.
+_MAP_STEP = np.float32(MAP_OBS_VALUE[1])
+if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) * _MAP_STEP):
+    raise RuntimeError("MAP_OBS_VALUE must be evenly spaced codes for the dataset encoding")
+
 #: Our format name and version (metadata keys ``format`` and ``format_version``).
 FORMAT = "autosearch.rollouts"
 FORMAT_VERSION = 1
@@ -161,7 +168,7 @@ def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] |
     result = {} if out is None else out
     for key, value in obs.items():
         if key == "map":
-            code = np.rint(value * 2.0).astype(np.uint8)  # 0, 0.5, 1 -> 0, 1, 2 exactly
+            code = np.rint(value / _MAP_STEP).astype(np.uint8)  # 0, 0.5, 1 -> 0, 1, 2 exactly
         elif key == "searched":
             code = value.astype(np.uint8)
         else:
@@ -180,8 +187,7 @@ def decode_observations(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     result = {}
     for key, value in obs.items():
         if key == "map":
-            # code / 2 is MAP_OBS_VALUE[code] exactly (0, 0.5, 1), and 3x faster than a lookup
-            result[key] = np.multiply(value, np.float32(0.5), dtype=np.float32)
+            result[key] = np.multiply(value, _MAP_STEP, dtype=np.float32)  # = MAP_OBS_VALUE[code]
         elif key == "searched":
             result[key] = value.astype(np.float32)
         else:

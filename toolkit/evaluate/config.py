@@ -16,8 +16,8 @@ from toolkit.sim.policies import method_names
 
 
 @dataclasses.dataclass(frozen=True)
-class EvalConfig:
-    """What an evaluation runs."""
+class RolloutConfig:
+    """What any run of a policy over worlds needs (evaluations and collections)."""
 
     method: str = "camera-frontier"
     """Policy: a frontier method (see ``toolkit.frontier.policy.METHODS``) or ``random``."""
@@ -28,7 +28,7 @@ class EvalConfig:
     world_names: tuple[str, ...] = ()
     """Worlds of the bank to run on (empty: all)."""
     episodes: int = 64
-    """Episodes per world."""
+    """Episodes (per world in an evaluation, of the whole run in a collection)."""
     envs: int = 64
     """Environments stepped together."""
     seed: int = 0
@@ -48,11 +48,36 @@ class EvalConfig:
             raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The resolved config as plain JSON types."""
         d = dataclasses.asdict(self)
         d["sim"] = self.sim.to_dict()
-        d["alpha_range"] = list(self.alpha_range)
-        d["world_names"] = list(self.world_names)
-        return d
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig(RolloutConfig):
+    """What an evaluation runs: ``episodes`` per world."""
+
+
+#: Settings given as lists in files and on the command line, held as tuples.
+_TUPLE_SETTINGS = ("alpha_range", "world_names", "shard", "author")
+
+
+def typed_settings(settings: dict[str, Any]) -> dict[str, Any]:
+    """Plain settings (a protocol file plus CLI overrides) with ``sim`` and ``frontier``
+    dicts made configs and list-valued settings made tuples."""
+    s = dict(settings)
+    if isinstance(s.get("sim"), dict):
+        s["sim"] = SimConfig.from_dict(s["sim"])
+    if isinstance(s.get("frontier"), dict):
+        try:
+            s["frontier"] = FrontierConfig(**s["frontier"])
+        except TypeError as exc:
+            raise AutosearchError(f"frontier settings: {exc}") from None
+    for key in _TUPLE_SETTINGS:
+        if key in s:
+            s[key] = tuple(s[key])
+    return s
 
 
 def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
@@ -80,15 +105,4 @@ def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
 
 def build_config(method: str, settings: dict[str, Any]) -> EvalConfig:
     """An EvalConfig from plain settings (a protocol file plus CLI overrides)."""
-    s = dict(settings)
-    if "sim" in s and isinstance(s["sim"], dict):
-        s["sim"] = SimConfig.from_dict(s["sim"])
-    if "frontier" in s and isinstance(s["frontier"], dict):
-        try:
-            s["frontier"] = FrontierConfig(**s["frontier"])
-        except TypeError as exc:
-            raise AutosearchError(f"frontier settings: {exc}") from None
-    for key in ("alpha_range", "world_names"):
-        if key in s:
-            s[key] = tuple(s[key])
-    return EvalConfig(method=method, **s)
+    return EvalConfig(method=method, **typed_settings(settings))
