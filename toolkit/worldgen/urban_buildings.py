@@ -7,14 +7,10 @@ corridor, U-shaped stairwells at the building's ends, and clutter. All in lattic
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-from toolkit.worldgen.urban_lattice import OUTER_WALL, RING, UNIT_M, WALL, Rect, units
-
-if TYPE_CHECKING:
-    from toolkit.worldgen.urban import UrbanGenerator
+from toolkit.worldgen.urban_knobs import UrbanKnobs
+from toolkit.worldgen.urban_lattice import OUTER_WALL, RING, UNIT_M, WALL, Rect, bsp_split, units
 
 
 class Building:
@@ -24,7 +20,7 @@ class Building:
     ``swap`` (a building taller than wide); ``openings`` reports world-frame sides.
     """
 
-    def __init__(self, outer: Rect, gen: UrbanGenerator, rng: np.random.Generator) -> None:
+    def __init__(self, outer: Rect, gen: UrbanKnobs, rng: np.random.Generator) -> None:
         self.outer = outer
         x0, y0, x1, y1 = outer
         ix0, iy0, ix1, iy1 = x0 + OUTER_WALL, y0 + OUTER_WALL, x1 - OUTER_WALL, y1 - OUTER_WALL
@@ -160,22 +156,7 @@ class Building:
     def _bsp(self, block: Rect) -> list[Rect]:
         """Rooms of ``block``: recursive splits with a 0.5 m wall, every side in
         [room_min, room_max] where the block allows."""
-        rng, rmin, rmax = self.rng, self.rmin, self.rmax
-        leaves: list[Rect] = []
-        stack = [block]
-        while stack:
-            x0, y0, x1, y1 = stack.pop()
-            w, h = x1 - x0, y1 - y0
-            longest = max(w, h)
-            if longest < 2 * rmin + WALL or (longest <= rmax and rng.random() < 0.5):
-                leaves.append((x0, y0, x1, y1))
-                continue
-            s = int(rng.integers(rmin, longest - rmin - WALL + 1))
-            if w >= h:
-                stack += [(x0 + s + WALL, y0, x1, y1), (x0, y0, x0 + s, y1)]
-            else:
-                stack += [(x0, y0 + s + WALL, x1, y1), (x0, y0, x1, y0 + s)]
-        return leaves
+        return bsp_split(self.rng, block, self.rmin, self.rmax, WALL)
 
     def _room_doors(self, leaves: list[Rect], block: Rect, sides: list[str]) -> None:
         """Doorways of a block's rooms: to a corridor with ``corridor_door_probability``

@@ -8,17 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
-
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from toolkit.worldgen.urban_buildings import Building
-from toolkit.worldgen.urban_lattice import OUTER_WALL, SITE_BORDER, UNIT_M, Rect, units
-
-if TYPE_CHECKING:
-    from toolkit.worldgen.urban import UrbanGenerator
+from toolkit.worldgen.urban_knobs import UrbanKnobs
+from toolkit.worldgen.urban_lattice import OUTER_WALL, SITE_BORDER, UNIT_M, Rect, bsp_split, units
 
 
 @dataclasses.dataclass
@@ -72,37 +68,23 @@ class Plan:
         return UrbanLayout(self.buildings, self.rooms, self.doors, self.passages, self.solids, self.start).to_metres()
 
 
-def split_site(gen: UrbanGenerator, rng: np.random.Generator, root: Rect, gap: int):
+def split_site(gen: UrbanKnobs, rng: np.random.Generator, root: Rect, gap: int):
     """Lots and street centre lines of the site: ("v", x, y0, y1) / ("h", y, x0, x1)."""
-    lmin, lmax = units(gen.lot_min_m), units(gen.lot_max_m)
-    lots: list[Rect] = []
     streets: list[tuple[str, int, int, int]] = []
-    stack = [root]
     half = gap // 2
-    while stack:
-        x0, y0, x1, y1 = stack.pop()
-        w, h = x1 - x0, y1 - y0
-        longest = max(w, h)
-        if longest < 2 * lmin + gap or (longest <= lmax and rng.random() < 0.5):
-            lots.append((x0, y0, x1, y1))
-            continue
-        s = int(rng.integers(lmin, longest - lmin - gap + 1))
-        if w >= h:
-            xs = x0 + s
-            lo = y0 - half if y0 != root[1] else y0
-            hi = y1 + half if y1 != root[3] else y1
-            streets.append(("v", xs + half, lo, hi))
-            stack += [(xs + gap, y0, x1, y1), (x0, y0, xs, y1)]
+
+    def street(axis: str, at: int, piece: Rect) -> None:
+        x0, y0, x1, y1 = piece
+        if axis == "v":  # a street runs on into the crossing ones, except at the site's edge
+            streets.append(("v", at + half, y0 - half if y0 != root[1] else y0, y1 + half if y1 != root[3] else y1))
         else:
-            ys = y0 + s
-            lo = x0 - half if x0 != root[0] else x0
-            hi = x1 + half if x1 != root[2] else x1
-            streets.append(("h", ys + half, lo, hi))
-            stack += [(x0, ys + gap, x1, y1), (x0, y0, x1, ys)]
+            streets.append(("h", at + half, x0 - half if x0 != root[0] else x0, x1 + half if x1 != root[2] else x1))
+
+    lots = bsp_split(rng, root, units(gen.lot_min_m), units(gen.lot_max_m), gap, street)
     return lots, streets
 
 
-def plan_site(gen: UrbanGenerator, rng: np.random.Generator) -> Plan:
+def plan_site(gen: UrbanKnobs, rng: np.random.Generator) -> Plan:
     side = int(gen.size_m / UNIT_M)
     root = (SITE_BORDER, SITE_BORDER, side - SITE_BORDER, side - SITE_BORDER)
     gap = 2 * max(int(round(gen.street_gap_m / (2 * UNIT_M))), 2)
