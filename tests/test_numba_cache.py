@@ -32,3 +32,21 @@ def test_digest_changes_with_any_source_file(tmp_path):
     with open(copy / "frontier" / "grid.py", "a") as fh:
         fh.write("\n# changed\n")
     assert digest() != before
+
+
+def test_a_cache_folder_inherited_from_autosearch_is_recomputed(tmp_path):
+    # A child process gets the parent's NUMBA_CACHE_DIR; if the parent set it for its
+    # own sources, the child (perhaps running other sources) names its own folder, but
+    # a folder the user chose is kept.
+    code = "import toolkit, numba; print(numba.config.CACHE_DIR); print(toolkit.source_digest())"
+    base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "AUTOSEARCH_NUMBA_CACHE_DIR")}
+    base["XDG_CACHE_HOME"] = str(tmp_path)
+    inherited = dict(base, NUMBA_CACHE_DIR="/stale", AUTOSEARCH_NUMBA_CACHE_DIR="/stale")
+    out = subprocess.run([sys.executable, "-c", code], env=inherited, cwd=REPO, capture_output=True, text=True,
+                         check=True)
+    cache_dir, digest = out.stdout.split()
+    assert cache_dir == str(tmp_path / "autosearch" / "numba" / digest)
+    chosen = dict(base, NUMBA_CACHE_DIR=str(tmp_path / "mine"))
+    out = subprocess.run([sys.executable, "-c", code], env=chosen, cwd=REPO, capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.split()[0] == str(tmp_path / "mine")

@@ -2,6 +2,7 @@
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
@@ -15,17 +16,25 @@ def source_digest() -> str:
     return h.hexdigest()[:16]
 
 
+#: Marks a NUMBA_CACHE_DIR set by this function, so a child process running other
+#: sources does not take it for the user's choice.
+_OURS = "AUTOSEARCH_NUMBA_CACHE_DIR"
+
+
 def _use_source_keyed_numba_cache() -> None:
     """Numba's on-disk cache keys a function on its own file only: a kernel cached
     before a change to a function it calls in another module keeps the old code. So
     the cache lives in a folder named by a digest of all sources (unless the user
     chose one with NUMBA_CACHE_DIR)."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
+    chosen = os.environ.get("NUMBA_CACHE_DIR")
+    if chosen and chosen != os.environ.get(_OURS):  # the user's choice (not inherited from us)
         return
-    import numba
-
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    numba.config.CACHE_DIR = str(base / "autosearch" / "numba" / source_digest())
+    folder = str(base / "autosearch" / "numba" / source_digest())
+    if "numba" in sys.modules:  # already configured: set it directly
+        sys.modules["numba"].config.CACHE_DIR = folder
+    else:  # numba reads it when first imported (importing numba here would slow --help)
+        os.environ["NUMBA_CACHE_DIR"] = os.environ[_OURS] = folder
 
 
 _use_source_keyed_numba_cache()
