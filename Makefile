@@ -22,7 +22,7 @@ setup: $(STAMP)
 # and draw a camera-frontier episode.
 run: $(STAMP)
 	mkdir -p $(OUT)
-	$(BIN)/autosearch default-worlds --out $(OUT)/worlds --preview $(OUT)/previews
+	$(BIN)/autosearch default-worlds --out $(OUT)/worlds --preview $(OUT)/previews --force
 	cmp $(OUT)/worlds/subt.h5 data/worlds/subt.h5 && cmp $(OUT)/worlds/procedural.h5 data/worlds/procedural.h5
 	$(BIN)/autosearch worlds data/worlds/subt.h5
 	$(BIN)/autosearch worlds data/worlds/procedural.h5
@@ -36,7 +36,7 @@ test: $(STAMP)
 
 # Rewrite the shipped banks (after a deliberate change to an importer or generator).
 data: $(STAMP)
-	$(BIN)/autosearch default-worlds --out data/worlds
+	$(BIN)/autosearch default-worlds --out data/worlds --force
 
 clean:
 	rm -rf $(VENV) $(OUT)

@@ -28,7 +28,7 @@ def test_view_png_and_gif_of_a_shipped_subt_world(tmp_path):
 def test_view_bad_input(tmp_path):
     base = ["view", str(SUBT), "--out", str(tmp_path / "v.png")]
     one_line_error(runner.invoke(app, base + ["--world", "atlantis"]), "'atlantis' not in")
-    one_line_error(runner.invoke(app, base + ["--world", "urban_circuit_01", "--policy", "psychic"]), "unknown policy")
+    one_line_error(runner.invoke(app, base + ["--world", "urban_circuit_01", "--policy", "psychic"]), "unknown method")
     one_line_error(runner.invoke(app, ["view", str(SUBT), "--world", "urban_circuit_01", "--out", str(tmp_path / "v.mp3")]),
                    ".png")
     assert not (tmp_path / "v.png").exists()

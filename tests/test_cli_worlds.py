@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from cli import app
 from tests.conftest import REPO
-from toolkit.worldgen.bank import WorldBank, file_sha256
+from toolkit.provenance import file_sha256
+from toolkit.worldgen.bank import WorldBank
 
 runner = CliRunner()
 

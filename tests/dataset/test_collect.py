@@ -23,23 +23,28 @@ from toolkit.dataset.collect import CollectConfig, build_collect_config, parse_s
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
+from toolkit.methods import build_policy
+from toolkit.rollout.config import RolloutConfig
 from toolkit.sim.batch import BatchSim
-from toolkit.sim.policies import make_policy
+from toolkit.sim.rng import POLICY_STREAM, SIM_STREAM, episode_states
 from toolkit.worldgen.bank import WorldBank
 
 runner = CliRunner()
 
 
 def reference_episode(bank, j, method, seed, alpha_range):
-    """Episode j by hand: env j of a batch (env_offset=j) on world j mod W, until done."""
-    sim = BatchSim(bank, SIM, num_envs=1, seed=seed, world_ids=[j % len(bank)], env_offset=j, autoreset=False)
-    policy = make_policy(method, sim, alpha_range, seed)
+    """Episode j by hand: one env on world j mod W with the sim and policy streams j of
+    ``seed``, until done."""
+    sim = BatchSim(bank, SIM, num_envs=1, world_ids=[j % len(bank)], autoreset=False)
+    sim.rng[0] = episode_states(seed, [j], SIM_STREAM)[0]
+    policy = build_policy(sim, RolloutConfig(method=method, alpha_range=alpha_range))
     obs = sim.reset()
+    policy.begin_episodes(np.array([0]), episode_states(seed, [j], POLICY_STREAM))
     rows = [schema.encode_observations(obs)]
     poses, actions, rewards, term, trunc = [sim.pose[0].astype(np.float32)], [], [], [], []
     done = False
     while not done:
-        a = np.array(policy(obs, sim), np.float64)
+        a = np.array(policy.act(obs, sim), np.float64)
         obs, r, te, tr, info = sim.step(a)
         actions.append(np.clip(a[0], [SIM.v_min, -SIM.w_max], [SIM.v_max, SIM.w_max]).astype(np.float32))
         rewards.append(r[0])
@@ -114,7 +119,7 @@ def test_metadata_records_provenance(cfe_dataset, bank_file):
     assert meta["sim_config"] == SIM.to_dict() and meta["seed"] == 3
     assert meta["policy"]["method"] == "camera-frontier" and meta["policy"]["alpha_range"] == [0.25, 0.75]
     assert meta["policy"]["frontier"]["replan_interval"] == 10
-    from toolkit.worldgen.bank import file_sha256
+    from toolkit.provenance import file_sha256
 
     assert meta["world_banks"] == [{"file": str(bank_file), "sha256": file_sha256(bank_file)}]
     assert [w["name"] for w in meta["worlds"]] == ["rooms", "corridor"]
@@ -134,7 +139,7 @@ def test_shards_and_config(tmp_path):
     assert sum(blocks, []) == list(range(10))
     with pytest.raises(AutosearchError, match="more shards"):
         CollectConfig(episodes=2, shard=(0, 3))
-    paper = build_collect_config("camera-frontier", REPO / "data/configs/paper.yaml", {"max_steps": 50})
+    paper = build_collect_config("camera-frontier", REPO / "data/configs/paper.yaml", sim_overrides={"max_steps": 50})
     assert paper.alpha_range == (0.25, 0.75) and paper.episodes == 64 and paper.sim.max_steps == 50
     assert paper.world_names == ("urban_circuit_practice_03",)
 
@@ -220,27 +225,20 @@ def test_ctrl_c_writes_the_pending_episodes(bank_file, tmp_path, monkeypatch):
     import toolkit.dataset.collect as collect_module
 
     monkeypatch.setattr(collect_module, "FLUSH_SPACING", 1e12)
-    real = collect_module.make_policy
+    real = collect_module.run_episodes
 
     def interrupting(*args, **kw):
-        policy = real(*args, **kw)
-        calls = {"n": 0}
+        class Interrupt(collect_module.Observer):
+            calls = 0
 
-        class Wrapped:
-            rng = policy.rng
-
-            def __call__(self, obs, sim):
-                calls["n"] += 1
-                if calls["n"] == 50:
+            def stepped(self, *a):
+                Interrupt.calls += 1
+                if Interrupt.calls == 50:
                     raise KeyboardInterrupt
-                return policy(obs, sim)
 
-            def episode_info(self, ids):
-                return policy.episode_info(ids)
+        return real(*args, **{**kw, "observers": [*kw["observers"], Interrupt()]})
 
-        return Wrapped()
-
-    monkeypatch.setattr(collect_module, "make_policy", interrupting)
+    monkeypatch.setattr(collect_module, "run_episodes", interrupting)
     with pytest.raises(KeyboardInterrupt):
         collect_to(tmp_path / "c-v0", bank_file, episodes=12, envs=3, sim=SIM.__class__(
             **{**SIM.to_dict(), "random_start": False, "crop_scales": (1, 2)}))

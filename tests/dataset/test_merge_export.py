@@ -57,10 +57,11 @@ def test_merge_refuses_overlap_mismatch_and_existing(shards, bank_file, tmp_path
                                                                              "crop_scales": (1, 2)}))
     with pytest.raises(AutosearchError, match="sim_config differ: max_steps=20 vs 10"):
         merge_datasets([shards[0], tmp_path / "short"], tmp_path / "x")
-    with pytest.raises(AutosearchError, match="is one of the sources"):
+    with pytest.raises(AutosearchError, match="is the input"):
         merge_datasets([shards[0], shards[1]], shards[1])
+    # a folder holding the sources: --force would delete them
     one_line_error(runner.invoke(app, ["dataset", "merge", str(shards[0]), "--out", str(shards[1].parent)]),
-                   "already exists")
+                   "holds the input")
     assert not (tmp_path / "x").exists()
 
 

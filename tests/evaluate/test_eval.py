@@ -12,9 +12,11 @@ from cli import app
 from tests.conftest import REPO
 from tests.test_cli_worlds import one_line_error
 from toolkit.errors import AutosearchError
-from toolkit.evaluate.config import EvalConfig, build_config, load_protocol
+from toolkit.evaluate.config import EvalConfig, eval_config
 from toolkit.evaluate.rundir import write_run
 from toolkit.evaluate.runner import COLUMNS, run_eval
+from toolkit.rollout.config import load_protocol
+from toolkit.rundir import read_run
 from toolkit.sim.config import SimConfig
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
@@ -43,10 +45,12 @@ def test_runner_rows_and_curves(bank_file, method):
                      sim=SimConfig(max_steps=30, crop_size=0))
     result = run_eval(cfg, WorldBank.load(bank_file))
     assert [r["episode"] for r in result.rows] == [0, 1, 2]
+    assert all(r["seed"] == 1 for r in result.rows)
     assert result.curves.shape == (3, 31)
     for row, curve in zip(result.rows, result.curves):
         assert set(row) == set(COLUMNS)
-        steps = int(round(row["time_s"] / 0.5))
+        steps = row["steps"]
+        assert row["time_s"] == steps * 0.5
         # the curve starts at the first view and ends at the episode's searched area
         assert not np.isnan(curve[: steps + 1]).any() and np.isnan(curve[steps + 1 :]).all()
         assert curve[steps] == pytest.approx(row["searched_m2"])
@@ -80,8 +84,8 @@ def test_run_directory_files_and_force(bank_file, tmp_path):
 
 
 def test_paper_protocol_file():
-    cfe = build_config("camera-frontier", load_protocol(PAPER, "camera-frontier"))
-    mfe = build_config("map-frontier", load_protocol(PAPER, "map-frontier"))
+    cfe = eval_config("camera-frontier", PAPER)
+    mfe = eval_config("map-frontier", PAPER)
     assert cfe.alpha_range == (0.25, 0.75) and mfe.alpha_range == (0.0, 1.0)
     assert cfe.world_names == ("urban_circuit_practice_03",) and cfe.episodes == 64
     assert cfe.sim == SimConfig()  # the paper's robot and sensors are the defaults
@@ -93,7 +97,7 @@ def test_protocol_with_unknown_setting(tmp_path):
     p = tmp_path / "p.yaml"
     p.write_text("episodes: 2\nspeed: 9\nmethods: {random: {}}\n")
     with pytest.raises(AutosearchError, match="unknown setting\\(s\\) speed"):
-        load_protocol(p, "random")
+        eval_config("random", p)
 
 
 runner = CliRunner()
@@ -123,3 +127,68 @@ def test_eval_never_overwrites_without_force(bank_file, tmp_path):
                             "--envs", "1", "--out", str(run)])
     one_line_error(r, "already exists")
     assert (run / "keep.txt").read_text() == "mine"
+
+
+# --- one rollout driver: the episodes do not depend on the batch size ------------------
+def corridor():
+    g = np.ones((12, 48), np.uint8)
+    g[4:8, 1:-1] = 0  # a 2 m corridor: random actions soon hit a wall
+    g[1:11, 40:47] = 0
+    return World(g, 0.5, (0.0, 0.0), (1.5, 3.0, 0.0), name="corridor")
+
+
+@pytest.fixture()
+def two_world_bank(tmp_path):
+    path = tmp_path / "two.h5"
+    WorldBank([two_rooms(), corridor()]).save(path)
+    return path
+
+
+@pytest.mark.parametrize("method, alpha", [("camera-frontier", (0.25, 0.75)), ("random", (0.5, 0.5))])
+def test_same_config_same_files_whatever_the_number_of_envs(two_world_bank, tmp_path, method, alpha):
+    # Episode j runs on world j mod 2 with streams j: with 1, 3 or 16 envs (more envs
+    # than episodes, idle slots, episodes finishing out of order) the run folders'
+    # episodes.csv and curves.h5 hold the same values.
+    runs = []
+    for envs in (1, 3, 16):
+        cfg = EvalConfig(method=method, alpha_range=alpha, worlds=str(two_world_bank), episodes=5, envs=envs,
+                         seed=4, sim=SimConfig(max_steps=40, crop_size=0, random_start=True))
+        result = run_eval(cfg, WorldBank.load(two_world_bank))
+        runs.append(read_run(write_run(tmp_path / f"e{envs}", cfg, result, argv=["x"])))
+    first = runs[0]
+    assert len(first) == 10 and first.columns["world"].tolist() == ["rooms"] * 5 + ["corridor"] * 5
+    assert first.columns["episode"].tolist() == [0, 2, 4, 6, 8, 1, 3, 5, 7, 9]
+    for other in runs[1:]:
+        assert (tmp_path / "e1" / "episodes.csv").read_text() == (other.path / "episodes.csv").read_text()
+        assert np.array_equal(first.curves["searched_m2"], other.curves["searched_m2"], equal_nan=True)
+    if method == "random":
+        assert first.columns["collisions"].sum() > 0  # the corridor makes random actions crash
+
+
+def test_random_starts_differ_per_episode_and_match_across_methods(two_world_bank):
+    # With --random-start each episode draws its own start from its sim stream, so a
+    # deterministic method at a fixed alpha does not repeat one episode, and every
+    # method starts episode j at the same pose.
+    starts = {}
+    for method in ("camera-frontier", "map-frontier", "random"):
+        cfg = EvalConfig(method=method, alpha_range=(0.5, 0.5), worlds=str(two_world_bank), episodes=4, envs=3,
+                         seed=2, sim=SimConfig(max_steps=30, crop_size=0, random_start=True))
+        rows = run_eval(cfg, WorldBank.load(two_world_bank)).rows
+        starts[method] = [(r["episode"], r["start_x"], r["start_y"], r["start_yaw"]) for r in rows]
+        if method == "camera-frontier":
+            assert len({(r["start_x"], r["start_y"]) for r in rows if r["world"] == "rooms"}) == 4
+            assert len({r["searched_m2"] for r in rows if r["world"] == "rooms"}) > 1
+    assert starts["camera-frontier"] == starts["map-frontier"] == starts["random"]
+    fixed = run_eval(EvalConfig(method="camera-frontier", worlds=str(two_world_bank), episodes=2, envs=2,
+                                sim=SimConfig(max_steps=5, crop_size=0)), WorldBank.load(two_world_bank)).rows
+    assert {(r["start_x"], r["start_y"]) for r in fixed if r["world"] == "rooms"} == {(2.0, 2.0)}
+
+
+def test_cli_random_start_and_max_steps(bank_file, tmp_path):
+    r = runner.invoke(app, ["eval", "--method", "random", "--worlds", str(bank_file), "--episodes", "3",
+                            "--envs", "2", "--max-steps", "7", "--random-start", "--out", str(tmp_path / "run")])
+    assert r.exit_code == 0, r.output
+    run = read_run(tmp_path / "run")
+    assert run.kind == "eval" and run.method == "random" and run.manifest["config"]["sim"]["random_start"] is True
+    assert run.curves["searched_m2"].shape == (3, 8) and run.dt == 0.5
+    assert len(set(run.columns["start_x"].tolist())) == 3

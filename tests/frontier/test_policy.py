@@ -11,14 +11,24 @@ import pytest
 
 from tests.frontier.maps import set_bits, world_from_rows
 from toolkit.errors import AutosearchError
-from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS, FrontierConfig, FrontierPolicy
+from toolkit.frontier.policy import METHODS, FrontierConfig, FrontierPolicy
+from toolkit.rollout.config import RolloutConfig
+from toolkit.rollout.driver import run_episodes
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.bits import unpack_plane
 from toolkit.sim.config import SimConfig
-from toolkit.sim.rng import env_states, uniform
+from toolkit.sim.rng import POLICY_STREAM, episode_states, uniform
+from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
 
 COVERAGE = EPISODE_FIELDS.index("coverage")
+
+
+def begin(pol, env_ids=(0,), episodes=None, seed=0):
+    """Start episodes in ``env_ids`` with the policy streams of ``episodes`` (default:
+    the env ids) of ``seed``."""
+    ids = np.asarray(env_ids, np.int64)
+    pol.begin_episodes(ids, episode_states(seed, ids if episodes is None else episodes, POLICY_STREAM))
 
 # Worlds, ASCII art with line k = row k ('#' wall, '.' free), 0.5 m cells.
 
@@ -105,9 +115,10 @@ def episode(world, method, alpha, steps, config=None, policy_config=None):
     sim = BatchSim([world], cfg, num_envs=1)
     obs = sim.reset()
     pol = FrontierPolicy(sim, method, (alpha, alpha), policy_config)
+    begin(pol)
     actions, term, cov = [], [], None
     for _ in range(steps):
-        a = pol(obs, sim).copy()
+        a = pol.act(obs, sim).copy()
         actions.append(a[0])
         obs, _, t, _, info = sim.step(a)
         term.append(t[0])
@@ -169,10 +180,11 @@ def test_exhaustion_in_a_closed_room(method):
     sim = BatchSim([CLOSET], SimConfig(crop_size=0, max_steps=steps), num_envs=1)
     obs = sim.reset()
     pol = FrontierPolicy(sim, method, (0.5, 0.5))
+    begin(pol)
     first = None
     info = None
     for k in range(steps):
-        a = pol(obs, sim).copy()
+        a = pol.act(obs, sim).copy()
         if pol.exhausted[0] and first is None:
             first = k
         if first is not None:
@@ -190,8 +202,9 @@ def test_exhaustion_in_a_closed_room(method):
     ep = pol.episode_info(np.flatnonzero(info["done"]))
     assert ep["exhausted"].tolist() == [True]
     assert ep["alpha"].tolist() == [0.5] and ep["decisions"][0] == pol.decisions[0]
-    # The next call starts the new episode afresh: counters cleared, replanned.
-    pol(obs, sim)
+    # A new episode starts afresh: counters cleared, replanned.
+    begin(pol, episodes=[1])
+    pol.act(obs, sim)
     assert pol.decisions[0] == 1
     assert pol.exhausted[0] == (method == "map-frontier")
 
@@ -220,7 +233,8 @@ def test_camera_frontier_does_not_give_up_beside_an_unsearched_cell():
     sim, obs = hand_state(CLOSET, free, ~free, searched)
     assert (int(sim.pose[0, 1] / 0.5), int(sim.pose[0, 0] / 0.5)) == (4, 4)
     pol = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5))
-    pol(obs, sim)
+    begin(pol)
+    pol.act(obs, sim)
     assert not pol.exhausted[0]
 
 
@@ -243,50 +257,39 @@ def test_camera_frontier_does_not_give_up_with_a_reachable_map_frontier():
     sim, obs = hand_state(L_WORLD, known_free, known_occ, known_free)
     sim.pose[0] = (5.25, 1.75, 0.0)  # cell (3, 10)
     map_pol = FrontierPolicy(sim, "map-frontier", (0.5, 0.5))
-    map_pol(obs, sim)
-    assert not map_pol.exhausted[0] and map_pol.waypoint[0] // 24 == 5  # the map frontier is there
+    begin(map_pol)
+    map_pol.act(obs, sim)
+    assert not map_pol.exhausted[0] and map_pol.state.waypoint[0] // 24 == 5  # the map frontier is there
     pol = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5))
-    pol(obs, sim)
+    begin(pol)
+    pol.act(obs, sim)
     assert not pol.exhausted[0]
 
 
 # --- alpha --------------------------------------------------------------------------
-def expected_alphas(seed, n, lo, hi, draws):
-    """The k-th alpha of env i: lo + (hi - lo) * the k-th uniform of its stream,
-    ``env_states(seed + ALPHA_SEED_OFFSET, n)`` (the policy's own streams)."""
-    state = env_states(seed + ALPHA_SEED_OFFSET, n)
-    return [[lo + (hi - lo) * uniform(state, i) for i in range(n)] for _ in range(draws)]
+def alphas_of_run(alpha_range, episodes, envs, seed):
+    """Alpha of each episode of a driver run on L_WORLD (5-step episodes)."""
+    cfg = RolloutConfig(method="camera-frontier", alpha_range=alpha_range, seed=seed,
+                        sim=SimConfig(crop_size=0, max_steps=5))
+    got = {}
+    run_episodes(WorldBank([L_WORLD]), cfg.sim, range(episodes), seed, envs, cfg=cfg,
+                 on_episode=lambda e: got.__setitem__(e.episode, e.info["alpha"]))
+    return [got[j] for j in range(episodes)]
 
 
-def test_alpha_is_drawn_per_episode_inside_the_range():
-    n = 8
-    sim = BatchSim([L_WORLD], SimConfig(crop_size=0, max_steps=5), num_envs=n)
-    obs = sim.reset()
-    pol = FrontierPolicy(sim, "camera-frontier", (0.25, 0.75), seed=3)
-    exp = expected_alphas(3, n, 0.25, 0.75, 2)
-    seen = []
-    for k in range(10):  # two 5-step episodes
-        pol(obs, sim)
-        if k in (0, 5):
-            seen.append(pol.alpha.copy())
-        if k in (1, 4):  # unchanged within the episode
-            assert np.array_equal(pol.alpha, seen[-1])
-        obs, *_ = sim.step(pol._actions.copy())
-    for a, e in zip(seen, exp):
-        assert ((a >= 0.25) & (a <= 0.75)).all()
-        assert a.tolist() == e
-    assert len(set(seen[0].tolist())) == n  # different per env
-    assert not np.array_equal(seen[0], seen[1])  # and redrawn per episode
+def test_alpha_is_drawn_per_episode_from_its_stream():
+    # Episode j's alpha = lo + (hi - lo) * the first uniform of its policy stream
+    # episode_states(seed, [j], POLICY_STREAM), whatever the number of envs.
+    lo, hi = 0.25, 0.75
+    alphas = alphas_of_run((lo, hi), 16, 8, seed=3)
+    state = episode_states(3, range(16), POLICY_STREAM)
+    assert alphas == [lo + (hi - lo) * uniform(state, j) for j in range(16)]
+    assert all(lo <= a <= hi for a in alphas) and len(set(alphas)) == 16
+    assert alphas_of_run((lo, hi), 16, 3, seed=3) == alphas
 
 
 def test_fixed_alpha_when_lo_equals_hi():
-    sim = BatchSim([L_WORLD], SimConfig(crop_size=0, max_steps=3), num_envs=4)
-    obs = sim.reset()
-    pol = FrontierPolicy(sim, "map-frontier", (0.3, 0.3), seed=11)
-    for _ in range(7):  # three episodes
-        pol(obs, sim)
-        assert pol.alpha.tolist() == [0.3] * 4
-        obs, *_ = sim.step(pol._actions.copy())
+    assert alphas_of_run((0.3, 0.3), 7, 4, seed=11) == [0.3] * 7
 
 
 # --- bad input ----------------------------------------------------------------------
@@ -321,13 +324,22 @@ BANK = [L_WORLD, TWO_HALLS, ROOMS]
 BANK_CFG = SimConfig(crop_size=0, max_steps=60, random_start=True)
 
 
-def actions_of(sim, pol, steps):
+def actions_of(sim, pol, steps, seed=0):
+    """Actions of ``steps`` autoreset steps; env i's k-th episode (counting from the
+    batch's ``env_offset``) takes the policy stream 1000 (offset + i) + k of ``seed``."""
     obs = sim.reset()
+    count = np.zeros(sim.num_envs, np.int64)
+    ids = np.arange(sim.num_envs)
+    begin(pol, ids, 1000 * (sim.env_offset + ids), seed)
     out = []
     for _ in range(steps):
-        a = pol(obs, sim).copy()
+        a = pol.act(obs, sim).copy()
         out.append(a)
-        obs, *_ = sim.step(a)
+        obs, _, _, _, info = sim.step(a)
+        done = np.flatnonzero(info["done"])
+        if len(done):
+            count[done] += 1
+            begin(pol, done, 1000 * (sim.env_offset + done) + count[done], seed)
     return np.array(out)
 
 
@@ -336,29 +348,29 @@ def test_same_seeds_same_actions(method):
     runs = []
     for _ in range(2):
         sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=4)
-        pol = FrontierPolicy(sim, method, (0.0, 1.0), seed=9)
-        runs.append(actions_of(sim, pol, 200))
+        pol = FrontierPolicy(sim, method, (0.0, 1.0))
+        runs.append(actions_of(sim, pol, 200, seed=9))
     assert np.array_equal(runs[0], runs[1])
     assert np.abs(runs[0]).sum() > 0  # they moved
-    # another policy seed draws other alphas (and so, here, other actions)
+    # other policy streams draw other alphas (and so, here, other actions)
     sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=4)
-    pol = FrontierPolicy(sim, method, (0.0, 1.0), seed=10)
-    assert not np.array_equal(actions_of(sim, pol, 200), runs[0])
+    pol = FrontierPolicy(sim, method, (0.0, 1.0))
+    assert not np.array_equal(actions_of(sim, pol, 200, seed=10), runs[0])
 
 
 @pytest.mark.parametrize("method", ["camera-frontier", "oracle-map-frontier"])
 def test_batch_equals_single_envs(method):
     # 150 steps of 60-step episodes with random starts: every env replans across
     # episode and world boundaries and draws a new alpha each episode; env i alone
-    # (env_offset = i, the same world, the same policy seed) must act identically.
+    # (env_offset = i, the same world, the same policy streams) must act identically.
     sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=6)
-    pol = FrontierPolicy(sim, method, (0.0, 1.0), seed=2)
-    batch = actions_of(sim, pol, 150)
+    pol = FrontierPolicy(sim, method, (0.0, 1.0))
+    batch = actions_of(sim, pol, 150, seed=2)
     alphas = pol.alpha.copy()
     for i in range(3):
         single = BatchSim(BANK, BANK_CFG, num_envs=1, seed=6, env_offset=i, world_ids=[i])
-        spol = FrontierPolicy(single, method, (0.0, 1.0), seed=2)
-        assert np.array_equal(actions_of(single, spol, 150)[:, 0], batch[:, i])
+        spol = FrontierPolicy(single, method, (0.0, 1.0))
+        assert np.array_equal(actions_of(single, spol, 150, seed=2)[:, 0], batch[:, i])
         assert spol.alpha[0] == alphas[i]
 
 
@@ -371,8 +383,8 @@ def test_actions_do_not_depend_on_the_thread_count():
     try:
         for k in (1, 2):
             sim = BatchSim(BANK, BANK_CFG, num_envs=6, seed=8, num_threads=k)
-            pol = FrontierPolicy(sim, "camera-frontier", (0.0, 1.0), seed=5)
-            runs.append(actions_of(sim, pol, 150))
+            pol = FrontierPolicy(sim, "camera-frontier", (0.0, 1.0))
+            runs.append(actions_of(sim, pol, 150, seed=5))
     finally:
         numba.set_num_threads(before)
     assert np.array_equal(runs[0], runs[1])
@@ -385,12 +397,14 @@ def frozen(policy_config, steps):
     sim = BatchSim([L_WORLD], SimConfig(crop_size=0, max_steps=1000), num_envs=1)
     obs = sim.reset()
     pol = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5), policy_config)
+    begin(pol)
+    st = pol.state
     first_wp, deadline, cost, black_at = None, None, None, None
     for k in range(steps):
-        pol(obs, sim)
+        pol.act(obs, sim)
         if k == 0:
-            first_wp, deadline, cost = int(pol.waypoint[0]), int(pol.deadline[0]), pol.last_decision[0, 3]
-        if black_at is None and pol.n_black[0] > 0:
+            first_wp, deadline, cost = int(st.waypoint[0]), int(st.deadline[0]), st.stats[0, 3]
+        if black_at is None and st.n_black[0] > 0:
             black_at = k
         obs, *_ = sim.step(np.zeros((1, 2)))
     return pol, first_wp, deadline, cost, black_at
@@ -403,8 +417,8 @@ def test_a_waypoint_not_reached_in_time_is_blacklisted():
     pol, wp, deadline, cost, black_at = frozen(FrontierConfig(replan_interval=1000), 200)
     assert cost >= 2 and deadline == int(cost * 0.5 / (0.5 * 0.6) / 0.5) + 20
     assert black_at == deadline
-    assert pol.n_black[0] >= 1 and pol.blacklist[0, 0] == wp
-    assert int(pol.waypoint[0]) != wp  # and it planned elsewhere
+    assert pol.state.n_black[0] >= 1 and pol.state.black[0, 0] == wp
+    assert int(pol.state.waypoint[0]) != wp  # and it planned elsewhere
 
 
 def test_a_stuck_robot_blacklists_its_waypoint_with_the_default_config():
@@ -416,7 +430,7 @@ def test_a_stuck_robot_blacklists_its_waypoint_with_the_default_config():
     pol, wp, deadline, cost, black_at = frozen(None, 200)
     assert deadline == 26
     assert black_at == 28
-    assert pol.blacklist[0, 0] == wp
+    assert pol.state.black[0, 0] == wp
 
 
 # --- the planners never read the ground truth -------------------------------------------
@@ -441,9 +455,10 @@ def record(world, method, cfg, steps):
     sim = BatchSim([world], cfg, num_envs=1)
     obs = sim.reset()
     pol = FrontierPolicy(sim, method, (0.5, 0.5))
+    begin(pol)
     acts, poses, layers = [], [], []
     for _ in range(steps):
-        a = pol(obs, sim).copy()
+        a = pol.act(obs, sim).copy()
         acts.append(a)
         poses.append(sim.pose[0].copy())
         layers.append(np.concatenate([sim.known[0], sim.occupied[0], sim.searched[0]]))
@@ -510,9 +525,10 @@ def first_decision(world, method):
     sim = BatchSim([world], SimConfig(crop_size=0), num_envs=1)
     obs = sim.reset()
     pol = FrontierPolicy(sim, method, (0.5, 0.5))
-    a = pol(obs, sim).copy()
+    begin(pol)
+    a = pol.act(obs, sim).copy()
     layers = np.concatenate([sim.known[0], sim.occupied[0], sim.searched[0]])
-    return layers, int(pol.waypoint[0]), pol.last_decision[0].copy(), a
+    return layers, int(pol.state.waypoint[0]), pol.state.stats[0].copy(), a
 
 
 @pytest.mark.parametrize("method, oracle", [("camera-frontier", "oracle-camera-frontier"),

@@ -98,12 +98,14 @@ def test_reset_hook_chooses_next_world_and_start():
 
     cfg = SimConfig(max_steps=5, crop_size=0)
     sim = BatchSim(WORLDS, cfg, num_envs=3, world_ids=[0, 1, 0], reset_hook=hook)
-    sim.reset()
-    assert sim.world.tolist() == [0, 1, 0]
+    sim.reset()  # the hook chooses the first worlds too (a curriculum needs it)
+    assert [c.tolist() for c in calls] == [[0, 1, 2]]
+    assert sim.world.tolist() == [2, 2, 2]
+    assert sim.pose.tolist() == [[2.0, 2.5, 1.0]] * 3
     spin = np.tile([[0.0, 0.5]], (3, 1))
     for _ in range(5):
         sim.step(spin)
-    assert [c.tolist() for c in calls] == [[0, 1, 2]]
+    assert [c.tolist() for c in calls] == [[0, 1, 2], [0, 1, 2]]
     assert sim.world.tolist() == [2, 2, 2]
     assert sim.pose.tolist() == [[2.0, 2.5, 1.0]] * 3
     assert np.isnan(sim.next_start).all()  # a start is used once
@@ -150,7 +152,7 @@ def test_bad_worlds_and_configs():
             SimConfig(**bad)
     with pytest.raises(AutosearchError, match="world_ids"):
         BatchSim(WORLDS, SimConfig(), num_envs=2, world_ids=[0, 5])
-    with pytest.raises(AutosearchError, match="unknown simulator option"):
+    with pytest.raises(AutosearchError, match="unknown setting\\(s\\) speed in sim"):
         SimConfig.from_dict({"speed": 1})
 
 
@@ -173,3 +175,51 @@ def test_manual_reset_keeps_final_observation():
     assert (final == 1.0).all()  # the last observation of the episode, not a new one
     obs = sim.reset_envs(np.array([True, False]))
     assert sim.t.tolist() == [0, 4] and obs["time"][:, 0].tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("start, message", [
+    ((np.nan, 1.0, 0.0), None),  # NaN x: the default start
+    ((1.5, np.inf, 0.0), "give finite x, y and yaw"),
+    ((1.5, 1.5, np.nan), "give finite x, y and yaw"),
+    ((-3.0, 1.5, 0.0), "outside world 'open'"),
+    ((1.5, 99.0, 0.0), "outside world 'open'"),
+    ((0.2, 1.5, 0.0), "inside or against a wall"),  # inside the border wall
+    ((2.9, 3.2, 0.0), "inside or against a wall"),  # the disc overlaps the pillar 0.1 m away
+])
+def test_a_bad_next_start_is_refused_naming_the_env(start, message):
+    g = np.zeros((10, 10), np.uint8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 1
+    g[6, 6] = 1  # a pillar: cell (6, 6) spans x, y in [3.0, 3.5)
+    world = World(g, 0.5, (0.0, 0.0), (1.5, 1.5, 0.0), name="open")
+
+    def hook(ids, sim):
+        sim.next_start[ids] = [(1.25, 1.25, 0.0), start][: len(ids)] if len(ids) == 2 else start
+
+    sim = BatchSim([world], SimConfig(crop_size=0), num_envs=2, reset_hook=hook)
+    if message is None:
+        sim.reset()
+        assert sim.pose[1].tolist() == [1.5, 1.5, 0.0] and sim.pose[0].tolist() == [1.25, 1.25, 0.0]
+        return
+    with pytest.raises(AutosearchError, match=f"next_start of env 1 .*{message}"):
+        sim.reset()
+
+
+def test_random_starts_use_the_configured_robot_radius():
+    # Two 4 x 4 m rooms joined by a one-cell (0.5 m) door: a 0.2 m robot passes it, the
+    # paper's 0.35 m robot does not. Random starts are drawn from the cells the
+    # configured robot reaches: both rooms for the small robot, the first for the big
+    # one. The coverage denominator is the free region the camera could see, the same
+    # for both (the camera sees through the door).
+    g = np.ones((10, 20), np.uint8)
+    g[1:9, 1:9] = 0
+    g[1:9, 11:19] = 0
+    g[4, 9:11] = 0
+    world = World(g, 0.5, (0.0, 0.0), (2.25, 2.25, 0.0), name="door")
+    small = BatchSim([world], SimConfig(crop_size=0, robot_radius=0.2), num_envs=1)
+    big = BatchSim([world], SimConfig(crop_size=0), num_envs=1)
+    east = lambda sim: (sim.store.starts.cells % 20 >= 11).sum()  # noqa: E731
+    assert east(small) == 64 and east(big) == 0
+    # the big robot's footprint at 0.5 m is a plus of 5 cells: the inner 6 x 6 of its
+    # room and the cell in front of the door
+    assert small.store.starts.cells.size == 64 + 64 + 2 and big.store.starts.cells.size == 6 * 6 + 1
+    assert small.store.reachable_m2[0] == big.store.reachable_m2[0] == pytest.approx((64 + 64 + 2) * 0.25)

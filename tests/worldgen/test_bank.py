@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from toolkit.errors import AutosearchError
-from toolkit.worldgen.bank import FORMAT, WorldBank, file_sha256
+from toolkit.provenance import file_sha256
+from toolkit.worldgen.bank import FORMAT, WorldBank
 from toolkit.worldgen.world import World
 
 

@@ -1,7 +1,8 @@
 """The shipped default banks: what they hold, and that they rebuild byte for byte."""
 
 from tests.conftest import REPO
-from toolkit.worldgen.bank import WorldBank, file_sha256
+from toolkit.provenance import file_sha256
+from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.defaults import PROCEDURAL_FILE, SUBT_FILE, SUBT_WORLDS, build_default_worlds
 
 DATA = REPO / "data" / "worlds"

@@ -29,13 +29,13 @@ from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.writer import DatasetWriter, check_folder
 from toolkit.errors import AutosearchError
-from toolkit.evaluate.config import RolloutConfig, typed_settings
-from toolkit.frontier.policy import ALPHA_SEED_OFFSET, METHODS
-from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
-from toolkit.sim.config import SimConfig
-from toolkit.sim.policies import make_policy
-from toolkit.sim.rng import env_states
-from toolkit.worldgen.bank import WorldBank, file_sha256
+from toolkit.methods import get_method
+from toolkit.provenance import file_sha256, git_commit, package_versions
+from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
+from toolkit.settings import convert, to_plain
+from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
+from toolkit.sim.batch import BatchSim
+from toolkit.worldgen.bank import WorldBank
 
 #: A flush waits until this many times the previous flush's duration has passed since
 #: it: frontier episodes that end together are written at once, and runs of many short
@@ -43,7 +43,6 @@ from toolkit.worldgen.bank import WorldBank, file_sha256
 #: about 1/(1 + FLUSH_SPACING) of their time writing. Finished episodes wait in memory
 #: for that long at most; Ctrl-C writes them before stopping.
 FLUSH_SPACING = 10.0
-_EP = {name: i for i, name in enumerate(EPISODE_FIELDS)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,34 +79,21 @@ class CollectConfig(RolloutConfig):
 
 
 def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
-                         overrides: dict[str, Any] | None = None) -> CollectConfig:
+                         overrides: dict[str, Any] | None = None,
+                         sim_overrides: dict[str, Any] | None = None) -> CollectConfig:
     """A CollectConfig from an evaluation protocol file (``data/configs/*.yaml``: its
     worlds, seed, envs, sim and frontier settings and the method's alpha range; its
-    per-world ``episodes`` times the number of worlds) and command-line ``overrides``
-    (None values ignored; ``max_steps`` overrides the sim's)."""
-    from toolkit.evaluate.config import load_protocol
-
-    settings = load_protocol(protocol, method) if protocol is not None else {}
-    per_world = settings.pop("episodes", None)
-    overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
-    max_steps = overrides.pop("max_steps", None)
-    settings.update(overrides)
-    sim = settings.get("sim") or {}
-    if isinstance(sim, SimConfig):
-        sim = sim.to_dict()
-    if max_steps is not None:
-        sim = {**sim, "max_steps": max_steps}
-    settings["sim"] = SimConfig.from_dict(sim)
-    settings = typed_settings(settings)
-    if "episodes" not in settings and per_world is not None:
+    per-world ``episodes`` times the number of worlds) and command-line overrides
+    (None values ignored)."""
+    settings = resolve_settings(method, protocol, overrides, sim_overrides)
+    if protocol is not None and "episodes" in settings and (overrides or {}).get("episodes") is None:
+        # the protocol's episodes are per world; a collection counts the whole run
+        protocol_episodes = settings["episodes"]
         names = settings.get("world_names") or ()
-        count = len(names) or len(WorldBank.index(settings.get("worlds", CollectConfig.worlds)))
-        settings["episodes"] = int(per_world) * count
-    known = {f.name for f in dataclasses.fields(CollectConfig)} - {"method"}
-    unknown = sorted(set(settings) - known)
-    if unknown:
-        raise AutosearchError(f"unknown collect setting(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-    return CollectConfig(method=method, **settings)
+        count = len(names) if names and not isinstance(names, str) else len(
+            WorldBank.index(settings.get("worlds", CollectConfig.worlds)))
+        settings["episodes"] = convert(protocol_episodes, int, "episodes") * count
+    return build_config(CollectConfig, method, settings, where=str(protocol) if protocol else "settings")
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -146,8 +132,6 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
 
 def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:
     """Every metadata key except the totals and size (the writer adds those)."""
-    from toolkit.evaluate.rundir import git_commit, package_versions
-
     r = cfg.episode_range
     commit, versions = git_commit(), package_versions()
     return {
@@ -168,7 +152,7 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
         "policy": {
             "method": cfg.method,
             "alpha_range": list(cfg.alpha_range),
-            "frontier": dataclasses.asdict(cfg.frontier) if cfg.method in METHODS else None,
+            "frontier": to_plain(cfg.frontier) if get_method(cfg.method).uses_alpha else None,
         },
         "seed": cfg.seed,
         "worlds": [{"name": w.name, "bank": 0, "reachable_area_m2": float(w.reachable_area_m2)} for w in bank],
@@ -188,13 +172,15 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
     }
 
 
-class _Recorder:
-    """Per-slot buffers of the episode in progress, written in place every step."""
+class EpisodeRecorder(Observer):
+    """Per-slot buffers of the episodes in progress, written in place every step (a
+    rollout observer, allocated when the rollout starts); ``episode(slot)`` views a
+    finished one."""
 
-    def __init__(self, sim: BatchSim, obs: dict[str, np.ndarray]):
+    def bind(self, sim: BatchSim, policy) -> None:
         n, t = sim.num_envs, sim.config.max_steps
         self.sim = sim
-        stored = schema.encode_observations({k: v[:1] for k, v in obs.items()})
+        stored = schema.encode_observations({k: v[:1] for k, v in sim.obs.items()})
         self.obs = {k: np.zeros((n, t + 1, *v.shape[1:]), v.dtype) for k, v in stored.items()}
         act_shape = () if sim.config.discrete_actions else (2,)
         self.actions = np.zeros((n, t, *act_shape), np.int64 if sim.config.discrete_actions else np.float32)
@@ -205,15 +191,15 @@ class _Recorder:
         self.searched_m2 = np.zeros((n, t + 1), np.float32)
         self.coverage = np.zeros((n, t + 1), np.float32)
         self.world = np.zeros((n, t + 1), np.int32)
-        self._rows = np.arange(n)
         s = sim.store
-        self._cell_m2 = (s.res.astype(np.float64) ** 2)
+        self._cell_m2 = s.res.astype(np.float64) ** 2
         self._reach = s.reachable_m2.astype(np.float64)
+        c = sim.config
+        self._limits = (np.array([c.v_min, -c.w_max]), np.array([c.v_max, c.w_max]))
 
-    def observe(self, obs: dict[str, np.ndarray], envs: np.ndarray | None = None) -> None:
-        """Record row ``sim.t`` (the observation and state) of ``envs`` (default all)."""
+    def _observe(self, obs: dict[str, np.ndarray], e: np.ndarray) -> None:
+        """Record row ``sim.t`` (the observation and state) of slots ``e``."""
         sim = self.sim
-        e = self._rows if envs is None else envs
         rows = (e, sim.t[e])
         schema.encode_observations({k: v[e] for k, v in obs.items()}, self.obs, rows)
         w = sim.world[e]
@@ -223,16 +209,22 @@ class _Recorder:
         self.coverage[rows] = np.where(self._reach[w] > 0, area / np.maximum(self._reach[w], 1e-12), 0.0)
         self.world[rows] = w
 
-    def act(self, t_before: np.ndarray, actions: np.ndarray, reward, terminated, truncated) -> None:
-        rows = (self._rows, t_before)
-        self.actions[rows] = actions
-        self.rewards[rows] = reward
-        self.terminations[rows] = terminated
-        self.truncations[rows] = truncated
+    def started(self, slots, episodes, obs, sim: BatchSim) -> None:
+        self._observe(obs, slots)
+
+    def stepped(self, t_before, actions, obs, sim: BatchSim) -> None:
+        e = np.flatnonzero(sim.active)
+        rows = (e, t_before[e])
+        a = np.asarray(actions)[e]
+        self.actions[rows] = a if sim.config.discrete_actions else np.clip(a, *self._limits)
+        self.rewards[rows] = sim.reward[e]
+        self.terminations[rows] = sim.terminated[e]
+        self.truncations[rows] = sim.truncated[e]
+        self._observe(obs, e)
 
     def episode(self, i: int, alpha: float, attrs: dict[str, Any]) -> Episode:
-        """Env i's finished episode as views of the buffers (contiguous: slot-major):
-        valid until the env is reset; ``copy_episode`` it to keep it longer."""
+        """Slot i's finished episode as views of the buffers (contiguous: slot-major):
+        valid until the slot is reset; ``copy_episode`` it to keep it longer."""
         n = int(self.sim.t[i])
         return Episode(
             observations={k: v[i, : n + 1] for k, v in self.obs.items()},
@@ -262,34 +254,8 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             consolidate: bool = True) -> CollectResult:
     """Collect this shard's episodes of ``cfg`` on ``bank`` into the dataset folder ``out``."""
     t0 = time.perf_counter()
-    out = check_folder(out, force)
+    out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint])
     dataset_id = cfg.dataset_id or schema.default_dataset_id(out.name)
-    todo = list(cfg.episode_range)
-    n = min(cfg.envs, len(todo))
-    queue = iter(todo)
-    slot_episode = np.full(n, -1, np.int64)
-    holder: dict[str, Any] = {}
-
-    def assign(env_ids: np.ndarray, sim: BatchSim) -> None:
-        policy_rng = holder.get("policy_rng")
-        for i in env_ids:
-            j = next(queue, -1)
-            slot_episode[i] = j
-            if j < 0:
-                sim.next_world[i] = 0  # idle: steps along, never recorded
-                continue
-            sim.next_world[i] = j % len(bank)
-            sim.rng[i] = env_states(cfg.seed, 1, j)[0]
-            if policy_rng is not None:
-                policy_rng[i] = env_states(cfg.seed + ALPHA_SEED_OFFSET, 1, j)[0]  # as FrontierPolicy seeds env j
-
-    sim = BatchSim(bank, cfg.sim, num_envs=n, seed=cfg.seed, reset_hook=assign, autoreset=False)
-    policy = make_policy(cfg.method, sim, cfg.alpha_range, cfg.seed, cfg.frontier)
-    rng = getattr(policy, "rng", None)
-    if isinstance(rng, np.ndarray) and rng.shape == (n,) and rng.dtype == np.uint64:
-        holder["policy_rng"] = rng
-    limits = (np.array([cfg.sim.v_min, -cfg.sim.w_max]), np.array([cfg.sim.v_max, cfg.sim.w_max]))
-
     writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
     timing = {"write": 0.0, "last_end": time.perf_counter(), "last_cost": 0.0}
     pending: list[Episode] = []
@@ -306,46 +272,31 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             for e in batch:
                 on_episode(e.attrs)
 
-    obs = sim.reset_envs(np.ones(n, bool))
-    rec = _Recorder(sim, obs)
-    rec.observe(obs)
-    steps = 0
-    try:
-        while (slot_episode >= 0).any():
-            actions = policy(obs, sim)
-            applied = actions if cfg.sim.discrete_actions else np.clip(actions, *limits).astype(np.float32)
-            t_before = sim.t.copy()
-            obs, reward, terminated, truncated, info = sim.step(actions)
-            rec.act(t_before, applied, reward, terminated, truncated)
-            rec.observe(obs)
-            steps += int((slot_episode >= 0).sum())
-            done = info["done"]
-            if not done.any():
-                continue
-            ids = np.flatnonzero(done)
-            extra = policy.episode_info(ids)
+    recorder = EpisodeRecorder()
+
+    class Writing(Observer):
+        """Hands finished episodes to the writer."""
+
+        def finished(self, ends: list[EpisodeEnd], obs, sim) -> None:
             finished = []
-            for k, i in enumerate(ids):
-                j = int(slot_episode[i])
-                if j < 0:
-                    continue
-                ep = sim.episode[i]
-                alpha = float(extra["alpha"][k])
+            for e in ends:
+                alpha = float(e.info["alpha"])
                 attrs = {
-                    "seed": cfg.seed, "episode_index": j, "world": bank[int(sim.world[i])].name,
-                    "method": cfg.method, "alpha": alpha, "searched_m2": float(ep[_EP["searched_m2"]]),
-                    "search_speed": float(ep[_EP["search_speed"]]), "coverage": float(ep[_EP["coverage"]]),
-                    "collision": bool(terminated[i]),
+                    "seed": cfg.seed, "episode_index": e.episode, "world": bank[e.world].name,
+                    "method": cfg.method, "alpha": alpha, "searched_m2": float(e.stats["searched_m2"]),
+                    "search_speed": float(e.stats["search_speed"]), "coverage": float(e.stats["coverage"]),
+                    "collision": e.terminated,
                 }
-                finished.append(rec.episode(i, alpha, attrs))
+                finished.append(recorder.episode(e.slot, alpha, attrs))
             if time.perf_counter() - timing["last_end"] >= FLUSH_SPACING * timing["last_cost"]:
                 pending.extend(finished)  # written now, straight from the buffers
-                if pending:
-                    flush()
+                flush()
             else:
-                pending.extend(copy_episode(e) for e in finished)  # their envs reset below
-            obs = sim.reset_envs(done)
-            rec.observe(obs, ids)
+                pending.extend(copy_episode(e) for e in finished)  # their slots reset next
+
+    try:
+        result = run_episodes(bank, cfg.sim, cfg.episode_range, cfg.seed, cfg.envs, cfg=cfg,
+                              observers=[recorder, Writing()])
         if pending:
             flush()
     except KeyboardInterrupt:
@@ -357,5 +308,5 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
     writer.finish(consolidate=consolidate, complete=True)
     finish_s = time.perf_counter() - tf
     size = sum(p.stat().st_size for p in writer.files.data.rglob("*") if p.is_file())
-    return CollectResult(out, writer.total_episodes, writer.total_steps, time.perf_counter() - t0, write_s, finish_s,
-                         size)
+    return CollectResult(out, writer.total_episodes, result.env_steps, time.perf_counter() - t0, write_s,
+                         finish_s, size)

@@ -29,7 +29,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from toolkit.atomic import atomic_path
+from toolkit.rundir import atomic_path
 from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.writer import GZIP_LEVEL, LIBVER

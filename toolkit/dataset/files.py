@@ -13,7 +13,7 @@ from typing import Any
 
 import h5py
 
-from toolkit.atomic import atomic_path
+from toolkit.rundir import atomic_path
 from toolkit.dataset import schema
 from toolkit.errors import AutosearchError
 

@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import shutil
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,8 +24,10 @@ import numpy as np
 from toolkit.dataset import schema
 from toolkit.dataset.files import DatasetFiles, data_size_mb, write_json_atomic
 from toolkit.dataset.reader import RolloutReader
-from toolkit.dataset.writer import LIBVER, create_array
+from toolkit.dataset.writer import LIBVER, check_folder, create_array
 from toolkit.errors import AutosearchError
+from toolkit.provenance import git_commit, package_versions
+from toolkit.rundir import output_dir
 
 _RUN_KEYS = ("seed", "policy", "sim_config", "worlds", "world_banks")
 
@@ -81,16 +81,13 @@ def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike,
         roots = [r.files.root.resolve() for r in readers]
         if len(set(roots)) != len(roots):
             raise AutosearchError("the same dataset folder is given twice: merge each source once")
-        if out.resolve() in roots:
-            raise AutosearchError(f"--out {str(out)!r} is one of the sources: write the merge to a new folder")
-        check_out(out, force)
+        check_folder(out, force, inputs=roots)
         check_compatible(readers)
         one_run = len(readers) > 1 and len({_run_key(r.metadata) for r in readers}) == 1
         plan = _plan(readers, one_run)
         worlds, banks, remaps = _merge_worlds(readers)
         meta = _metadata(readers, out, dataset_id, description, one_run, plan, worlds, banks)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-        try:
+        with output_dir(out) as tmp:
             files = DatasetFiles(tmp)
             files.data.mkdir()
             steps = 0
@@ -111,37 +108,10 @@ def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike,
             meta.update(total_episodes=len(plan), total_steps=steps)
             meta["dataset_size"] = data_size_mb(files)
             write_json_atomic(files.metadata, meta)
-            os.chmod(tmp, 0o755)
-            _replace(tmp, out)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
     finally:
         for r in readers:
             r.close()
     return MergeResult(out, len(plan), steps, len(readers), one_run)
-
-
-def check_out(out: Path, force: bool) -> None:
-    """Refuse an output folder that exists (unless ``force``) or is not a dataset."""
-    if not out.parent.is_dir():
-        raise AutosearchError(f"folder {str(out.parent)!r} does not exist: create it first or choose another --out")
-    if out.exists():
-        if not force:
-            raise AutosearchError(f"{str(out)!r} already exists: choose another --out or pass --force to replace it")
-        if not (out / schema.DATA_DIR / schema.METADATA_FILE).is_file() and any(out.iterdir()):
-            raise AutosearchError(f"{str(out)!r} is not empty and not a dataset folder: refusing to replace it")
-
-
-def _replace(tmp: Path, out: Path) -> None:
-    if out.exists():
-        old = out.with_name(f".{out.name}.old")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old)
-    else:
-        os.replace(tmp, out)
 
 
 def _plan(readers: Sequence[RolloutReader], one_run: bool) -> list[tuple[int, int]]:
@@ -190,7 +160,6 @@ def _merge_worlds(readers: Sequence[RolloutReader]):
 
 
 def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds, banks) -> dict[str, Any]:
-    from toolkit.evaluate.rundir import git_commit, package_versions
 
     metas = [r.metadata for r in readers]
     base = dict(metas[0])

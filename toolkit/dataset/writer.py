@@ -30,11 +30,11 @@ from typing import Any
 import h5py
 import numpy as np
 
-from toolkit.atomic import atomic_path
 from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import DatasetFiles, write_json_atomic
 from toolkit.errors import AutosearchError
+from toolkit.rundir import atomic_path, check_output
 
 #: gzip levels, measured on 1000-step CFE episodes: level 4 for float arrays (the LiDAR
 #: scans: 104 B per transition; level 6 saves 1 % and writes 30 % slower); level 6 for
@@ -85,22 +85,15 @@ def create_array(group: h5py.Group, path: str, arr: np.ndarray) -> h5py.Dataset:
     )
 
 
-def check_folder(path: str | os.PathLike, force: bool) -> Path:
-    """Check that a dataset folder may be created at ``path`` (changes nothing): refuse
-    an existing one unless ``force``, and never one that is not a dataset (or empty)."""
-    root = Path(path)
-    if not root.parent.is_dir():
-        raise AutosearchError(f"folder {str(root.parent)!r} does not exist: create it first or choose another --out")
-    if root.exists():
-        if not root.is_dir():
-            raise AutosearchError(f"{str(root)!r} is a file: choose another --out")
-        if any(root.iterdir()):
-            if not force:
-                raise AutosearchError(f"{str(root)!r} already exists: choose another --out or pass --force to replace it")
-            if not (root / schema.DATA_DIR / schema.METADATA_FILE).is_file():
-                raise AutosearchError(f"{str(root)!r} is not empty and not a dataset folder: refusing to delete it, "
-                                      "choose another --out")
-    return root
+def is_dataset(path: Path) -> bool:
+    """True for a dataset folder (what ``--force`` may replace)."""
+    return (path / schema.DATA_DIR / schema.METADATA_FILE).is_file()
+
+
+def check_folder(path: str | os.PathLike, force: bool, inputs=()) -> Path:
+    """Every refusal for a dataset folder to be created at ``path`` (changes nothing):
+    an existing one only with ``force``, and never a folder that is not a dataset."""
+    return check_output(path, force=force, inputs=inputs, replaceable=is_dataset, what="dataset folder")
 
 
 def prepare_folder(path: str | os.PathLike, force: bool) -> DatasetFiles:

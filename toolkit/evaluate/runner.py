@@ -1,5 +1,5 @@
-"""Run a policy for a number of episodes per world and gather per-episode figures and
-searched-area-vs-time curves."""
+"""Evaluate a method: every world's episodes through the rollout driver, with
+per-episode figures and searched-area-vs-time curves."""
 
 from __future__ import annotations
 
@@ -9,19 +9,22 @@ from collections.abc import Callable
 import numpy as np
 
 from toolkit.evaluate.config import EvalConfig
-from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
-from toolkit.sim.policies import make_policy
+from toolkit.policy import Policy
+from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
+from toolkit.sim.batch import BatchSim
 from toolkit.worldgen.bank import WorldBank
 
-#: Columns of episodes.csv, in order.
-COLUMNS = ("method", "alpha", "world", "seed", "episode", "searched_m2", "time_s", "search_speed", "coverage",
-           "path_m", "collisions", "decisions", "exhausted")
+#: Columns of episodes.csv, in order. ``episode`` is the run's episode index j (world
+#: j mod W, random streams j); ``steps`` its length; ``start_*`` its start pose.
+COLUMNS = ("method", "alpha", "world", "seed", "episode", "steps", "searched_m2", "time_s", "search_speed",
+           "coverage", "path_m", "collisions", "decisions", "exhausted", "start_x", "start_y", "start_yaw")
 
 
 @dataclasses.dataclass
 class EvalResult:
-    """Per-episode rows (dicts keyed by ``COLUMNS``) and curves: float32 (E, T + 1)
-    searched m² after reset and after each step, NaN after the episode ended."""
+    """Per-episode rows (dicts keyed by ``COLUMNS``), sorted by world (bank order) and
+    episode, and curves: float32 (E, T + 1) searched m² after reset and after each
+    step, NaN after the episode's end; row i of each is episode i."""
 
     rows: list[dict]
     curves: np.ndarray
@@ -29,59 +32,53 @@ class EvalResult:
     seconds: float
 
 
-def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None) -> EvalResult:
-    """Run ``config.episodes`` episodes of ``config.method`` on every world of ``bank``."""
-    import time
+class CurveRecorder(Observer):
+    """Searched m² of every slot after reset and after each step (a rollout observer)."""
 
-    rows, curves = [], []
-    steps_done = 0
-    t0 = time.perf_counter()
-    for w_index, world in enumerate(bank):
-        n = min(config.envs, config.episodes)
-        # A seed per world, so adding a world does not change the others' episodes.
-        seed = config.seed + 1000 * w_index
-        sim = BatchSim([world], config.sim, num_envs=n, seed=seed)
-        policy = make_policy(config.method, sim, config.alpha_range, seed, config.frontier)
-        obs = sim.reset()
-        area = np.full((n, config.sim.max_steps + 1), np.nan, np.float32)
-        cell_m2 = world.resolution**2
-        area[:, 0] = sim.searched_cells * cell_m2
-        started = n
-        collected = 0
-        episode_of_env = np.arange(n)
-        while collected < config.episodes:
-            actions = policy(obs, sim)
-            t_before = sim.t.copy()
-            obs, _, _, _, info = sim.step(actions)
-            steps_done += n
-            done = info["done"]
-            live = ~done
-            area[live, sim.t[live]] = sim.searched_cells[live] * cell_m2
-            if not done.any():
-                continue
-            ids = np.flatnonzero(done)
-            extra = policy.episode_info(ids)
-            for j, i in enumerate(ids):
-                ep = dict(zip(EPISODE_FIELDS, sim.episode[i]))
-                area[i, t_before[i] + 1] = ep["searched_m2"]
-                if episode_of_env[i] < config.episodes:
-                    row = {
-                        "method": config.method, "alpha": float(extra["alpha"][j]), "world": world.name,
-                        "seed": seed, "episode": int(episode_of_env[i]), "searched_m2": ep["searched_m2"],
-                        "time_s": ep["duration_s"], "search_speed": ep["search_speed"], "coverage": ep["coverage"],
-                        "path_m": ep["path_m"], "collisions": int(ep["collisions"]),
-                        "decisions": int(extra["decisions"][j]), "exhausted": bool(extra["exhausted"][j]),
-                    }
-                    rows.append(row)
-                    curves.append(area[i].copy())
-                    collected += 1
-                    if on_episode is not None:
-                        on_episode(row)
-                # the env has reset: a new episode, numbered after those started
-                episode_of_env[i] = started
-                started += 1
-                area[i] = np.nan
-                area[i, 0] = sim.searched_cells[i] * cell_m2
-    order = sorted(range(len(rows)), key=lambda k: (rows[k]["world"], rows[k]["episode"]))
-    return EvalResult([rows[k] for k in order], np.array([curves[k] for k in order]), steps_done,
-                      time.perf_counter() - t0)
+    def __init__(self, max_steps: int):
+        self.max_steps = max_steps
+        self.done: dict[int, np.ndarray] = {}
+
+    def bind(self, sim: BatchSim, policy) -> None:
+        self.area = np.full((sim.num_envs, self.max_steps + 1), np.nan, np.float32)
+        self._cell_m2 = sim.store.res**2
+
+    def started(self, slots, episodes, obs, sim: BatchSim) -> None:
+        self.area[slots] = np.nan
+        self.area[slots, 0] = sim.searched_cells[slots] * self._cell_m2[sim.world[slots]]
+
+    def stepped(self, t_before, actions, obs, sim: BatchSim) -> None:
+        live = np.flatnonzero(sim.active)
+        self.area[live, sim.t[live]] = sim.searched_cells[live] * self._cell_m2[sim.world[live]]
+
+    def finished(self, ends: list[EpisodeEnd], obs, sim: BatchSim) -> None:
+        for e in ends:
+            self.done[e.episode] = self.area[e.slot].copy()
+
+
+def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None,
+             make_policy: Callable[[BatchSim], Policy] | None = None) -> EvalResult:
+    """Run ``config.episodes`` episodes of ``config.method`` on every world of ``bank``
+    (``make_policy`` overrides the registry's policy, e.g. a network in training)."""
+    total = config.episodes * len(bank)
+    curves = CurveRecorder(config.sim.max_steps)
+    rows: dict[int, dict] = {}
+
+    def row(e: EpisodeEnd) -> None:
+        s = e.stats
+        rows[e.episode] = r = {
+            "method": config.method, "alpha": float(e.info["alpha"]), "world": bank[e.world].name,
+            "seed": config.seed, "episode": e.episode, "steps": int(round(s["duration_s"] / config.sim.dt)),
+            "searched_m2": s["searched_m2"], "time_s": s["duration_s"], "search_speed": s["search_speed"],
+            "coverage": s["coverage"], "path_m": s["path_m"], "collisions": int(s["collisions"]),
+            "decisions": int(e.info["decisions"]), "exhausted": bool(e.info["exhausted"]),
+            "start_x": e.start[0], "start_y": e.start[1], "start_yaw": e.start[2],
+        }
+        if on_episode is not None:
+            on_episode(r)
+
+    result = run_episodes(bank, config.sim, range(total), config.seed, config.envs, cfg=config,
+                          make_policy=make_policy, observers=[curves], on_episode=row)
+    order = sorted(rows, key=lambda j: (j % len(bank), j))
+    return EvalResult([rows[j] for j in order], np.array([curves.done[j] for j in order]), result.env_steps,
+                      result.seconds)

@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-import numba
 import numpy as np
 
 from toolkit.errors import AutosearchError
@@ -31,7 +30,10 @@ from toolkit.sim import kernels
 from toolkit.sim.bits import unpack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
+from toolkit.sim.geometry import disc_collides
 from toolkit.sim.rng import env_states
+from toolkit.sim.state import EnvState, Planes, StepOut
+from toolkit.threads import set_numba_threads
 from toolkit.sim.worldstore import WorldStore
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
@@ -79,16 +81,14 @@ class BatchSim:
         self.store = store = WorldStore.from_worlds(worlds, config)
         self.num_envs = n = int(num_envs)
         if num_threads is not None:
-            if not 1 <= num_threads <= numba.config.NUMBA_NUM_THREADS:
-                raise AutosearchError(f"num_threads must be in 1..{numba.config.NUMBA_NUM_THREADS}, got {num_threads}")
-            numba.set_num_threads(num_threads)
+            set_numba_threads(num_threads)
         if world_ids is None:
             world_ids = np.arange(n) % len(store)
         self.next_world = self._check_world_ids(world_ids)
         self.next_start = np.full((n, 3), np.nan, dtype=POSE_DTYPE)
         self.reset_hook = reset_hook
         self.autoreset = autoreset
-        self._params = kernels.params_vector(config, config.random_start)
+        self._params = kernels.params_vector(config)
         self._beams = (2 * np.pi * np.arange(config.lidar_beams) / config.lidar_beams).astype(np.float64)
         self._scales = np.array(config.crop_scales, dtype=np.int64)
 
@@ -103,6 +103,8 @@ class BatchSim:
         self.path_m = np.zeros(n, np.float64)
         self.seed, self.env_offset = seed, env_offset
         self.rng = env_states(seed, n, env_offset)
+        self.active = np.ones(n, bool)
+        """Envs that step (an idle slot of a rollout is set inactive: it is skipped)."""
 
         s, k = config.crop_size, len(config.crop_scales)
         self.obs = {
@@ -121,6 +123,15 @@ class BatchSim:
         self._all = np.ones(n, bool)
         self._limits = np.array([[config.v_min, -config.w_max], [config.v_max, config.w_max]], np.float64)
 
+    # --- kernel argument groups (built per call: callers may replace an array) -------
+    @property
+    def env_state(self) -> EnvState:
+        return EnvState(self.world, self.pose, self.t, self.searched_cells, self.path_m, self.rng, self.active)
+
+    @property
+    def planes(self) -> Planes:
+        return Planes(self.known, self.occupied, self.searched)
+
     # --- boundary checks --------------------------------------------------------
     def _check_world_ids(self, world_ids) -> np.ndarray:
         ids = np.asarray(world_ids)
@@ -129,6 +140,27 @@ class BatchSim:
         if ids.min() < 0 or ids.max() >= len(self.store):
             raise AutosearchError(f"world_ids must lie in 0..{len(self.store) - 1}")
         return ids.astype(np.int64).copy()
+
+    def _check_starts(self, mask: np.ndarray) -> None:
+        """Refuse a ``next_start`` of a masked env that is not finite, lies outside its
+        world's grid or leaves the robot disc overlapping a wall."""
+        s = self.store.arrays
+        radius = self.config.robot_radius
+        for i in np.flatnonzero(mask & ~np.isnan(self.next_start[:, 0])):
+            x, y, yaw = self.next_start[i]
+            w = int(self.next_world[i])
+            name = self.store.names[w]
+            if not np.isfinite(self.next_start[i]).all():
+                raise AutosearchError(f"next_start of env {i} is ({x}, {y}, {yaw}): give finite x, y and yaw "
+                                      "(or NaN for the default start)")
+            res = s.res[w]
+            gx, gy = (x - s.origin[w, 0]) / res, (y - s.origin[w, 1]) / res
+            if not (0 <= gx < s.cols[w] and 0 <= gy < s.rows[w]):
+                raise AutosearchError(f"next_start of env {i} ({x:.2f}, {y:.2f}) lies outside world {name!r}: "
+                                      "give a point inside its grid")
+            if disc_collides(s.grids, s.offset[w], s.rows[w], s.cols[w], gx, gy, radius / res):
+                raise AutosearchError(f"next_start of env {i} ({x:.2f}, {y:.2f}) on world {name!r} puts the robot "
+                                      f"(radius {radius} m) inside or against a wall: give a free point")
 
     def _load_actions(self, actions) -> None:
         a = np.asarray(actions)
@@ -149,23 +181,11 @@ class BatchSim:
         np.clip(self._act, self._limits[0], self._limits[1], out=self._act)
 
     # --- stepping -----------------------------------------------------------------
-    def _reset_masked(self, mask: np.ndarray) -> None:
-        s = self.store
-        kernels.reset_envs(
-            mask, self.next_world, self.next_start, self.world, self.pose, self.t, self.searched_cells, self.path_m,
-            self.rng, s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.start, s.start_cells, s.start_offset,
-            self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
-            self.obs["last_action"],
-        )
-        self.next_start[mask] = np.nan
-
     def _observe(self) -> dict[str, np.ndarray]:
-        s = self.store
         c = self.config
         if c.crop_size > 0:
             kernels.observe(
-                self.world, self.pose, self.t, s.grids, s.offset, s.rows, s.cols, s.res, s.origin,
-                self.known, self.occupied, self.searched, c.crop_size, c.crop_resolution, self._scales,
+                self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
                 MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
             )
         else:
@@ -173,10 +193,10 @@ class BatchSim:
         return self.obs
 
     def reset(self) -> dict[str, np.ndarray]:
-        """Start a new episode in every env; return the observations."""
-        self._reset_masked(self._all)
+        """Start a new episode in every env (the reset hook chooses their worlds and
+        starts first, as for every reset); return the observations."""
         self.done[:] = False
-        return self._observe()
+        return self.reset_envs(self._all)
 
     def reset_envs(self, mask: np.ndarray) -> dict[str, np.ndarray]:
         """Start a new episode in the envs where ``mask`` (bool (N,)) is set, calling the
@@ -189,11 +209,16 @@ class BatchSim:
             if self.reset_hook is not None:
                 self.reset_hook(np.flatnonzero(mask), self)
                 self.next_world = self._check_world_ids(self.next_world)
-            self._reset_masked(mask)
+            mask = mask & self.active
+            self._check_starts(mask)
+            kernels.reset_envs(mask, self.next_world, self.next_start, self.env_state, self.store.arrays,
+                               self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
+                               self.obs["last_action"])
+            self.next_start[mask] = np.nan
         return self._observe()
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
-        """Advance every env one step.
+        """Advance every active env one step.
 
         Args:
             actions: float (N, 2) of (v m/s, w rad/s), clipped to the limits; or with
@@ -201,17 +226,15 @@ class BatchSim:
 
         Returns:
             (obs, reward float32 (N,), terminated bool (N,), truncated bool (N,), info)
-            where info["done"] marks the envs whose episode ended this step (they have
-            already been reset: obs is their new episode's first) and
-            info["episode"] (N, 7) holds those episodes' ``EPISODE_FIELDS``.
+            where info["done"] marks the envs whose episode ended this step (with
+            autoreset they have already been reset: obs is their new episode's first)
+            and info["episode"] (N, 7) holds those episodes' ``EPISODE_FIELDS``.
         """
         self._load_actions(actions)
-        s = self.store
         kernels.step_envs(
-            self._act, self.world, self.pose, self.t, self.searched_cells, self.path_m,
-            s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.reachable_m2,
-            self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
-            self.reward, self.terminated, self.truncated, self.done, self.episode,
+            self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
+            self.planes, self.obs["lidar"],
+            StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode),
         )
         last = self.obs["last_action"]
         np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")

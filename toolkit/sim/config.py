@@ -82,12 +82,7 @@ class SimConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SimConfig:
-        """Build from a dict (e.g. a config file), naming unknown keys."""
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - fields)
-        if unknown:
-            raise AutosearchError(f"unknown simulator option(s) {', '.join(unknown)}; known: {', '.join(sorted(fields))}")
-        data = dict(data)
-        if "crop_scales" in data:
-            data["crop_scales"] = tuple(data["crop_scales"])
-        return cls(**data)
+        """Build from a dict (e.g. a config file), checking types, naming unknown keys."""
+        from toolkit.settings import from_mapping
+
+        return from_mapping(cls, data, "sim")

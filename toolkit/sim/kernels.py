@@ -2,6 +2,12 @@
 
 Every env reads only its own rows of the state and the shared read-only world arrays,
 and draws from its own random stream, so results do not depend on the thread count.
+Inactive envs (``env.active`` False: idle slots of a rollout) are skipped.
+
+The argument groups (``toolkit.sim.state``) are unpacked into local names, one
+statement each, before every ``prange`` loop: numba 0.68 silently drops writes made
+inside a parallel loop through a named tuple's field (``env.t[i] += 1``) or through
+names bound by one tuple assignment (``t, s = env.t, env.s``); ``t = env.t`` works.
 """
 
 import math
@@ -20,26 +26,43 @@ N_PARAMS = 9
 
 
 @njit(cache=True, inline="always")
-def _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles, known, occ, searched, lidar):
-    """Camera then LiDAR at env i's pose; returns newly searched cells."""
-    rs = res[w]
-    gx = (pose[i, 0] - origin[w, 0]) / rs
-    gy = (pose[i, 1] - origin[w, 1]) / rs
-    tcols = (cols[w] + 7) >> 3
-    new = camera_sweep(grids, offset[w], rows[w], cols[w], tcols, gx, gy, pose[i, 2], params[P_CAM_RANGE] / rs,
-                       params[P_COS_HALF_FOV], searched[i])
-    lidar_scan(grids, offset[w], rows[w], cols[w], tcols, gx, gy, pose[i, 2], beam_angles,
-               params[P_LIDAR_RANGE] / rs, known[i], occ[i], lidar, i, rs, params[P_LIDAR_RANGE])
+def _sense(i, w, pose, ws, params, beam_angles, planes, lidar):
+    """Camera then LiDAR at env i's pose on world w; returns newly searched cells."""
+    rs = ws.res[w]
+    gx = (pose[i, 0] - ws.origin[w, 0]) / rs
+    gy = (pose[i, 1] - ws.origin[w, 1]) / rs
+    rows = ws.rows[w]
+    cols = ws.cols[w]
+    off = ws.offset[w]
+    tcols = (cols + 7) >> 3
+    new = camera_sweep(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], params[P_CAM_RANGE] / rs,
+                       params[P_COS_HALF_FOV], planes.searched[i])
+    lidar_scan(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], beam_angles,
+               params[P_LIDAR_RANGE] / rs, planes.known[i], planes.occupied[i], lidar, i, rs, params[P_LIDAR_RANGE])
     return new
 
 
 @njit(parallel=True, cache=True)
-def reset_envs(mask, next_world, next_start, world, pose, t, searched_cells, path_m, rng,
-               grids, offset, rows, cols, res, origin, start, start_cells, start_offset,
-               params, beam_angles, known, occ, searched, lidar, last_action):
+def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angles, planes, lidar, last_action):
     """Start a new episode in every env with ``mask`` set: world ``next_world[i]``, pose
     ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
-    cell and heading when random starts are on); clear its layers and sense once."""
+    cell and heading drawn from the env's stream when random starts are on); clear its
+    layers and sense once."""
+    world = env.world
+    pose = env.pose
+    t = env.t
+    searched_cells = env.searched_cells
+    path_m = env.path_m
+    rng = env.rng
+    known = planes.known
+    occ = planes.occupied
+    searched = planes.searched
+    origin = ws.origin
+    cols = ws.cols
+    res = ws.res
+    cells = starts.cells
+    cell_off = starts.offset
+    start = starts.pose
     for i in prange(mask.shape[0]):
         if not mask[i]:
             continue
@@ -50,8 +73,8 @@ def reset_envs(mask, next_world, next_start, world, pose, t, searched_cells, pat
             pose[i, 1] = next_start[i, 1]
             pose[i, 2] = next_start[i, 2]
         elif params[P_RANDOM_START] != 0.0:
-            n = start_offset[w + 1] - start_offset[w]
-            k = start_cells[start_offset[w] + min(int(uniform(rng, i) * n), n - 1)]
+            n = cell_off[w + 1] - cell_off[w]
+            k = cells[cell_off[w] + min(int(uniform(rng, i) * n), n - 1)]
             pose[i, 0] = origin[w, 0] + (k % cols[w] + 0.5) * res[w]
             pose[i, 1] = origin[w, 1] + (k // cols[w] + 0.5) * res[w]
             pose[i, 2] = uniform(rng, i) * 2.0 * math.pi - math.pi
@@ -66,25 +89,44 @@ def reset_envs(mask, next_world, next_start, world, pose, t, searched_cells, pat
         path_m[i] = 0.0
         last_action[i, 0] = 0.0
         last_action[i, 1] = 0.0
-        searched_cells[i] = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
-                                   known, occ, searched, lidar)
+        searched_cells[i] = _sense(i, w, pose, ws, params, beam_angles, planes, lidar)
 
 
 @njit(parallel=True, cache=True)
-def step_envs(actions, world, pose, t, searched_cells, path_m,
-              grids, offset, rows, cols, res, origin, reachable_m2,
-              params, beam_angles, known, occ, searched, lidar,
-              reward, terminated, truncated, done, ep_stats):
-    """Advance every env one step with ``actions`` (N, 2) = clipped (v, w).
+def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar, out):
+    """Advance every active env one step with ``actions`` (N, 2) = clipped (v, w).
 
-    Writes reward (newly searched m² / dt, or the collision penalty), terminated
-    (collision), truncated (step limit), done = either, and for done envs the finished
-    episode's statistics in ``ep_stats`` (N, 7): searched m², coverage, duration s, path
-    m, collisions, search speed m²/s, world index.
+    Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
+    penalty), terminated (collision), truncated (step limit), done = either, and for
+    done envs the finished episode's statistics (N, 7): searched m², coverage, duration
+    s, path m, collisions, search speed m²/s, world index.
     """
     dt = params[P_DT]
     max_steps = int(params[P_MAX_STEPS])
+    world = env.world
+    pose = env.pose
+    t = env.t
+    searched_cells = env.searched_cells
+    path_m = env.path_m
+    active = env.active
+    reward = out.reward
+    terminated = out.terminated
+    truncated = out.truncated
+    done = out.done
+    ep = out.episode
+    grids = ws.grids
+    offset = ws.offset
+    rows = ws.rows
+    cols = ws.cols
+    res = ws.res
+    origin = ws.origin
     for i in prange(actions.shape[0]):
+        if not active[i]:
+            reward[i] = 0.0
+            terminated[i] = False
+            truncated[i] = False
+            done[i] = False
+            continue
         w = world[i]
         rs = res[w]
         hit, dist = move(pose, i, actions[i, 0], actions[i, 1], dt, params[P_SUBSTEP] * rs, grids, offset[w],
@@ -93,33 +135,44 @@ def step_envs(actions, world, pose, t, searched_cells, path_m,
         t[i] += 1
         # Sense even after a collision: the final observation then matches the final
         # pose, and what the camera saw before the crash counts as searched.
-        new = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
-                     known, occ, searched, lidar)
+        new = _sense(i, w, pose, ws, params, beam_angles, planes, lidar)
         searched_cells[i] += new
         reward[i] = params[P_PENALTY] if hit else new * rs * rs / dt
         terminated[i] = hit
-        truncated[i] = (not terminated[i]) and t[i] >= max_steps
+        truncated[i] = (not hit) and t[i] >= max_steps
         done[i] = terminated[i] or truncated[i]
         if done[i]:
             area = searched_cells[i] * rs * rs
             duration = t[i] * dt
-            ep_stats[i, 0] = area
-            ep_stats[i, 1] = area / reachable_m2[w] if reachable_m2[w] > 0 else 0.0
-            ep_stats[i, 2] = duration
-            ep_stats[i, 3] = path_m[i]
-            ep_stats[i, 4] = 1.0 if terminated[i] else 0.0
-            ep_stats[i, 5] = area / duration
-            ep_stats[i, 6] = w
+            ep[i, 0] = area
+            ep[i, 1] = area / reachable_m2[w] if reachable_m2[w] > 0 else 0.0
+            ep[i, 2] = duration
+            ep[i, 3] = path_m[i]
+            ep[i, 4] = 1.0 if hit else 0.0
+            ep[i, 5] = area / duration
+            ep[i, 6] = w
 
 
 @njit(parallel=True, cache=True)
-def observe(world, pose, t, grids, offset, rows, cols, res, origin, known, occ, searched,
-            crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop, time_frac):
+def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop, time_frac):
     """Egocentric crops of the robot map and the searched layer, rotated so that crop
     row 0 lies ahead of the robot and column 0 to its left, one channel per scale; and
     the elapsed-time fraction. Cells outside the grid read as occupied / unsearched."""
     half = crop_size / 2.0 - 0.5
+    known = planes.known
+    occ = planes.occupied
+    searched = planes.searched
+    world = env.world
+    pose = env.pose
+    t = env.t
+    active = env.active
+    res = ws.res
+    origin = ws.origin
+    rows = ws.rows
+    cols = ws.cols
     for i in prange(world.shape[0]):
+        if not active[i]:
+            continue
         w = world[i]
         rs = res[w]
         ox = origin[w, 0]
@@ -157,7 +210,7 @@ def observe(world, pose, t, grids, offset, rows, cols, res, origin, known, occ, 
                     searched_crop[i, s, a, b] = 1.0 if searched[i, word] & mask else 0.0
 
 
-def params_vector(config, random_start: bool) -> np.ndarray:
+def params_vector(config) -> np.ndarray:
     """The float64 ``params`` vector of a SimConfig."""
     p = np.zeros(N_PARAMS, dtype=np.float64)
     p[P_DT] = config.dt
@@ -168,5 +221,5 @@ def params_vector(config, random_start: bool) -> np.ndarray:
     p[P_COS_HALF_FOV] = math.cos(config.camera_fov / 2)
     p[P_PENALTY] = config.collision_penalty
     p[P_MAX_STEPS] = config.max_steps
-    p[P_RANDOM_START] = 1.0 if random_start else 0.0
+    p[P_RANDOM_START] = 1.0 if config.random_start else 0.0
     return p

@@ -18,9 +18,9 @@ import numpy as np
 from PIL import Image
 from skimage.draw import disk, line
 
-from toolkit.atomic import atomic_path
+from toolkit.rundir import atomic_path
 from toolkit.errors import AutosearchError
-from toolkit.sim.replay import Recording
+from toolkit.sim.config import SimConfig
 from toolkit.worldgen.world import World
 
 WALL = (43, 43, 43)
@@ -39,6 +39,40 @@ class Overlay:
     xy: np.ndarray
     colour: tuple[int, int, int] = (255, 140, 0)
     points: bool = False
+
+
+@dataclasses.dataclass
+class Recording:
+    """One episode on ``world``, for drawing.
+
+    Attributes:
+        poses: float64 (T + 1, 3) pose after reset and after each step.
+        lidar_m: float32 (T + 1, beams) ranges in metres.
+        searched: bool (F, H, W) searched layer at the steps in ``frame_steps``.
+        frame_steps: int (F,) step index of each snapshot (0 = after reset).
+        rewards: float32 (T,).
+        terminated: whether the episode ended in a collision.
+        overlays: per snapshot, what the policy wants drawn (its path and waypoint).
+    """
+
+    world: World
+    config: SimConfig
+    poses: np.ndarray
+    lidar_m: np.ndarray
+    searched: np.ndarray
+    frame_steps: np.ndarray
+    rewards: np.ndarray
+    terminated: bool
+    overlays: list[list[Overlay]] = dataclasses.field(default_factory=list)
+
+    @property
+    def beam_angles(self) -> np.ndarray:
+        b = self.config.lidar_beams
+        return 2 * np.pi * np.arange(b) / b
+
+    @property
+    def searched_m2(self) -> float:
+        return float(self.searched[-1].sum()) * self.world.resolution**2
 
 
 def _to_cells(world: World, xy: np.ndarray) -> np.ndarray:
@@ -103,7 +137,7 @@ def recording_frames(rec: Recording) -> list[np.ndarray]:
     """One frame per searched-layer snapshot of ``rec``, with the policy's overlays."""
     frames = []
     for j, (snap, step) in enumerate(zip(rec.searched, rec.frame_steps)):
-        extra = [Overlay(np.asarray(xy), colour, points) for xy, colour, points in rec.overlays[j]] if rec.overlays else []
+        extra = rec.overlays[j] if rec.overlays else []
         frames.append(compose_frame(rec.world, snap, rec.poses[step], rec.lidar_m[step], rec.beam_angles,
                                     rec.poses[: step + 1, :2], extra, rec.config.robot_radius))
     return frames

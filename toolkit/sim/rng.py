@@ -34,3 +34,27 @@ def env_states(seed: int, num_envs: int, env_offset: int = 0) -> np.ndarray:
         [np.random.SeedSequence(seed, spawn_key=(env_offset + i,)).generate_state(1, np.uint64)[0] for i in range(num_envs)],
         dtype=np.uint64,
     )
+
+
+#: Purposes of an episode's streams: the simulator's (random start) and the policy's
+#: (alpha, random actions), so one never shifts the other's draws.
+SIM_STREAM = 0
+POLICY_STREAM = 1
+
+
+def episode_states(seed: int, episodes, purpose: int) -> np.ndarray:
+    """uint64 initial states of the ``purpose`` stream of each episode index: episode j
+    of a run of ``seed`` draws the same numbers in any batch, slot, shard or thread."""
+    return np.array(
+        [np.random.SeedSequence(seed, spawn_key=(int(j), purpose)).generate_state(1, np.uint64)[0] for j in episodes],
+        dtype=np.uint64,
+    )
+
+
+@njit(cache=True)
+def fill_uniform(state, rows, out):
+    """``out[i, k]`` = uniform [0, 1) draws of stream ``state[i]`` for each i in ``rows``
+    (int64), k in order; the states advance."""
+    for i in rows:
+        for k in range(out.shape[1]):
+            out[i, k] = uniform(state, i)

@@ -16,7 +16,6 @@ target, so an interrupted write leaves no file or the old one.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections.abc import Iterable, Iterator, Sequence
@@ -25,7 +24,7 @@ from typing import Any
 
 import h5py
 
-from toolkit.atomic import atomic_path
+from toolkit.rundir import atomic_path
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.world import World, grid_checksum
 
@@ -33,15 +32,6 @@ FORMAT = "autosearch.worldbank"
 FORMAT_VERSION = 1
 _GZIP_LEVEL = 4
 _CHUNK = 256
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    """SHA-256 of a file's bytes (names a bank or a source file in provenance)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _some(names: list[str], k: int = 8) -> str:

@@ -30,6 +30,7 @@ SUBT_WORLDS = (
 )
 SUBT_FILE = "subt.h5"
 PROCEDURAL_FILE = "procedural.h5"
+BANK_FILES = (SUBT_FILE, PROCEDURAL_FILE)
 #: (split, seed, worlds per kind and size)
 PROCEDURAL_SPLITS = (("train", 1, 6), ("test", 2, 3))
 PROCEDURAL_SIZES_M = (100.0, 200.0, 300.0)

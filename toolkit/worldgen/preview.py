@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from toolkit.atomic import atomic_path  # noqa: E402
+from toolkit.rundir import atomic_path  # noqa: E402
 from toolkit.errors import AutosearchError  # noqa: E402
 from toolkit.worldgen.world import World  # noqa: E402
 

@@ -30,7 +30,7 @@ import yaml
 from PIL import Image
 
 from toolkit.errors import AutosearchError
-from toolkit.worldgen.bank import file_sha256
+from toolkit.provenance import file_sha256
 from toolkit.worldgen.constants import (
     DEFAULT_RESOLUTION,
     FREE,

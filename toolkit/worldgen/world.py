@@ -169,23 +169,38 @@ class World:
         """Bool (H, W): cells where a start pose is allowed (robot radius plus margin)."""
         return disc_fits(self.grid, ROBOT_RADIUS + START_MARGIN, self.resolution)
 
-    @functools.cached_property
-    def reachable(self) -> np.ndarray:
-        """Bool (H, W): cell centres a disc of the robot's radius can reach from the
-        start, moving between 4-adjacent cells without overlapping an occupied cell."""
-        fits = disc_fits(self.grid, ROBOT_RADIUS, self.resolution)
-        labels, _ = ndimage.label(fits, structure=_FOUR)
-        r, c = self.cell_of(self.start[0], self.start[1])
-        return labels == labels[r, c]
+    def reachable_for(self, radius: float) -> np.ndarray:
+        """Bool (H, W): cell centres a disc of ``radius`` m can reach from the start,
+        moving between 4-adjacent cells without overlapping an occupied cell (empty if
+        the start itself leaves no room for it). Cached per radius."""
+        cache = self.__dict__.setdefault("_reachable_by_radius", {})
+        if radius not in cache:
+            fits = disc_fits(self.grid, radius, self.resolution)
+            labels, _ = ndimage.label(fits, structure=_FOUR)
+            r, c = self.cell_of(self.start[0], self.start[1])
+            cache[radius] = (labels == labels[r, c]) & fits
+        return cache[radius]
 
-    @functools.cached_property
+    def reachable_free_for(self, radius: float) -> np.ndarray:
+        """Bool (H, W): free cells joined (8-connected through free cells) to a cell a
+        disc of ``radius`` can reach: what a camera on such a robot could possibly see,
+        the denominator of coverage. Cached per radius."""
+        cache = self.__dict__.setdefault("_reachable_free_by_radius", {})
+        if radius not in cache:
+            labels, _ = ndimage.label(self.grid == FREE, structure=_EIGHT)
+            ids = np.unique(labels[self.reachable_for(radius)])
+            cache[radius] = np.isin(labels, ids[ids > 0])
+        return cache[radius]
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """``reachable_for`` the paper's robot radius (``ROBOT_RADIUS``)."""
+        return self.reachable_for(ROBOT_RADIUS)
+
+    @property
     def reachable_free(self) -> np.ndarray:
-        """Bool (H, W): free cells joined (8-connected through free cells) to a cell the
-        robot can reach: what a camera on the robot could possibly see. The denominator
-        of coverage."""
-        labels, _ = ndimage.label(self.grid == FREE, structure=_EIGHT)
-        ids = np.unique(labels[self.reachable])
-        return np.isin(labels, ids[ids > 0])
+        """``reachable_free_for`` the paper's robot radius."""
+        return self.reachable_free_for(ROBOT_RADIUS)
 
     @property
     def cell_area(self) -> float:
@@ -200,7 +215,11 @@ class World:
     @property
     def reachable_area_m2(self) -> float:
         """Area of ``reachable_free``, m²."""
-        return float(np.count_nonzero(self.reachable_free)) * self.cell_area
+        return self.reachable_area_for(ROBOT_RADIUS)
+
+    def reachable_area_for(self, radius: float) -> float:
+        """Area of ``reachable_free_for(radius)``, m²."""
+        return float(np.count_nonzero(self.reachable_free_for(radius))) * self.cell_area
 
     @property
     def checksum(self) -> str:

@@ -1,0 +1,176 @@
+"""Rollout-dataset commands: collect, and the dataset group (info, validate, merge, export)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from toolkit.cli.app import app, command, out, progress, say
+from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
+                                 Seed, Threads, WorldNames, Worlds, rollout_overrides)
+from toolkit.errors import AutosearchError
+
+
+@command()
+def collect(
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create (e.g. datasets/cfe-v0).")],
+    method: Method = "camera-frontier",
+    alpha: Alpha = None,
+    alpha_range: AlphaRange = None,
+    config: Protocol = None,
+    worlds: Worlds = None,
+    world: WorldNames = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes of the whole run (all shards together).")] = None,
+    envs: Envs = None,
+    seed: Seed = None,
+    shard: Annotated[str, typer.Option(help="I/M: collect the I-th of M blocks of the run's episodes.")] = "0/1",
+    max_steps: MaxSteps = None,
+    random_start: RandomStart = None,
+    checkpoint: Checkpoint = None,
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
+    author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
+    threads: Threads = None,
+    force: Force = False,
+) -> None:
+    """Collect rollouts of a method into a dataset folder (Minari layout, HDF5).
+
+    Every finished episode is on disk at once: a killed run keeps them.
+
+    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
+    """
+    from toolkit.dataset.collect import build_collect_config, collect as run_collect, parse_shard
+    from toolkit.dataset.writer import check_folder
+    from toolkit.threads import set_threads
+    from toolkit.worldgen.bank import WorldBank
+
+    overrides, sim = rollout_overrides(worlds, world, episodes, envs, seed, alpha, alpha_range, checkpoint, max_steps,
+                                       random_start)
+    overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None)
+    cfg = build_collect_config(method, config, overrides, sim)
+    check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint])
+    set_threads(threads)
+    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    with progress() as bar:
+        task = bar.add_task(f"collecting {cfg.method}", total=len(cfg.episode_range), last="")
+        result = run_collect(cfg, bank, out_dir, force=force, on_episode=lambda a: bar.update(
+            task, advance=1, last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
+    say(f"wrote {result.episodes} episodes ({result.steps:,} transitions) to {out_dir}: "
+        f"{result.bytes / 1e6:.1f} MB, {result.bytes / result.steps:.0f} B/transition")
+    say(f"{result.seconds:.1f} s ({result.steps / result.seconds:,.0f} transitions/s; writing "
+        f"{result.write_seconds + result.finish_seconds:.1f} s)")
+
+
+dataset_app = typer.Typer(help="Inspect, check, join and convert rollout datasets.", no_args_is_help=True)
+app.add_typer(dataset_app, name="dataset")
+
+
+@command(dataset_app, "info")
+def dataset_info(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")] = False,
+) -> None:
+    """Episodes, steps, size, policy, worlds and search speed of a dataset.
+
+    Example: autosearch dataset info datasets/cfe-v0
+    """
+    from toolkit.dataset.info import dataset_info as info_of
+
+    info = info_of(path)
+    if as_json:
+        out.print_json(json.dumps(info))
+        return
+    c = info["collection"]
+    state = "complete" if c.get("complete") else f"incomplete ({info['episodes']} of {c.get('episodes_planned')} episodes)"
+    say(f"{info['dataset_id']} ({info['format']}) at {info['path']}: {state}")
+    say(info["description"])
+    say(f"{info['episodes']} episodes, {info['steps']:,} transitions, {info['size_mb']:.1f} MB "
+        f"({info['bytes_per_transition']:.0f} B/transition); policy {info['policy']} "
+        f"alpha {info['alpha_range']}, seed {info['seed']}, shard {c.get('shard')}; sim {info['sim']}")
+    table = Table(title="per world")
+    for col in ("world", "episodes", "steps", "speed mean (m²/s)", "speed max", "coverage mean", "collisions"):
+        table.add_column(col, justify="left" if col == "world" else "right")
+    for w in info["worlds"]:
+        table.add_row(w["world"], str(w["episodes"]), f"{w['steps']:,}", f"{w['speed_mean']:.2f}",
+                      f"{w['speed_max']:.2f}", f"{w['coverage_mean']:.3f}", str(w["collisions"]))
+    out.print(table)
+
+
+@command(dataset_app, "validate")
+def dataset_validate(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+) -> None:
+    """Check every rule of the format; list each problem on one line, exit 1 if any.
+
+    Example: autosearch dataset validate datasets/cfe-v0
+    """
+    from toolkit.dataset.validate import validate
+
+    report = validate(path)
+    for note in report.notes:
+        say(f"note: {note}")
+    for problem in report.problems:
+        say(f"problem: {problem}")
+    if report.problems:
+        raise AutosearchError(f"{str(path)!r} is not a valid dataset: {len(report.problems)} problem(s) listed above")
+    say(f"{path}: valid, {report.episodes} episodes, {report.steps:,} transitions")
+
+
+@command(dataset_app, "merge")
+def dataset_merge(
+    sources: Annotated[list[Path], typer.Argument(help="Dataset folders (e.g. shards).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create.")],
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    description: Annotated[Optional[str], typer.Option(help="Human description (default: the sources').")] = None,
+    force: Force = False,
+) -> None:
+    """Join datasets (shards of one run in the run's order) into one, by copy.
+
+    Example: autosearch dataset merge shards/cfe-0 shards/cfe-1 --out datasets/cfe-v0
+    """
+    from toolkit.dataset.merge import merge_datasets
+    from toolkit.dataset.reader import RolloutReader
+    from toolkit.dataset.writer import check_folder
+
+    check_folder(out_dir, force, inputs=sources)
+    for source in sources:  # refuse what is not a dataset before showing progress
+        RolloutReader(source).close()
+    with progress() as bar:
+        task = bar.add_task("merging", total=None, last="")
+        result = merge_datasets(sources, out_dir, dataset_id, description, force,
+                                on_episode=lambda k: bar.update(task, advance=1, last=f"episode {k}"))
+    how = "shards of one run, in episode order" if result.shards_of_one_run else "concatenated"
+    say(f"merged {result.sources} datasets ({how}): {result.episodes} episodes, {result.steps:,} transitions "
+        f"-> {out_dir}")
+
+
+@command(dataset_app, "export")
+def dataset_export(
+    path: Annotated[Path, typer.Argument(help="Dataset folder.")],
+    out_file: Annotated[Path, typer.Option("--out", help="File to write (.h5).")],
+    fmt: Annotated[str, typer.Option("--format", help="Export format: d4rl.")] = "d4rl",
+    obs_layout: Annotated[str, typer.Option(help="flat: observations (N, D) float32; dict: a group per key, as stored.")] = "flat",
+    next_observations: Annotated[bool, typer.Option(help="Also write next_observations.")] = True,
+    force: Force = False,
+) -> None:
+    """Export to D4RL's flat layout (observations, actions, rewards, terminals, timeouts, infos/*).
+
+    Example: autosearch dataset export --format d4rl datasets/cfe-v0 --out cfe_d4rl.h5
+    """
+    from toolkit.dataset.export import export_d4rl
+    from toolkit.dataset.reader import RolloutReader
+    from toolkit.rundir import check_output
+
+    if fmt != "d4rl":
+        raise AutosearchError(f"unknown export format {fmt!r}: use d4rl")
+    RolloutReader(path).close()  # refuse what is not a dataset before showing progress
+    check_output(out_file, force=force, folder=False, inputs=[path])
+    with progress() as bar:
+        task = bar.add_task("exporting", total=None, last="")
+        result = export_d4rl(path, out_file, obs_layout, next_observations,
+                             on_episode=lambda k: bar.update(task, advance=1, last=f"episode {k}"))
+    say(f"wrote {result.rows:,} rows of {result.episodes} episodes to {out_file} ({result.bytes / 1e6:.1f} MB)")

@@ -1,0 +1,69 @@
+"""Evaluation command: eval."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.table import Table
+
+from toolkit.cli.app import command, out, progress, say
+from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
+                                 Seed, Threads, WorldNames, Worlds, rollout_overrides)
+
+
+def print_summary(rows: list[dict], title: str) -> None:
+    """The per-world table of an evaluation's rows."""
+    from toolkit.analysis.metrics import per_world_summary
+
+    table = Table(title=title)
+    for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted"):
+        table.add_column(col, justify="left" if col == "world" else "right")
+    for s in per_world_summary(rows):
+        table.add_row(s["world"], str(s["episodes"]), f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
+                      f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]))
+    out.print(table)
+
+
+@command()
+def eval(  # noqa: A001 - the command's name
+    out_dir: Annotated[Path, typer.Option("--out", help="Run folder to create.")],
+    method: Method = "camera-frontier",
+    alpha: Alpha = None,
+    alpha_range: AlphaRange = None,
+    config: Protocol = None,
+    worlds: Worlds = None,
+    world: WorldNames = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes per world.")] = None,
+    envs: Envs = None,
+    seed: Seed = None,
+    max_steps: MaxSteps = None,
+    random_start: RandomStart = None,
+    checkpoint: Checkpoint = None,
+    threads: Threads = None,
+    force: Force = False,
+) -> None:
+    """Evaluate a method: episodes.csv, curves.h5 and manifest.json in a run folder.
+
+    Example: autosearch eval --config data/configs/paper.yaml --method camera-frontier --out runs/cfe
+    """
+    from toolkit.evaluate.config import eval_config
+    from toolkit.evaluate.rundir import check_eval_out, write_run
+    from toolkit.evaluate.runner import run_eval
+    from toolkit.threads import set_threads
+    from toolkit.worldgen.bank import WorldBank
+
+    overrides, sim = rollout_overrides(worlds, world, episodes, envs, seed, alpha, alpha_range, checkpoint, max_steps,
+                                       random_start)
+    cfg = eval_config(method, config, overrides, sim)
+    check_eval_out(out_dir, force, cfg)
+    set_threads(threads)
+    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    with progress() as bar:
+        task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
+        result = run_eval(cfg, bank, on_episode=lambda r: bar.update(
+            task, advance=1, last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
+    write_run(out_dir, cfg, result, force)
+    print_summary(result.rows, f"{cfg.method} -> {out_dir}")
+    say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")

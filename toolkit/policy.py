@@ -1,0 +1,84 @@
+"""The protocol every method's policy implements, and the simplest policy, random.
+
+A policy drives all envs of a ``BatchSim`` at once:
+
+- ``begin_episodes(env_ids, streams)``: those envs have just started new episodes;
+  ``streams`` (uint64, one per env id) are the SplitMix64 states of each episode's own
+  policy stream (``toolkit.sim.rng.POLICY_STREAM``): per-episode draws (an alpha, random
+  actions) come from them, so an episode does not depend on its slot or batch size.
+- ``act(obs, sim) -> actions``: actions for every env in the sim's action space
+  (float (N, 2) of (v, w), or int (N,) indices with discrete actions); envs with
+  ``sim.active`` False are ignored.
+- ``episode_info(env_ids)``: figures of episodes that just ended, asked before those
+  envs begin again: ``EPISODE_INFO`` fields (alpha, NaN without one; planning
+  decisions; whether the method ran out of goals).
+- ``overlays(env, sim)``: what a renderer should draw for one env (a planner's path
+  and waypoint), empty for methods with nothing to show.
+
+The rollout driver (``toolkit.rollout``) is the one loop that calls these.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from toolkit.sim.batch import BatchSim
+from toolkit.sim.constants import DISCRETE_ACTIONS
+from toolkit.sim.render import Overlay
+from toolkit.sim.rng import fill_uniform
+
+#: Per-episode figures every policy reports (columns of episodes.csv).
+EPISODE_INFO = ("alpha", "decisions", "exhausted")
+
+
+class Policy(Protocol):
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None: ...
+
+    def act(self, obs: dict[str, np.ndarray], sim: BatchSim) -> np.ndarray: ...
+
+    def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]: ...
+
+    def overlays(self, env: int, sim: BatchSim) -> list[Overlay]: ...
+
+
+class BasePolicy:
+    """Defaults for policies without per-episode state, figures or drawings."""
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        pass
+
+    def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        n = len(env_ids)
+        return {"alpha": np.full(n, np.nan), "decisions": np.zeros(n, np.int64), "exhausted": np.zeros(n, bool)}
+
+    def overlays(self, env: int, sim: BatchSim) -> list[Overlay]:
+        return []
+
+
+class RandomPolicy(BasePolicy):
+    """Uniform random actions: (v, w) within the limits, or a uniform discrete index,
+    each env drawing from its episode's stream."""
+
+    def __init__(self, sim: BatchSim):
+        self.rng = np.zeros(sim.num_envs, np.uint64)
+        self._u = np.zeros((sim.num_envs, 2))
+        self._rows = np.arange(sim.num_envs, dtype=np.int64)
+        c = sim.config
+        self._lo = np.array([c.v_min, -c.w_max])
+        self._span = np.array([c.v_max - c.v_min, 2 * c.w_max])
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        self.rng[env_ids] = streams
+
+    def act(self, obs: dict[str, np.ndarray], sim: BatchSim) -> np.ndarray:
+        fill_uniform(self.rng, self._rows, self._u)
+        if sim.config.discrete_actions:
+            return np.minimum((self._u[:, 0] * len(DISCRETE_ACTIONS)).astype(np.int64), len(DISCRETE_ACTIONS) - 1)
+        return self._lo + self._u * self._span
+
+
+def build_random(sim: BatchSim, cfg) -> RandomPolicy:
+    """The ``random`` method (the method registry's builder)."""
+    return RandomPolicy(sim)

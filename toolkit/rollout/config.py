@@ -1,0 +1,116 @@
+"""``RolloutConfig``: what any run of a method over worlds needs (evaluations,
+collections), and the protocol files of ``data/configs/`` that fill it."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from toolkit.errors import AutosearchError
+from toolkit.frontier.policy import FrontierConfig, check_alpha_range
+from toolkit.methods import get_method
+from toolkit.settings import from_mapping, to_plain
+from toolkit.sim.config import SimConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutConfig:
+    """A method run over the worlds of a bank: episode j runs on world j mod W with
+    the random streams j of ``seed``, whatever ``envs`` is."""
+
+    method: str = "camera-frontier"
+    """Method name (see ``autosearch eval --help`` or ``toolkit.methods``)."""
+    alpha_range: tuple[float, float] = (0.5, 0.5)
+    """Each episode draws its alpha uniformly from this range (LO == HI: fixed);
+    methods without an alpha ignore it."""
+    worlds: str = "data/worlds/subt.h5"
+    """World bank file."""
+    world_names: tuple[str, ...] = ()
+    """Worlds of the bank to run on, in this order (empty: all)."""
+    episodes: int = 64
+    """Episodes (per world in an evaluation, of the whole run in a collection)."""
+    envs: int = 64
+    """Environments stepped together (does not change the episodes)."""
+    seed: int = 0
+    """Seed of every episode's random streams."""
+    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
+    """Robot, sensors and episode length; ``sim.random_start`` gives every episode its
+    own start, drawn from its stream (the same for every method)."""
+    frontier: FrontierConfig = dataclasses.field(default_factory=FrontierConfig)
+    """Planner parameters (frontier methods)."""
+    checkpoint: str | None = None
+    """Trained policy file (methods that need one)."""
+
+    def __post_init__(self) -> None:
+        method = get_method(self.method)
+        check_alpha_range(*self.alpha_range)
+        if self.episodes < 1 or self.envs < 1:
+            raise AutosearchError(f"--episodes and --envs must be at least 1, got {self.episodes} and {self.envs}")
+        if self.seed < 0:
+            raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
+        if method.needs_checkpoint and self.checkpoint is None:
+            raise AutosearchError(f"method {self.method!r} needs --checkpoint (a file written by 'autosearch train')")
+        if len(set(self.world_names)) != len(self.world_names):
+            raise AutosearchError(f"world names repeat: {', '.join(self.world_names)}: give each world once")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved config as plain JSON types."""
+        return to_plain(self)
+
+
+def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
+    """A YAML file that must hold a mapping, with one-line errors."""
+    path = Path(path)
+    if not path.is_file():
+        kind = "a folder" if path.is_dir() else "not found"
+        raise AutosearchError(f"{what} {str(path)!r} is {kind}: give a YAML file (see data/configs/ for the shipped ones)")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError:
+        raise AutosearchError(f"{what} {str(path)!r} is not a text file: give a YAML file") from None
+    except yaml.YAMLError as exc:
+        raise AutosearchError(f"{what} {str(path)!r} is not valid YAML ({type(exc).__name__}): fix it") from None
+    if not isinstance(data, dict):
+        raise AutosearchError(f"{what} {str(path)!r} must be a mapping of settings")
+    return data
+
+
+def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
+    """The settings a protocol file gives ``method``: its top-level keys (worlds,
+    world_names, episodes, envs, seed, sim, frontier) merged with ``methods[method]``."""
+    data = read_yaml(path)
+    methods = data.pop("methods", {}) or {}
+    if not isinstance(methods, dict):
+        raise AutosearchError(f"config {str(path)!r}: 'methods' must map method names to their settings")
+    if method not in methods:
+        raise AutosearchError(f"config {str(path)!r} has no settings for method {method!r}; it has: {', '.join(methods)}")
+    extra = methods[method] or {}
+    if not isinstance(extra, dict):
+        raise AutosearchError(f"config {str(path)!r}: methods.{method} must be a mapping of settings")
+    data.update(extra)
+    data.pop("method", None)
+    return data
+
+
+def resolve_settings(method: str, protocol: str | Path | None = None, overrides: dict[str, Any] | None = None,
+                     sim_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Plain settings for ``method``: a protocol file's (if given), then command-line
+    ``overrides`` and ``sim_overrides`` (simulator settings such as ``max_steps``);
+    None values are left out."""
+    settings = load_protocol(protocol, method) if protocol is not None else {}
+    settings.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    sim_extra = {k: v for k, v in (sim_overrides or {}).items() if v is not None}
+    if sim_extra:
+        sim = settings.get("sim") or {}
+        if not isinstance(sim, dict):
+            raise AutosearchError(f"config {str(protocol)!r}: 'sim' must be a mapping of simulator settings")
+        settings["sim"] = {**sim, **sim_extra}
+    return settings
+
+
+def build_config(cls: type, method: str, settings: dict[str, Any], where: str = "settings") -> Any:
+    """``cls`` (a RolloutConfig) from plain settings (a protocol file plus overrides)."""
+    return from_mapping(cls, {**settings, "method": method}, where)

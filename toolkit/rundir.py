@@ -1,0 +1,352 @@
+"""Output folders and files of every command, and reading run folders back.
+
+Every refusal is checked by :func:`check_output` before any work starts: the parent
+folder is missing or not writable, the output is one of the command's inputs (or holds
+or lies inside one), it exists without ``force`` (or ``append``), it is a file where a
+folder is expected or the reverse, or ``force`` would replace something that is not the
+kind of output the command writes.
+
+Files are written by :func:`atomic_path` (a temporary file beside the target, fsynced,
+then one rename), so an interrupted command leaves either no file or the old one.
+Folders are built under a temporary name beside the target and swapped in by
+:func:`replace_dir` only when complete: the old output is renamed to ``.NAME.old``, the
+new one into place, the old one removed. An interrupted swap is repaired by the next
+``check_output`` on that path (the old folder restored if the new one never arrived,
+else deleted), so nothing a user had is lost.
+
+A *run folder* (``autosearch eval``, ``autosearch train``) holds ``manifest.json``
+(format ``autosearch.run``: kind, resolved config, command, provenance),
+``episodes.csv`` (one row per episode) and, for evaluations, ``curves.h5``
+(``searched_m2`` float32 (episodes, max_steps + 1), NaN after an episode's end);
+:func:`read_run` reads one back.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from toolkit.errors import AutosearchError
+
+RUN_FORMAT = "autosearch.run"
+RUN_VERSION = 1
+CURVES_FORMAT = "autosearch.curves"
+CURVES_VERSION = 1
+MANIFEST = "manifest.json"
+EPISODES = "episodes.csv"
+CURVES = "curves.h5"
+
+
+def _old(path: Path) -> Path:
+    return path.with_name(f".{path.name}.old")
+
+
+def recover_swap(path: str | os.PathLike) -> None:
+    """Repair an interrupted :func:`replace_dir` at ``path``: restore the old output
+    if the new one never arrived, else delete the stale old copy."""
+    path = Path(path)
+    old = _old(path)
+    if not old.exists():
+        return
+    if path.exists():
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(old, path)
+
+
+def _inside(a: Path, b: Path) -> bool:
+    """True when ``a`` is ``b`` or lies inside folder ``b`` (both resolved)."""
+    return a == b or b in a.parents
+
+
+def check_output(
+    path: str | os.PathLike,
+    *,
+    force: bool = False,
+    folder: bool = True,
+    inputs: Sequence[str | os.PathLike | None] = (),
+    append: bool = False,
+    replaceable: Callable[[Path], bool] | None = None,
+    what: str = "output",
+    option: str = "--out",
+    hint: str = "",
+) -> Path:
+    """Check that ``path`` may be written (changes nothing but repairing an interrupted
+    swap); return it as a Path.
+
+    Args:
+        force: an existing output may be replaced.
+        folder: the output is a folder (else a file).
+        inputs: files and folders the command reads: the output may not be one, hold
+            one or lie inside one.
+        append: the command adds to an existing file (so it may exist without force).
+        replaceable: with ``force``, only an output for which this returns True (or an
+            empty folder) may be replaced: never delete what the command did not write.
+        what: how messages name the output (e.g. "run folder", "dataset folder").
+        option: the command-line option that names it.
+        hint: added to the "already exists" refusal (e.g. another option to use).
+    """
+    path = Path(path)
+    parent = path.parent
+    if not parent.is_dir():
+        raise AutosearchError(f"folder {str(parent)!r} for {option} does not exist: create it first "
+                              f"(mkdir -p {parent}) or choose another {option}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise AutosearchError(f"cannot write into {str(parent)!r} (read-only or not yours): choose another {option}")
+    recover_swap(path)
+    target = path.resolve()
+    for item in inputs:
+        if item is None:
+            continue
+        src = Path(item).resolve()
+        if target == src:
+            raise AutosearchError(f"{option} {str(path)!r} is the input {str(item)!r}: writing it would destroy "
+                                  f"the input, choose another {option}")
+        if _inside(target, src):
+            raise AutosearchError(f"{option} {str(path)!r} lies inside the input {str(item)!r}: choose an "
+                                  f"{option} outside it")
+        if _inside(src, target):
+            raise AutosearchError(f"{option} {str(path)!r} holds the input {str(item)!r}: replacing it would "
+                                  f"destroy the input, choose another {option}")
+    if not path.exists():
+        return path
+    if folder and not path.is_dir():
+        raise AutosearchError(f"{str(path)!r} is a file, not a {what}: choose another {option}")
+    if not folder and path.is_dir():
+        raise AutosearchError(f"{str(path)!r} is a folder: give {option} a file name")
+    if append:
+        return path
+    empty = folder and not any(path.iterdir())
+    if empty:
+        return path
+    if not force:
+        raise AutosearchError(f"{what} {str(path)!r} already exists: choose another {option} or pass --force "
+                              f"to replace it{hint}")
+    if replaceable is not None and not replaceable(path):
+        raise AutosearchError(f"{str(path)!r} is not a {what}: refusing to replace it, choose another {option}")
+    if not os.access(path, os.W_OK):
+        raise AutosearchError(f"{str(path)!r} is read-only: cannot replace it, choose another {option}")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path in the target's folder; rename it onto ``path`` on success.
+
+    On any exception the temporary file is removed and ``path`` is left as it was.
+    """
+    path = check_output(path, folder=False, force=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    # mkstemp makes the file private (0600); give it the mode a plain open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp_path, 0o666 & ~umask)
+    try:
+        yield tmp_path
+        with open(tmp_path, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp_path, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()
+        raise
+
+
+def replace_dir(tmp: Path, path: Path) -> None:
+    """Move the complete folder ``tmp`` to ``path``, replacing what is there."""
+    if path.exists():
+        old = _old(path)
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(path, old)
+        os.replace(tmp, path)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def output_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a new empty folder beside ``path``; when the block ends without error it
+    replaces ``path``, otherwise it is removed and ``path`` left as it was. Call
+    :func:`check_output` first."""
+    path = Path(path)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private
+        replace_dir(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+# --- run folders ----------------------------------------------------------------------
+def is_run(path: Path) -> bool:
+    """True for a folder with a run manifest (what ``--force`` may replace)."""
+    try:
+        return json.loads((path / MANIFEST).read_text()).get("format") == RUN_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def write_manifest(folder: Path, manifest: dict[str, Any]) -> None:
+    """``manifest.json`` with the run format stamped in (atomic)."""
+    data = {"format": RUN_FORMAT, "format_version": RUN_VERSION, **manifest}
+    with atomic_path(folder / MANIFEST) as tmp:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, allow_nan=False, default=_json_default))
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
+
+
+def write_episodes(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]], append: bool = False) -> None:
+    """Rows of an ``episodes.csv`` (header written unless appending)."""
+    with open(path, "a" if append else "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(columns))
+        if not append:
+            writer.writeheader()
+        writer.writerows(rows)
+
+
+def write_curves(path: Path, dt: float, arrays: dict[str, np.ndarray]) -> None:
+    """``curves.h5``: float32 arrays (episodes, steps + 1), row i = CSV row i."""
+    import h5py
+
+    with h5py.File(path, "w") as fh:
+        fh.attrs["format"] = CURVES_FORMAT
+        fh.attrs["format_version"] = CURVES_VERSION
+        fh.attrs["dt"] = dt
+        for name, arr in arrays.items():
+            fh.create_dataset(name, data=np.asarray(arr, np.float32), compression="gzip", compression_opts=4)
+
+
+@dataclasses.dataclass
+class Run:
+    """A run folder read back.
+
+    Attributes:
+        path: the folder.
+        manifest: manifest.json (``kind``, ``config``, ``command``, provenance, ...).
+        columns: episodes.csv as one numpy array per column (int, float, bool or str).
+        curves: curves.h5 arrays by name (empty for runs without curves).
+        dt: seconds per curve step (None without curves).
+    """
+
+    path: Path
+    manifest: dict[str, Any]
+    columns: dict[str, np.ndarray]
+    curves: dict[str, np.ndarray]
+    dt: float | None
+
+    @property
+    def kind(self) -> str:
+        return str(self.manifest.get("kind", ""))
+
+    @property
+    def method(self) -> str:
+        return str(self.manifest.get("config", {}).get("method", ""))
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def rows(self) -> list[dict[str, Any]]:
+        """episodes.csv as a list of dicts of Python values."""
+        return [{k: v[i].item() for k, v in self.columns.items()} for i in range(len(self))]
+
+
+def _column(values: list[str]) -> np.ndarray:
+    """The narrowest of int, float, bool and str that holds every value."""
+    for cast in (int, float):
+        try:
+            return np.array([cast(v) for v in values])
+        except ValueError:
+            pass
+    if set(values) <= {"True", "False"}:
+        return np.array([v == "True" for v in values], bool)
+    return np.array(values, dtype=str)
+
+
+def read_run(path: str | os.PathLike) -> Run:
+    """Read a run folder (``autosearch eval`` or ``train`` output), refusing with one
+    line what is not one or is damaged."""
+    path = Path(path)
+    if not path.exists():
+        raise AutosearchError(f"run folder {str(path)!r} not found: check the path")
+    if not path.is_dir():
+        raise AutosearchError(f"{str(path)!r} is a file, not a run folder (give the folder 'autosearch eval' or "
+                              "'autosearch train' wrote)")
+    try:
+        manifest = json.loads((path / MANIFEST).read_text())
+    except FileNotFoundError:
+        raise AutosearchError(f"{str(path)!r} is not a run folder: it has no {MANIFEST} (give a folder written by "
+                              "'autosearch eval' or 'autosearch train')") from None
+    except (OSError, UnicodeDecodeError, ValueError):
+        raise AutosearchError(f"{str(path / MANIFEST)!r} is not valid JSON (truncated or edited): rerun the "
+                              "command that wrote it") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != RUN_FORMAT:
+        raise AutosearchError(f"{str(path)!r} is not an autosearch run folder (its manifest has format "
+                              f"{manifest.get('format') if isinstance(manifest, dict) else None!r}, not {RUN_FORMAT!r})")
+    if manifest.get("format_version") != RUN_VERSION:
+        raise AutosearchError(f"{str(path)!r} is run format version {manifest.get('format_version')!r}; this toolkit "
+                              f"reads version {RUN_VERSION}: rerun it with this version")
+    try:
+        with open(path / EPISODES, newline="") as fh:
+            table = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise AutosearchError(f"run folder {str(path)!r} has no {EPISODES}: the run did not finish any "
+                              "episode, or the file was removed") from None
+    except (OSError, UnicodeDecodeError, csv.Error):
+        raise AutosearchError(f"{str(path / EPISODES)!r} is not a readable CSV file: rerun the command") from None
+    if not table:
+        raise AutosearchError(f"{str(path / EPISODES)!r} is empty (no header): rerun the command")
+    header, body = table[0], table[1:]
+    if any(len(r) != len(header) for r in body):
+        bad = next(i for i, r in enumerate(body) if len(r) != len(header))
+        raise AutosearchError(f"{str(path / EPISODES)!r}: row {bad + 1} has {len(body[bad])} values for "
+                              f"{len(header)} columns (truncated or edited)")
+    columns = {name: _column([r[k] for r in body]) if body else np.array([]) for k, name in enumerate(header)}
+    curves, dt = {}, None
+    if (path / CURVES).exists():
+        curves, dt = _read_curves(path / CURVES, len(body))
+    return Run(path, manifest, columns, curves, dt)
+
+
+def _read_curves(path: Path, rows: int) -> tuple[dict[str, np.ndarray], float]:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as fh:
+            if fh.attrs.get("format") != CURVES_FORMAT:
+                raise AutosearchError(f"{str(path)!r} is not an autosearch curves file")
+            dt = float(fh.attrs["dt"])
+            arrays = {name: fh[name][()] for name in fh}
+    except (OSError, KeyError):
+        raise AutosearchError(f"{str(path)!r} is not a readable curves file (truncated or damaged): rerun the "
+                              "evaluation") from None
+    for name, arr in arrays.items():
+        if arr.ndim != 2 or arr.shape[0] != rows:
+            raise AutosearchError(f"{str(path)!r}: {name} has shape {arr.shape}, expected {rows} rows (one per "
+                                  "episode): the run folder is inconsistent, rerun it")
+    if not (math.isfinite(dt) and dt > 0):
+        raise AutosearchError(f"{str(path)!r}: dt {dt} is not a positive number")
+    return arrays, dt

@@ -1,0 +1,80 @@
+"""Groups of arrays the kernels take, as named tuples (numba compiles attribute access
+on them to plain loads): the worlds, the per-env state, the per-env bit planes and the
+per-step outputs. Batch axis first; N envs, W worlds."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class WorldArrays(NamedTuple):
+    """Every world of a bank in flat read-only arrays (see ``WorldStore``)."""
+
+    grids: np.ndarray
+    """uint8 (sum of H*W,): ground truth of every world, row-major, back to back."""
+    offset: np.ndarray
+    """int64 (W,): start of each world in ``grids``."""
+    rows: np.ndarray
+    """int64 (W,)."""
+    cols: np.ndarray
+    """int64 (W,)."""
+    res: np.ndarray
+    """float64 (W,): metres per cell."""
+    origin: np.ndarray
+    """float64 (W, 2): lower-left corner (x, y)."""
+
+
+class Starts(NamedTuple):
+    """Start poses of the worlds."""
+
+    pose: np.ndarray
+    """float64 (W, 3): each world's start (x, y, yaw)."""
+    cells: np.ndarray
+    """int64: flat cells where a random start may go; world w's are
+    ``cells[offset[w]:offset[w + 1]]``."""
+    offset: np.ndarray
+    """int64 (W + 1,)."""
+
+
+class EnvState(NamedTuple):
+    """Per-env state, written in place by the kernels."""
+
+    world: np.ndarray
+    """int64 (N,): world index."""
+    pose: np.ndarray
+    """float64 (N, 3): x, y (m), yaw (rad)."""
+    t: np.ndarray
+    """int64 (N,): steps taken this episode."""
+    searched_cells: np.ndarray
+    """int64 (N,): cells searched this episode."""
+    path_m: np.ndarray
+    """float64 (N,): distance driven this episode."""
+    rng: np.ndarray
+    """uint64 (N,): SplitMix64 state of each env's random stream."""
+    active: np.ndarray
+    """bool (N,): envs that step; the others are left untouched (idle slots)."""
+
+
+class Planes(NamedTuple):
+    """Per-env bit planes, uint64 (N, words) each (see ``bits``)."""
+
+    known: np.ndarray
+    occupied: np.ndarray
+    searched: np.ndarray
+
+
+class StepOut(NamedTuple):
+    """What a step writes per env."""
+
+    reward: np.ndarray
+    """float32 (N,)."""
+    terminated: np.ndarray
+    """bool (N,): collision."""
+    truncated: np.ndarray
+    """bool (N,): step limit."""
+    done: np.ndarray
+    """bool (N,): either."""
+    episode: np.ndarray
+    """float64 (N, 7): finished episodes' ``EPISODE_FIELDS``."""
