@@ -36,10 +36,30 @@ class Method:
     """Needs ``--checkpoint`` (a trained policy)."""
     paper_alpha: tuple[float, float] | None = None
     """The paper's alpha range for this method, where it gave one."""
+    sim_defaults: str | None = None
+    """``"module:function"``: ``function(checkpoint)`` gives simulator settings a run of
+    this method starts from (a trained policy's sensors and crops)."""
+    checker: str | None = None
+    """``"module:function"``: ``function(cfg)`` refuses a RolloutConfig the method cannot
+    run (checked when the config is built, before any work)."""
 
     def build(self, sim: BatchSim, cfg: Any) -> Policy:
-        module, _, attr = self.builder.partition(":")
-        return getattr(importlib.import_module(module), attr)(sim, cfg)
+        return _resolve(self.builder)(sim, cfg)
+
+    def check(self, cfg: Any) -> None:
+        if self.checker is not None:
+            _resolve(self.checker)(cfg)
+
+    def default_sim(self, checkpoint: str | None) -> dict[str, Any]:
+        """Simulator settings of ``sim_defaults`` for ``checkpoint`` ({} without)."""
+        if self.sim_defaults is None or checkpoint is None:
+            return {}
+        return _resolve(self.sim_defaults)(checkpoint)
+
+
+def _resolve(name: str):
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 _REGISTRY: dict[str, Method] = {}
@@ -80,3 +100,6 @@ register(Method("oracle-camera-frontier", "camera frontier planning paths on the
 register(Method("oracle-map-frontier", "map frontier planning paths on the ground-truth map", _FRONTIER,
                 uses_alpha=True, paper_alpha=(0.0, 1.0)))
 register(Method("random", "uniform random actions", "toolkit.policy:build_random"))
+register(Method("ppo", "a policy trained by 'autosearch train' (PPO, rsl-rl), its distribution's mode",
+                "toolkit.rl.method:build", needs_checkpoint=True, sim_defaults="toolkit.rl.checkpoint:sim_settings",
+                checker="toolkit.rl.method:check_config"))

@@ -163,6 +163,12 @@ class RolloutReader:
             attrs=self.attrs(k),
         )
 
+    def array(self, k: int, path: str) -> np.ndarray:
+        """One array of episode k (e.g. ``rewards``, ``infos/pose``), checked to have
+        the episode's number of rows (N, or N + 1 for observations and infos)."""
+        extra = 1 if path.startswith(("observations/", "infos/")) else 0
+        return self._read(k, path, rows=int(self.lengths[k]) + extra)
+
     def episodes(self, indices: Sequence[int] | None = None) -> Iterator[Episode]:
         for k in range(len(self)) if indices is None else indices:
             yield self.episode(int(k))

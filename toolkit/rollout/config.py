@@ -55,6 +55,7 @@ class RolloutConfig:
             raise AutosearchError(f"method {self.method!r} needs --checkpoint (a file written by 'autosearch train')")
         if len(set(self.world_names)) != len(self.world_names):
             raise AutosearchError(f"world names repeat: {', '.join(self.world_names)}: give each world once")
+        method.check(self)
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved config as plain JSON types."""
@@ -112,5 +113,12 @@ def resolve_settings(method: str, protocol: str | Path | None = None, overrides:
 
 
 def build_config(cls: type, method: str, settings: dict[str, Any], where: str = "settings") -> Any:
-    """``cls`` (a RolloutConfig) from plain settings (a protocol file plus overrides)."""
+    """``cls`` (a RolloutConfig) from plain settings (a protocol file plus overrides);
+    a method with simulator defaults (a trained policy's) starts from those."""
+    defaults = get_method(method).default_sim(settings.get("checkpoint"))
+    if defaults:
+        sim = settings.get("sim") or {}
+        if not isinstance(sim, dict):
+            raise AutosearchError(f"{where}: 'sim' must be a mapping of simulator settings")
+        settings = {**settings, "sim": {**defaults, **sim}}
     return from_mapping(cls, {**settings, "method": method}, where)

@@ -39,7 +39,8 @@ from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
 
 #: Columns of ``episode`` statistics.
-EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world")
+EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world",
+                  "start_step")
 
 ResetHook = Callable[[np.ndarray, "BatchSim"], None]
 
@@ -99,6 +100,8 @@ class BatchSim:
         self.world = np.zeros(n, np.int64)
         self.pose = np.zeros((n, 3), POSE_DTYPE)
         self.t = np.zeros(n, np.int64)
+        self.t_start = np.zeros(n, np.int64)
+        """Step at which each env's episode began (0, unless ``stagger`` moved it)."""
         self.searched_cells = np.zeros(n, np.int64)
         self.path_m = np.zeros(n, np.float64)
         self.seed, self.env_offset = seed, env_offset
@@ -126,7 +129,8 @@ class BatchSim:
     # --- kernel argument groups (built per call: callers may replace an array) -------
     @property
     def env_state(self) -> EnvState:
-        return EnvState(self.world, self.pose, self.t, self.searched_cells, self.path_m, self.rng, self.active)
+        return EnvState(self.world, self.pose, self.t, self.t_start, self.searched_cells, self.path_m, self.rng,
+                        self.active)
 
     @property
     def planes(self) -> Planes:
@@ -228,7 +232,7 @@ class BatchSim:
             (obs, reward float32 (N,), terminated bool (N,), truncated bool (N,), info)
             where info["done"] marks the envs whose episode ended this step (with
             autoreset they have already been reset: obs is their new episode's first)
-            and info["episode"] (N, 7) holds those episodes' ``EPISODE_FIELDS``.
+            and info["episode"] (N, 8) holds those episodes' ``EPISODE_FIELDS``.
         """
         self._load_actions(actions)
         kernels.step_envs(
@@ -244,6 +248,23 @@ class BatchSim:
                 "done": self.done, "episode": self.episode}
         obs = self._observe()
         return obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
+
+    def stagger(self, start_steps) -> None:
+        """Begin the current episodes at ``start_steps`` (int (N,), in [0, max_steps))
+        instead of 0, so that the envs of a trainer do not all finish together: each
+        such episode lasts ``max_steps - start_step`` steps, sees the elapsed-time
+        observation from ``start_step / max_steps`` and reports its duration and
+        ``start_step``. Later episodes begin at 0. Call right after ``reset()``."""
+        s = np.asarray(start_steps)
+        if s.shape != (self.num_envs,) or not np.issubdtype(s.dtype, np.integer):
+            raise AutosearchError(f"start_steps must be {self.num_envs} integers, got shape {s.shape} of {s.dtype}")
+        if s.min() < 0 or s.max() >= self.config.max_steps:
+            raise AutosearchError(f"start_steps must lie in 0..{self.config.max_steps - 1}")
+        if self.t.any():
+            raise AutosearchError("stagger() must come right after reset(), before any step")
+        self.t[:] = s
+        self.t_start[:] = s
+        self._observe()
 
     # --- inspection (renderers, tests) ---------------------------------------------
     def layer(self, env: int, which: str) -> np.ndarray:
@@ -264,5 +285,6 @@ class BatchSim:
         """Memory of one env's state and observation buffers."""
         per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes
         per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
-        per += self.world.nbytes + self.t.nbytes + self.searched_cells.nbytes + self.path_m.nbytes + self.rng.nbytes
+        per += self.world.nbytes + self.t.nbytes + self.t_start.nbytes + self.searched_cells.nbytes
+        per += self.path_m.nbytes + self.rng.nbytes
         return math.ceil(per / self.num_envs)

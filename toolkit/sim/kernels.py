@@ -51,6 +51,7 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
     world = env.world
     pose = env.pose
     t = env.t
+    t_start = env.t_start
     searched_cells = env.searched_cells
     path_m = env.path_m
     rng = env.rng
@@ -86,6 +87,7 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
         occ[i, :] = 0
         searched[i, :] = 0
         t[i] = 0
+        t_start[i] = 0
         path_m[i] = 0.0
         last_action[i, 0] = 0.0
         last_action[i, 1] = 0.0
@@ -98,14 +100,15 @@ def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar
 
     Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
     penalty), terminated (collision), truncated (step limit), done = either, and for
-    done envs the finished episode's statistics (N, 7): searched m², coverage, duration
-    s, path m, collisions, search speed m²/s, world index.
+    done envs the finished episode's statistics (N, 8): searched m², coverage, duration
+    s, path m, collisions, search speed m²/s, world index, start step.
     """
     dt = params[P_DT]
     max_steps = int(params[P_MAX_STEPS])
     world = env.world
     pose = env.pose
     t = env.t
+    t_start = env.t_start
     searched_cells = env.searched_cells
     path_m = env.path_m
     active = env.active
@@ -143,7 +146,7 @@ def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar
         done[i] = terminated[i] or truncated[i]
         if done[i]:
             area = searched_cells[i] * rs * rs
-            duration = t[i] * dt
+            duration = (t[i] - t_start[i]) * dt
             ep[i, 0] = area
             ep[i, 1] = area / reachable_m2[w] if reachable_m2[w] > 0 else 0.0
             ep[i, 2] = duration
@@ -151,6 +154,7 @@ def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar
             ep[i, 4] = 1.0 if hit else 0.0
             ep[i, 5] = area / duration
             ep[i, 6] = w
+            ep[i, 7] = t_start[i]
 
 
 @njit(parallel=True, cache=True)

@@ -46,7 +46,9 @@ class EnvState(NamedTuple):
     pose: np.ndarray
     """float64 (N, 3): x, y (m), yaw (rad)."""
     t: np.ndarray
-    """int64 (N,): steps taken this episode."""
+    """int64 (N,): the episode's step counter (from ``t_start``)."""
+    t_start: np.ndarray
+    """int64 (N,): the step the episode began at (0 unless staggered)."""
     searched_cells: np.ndarray
     """int64 (N,): cells searched this episode."""
     path_m: np.ndarray
@@ -77,4 +79,4 @@ class StepOut(NamedTuple):
     done: np.ndarray
     """bool (N,): either."""
     episode: np.ndarray
-    """float64 (N, 7): finished episodes' ``EPISODE_FIELDS``."""
+    """float64 (N, 8): finished episodes' ``EPISODE_FIELDS``."""

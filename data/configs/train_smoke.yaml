@@ -1,0 +1,16 @@
+# A few minutes on a 2-core machine: every part of training runs (curriculum, PPO,
+# checkpoints, episodes.csv); the policy learns little. The 100 m train worlds only.
+envs: 128
+iterations: 30
+seed: 0
+checkpoint_every: 10
+sim:
+  max_steps: 250
+  crop_size: 16
+  crop_resolution: 0.5
+  crop_scales: [1, 4]
+curriculum:
+  mode: levels
+  subt_top: false
+ppo:
+  num_steps_per_env: 32

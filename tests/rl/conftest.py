@@ -1,0 +1,49 @@
+"""Tiny worlds and configs for the deep-RL tests (one torch thread)."""
+
+import numpy as np
+import pytest
+import torch
+
+from toolkit.rl.config import TrainConfig
+from toolkit.sim.config import SimConfig
+from toolkit.worldgen.bank import WorldBank
+from toolkit.worldgen.world import World
+
+torch.set_num_threads(1)
+
+#: Short episodes, 16 beams, two 8 x 8 crop scales: every code path, little time.
+SIM = SimConfig(max_steps=20, lidar_beams=16, crop_size=8, crop_scales=(1, 2))
+
+
+def room(name, split="train", difficulty=0.0, size=20):
+    g = np.ones((size, size), np.uint8)
+    g[1:-1, 1:-1] = 0
+    g[size // 2, 3: size // 2] = 1  # a wall to walk round
+    return World(g, 0.5, (0.0, 0.0), (1.5, 1.5, 0.0), name=name, kind="urban", split=split, difficulty=difficulty)
+
+
+@pytest.fixture(scope="session")
+def banks(tmp_path_factory):
+    """A procedural-like bank (train split, two difficulties, two sizes) and a SubT-like one."""
+    d = tmp_path_factory.mktemp("rlbanks")
+    proc = d / "proc.h5"
+    WorldBank([room("easy_a", difficulty=0.2), room("hard_a", difficulty=0.8),
+               room("big_easy", difficulty=0.2, size=24), room("test_a", split="test")]).save(proc)
+    subt = d / "subt.h5"
+    sub = room("subt_a", split="")
+    sub.kind = "subt-urban"
+    WorldBank([sub]).save(subt)
+    return proc, subt
+
+
+def tiny_config(banks, **kw) -> TrainConfig:
+    proc, subt = banks
+    base = dict(worlds=str(proc), subt_worlds=str(subt), envs=8, iterations=2, seed=1, sim=SIM, stagger=False,
+                checkpoint_every=1)
+    base.update(kw)
+    from toolkit.rl.config import PPOConfig
+    from toolkit.rl.curriculum import CurriculumConfig
+
+    base.setdefault("ppo", PPOConfig(num_steps_per_env=8, num_mini_batches=2))
+    base.setdefault("curriculum", CurriculumConfig(held_out=()))
+    return TrainConfig(**base)

@@ -1,0 +1,99 @@
+"""Behaviour cloning recovers a scripted policy from a tiny dataset; targets and
+returns by hand."""
+
+import contextlib
+import io
+
+import numpy as np
+import pytest
+import torch
+
+from tests.rl.conftest import SIM, room, tiny_config
+from toolkit.dataset.collect import CollectConfig, collect
+from toolkit.dataset.reader import RolloutReader
+from toolkit.methods import Method, method_names, register
+from toolkit.policy import BasePolicy
+from toolkit.rl.bc import behaviour_clone, discounted_returns, discrete_targets, to_groups
+from toolkit.rl.config import WarmStartConfig
+from toolkit.rl.env import sim_to_policy
+from toolkit.rl.trainer import Trainer
+from toolkit.sim.config import SimConfig
+from toolkit.worldgen.bank import WorldBank
+
+
+def scripted_actions(lidar: np.ndarray) -> np.ndarray:
+    """Drive on while the way ahead is clear, steer towards the freer side."""
+    b = lidar.shape[1]
+    v = 0.6 * np.clip((lidar[:, 0] - 0.02) * 20, 0.1, 0.9)
+    w = 1.25 * np.clip((lidar[:, b // 4] - lidar[:, 3 * b // 4]) * 10, -0.8, 0.8)
+    return np.stack([v, w], axis=1)
+
+
+class Scripted(BasePolicy):
+    def __init__(self, sim):
+        pass
+
+    def act(self, obs, sim):
+        return scripted_actions(obs["lidar"])
+
+
+def build_scripted(sim, cfg):
+    return Scripted(sim)
+
+
+if "test-scripted" not in method_names():  # a user's own method, through the registry
+    register(Method("test-scripted", "a scripted reactive policy (tests)", "tests.rl.test_bc:build_scripted"))
+
+
+@pytest.fixture(scope="module")
+def scripted_dataset(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bc")
+    bank = d / "b.h5"
+    WorldBank([room("a"), room("b", size=24)]).save(bank)
+    cfg = CollectConfig(method="test-scripted", worlds=str(bank), episodes=12, envs=4, seed=2,
+                        sim=SimConfig(**{**SIM.to_dict(), "random_start": True}))
+    return collect(cfg, WorldBank.load(bank), d / "scripted-v0", argv=["test"]).path
+
+
+def test_bc_recovers_the_scripted_policy(banks, scripted_dataset):
+    cfg = tiny_config(banks, warm_start=WarmStartConfig(dataset=str(scripted_dataset)))
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    actor, critic = t.alg.actor, t.alg.critic
+    sim_cfg = cfg.sim
+    with RolloutReader(scripted_dataset) as r:
+        batch = next(r.iter_batches(batch_size=100000, shuffle=False, fields=("observations", "actions")))
+    obs, target = to_groups(batch["observations"]), sim_to_policy(batch["actions"], sim_cfg)
+
+    def error() -> float:
+        with torch.no_grad():
+            return float(np.abs(actor(obs).numpy() - target).mean())
+
+    before = error()
+    result = behaviour_clone(actor, critic, str(scripted_dataset), sim_cfg, epochs=60, batch_size=64,
+                             learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1)
+    after = error()
+    # measured: mean |error| in the policy's [-1, 1] units 0.34 -> 0.03 (60 epochs of the
+    # dataset's 240 transitions)
+    assert result.actor_loss[-1] < result.actor_loss[0] and result.transitions == 60 * len(target)
+    assert before > 0.2 and after < 0.08
+
+
+def test_discrete_targets_and_returns_by_hand():
+    c = SimConfig()
+    # (0.6, 0) is action 6; (0.3, 1.2) is nearest (0.3, 1.25), action 0; (0.45, -0.6) is
+    # nearest (0.5, -0.5) (distance in (v / 0.6, w / 1.25): (0.083, 0.08) vs (0.083, 0.32))
+    assert discrete_targets(np.array([[0.6, 0.0], [0.3, 1.2], [0.45, -0.6]]), c).tolist() == [6, 0, 5]
+    # returns: r = (1, 0, 2), gamma 0.5: G2 = 2, G1 = 0 + 1 = 1, G0 = 1 + 0.5 = 1.5
+    assert discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5).tolist() == [1.5, 1.0, 2.0]
+
+
+def test_a_dataset_of_other_sensors_is_refused(banks, scripted_dataset):
+    from toolkit.errors import AutosearchError
+
+    other = SimConfig(**{**SIM.to_dict(), "lidar_beams": 24})
+    cfg = tiny_config(banks, sim=other)
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    with pytest.raises(AutosearchError, match="lidar_beams=16 \\(dataset\\) vs 24"):
+        behaviour_clone(t.alg.actor, t.alg.critic, str(scripted_dataset), other, 1, 64, 1e-3, False, 0.99, 0.1)

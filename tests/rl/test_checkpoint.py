@@ -1,0 +1,84 @@
+"""Checkpoints: round trip, resume determinism, and one-line refusals of bad files."""
+
+import contextlib
+import io
+
+import pytest
+import torch
+
+from tests.rl.conftest import tiny_config
+from toolkit.errors import AutosearchError
+from toolkit.rl.checkpoint import load_checkpoint, save_checkpoint
+from toolkit.rl.config import ModelConfig
+from toolkit.rl.trainer import Trainer
+
+
+def quiet_trainer(*args, **kw):
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the models
+        return Trainer(*args, **kw)
+
+
+def params(trainer):
+    return torch.cat([p.detach().flatten() for p in list(trainer.alg.actor.parameters())
+                      + list(trainer.alg.critic.parameters())])
+
+
+def test_round_trip_and_resume_twice_gives_identical_parameters(banks, tmp_path):
+    cfg = tiny_config(banks, iterations=3)
+    run = tmp_path / "run"
+    run.mkdir()
+    t = quiet_trainer(cfg, run)
+    t.train(1)
+    ckpt = load_checkpoint(run / "checkpoints" / "latest.pt")
+    assert ckpt["iteration"] == 1 and ckpt["env_steps"] == 8 * 8
+    assert torch.equal(ckpt["actor_state_dict"]["mlp.0.weight"], t.alg.actor.state_dict()["mlp.0.weight"])
+    resumed = []
+    for _ in range(2):
+        r = quiet_trainer(cfg, None, resume=ckpt, log=False)
+        assert r.iteration == 1 and torch.equal(params(r), params(t))  # parameters restored
+        assert r.curriculum.level.tolist() == t.curriculum.level.tolist()
+        for _ in range(2):
+            r.run_iteration()
+        resumed.append(params(r))
+    assert torch.equal(resumed[0], resumed[1])
+    assert not torch.equal(resumed[0], params(t))  # and they did learn
+
+
+def bad_files(tmp_path):
+    good = tmp_path / "good.pt"
+    torch.save({"format": "autosearch.checkpoint", "format_version": 1, "config": {}, "rsl_rl": {}, "obs_shapes": {},
+                "actor_state_dict": {}}, good)
+    data = good.read_bytes()
+    (tmp_path / "truncated.pt").write_bytes(data[: len(data) // 2])
+    (tmp_path / "text.pt").write_text("not a checkpoint")
+    torch.save({"actor_state_dict": {}, "iter": 3}, tmp_path / "rsl_rl.pt")  # a plain rsl-rl file
+    torch.save({"format": "autosearch.checkpoint", "format_version": 9}, tmp_path / "future.pt")
+    # a whole pickled model (a Python object): never unpickled
+    torch.save({"format": "autosearch.checkpoint", "model": torch.nn.Linear(2, 2)}, tmp_path / "pickled.pt")
+    torch.save({"format": "autosearch.checkpoint", "format_version": 1}, tmp_path / "partial.pt")
+
+
+@pytest.mark.parametrize("name, message", [
+    ("missing.pt", "not found"),
+    ("truncated.pt", "not a readable checkpoint"),
+    ("text.pt", "not a readable checkpoint"),
+    ("rsl_rl.pt", "not an autosearch checkpoint"),
+    ("future.pt", "version 9"),
+    ("pickled.pt", "does not unpickle"),
+    ("partial.pt", "has no 'config'"),
+])
+def test_bad_checkpoints_are_refused_in_one_line(tmp_path, name, message):
+    bad_files(tmp_path)
+    with pytest.raises(AutosearchError, match=message):
+        load_checkpoint(tmp_path / name)
+
+
+def test_a_checkpoint_of_another_shape_names_what_differs(banks, tmp_path):
+    cfg = tiny_config(banks)
+    t = quiet_trainer(cfg, None, log=False)
+    save_checkpoint(tmp_path / "a.pt", t.payload())
+    other = quiet_trainer(tiny_config(banks, model=ModelConfig(hidden_dims=(32, 16))), None, log=False)
+    with pytest.raises(AutosearchError, match=r"the actor does not fit this model \(shapes mlp.0.weight"):
+        other.load_weights(load_checkpoint(tmp_path / "a.pt"))
+    with pytest.raises(AutosearchError, match="without checkpoints/latest.pt"):
+        load_checkpoint(tmp_path)

@@ -1,0 +1,105 @@
+"""The rsl-rl adapter: what PPO stores is what it acted on, time-outs, episode logs,
+action scaling."""
+
+import numpy as np
+import pytest
+import torch
+from rsl_rl.algorithms import PPO
+
+from tests.rl.conftest import SIM, room, tiny_config
+from toolkit.rl.config import rsl_rl_config
+from toolkit.rl.env import SearchVecEnv, policy_to_sim, sim_to_policy
+from toolkit.sim.batch import BatchSim
+from toolkit.sim.config import SimConfig
+
+
+def test_action_scaling_by_hand():
+    c = SimConfig(v_min=0.1, v_max=0.5, w_max=2.0)
+    a = np.array([[-1.0, -1.0], [1.0, 1.0], [0.0, 0.5], [3.0, -7.0]])
+    # v = 0.1 + (a0 + 1) / 2 * 0.4, w = a1 * 2, after clipping to [-1, 1]
+    assert np.allclose(policy_to_sim(a, c), [[0.1, -2.0], [0.5, 2.0], [0.3, 1.0], [0.5, -2.0]])
+    assert np.allclose(sim_to_policy(policy_to_sim(a[:3], c), c), a[:3])
+    d = SimConfig(discrete_actions=True)
+    assert policy_to_sim(np.array([[2.0], [6.4], [-1.0], [9.0]]), d).tolist() == [2, 6, 0, 6]
+
+
+def make_env(n=4, max_steps=12):
+    sim = BatchSim([room("a"), room("b")], SimConfig(**{**SIM.to_dict(), "max_steps": max_steps}), num_envs=n,
+                   seed=3)
+    return SearchVecEnv(sim, reward_scale=0.5)
+
+
+def test_observation_groups_mirror_the_simulator():
+    env = make_env()
+    obs = env.get_observations()
+    sim_obs = env.sim.obs
+    assert obs["lidar"].shape == (4, 16) and obs["crops"].shape == (4, 4, 8, 8) and obs["state"].shape == (4, 3)
+    assert np.array_equal(obs["crops"][:, :2].numpy(), sim_obs["map"])
+    assert np.array_equal(obs["crops"][:, 2:].numpy(), sim_obs["searched"])
+    assert np.array_equal(obs["state"][:, :2].numpy(), sim_obs["last_action"])
+    assert np.array_equal(obs["state"][:, 2:].numpy(), sim_obs["time"])
+
+
+def test_ppo_stores_the_observation_it_acted_on(banks):
+    # rsl-rl copies the acted-on observation into storage only after the next step: with
+    # one shared buffer it would store the next observation instead (the aliasing trap).
+    env = make_env()
+    cfg = tiny_config(banks)
+    rl = rsl_rl_config(cfg)
+    rl["multi_gpu"] = None
+    alg = PPO.construct_algorithm(env.get_observations(), env, rl, "cpu")
+    obs = env.get_observations()
+    seen = []
+    with torch.inference_mode():
+        for _ in range(rl["num_steps_per_env"]):
+            seen.append(obs.clone())
+            actions = alg.act(obs)
+            obs, rewards, dones, extras = env.step(actions)
+            alg.process_env_step(obs, rewards, dones, extras)
+    stored = alg.storage.observations
+    for t, o in enumerate(seen):
+        for key in ("lidar", "crops", "state"):
+            assert torch.equal(stored[key][t], o[key]), (t, key)
+    assert not torch.equal(stored["state"][0], stored["state"][1])  # time moved on
+
+
+def test_time_outs_dones_rewards_and_logs():
+    env = make_env(max_steps=5)
+    still = torch.tensor([[-1.0, 0.0]] * 4)  # v = 0, w = 0: no collision, the episode times out
+    for t in range(1, 6):
+        obs, rewards, dones, extras = env.step(still)
+        last = t == 5
+        assert dones.tolist() == [int(last)] * 4 and extras["time_outs"].tolist() == [last] * 4
+        assert torch.equal(rewards, torch.from_numpy(env.sim.reward) * 0.5)
+    log = extras["log"]
+    assert torch.allclose(log["length_s"], torch.full((4,), 2.5))
+    assert torch.equal(log["collision"], torch.zeros(4))
+    assert torch.allclose(log["search_rate"], log["searched_m2"] / 2.5)
+    assert [r["steps"] for r in env.finished] == [5] * 4 and all(r["full"] for r in env.finished)
+    assert [r["world"] for r in env.finished] == [0, 1, 0, 1]
+    # the envs reset: the next observation is a new episode's first
+    assert torch.equal(obs["state"][:, 2], torch.zeros(4))
+
+
+def test_a_collision_terminates_without_time_out():
+    env = make_env(n=1, max_steps=200)
+    full_speed = torch.tensor([[1.0, 0.0]])
+    for _ in range(200):
+        _, rewards, dones, extras = env.step(full_speed)
+        if dones[0]:
+            break
+    assert dones[0] == 1 and not extras["time_outs"][0]
+    assert rewards[0] == pytest.approx(SIM.collision_penalty * 0.5)
+    assert env.finished[-1]["collision"] and extras["log"]["collision"].tolist() == [1.0]
+
+
+def test_staggered_first_episodes_are_shorter_and_marked():
+    env = make_env(n=2, max_steps=6)
+    env.sim.stagger(np.array([4, 0]))
+    obs = env.restart_observations()
+    assert obs["state"][:, 2].tolist() == pytest.approx([4 / 6, 0.0])
+    still = torch.tensor([[-1.0, 0.0]] * 2)
+    for _ in range(2):
+        env.step(still)
+    assert [(r["env"], r["steps"], r["full"]) for r in env.finished] == [(0, 2, False)]
+    assert env.finished[0]["search_rate"] == pytest.approx(env.finished[0]["searched_m2"] / 1.0)  # 2 steps of budget

@@ -1,0 +1,131 @@
+"""End to end: train -> eval / view / collect with --method ppo -> export-policy, resume,
+and bad options as one line."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from typer.testing import CliRunner
+
+from cli import app
+from tests.rl.conftest import SIM
+from tests.test_cli_worlds import one_line_error
+from toolkit.rl.trainer import TRAIN_COLUMNS
+from toolkit.rundir import read_run
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def trained(banks, tmp_path_factory):
+    proc, subt = banks
+    d = tmp_path_factory.mktemp("train")
+    config = d / "tiny.yaml"
+    config.write_text(yaml.safe_dump({
+        "worlds": str(proc), "subt_worlds": str(subt), "envs": 6, "iterations": 2, "checkpoint_every": 1,
+        "sim": SIM.to_dict(), "ppo": {"num_steps_per_env": 10, "num_mini_batches": 2},
+        "curriculum": {"held_out": []},
+    }))
+    run = d / "run"
+    r = runner.invoke(app, ["train", "--config", str(config), "--out", str(run), "--threads", "1",
+                            "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    assert "finished: 2 iterations, 120 env-steps" in r.stdout
+    return config, run
+
+
+def test_run_folder(trained):
+    _, run = trained
+    r = read_run(run)
+    assert r.kind == "train" and r.manifest["status"] == "finished" and r.manifest["iterations"] == 2
+    assert list(r.columns) == list(TRAIN_COLUMNS) and len(r) > 0
+    assert set(r.columns["world"].tolist()) <= {"easy_a", "hard_a", "big_easy", "subt_a"}
+    assert (np.diff(r.columns["episode"]) == 1).all() and r.columns["steps"].max() <= SIM.max_steps
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["latest.pt", "model_000001.pt",
+                                                                       "model_000002.pt"]
+    assert yaml.safe_load((run / "config.yaml").read_text())["envs"] == 6
+    assert any((run / "tb").iterdir())
+
+
+def test_eval_view_collect_and_export_the_policy(trained, banks, tmp_path):
+    _, run = trained
+    proc, _ = banks
+    ckpt = str(run / "checkpoints" / "latest.pt")
+    base = ["--method", "ppo", "--checkpoint", ckpt, "--worlds", str(proc), "--world", "easy_a"]
+    r = runner.invoke(app, ["eval", *base, "--episodes", "3", "--envs", "2", "--out", str(tmp_path / "ev")])
+    assert r.exit_code == 0, r.output
+    ev = read_run(tmp_path / "ev")
+    assert ev.method == "ppo" and len(ev) == 3 and ev.manifest["config"]["sim"]["lidar_beams"] == 16
+    assert len(ev.manifest["checkpoint_sha256"]) == 64
+    r = runner.invoke(app, ["view", str(proc), "--world", "easy_a", "--policy", "ppo", "--checkpoint", str(run),
+                            "--beams", "16", "--out", str(tmp_path / "v.png")])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["collect", *base, "--episodes", "2", "--envs", "2", "--out", str(tmp_path / "ppo-v0")])
+    assert r.exit_code == 0, r.output
+    # export: the TorchScript module gives the actor's deterministic action
+    r = runner.invoke(app, ["export-policy", ckpt, "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
+    assert r.exit_code == 0, r.output
+    module = torch.jit.load(str(tmp_path / "p.pt"))
+    info = json.loads((tmp_path / "p.pt.json").read_text())
+    assert info["inputs"] == {"lidar": [16], "crops": [4, 8, 8], "state": [3]} and info["output"] == [2]
+    x = (torch.rand(5, 16), torch.rand(5, 4, 8, 8), torch.rand(5, 3))
+    from toolkit.rl.checkpoint import load_checkpoint
+    from toolkit.rl.env import observation_buffer
+    from toolkit.rl.method import build_actor
+    from toolkit.sim.config import SimConfig
+
+    ck = load_checkpoint(ckpt)
+    td = observation_buffer(SimConfig.from_dict(ck["config"]["sim"]), 5)
+    td["lidar"], td["crops"], td["state"] = x
+    actor = build_actor(ck, td, 2)
+    with torch.no_grad():
+        assert torch.allclose(module(*x), actor(td), atol=1e-5)
+    r = runner.invoke(app, ["export-policy", ckpt, "--out", str(tmp_path / "p.onnx")])
+    assert r.exit_code == 0, r.output
+    import onnx
+
+    model = onnx.load(str(tmp_path / "p.onnx"))
+    onnx.checker.check_model(model)
+    assert [i.name for i in model.graph.input] == ["lidar", "crops", "state"]
+
+
+def test_resume_continues_the_run(trained, tmp_path):
+    import shutil
+
+    _, run = trained
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    before = len(read_run(copy))
+    r = runner.invoke(app, ["train", "--resume", str(copy), "--iterations", "6", "--threads", "1",
+                            "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    after = read_run(copy)
+    # the envs restart (staggered again: those first episodes are not rows), then full
+    # 20-step episodes end from the 4th iteration (index 3) on
+    assert after.manifest["iterations"] == 6 and len(after) > before
+    assert after.columns["episode"].tolist() == list(range(len(after)))
+    assert after.columns["iteration"].max() >= 3
+
+
+def test_bad_options(trained, banks, tmp_path):
+    config, run = trained
+    proc, _ = banks
+    one_line_error(runner.invoke(app, ["train", "--config", str(config), "--out", str(run)]), "already exists")
+    one_line_error(runner.invoke(app, ["train", "--resume", str(run), "--config", str(config)]),
+                   "--resume takes the run's own settings")
+    one_line_error(runner.invoke(app, ["train", "--config", str(config), "--out", str(tmp_path / "g"),
+                                       "--device", "cuda"]), "no CUDA GPU")
+    one_line_error(runner.invoke(app, ["train", "--config", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "x")]),
+                   "not found")
+    (tmp_path / "bad.yaml").write_text("envs: many\n")
+    one_line_error(runner.invoke(app, ["train", "--config", str(tmp_path / "bad.yaml"), "--out", str(tmp_path / "x")]),
+                   "envs must be an integer")
+    one_line_error(runner.invoke(app, ["eval", "--method", "ppo", "--worlds", str(proc), "--out", str(tmp_path / "e")]),
+                   "needs --checkpoint")
+    one_line_error(runner.invoke(app, ["eval", "--method", "ppo", "--checkpoint", str(run), "--worlds", str(proc),
+                                       "--max-steps", "99", "--out", str(tmp_path / "e")]),
+                   "max_steps=99 (here) vs 20 (checkpoint)")
+    one_line_error(runner.invoke(app, ["train", "--resume", str(tmp_path)]), "is not a run folder")
+    assert not (tmp_path / "x").exists() and not (tmp_path / "e").exists() and not (tmp_path / "g").exists()

@@ -1,0 +1,118 @@
+"""Deep-RL commands: train, export-policy."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from toolkit.cli.app import command, err, say
+from toolkit.cli.options import Force, Seed, Threads, TorchThreads
+from toolkit.errors import AutosearchError
+
+
+def train_progress() -> Progress:
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("{task.fields[info]}"), console=err, transient=False)
+
+
+def check_device(device: str) -> None:
+    import torch
+
+    if device == "cpu":
+        return
+    if not device.startswith("cuda"):
+        raise AutosearchError(f"--device {device!r}: use cpu or cuda (cuda:K for GPU K)")
+    if not torch.cuda.is_available():
+        raise AutosearchError(f"--device {device}: this torch build or machine has no CUDA GPU; use --device cpu")
+
+
+@command()
+def train(
+    out_dir: Annotated[Optional[Path], typer.Option("--out", help="Run folder to create (e.g. runs/ppo).")] = None,
+    config: Annotated[Optional[Path], typer.Option(help="Training config, e.g. data/configs/train_default.yaml.")] = None,
+    iterations: Annotated[Optional[int], typer.Option(help="PPO iterations (with --resume: the total to reach).")] = None,
+    envs: Annotated[Optional[int], typer.Option(help="Environments stepped together.")] = None,
+    seed: Seed = None,
+    warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start.")] = None,
+    resume: Annotated[Optional[Path], typer.Option(help="Continue this run folder from its last checkpoint.")] = None,
+    time_limit: Annotated[Optional[float], typer.Option(help="Stop after this many seconds of training.")] = None,
+    device: Annotated[str, typer.Option(help="cpu or cuda[:K] for the networks (the simulator stays on the CPU).")] = "cpu",
+    threads: Threads = None,
+    torch_threads: TorchThreads = None,
+    force: Force = False,
+) -> None:
+    """Train a search policy with PPO under a curriculum (optionally warm-started by
+    behaviour cloning): episodes.csv, checkpoints, TensorBoard logs in a run folder.
+
+    Example: autosearch train --config data/configs/train_smoke.yaml --out runs/smoke
+    """
+    import contextlib
+    import io
+
+    from toolkit.rl.config import load_train_config
+    from toolkit.rl.run import check_train_out, resume_config, train_run
+    from toolkit.threads import set_threads
+
+    check_device(device)
+    set_threads(threads, torch_threads)
+    if resume is not None:
+        if out_dir is not None and Path(out_dir).resolve() != resume.resolve():
+            raise AutosearchError("--resume continues its own run folder: leave out --out (or give the same folder)")
+        if config is not None or envs is not None or seed is not None or warm_start is not None:
+            raise AutosearchError("--resume takes the run's own settings: give only --iterations (and threads, device)")
+        cfg, ckpt = resume_config(resume, iterations)
+        out_dir = resume
+    else:
+        if out_dir is None:
+            raise AutosearchError("give --out RUN_FOLDER (or --resume RUN_FOLDER)")
+        overrides = {"iterations": iterations, "envs": envs, "seed": seed, "time_limit_s": time_limit,
+                     "warm_start": {"dataset": str(warm_start)} if warm_start else None}
+        cfg, ckpt = load_train_config(config, overrides), None
+        check_train_out(cfg, out_dir, force)
+    quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
+    with train_progress() as bar:
+        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iteration"]) if ckpt else 0, info="")
+
+        def on_iteration(s) -> None:
+            speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
+            bar.update(task, completed=s.iteration, info=f"{s.steps_per_s:,.0f} env-steps/s  {speed}  level "
+                                                          f"{s.level:.2f}  episodes {s.episodes:,}")
+
+        def on_bc(epoch: int, batch: int, loss: float) -> None:
+            bar.update(task, info=f"warm start: epoch {epoch + 1}, batch {batch}, loss {loss:.3f}")
+
+        with contextlib.redirect_stdout(quiet):
+            result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
+                               on_bc=on_bc)
+    if result.bc is not None:
+        b = result.bc
+        say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "
+            f"{b.actor_loss[0]:.3f} -> {b.actor_loss[-1]:.3f}")
+    say(f"{result.status}: {result.iterations} iterations, {result.env_steps:,} env-steps, {result.episodes:,} "
+        f"episodes in {result.wall_s:.0f} s -> {result.path}")
+
+
+@command(name="export-policy")
+def export_policy(
+    checkpoint: Annotated[Path, typer.Argument(help="Checkpoint (.pt) or training run folder.")],
+    out_file: Annotated[Path, typer.Option("--out", help="File to write (.onnx or .pt).")],
+    fmt: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
+    force: Force = False,
+) -> None:
+    """Export the deterministic policy to run outside this toolkit (e.g. on a ROS robot):
+    inputs lidar [N, beams], crops [N, C, S, S], state [N, 3]; output the action.
+
+    Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
+    """
+    from toolkit.rl.export import export_policy as run_export
+    from toolkit.rundir import check_output
+
+    if fmt not in ("onnx", "torchscript"):
+        raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
+    check_output(out_file, force=force, folder=False, inputs=[checkpoint])
+    info = run_export(checkpoint, out_file, fmt)
+    say(f"wrote {out_file} ({fmt}): inputs {info['inputs']}, output {info['output']}")

@@ -1,0 +1,151 @@
+"""Behaviour cloning: a warm start for PPO from a rollout dataset (``autosearch collect``).
+
+- Actor, continuous actions: maximum likelihood of the dataset's actions (mapped to the
+  policy's [-1, 1]² range and pulled ``BOUNDARY_MARGIN`` inside it, since the frontier
+  planners often act at the limits, where a Beta density vanishes); this fits the
+  distribution's spread as well as its mean.
+- Actor, discrete actions: cross-entropy to the nearest of RobLearn's 7 actions (in
+  (v / v_max, w / w_max) space).
+- Critic (optional): regression on each transition's discounted return in the dataset
+  (rewards times the training reward scale, gamma of PPO; truncated episodes are not
+  bootstrapped).
+- With observation normalisation, the statistics are set from the dataset first.
+
+The dataset's observation spec (beams, crops, ranges, episode length) must match the
+training simulator's; a mismatch is refused naming the fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from toolkit.dataset.reader import RolloutReader
+from toolkit.errors import AutosearchError
+from toolkit.rl.env import sim_to_policy
+from toolkit.rl.models import CROPS, LIDAR, STATE
+from toolkit.sim.config import SimConfig
+from toolkit.sim.constants import DISCRETE_ACTIONS
+
+#: Continuous targets are kept this far inside [-1, 1] (a Beta density is 0 at the ends).
+BOUNDARY_MARGIN = 0.02
+
+
+@dataclasses.dataclass
+class BCResult:
+    """Loss per epoch (mean over its batches) and per batch, and the time taken."""
+
+    actor_loss: list[float]
+    critic_loss: list[float]
+    batch_actor_loss: list[float]
+    transitions: int
+    seconds: float
+
+
+def to_groups(obs: dict[str, np.ndarray], device: str = "cpu") -> TensorDict:
+    """A dataset batch's decoded observations as the env's observation groups."""
+    n = obs["lidar"].shape[0]
+    groups = {
+        LIDAR: torch.as_tensor(obs["lidar"], dtype=torch.float32),
+        STATE: torch.as_tensor(np.concatenate([obs["last_action"], obs["time"]], axis=1), dtype=torch.float32),
+    }
+    if "map" in obs and obs["map"].size:
+        groups[CROPS] = torch.as_tensor(np.concatenate([obs["map"], obs["searched"]], axis=1), dtype=torch.float32)
+    else:
+        groups[CROPS] = torch.zeros(n, 0, 0, 0)
+    return TensorDict(groups, batch_size=[n], device=device)
+
+
+def discrete_targets(actions: np.ndarray, config: SimConfig) -> np.ndarray:
+    """Index of the nearest of the 7 discrete actions to each (v, w), int64 (N,)."""
+    scale = np.array([config.v_max, config.w_max])
+    table = DISCRETE_ACTIONS / scale
+    a = np.asarray(actions, np.float64) / scale
+    return np.argmin(((a[:, None, :] - table[None]) ** 2).sum(-1), axis=1)
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """float64 (N,): sum over t' >= t of gamma^(t' - t) rewards[t'] (no bootstrap)."""
+    ret = np.zeros(len(rewards))
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = rewards[t] + gamma * acc
+        ret[t] = acc
+    return ret
+
+
+def dataset_returns(reader: RolloutReader, gamma: float, reward_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """(returns float32 of every transition, episode by episode; offset int64 (K + 1,)
+    of each episode's first transition in it)."""
+    parts = [discounted_returns(reader.array(k, "rewards").astype(np.float64) * reward_scale, gamma)
+             for k in range(len(reader))]
+    offset = np.concatenate([[0], np.cumsum([len(p) for p in parts])]).astype(np.int64)
+    return np.concatenate(parts).astype(np.float32), offset
+
+
+def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: int, batch_size: int,
+                    learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float, seed: int = 0,
+                    buffer_transitions: int = 65536, normalize: bool = False,
+                    on_batch: Callable[[int, int, float], None] | None = None) -> BCResult:
+    """Train ``actor`` (and ``critic``) on ``dataset``; see the module doc."""
+    t0 = time.perf_counter()
+    reader = RolloutReader(dataset, sim_config=sim_config)
+    try:
+        if len(reader) == 0:
+            raise AutosearchError(f"dataset {dataset!r} has no episodes: collect some first")
+        fields = ("observations", "actions", "index")
+        if normalize:
+            for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
+                                             buffer_transitions=buffer_transitions):
+                groups = to_groups(batch["observations"])
+                actor.update_normalization(groups)
+                if fit_critic:
+                    critic.update_normalization(groups)
+        returns, offset = dataset_returns(reader, gamma, reward_scale) if fit_critic else (None, None)
+        params = list(actor.parameters()) + (list(critic.parameters()) if fit_critic else [])
+        opt = torch.optim.Adam(params, lr=learning_rate)
+        discrete = sim_config.discrete_actions
+        epoch_actor, epoch_critic, per_batch = [], [], []
+        seen = 0
+        actor.train()
+        critic.train()
+        for epoch in range(epochs):
+            la, lc, nb = 0.0, 0.0, 0
+            for batch in reader.iter_batches(batch_size=batch_size, seed=seed + epoch, fields=fields,
+                                             buffer_transitions=buffer_transitions):
+                obs = to_groups(batch["observations"])
+                actions = batch["actions"]
+                actor(obs, stochastic_output=True)  # sets the distribution
+                if discrete:
+                    target = torch.as_tensor(discrete_targets(actions, sim_config), dtype=torch.float32)[:, None]
+                else:
+                    a = np.clip(sim_to_policy(actions, sim_config), -1 + BOUNDARY_MARGIN, 1 - BOUNDARY_MARGIN)
+                    target = torch.as_tensor(a, dtype=torch.float32)
+                loss_a = -actor.get_output_log_prob(target).mean()
+                loss = loss_a
+                if fit_critic:
+                    idx = batch["index"]
+                    target_v = torch.as_tensor(returns[offset[idx[:, 0]] + idx[:, 1]])
+                    loss_c = (critic(obs).squeeze(-1) - target_v).pow(2).mean()
+                    loss = loss + loss_c
+                    lc += float(loss_c.detach())
+                opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(params, 1.0)
+                opt.step()
+                la += float(loss_a.detach())
+                nb += 1
+                seen += len(actions)
+                per_batch.append(float(loss_a.detach()))
+                if on_batch is not None:
+                    on_batch(epoch, nb, float(loss_a.detach()))
+            epoch_actor.append(la / max(nb, 1))
+            epoch_critic.append(lc / max(nb, 1) if fit_critic else float("nan"))
+        return BCResult(epoch_actor, epoch_critic, per_batch, seen, time.perf_counter() - t0)
+    finally:
+        reader.close()

@@ -1,0 +1,91 @@
+"""Training checkpoints: written atomically, read with ``torch.load(weights_only=True)``
+(a checkpoint a collaborator sent is never unpickled), checked before use.
+
+A checkpoint is a dict of tensors and plain values: ``format`` / ``format_version``,
+``config`` (the resolved TrainConfig), ``rsl_rl`` (the runner dict), ``obs_shapes``,
+``actor_state_dict``, ``critic_state_dict``, ``optimizer_state_dict``,
+``learning_rate``, the counters ``iteration``, ``env_steps``, ``episodes``,
+``wall_s``, the curriculum's levels and random stream, and torch's and numpy's
+random states.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from toolkit.errors import AutosearchError
+from toolkit.rundir import atomic_path
+
+FORMAT = "autosearch.checkpoint"
+FORMAT_VERSION = 1
+LATEST = "latest.pt"
+
+
+def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> Path:
+    """Write ``payload`` (stamped with the format) to ``path`` atomically."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        torch.save({"format": FORMAT, "format_version": FORMAT_VERSION, **payload}, tmp)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """A checkpoint's dict, or one line saying what is wrong with the file."""
+    path = Path(path)
+    if path.is_dir():
+        latest = path / "checkpoints" / LATEST
+        if not latest.is_file():
+            raise AutosearchError(f"{str(path)!r} is a folder without checkpoints/{LATEST}: give a checkpoint file "
+                                  "or a training run folder")
+        path = latest
+    if not path.is_file():
+        raise AutosearchError(f"checkpoint {str(path)!r} not found: check the path (runs/NAME/checkpoints/latest.pt)")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        if "Unsupported global" in str(exc):  # an object type outside tensors and plain values
+            raise AutosearchError(f"{str(path)!r} holds Python objects that autosearch does not unpickle (weights "
+                                  "only): it was not written by 'autosearch train'") from None
+        raise AutosearchError(f"{str(path)!r} is not a readable checkpoint (truncated, damaged or another kind of "
+                              "file): use another checkpoint of the run") from None
+    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError):
+        raise AutosearchError(f"{str(path)!r} is not a readable checkpoint (truncated or damaged): use another "
+                              "checkpoint of the run") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise AutosearchError(f"{str(path)!r} is not an autosearch checkpoint (no format {FORMAT!r}; a plain rsl-rl "
+                              "file?): give one written by 'autosearch train'")
+    if data.get("format_version") != FORMAT_VERSION:
+        raise AutosearchError(f"{str(path)!r} is checkpoint version {data.get('format_version')!r}; this toolkit reads "
+                              f"version {FORMAT_VERSION}")
+    for key in ("config", "rsl_rl", "obs_shapes", "actor_state_dict"):
+        if key not in data:
+            raise AutosearchError(f"{str(path)!r} has no {key!r}: the checkpoint is incomplete")
+    data["path"] = str(path)
+    return data
+
+
+def load_state(module: torch.nn.Module, state: dict[str, torch.Tensor], what: str, path: str) -> None:
+    """``module.load_state_dict(state)`` with one line naming what differs."""
+    own = module.state_dict()
+    missing = sorted(set(own) - set(state))
+    extra = sorted(set(state) - set(own))
+    shapes = [f"{k} {tuple(state[k].shape)} vs {tuple(own[k].shape)}" for k in own
+              if k in state and tuple(state[k].shape) != tuple(own[k].shape)]
+    if missing or extra or shapes:
+        parts = ([f"missing {', '.join(missing[:4])}"] if missing else []) + (
+            [f"unexpected {', '.join(extra[:4])}"] if extra else []) + ([f"shapes {'; '.join(shapes[:4])}"] if shapes else [])
+        raise AutosearchError(f"{path!r}: the {what} does not fit this model ({'; '.join(parts)}): use the settings "
+                              "the checkpoint was trained with")
+    module.load_state_dict(state)
+
+
+def sim_settings(path: str | os.PathLike) -> dict[str, Any]:
+    """The simulator settings a checkpoint's policy was trained with (what the method
+    registry uses as an evaluation's defaults)."""
+    return dict(load_checkpoint(path)["config"]["sim"])

@@ -1,0 +1,207 @@
+"""``TrainConfig``: everything ``autosearch train`` runs, as typed settings loadable from
+``data/configs/train_*.yaml``, saved resolved in the run folder, and turned into
+rsl-rl's runner dict only at that boundary (``rsl_rl_config``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from toolkit.errors import AutosearchError
+from toolkit.rl.curriculum import CurriculumConfig
+from toolkit.settings import from_mapping, to_plain
+from toolkit.sim.config import SimConfig
+
+#: The policy's observation crops: 16 x 16 cells of 0.5 m at scales 1 and 4 (8 m and
+#: 32 m around the robot), chosen by measurement (see ``bench train`` in the README).
+POLICY_SIM = SimConfig(crop_size=16, crop_resolution=0.5, crop_scales=(1, 4))
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """rsl-rl PPO settings (see rsl_rl.algorithms.PPO)."""
+
+    num_steps_per_env: int = 32
+    """Steps each env takes per iteration (rollout length)."""
+    num_learning_epochs: int = 2
+    """Passes over each rollout."""
+    num_mini_batches: int = 4
+    """Mini-batches per pass."""
+    learning_rate: float = 3e-4
+    """Adam step size (start value with the adaptive schedule)."""
+    schedule: str = "adaptive"
+    """``adaptive`` (from the KL to desired_kl) or ``fixed``."""
+    desired_kl: float = 0.01
+    """Target KL of the adaptive schedule."""
+    clip_param: float = 0.2
+    """PPO ratio clipping."""
+    gamma: float = 0.99
+    """Discount per step (0.5 s)."""
+    lam: float = 0.95
+    """GAE lambda."""
+    entropy_coef: float = 0.005
+    """Entropy bonus."""
+    value_loss_coef: float = 1.0
+    """Weight of the value loss."""
+    max_grad_norm: float = 1.0
+    """Gradient clipping."""
+
+    def __post_init__(self) -> None:
+        if self.schedule not in ("adaptive", "fixed"):
+            raise AutosearchError(f"ppo.schedule {self.schedule!r}: use adaptive or fixed")
+        for name in ("num_steps_per_env", "num_learning_epochs", "num_mini_batches"):
+            if getattr(self, name) < 1:
+                raise AutosearchError(f"ppo.{name} must be at least 1")
+        if not 0 < self.gamma <= 1 or not 0 <= self.lam <= 1 or self.learning_rate <= 0:
+            raise AutosearchError("ppo needs 0 < gamma <= 1, 0 <= lam <= 1 and a positive learning_rate")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """The actor-critic (``toolkit.rl.models.SearchModel``)."""
+
+    actions: str = "continuous"
+    """``continuous`` (v, w) or ``discrete`` (RobLearn's 7 actions)."""
+    distribution: str = "beta"
+    """Continuous actions: ``beta`` (bounded, the default) or ``gaussian``."""
+    init_std: float = 0.5
+    """Gaussian: initial standard deviation in the policy's [-1, 1] range."""
+    crop_encoder: str = "mlp"
+    """``mlp``, ``cnn`` (the paper's camera input) or ``none``."""
+    crop_dense: int = 64
+    """Width of the crop encoder's output."""
+    lidar_channels: tuple[int, int] = (8, 16)
+    """Channels of the two 1-D convolutions over the scan."""
+    lidar_dense: int = 64
+    """Width of the LiDAR trunk's dense layer."""
+    hidden_dims: tuple[int, ...] = (128, 128)
+    """The head MLP of actor and critic."""
+    activation: str = "elu"
+    """Activation of every layer."""
+    obs_normalization: bool = False
+    """Normalise the scan and state by running statistics (from the dataset with a warm start)."""
+
+    def __post_init__(self) -> None:
+        if self.actions not in ("continuous", "discrete"):
+            raise AutosearchError(f"model.actions {self.actions!r}: use continuous or discrete")
+        if self.distribution not in ("beta", "gaussian"):
+            raise AutosearchError(f"model.distribution {self.distribution!r}: use beta or gaussian")
+        if self.crop_encoder not in ("mlp", "cnn", "none"):
+            raise AutosearchError(f"model.crop_encoder {self.crop_encoder!r}: use mlp, cnn or none")
+
+
+@dataclasses.dataclass(frozen=True)
+class WarmStartConfig:
+    """Behaviour cloning on a rollout dataset before PPO (``--warm-start``)."""
+
+    dataset: str | None = None
+    """Dataset folder (``autosearch collect``); None: no warm start."""
+    epochs: int = 4
+    """Passes over the dataset."""
+    batch_size: int = 1024
+    """Transitions per step."""
+    learning_rate: float = 1e-3
+    """Adam step size."""
+    critic: bool = True
+    """Also fit the critic to the dataset's discounted returns."""
+    buffer_transitions: int = 65536
+    """Shuffle buffer of the dataset reader."""
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0:
+            raise AutosearchError("warm_start needs epochs and batch_size >= 1 and a positive learning_rate")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """A PPO training run."""
+
+    worlds: str = "data/worlds/procedural.h5"
+    """Bank whose train split the curriculum uses."""
+    subt_worlds: str | None = "data/worlds/subt.h5"
+    """Bank of SubT layouts (the top level; mode ``paper``: its three worlds)."""
+    envs: int = 1024
+    """Environments stepped together."""
+    iterations: int = 500
+    """PPO iterations (each: ``ppo.num_steps_per_env`` steps of every env, then an update)."""
+    seed: int = 0
+    """Seed of the simulator, the curriculum, torch and the episode staggering."""
+    reward_scale: float = 0.1
+    """Factor on the reward (the paper's newly searched m² per second; -200 on collision)
+    so values stay near 1 for PPO."""
+    stagger: bool = True
+    """Begin the first episodes at random steps so envs do not finish together (those
+    partial episodes are left out of episodes.csv and the curriculum)."""
+    sim: SimConfig = POLICY_SIM
+    """Robot, sensors, crops, episode length."""
+    ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
+    """PPO settings."""
+    model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
+    """The actor-critic."""
+    curriculum: CurriculumConfig = dataclasses.field(default_factory=CurriculumConfig)
+    """Which worlds each env runs on."""
+    warm_start: WarmStartConfig = dataclasses.field(default_factory=WarmStartConfig)
+    """Behaviour cloning before PPO."""
+    checkpoint_every: int = 50
+    """Write a checkpoint every this many iterations (and ``latest.pt`` each time)."""
+    time_limit_s: float = 0.0
+    """Stop (with a checkpoint) after this many seconds of training; 0: no limit."""
+
+    def __post_init__(self) -> None:
+        if self.envs < 1 or self.iterations < 0 or self.seed < 0 or self.checkpoint_every < 1:
+            raise AutosearchError("train needs envs >= 1, iterations >= 0, seed >= 0 and checkpoint_every >= 1")
+        if (self.model.actions == "discrete") != self.sim.discrete_actions:
+            raise AutosearchError("model.actions 'discrete' needs sim.discrete_actions: true (and continuous needs "
+                                  "false): set both")
+        if self.sim.crop_size == 0 and self.model.crop_encoder != "none":
+            raise AutosearchError("sim.crop_size is 0: set model.crop_encoder to none, or give crops")
+        if self.reward_scale <= 0 or self.time_limit_s < 0:
+            raise AutosearchError("reward_scale must be positive and time_limit_s non-negative")
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_plain(self)
+
+
+def load_train_config(path: str | Path | None, overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """A TrainConfig from a YAML file (if given) and top-level overrides (None values
+    ignored); nested settings merge key by key."""
+    from toolkit.rollout.config import read_yaml
+
+    data = read_yaml(path, "training config") if path is not None else {}
+    for key, value in (overrides or {}).items():
+        if value is None:
+            continue
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    return from_mapping(TrainConfig, data, str(path) if path else "train settings")
+
+
+def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
+    """The rsl-rl runner dict (v5 layout) of ``cfg`` (a fresh dict: rsl-rl mutates it)."""
+    m = cfg.model
+    if m.actions == "discrete":
+        dist = {"class_name": "toolkit.rl.distributions:CategoricalDistribution", "num_actions": 7}
+    elif m.distribution == "beta":
+        dist = {"class_name": "BetaDistribution", "action_range": (-1.0, 1.0)}
+    else:
+        dist = {"class_name": "GaussianDistribution", "init_std": m.init_std}
+    model = {"class_name": "toolkit.rl.models:SearchModel", "hidden_dims": list(m.hidden_dims),
+             "activation": m.activation, "obs_normalization": m.obs_normalization,
+             "lidar_channels": list(m.lidar_channels), "lidar_dense": m.lidar_dense,
+             "crop_encoder": m.crop_encoder, "crop_dense": m.crop_dense}
+    p = cfg.ppo
+    groups = ["lidar", "crops", "state"] if cfg.sim.crop_size > 0 else ["lidar", "state"]
+    return {
+        "num_steps_per_env": p.num_steps_per_env,
+        "save_interval": cfg.checkpoint_every,
+        "obs_groups": {"actor": list(groups), "critic": list(groups)},
+        "algorithm": {"class_name": "PPO", "learning_rate": p.learning_rate, "num_learning_epochs": p.num_learning_epochs,
+                      "num_mini_batches": p.num_mini_batches, "schedule": p.schedule, "desired_kl": p.desired_kl,
+                      "clip_param": p.clip_param, "gamma": p.gamma, "lam": p.lam, "entropy_coef": p.entropy_coef,
+                      "value_loss_coef": p.value_loss_coef, "max_grad_norm": p.max_grad_norm},
+        "actor": {**model, "distribution_cfg": dist},
+        "critic": dict(model),
+    }

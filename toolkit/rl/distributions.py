@@ -1,0 +1,86 @@
+"""A categorical distribution for rsl-rl (which has none): RobLearn's 7 discrete actions.
+
+rsl-rl stores sampled actions as float ``[N, A]``; here ``A = 1`` and the value is the
+action index as a float. ``log_prob`` casts it back to an index.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn as nn
+from rsl_rl.modules.distribution import Distribution
+from torch.distributions import Categorical
+
+
+class CategoricalDistribution(Distribution):
+    """A categorical over ``num_actions`` choices; the MLP outputs their logits.
+
+    Args:
+        output_dim: the action dimension rsl-rl stores, 1 (the index).
+        num_actions: number of discrete actions (7 for RobLearn's set).
+    """
+
+    def __init__(self, output_dim: int, num_actions: int = 7) -> None:
+        super().__init__(output_dim)
+        if output_dim != 1:
+            raise ValueError(f"a categorical action is one index: output_dim must be 1, got {output_dim}")
+        self.num_actions = int(num_actions)
+        self._distribution: Categorical | None = None
+        Categorical.set_default_validate_args(False)
+
+    def update(self, mlp_output: torch.Tensor) -> None:
+        self._distribution = Categorical(logits=mlp_output)
+
+    def sample(self) -> torch.Tensor:
+        return self._distribution.sample().unsqueeze(-1).float()  # type: ignore[union-attr]
+
+    def deterministic_output(self, mlp_output: torch.Tensor) -> torch.Tensor:
+        """The most likely action, as a float index [N, 1]."""
+        return mlp_output.argmax(dim=-1, keepdim=True).float()
+
+    def as_deterministic_output_module(self) -> nn.Module:
+        return _ArgmaxOutput()
+
+    @property
+    def input_dim(self) -> int:
+        return self.num_actions
+
+    @property
+    def mean(self) -> torch.Tensor:
+        """The expected action index (for logging; not an action)."""
+        p = self._distribution.probs  # type: ignore[union-attr]
+        idx = torch.arange(self.num_actions, dtype=p.dtype, device=p.device)
+        return (p * idx).sum(-1, keepdim=True)
+
+    @property
+    def std(self) -> torch.Tensor:
+        """The spread of the action index (rsl-rl logs its mean as ``Policy/mean_std``)."""
+        p = self._distribution.probs  # type: ignore[union-attr]
+        idx = torch.arange(self.num_actions, dtype=p.dtype, device=p.device)
+        mean = (p * idx).sum(-1, keepdim=True)
+        return ((p * (idx - mean) ** 2).sum(-1, keepdim=True)).sqrt()
+
+    @property
+    def entropy(self) -> torch.Tensor:
+        return self._distribution.entropy()  # type: ignore[union-attr]
+
+    @property
+    def params(self) -> tuple[torch.Tensor, ...]:
+        return (self._distribution.logits,)  # type: ignore[union-attr]
+
+    def log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
+        return self._distribution.log_prob(outputs.squeeze(-1).round().long())  # type: ignore[union-attr]
+
+    def kl_divergence(self, old_params: tuple[torch.Tensor, ...], new_params: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return torch.distributions.kl_divergence(Categorical(logits=old_params[0]), Categorical(logits=new_params[0]))
+
+    def init_mlp_weights(self, mlp: nn.Module) -> None:
+        """Small last-layer weights: near-uniform initial choices."""
+        last = [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1]
+        nn.init.orthogonal_(last.weight, gain=0.01)
+        nn.init.zeros_(last.bias)
+
+
+class _ArgmaxOutput(nn.Module):
+    def forward(self, mlp_output: torch.Tensor) -> torch.Tensor:
+        return mlp_output.argmax(dim=-1, keepdim=True).float()

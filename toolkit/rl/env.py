@@ -1,0 +1,162 @@
+"""``SearchVecEnv``: the batched simulator as an rsl-rl ``VecEnv``.
+
+Observation groups (a TensorDict, batch first, float32; never the ground truth):
+
+- ``lidar`` [N, beams]: ranges / LiDAR range, in [0, 1];
+- ``crops`` [N, 2K, S, S]: the K egocentric crop scales of the robot's map (0 unknown,
+  0.5 free, 1 occupied; channels 0..K-1) and of the searched layer (0 / 1; channels
+  K..2K-1), row 0 ahead;
+- ``state`` [N, 3]: last action (v / v_max, w / w_max) and the elapsed fraction of the
+  episode.
+
+Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are clipped),
+mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
+the index of one of RobLearn's 7 actions. Reward: the simulator's (newly searched m² /
+dt, or the collision penalty) times ``reward_scale``. ``dones`` = collision or time
+limit; ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it);
+``extras["log"]`` holds per-field tensors of the episodes that just finished.
+
+Two preallocated TensorDicts are filled in turn: rsl-rl keeps a reference to the
+observation it acted on until after the next ``step``, so returning one buffer twice
+would store the next observation in its place. Finished episodes' records are kept in
+``finished`` (drained by the trainer) for episodes.csv and the curriculum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from toolkit.rl.models import CROPS, LIDAR, STATE
+from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
+
+_EP = {name: k for k, name in enumerate(EPISODE_FIELDS)}
+
+
+def observation_buffer(config, num_envs: int, device: str = "cpu") -> TensorDict:
+    """Preallocated observation groups for ``num_envs`` envs of simulator ``config``."""
+    k, s = len(config.crop_scales), config.crop_size
+    return TensorDict({
+        LIDAR: torch.zeros(num_envs, config.lidar_beams), CROPS: torch.zeros(num_envs, 2 * k, s, s),
+        STATE: torch.zeros(num_envs, 3),
+    }, batch_size=[num_envs], device=device)
+
+
+def write_observations(td: TensorDict, obs: dict[str, np.ndarray]) -> TensorDict:
+    """Copy the simulator's observation arrays into the groups of ``td``."""
+    k = obs["map"].shape[1]
+    td[LIDAR].copy_(torch.from_numpy(obs["lidar"]))
+    crops = td[CROPS]
+    if crops.shape[-1] > 0:
+        crops[:, :k].copy_(torch.from_numpy(obs["map"]))
+        crops[:, k:].copy_(torch.from_numpy(obs["searched"]))
+    state = td[STATE]
+    state[:, :2].copy_(torch.from_numpy(obs["last_action"]))
+    state[:, 2:].copy_(torch.from_numpy(obs["time"]))
+    return td
+
+
+def policy_to_sim(actions: np.ndarray, config, out: np.ndarray | None = None) -> np.ndarray:
+    """Policy actions in [-1, 1]² (clipped) as the simulator's (v, w); discrete: the
+    index array. ``out`` (N, 2) float64 is reused if given."""
+    if config.discrete_actions:
+        return np.clip(np.rint(actions.reshape(-1)), 0, 6).astype(np.int64)
+    out = np.empty((actions.shape[0], 2)) if out is None else out
+    np.clip(actions, -1.0, 1.0, out=out, casting="unsafe")
+    out[:, 0] = config.v_min + (out[:, 0] + 1.0) * ((config.v_max - config.v_min) / 2)
+    out[:, 1] *= config.w_max
+    return out
+
+
+def sim_to_policy(actions: np.ndarray, config) -> np.ndarray:
+    """Simulator (v, w) float (N, 2) as policy actions in [-1, 1]² (the inverse of
+    ``policy_to_sim`` inside the limits)."""
+    a = np.asarray(actions, np.float64)
+    span = max(config.v_max - config.v_min, 1e-12)
+    return np.stack([2 * (a[:, 0] - config.v_min) / span - 1, a[:, 1] / config.w_max], axis=1)
+
+
+class SearchVecEnv:
+    """rsl-rl environment over ``sim`` (created with ``autoreset=True``).
+
+    Args:
+        sim: the simulator; its reset hook (e.g. a curriculum) chooses worlds.
+        reward_scale: factor on the simulator's reward.
+        device: where observations and rewards go (the simulator stays on the CPU).
+        cfg: what ``env.cfg`` reports to rsl-rl's logger (the resolved settings).
+    """
+
+    def __init__(self, sim: BatchSim, reward_scale: float = 1.0, device: str = "cpu", cfg: dict | None = None):
+        if not sim.autoreset:
+            raise ValueError("SearchVecEnv needs a BatchSim with autoreset=True")
+        self.sim = sim
+        self.num_envs = sim.num_envs
+        self.discrete = sim.config.discrete_actions
+        self.num_actions = 1 if self.discrete else 2
+        self.max_episode_length = sim.config.max_steps
+        self.device = device
+        self.cfg = cfg or {}
+        self.reward_scale = float(reward_scale)
+        n = sim.num_envs
+        self._buffers = (observation_buffer(sim.config, n, device), observation_buffer(sim.config, n, device))
+        self._next = 0
+        self._rewards = torch.zeros(n, device=device)
+        self._dones = torch.zeros(n, dtype=torch.long, device=device)
+        self._time_outs = torch.zeros(n, dtype=torch.bool, device=device)
+        self._act = np.zeros((n, 2), np.float64)
+        self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
+        self.finished: list[dict] = []
+        self._obs = self._fill(sim.reset())
+
+    def _fill(self, obs: dict[str, np.ndarray]) -> TensorDict:
+        """Copy the simulator's observations into the next buffer and return it."""
+        td = self._buffers[self._next]
+        self._next = 1 - self._next
+        return write_observations(td, obs)
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def restart_observations(self) -> TensorDict:
+        """Observe again (after the simulator's state was changed, e.g. ``stagger``)."""
+        self._obs = self._fill(self.sim._observe())
+        return self._obs
+
+    def to_sim_actions(self, actions: torch.Tensor) -> np.ndarray:
+        """The policy's actions as the simulator's: (v, w) float (N, 2) or int (N,)."""
+        return policy_to_sim(actions.detach().to("cpu").numpy(), self.sim.config, self._act)
+
+    def step(self, actions: torch.Tensor):
+        sim = self.sim
+        obs, reward, terminated, truncated, info = sim.step(self.to_sim_actions(actions))
+        self._obs = self._fill(obs)
+        self._rewards.copy_(torch.from_numpy(reward))
+        self._rewards.mul_(self.reward_scale)
+        done = info["done"]
+        self._dones.copy_(torch.from_numpy(done))
+        self._time_outs.copy_(torch.from_numpy(truncated))
+        extras = {"time_outs": self._time_outs}
+        if done.any():
+            ids = np.flatnonzero(done)
+            ep = info["episode"][ids]
+            c = sim.config
+            steps = np.rint(ep[:, _EP["duration_s"]] / c.dt).astype(np.int64)
+            # over the whole budget; a staggered first episode had less of it
+            rate = ep[:, _EP["searched_m2"]] / ((c.max_steps - ep[:, _EP["start_step"]]) * c.dt)
+            for j, i in enumerate(ids):
+                self.finished.append({
+                    "env": int(i), "world": int(ep[j, _EP["world"]]), "searched_m2": float(ep[j, _EP["searched_m2"]]),
+                    "coverage": float(ep[j, _EP["coverage"]]), "search_speed": float(ep[j, _EP["search_speed"]]),
+                    "search_rate": float(rate[j]), "collision": bool(ep[j, _EP["collisions"]]), "steps": int(steps[j]),
+                    "full": ep[j, _EP["start_step"]] == 0,
+                })
+            extras["log"] = {
+                "search_speed": torch.from_numpy(ep[:, _EP["search_speed"]].astype(np.float32)),
+                "search_rate": torch.from_numpy(rate.astype(np.float32)),
+                "searched_m2": torch.from_numpy(ep[:, _EP["searched_m2"]].astype(np.float32)),
+                "coverage": torch.from_numpy(ep[:, _EP["coverage"]].astype(np.float32)),
+                "collision": torch.from_numpy(ep[:, _EP["collisions"]].astype(np.float32)),
+                "length_s": torch.from_numpy(ep[:, _EP["duration_s"]].astype(np.float32)),
+            }
+        return self._obs, self._rewards, self._dones, extras

@@ -1,0 +1,54 @@
+"""Export a trained policy (ONNX or TorchScript) for use outside this toolkit.
+
+The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
+[N, 2K, S, S] (map codes 0 / 0.5 / 1 and searched 0 / 1, K scales) and ``state`` [N, 3]
+(last action (v / v_max, w / w_max), elapsed fraction) and returns the deterministic
+action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
+[N, 1] the index of a discrete action. The file's metadata (ONNX) or a JSON sidecar
+(TorchScript) repeats this with the simulator settings.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import torch
+
+from toolkit.rl.checkpoint import load_checkpoint
+from toolkit.rl.env import observation_buffer
+from toolkit.rl.method import build_actor
+from toolkit.rl.models import CROPS, LIDAR, STATE, ExportModel
+from toolkit.rundir import atomic_path
+from toolkit.sim.config import SimConfig
+
+
+def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str) -> dict:
+    ckpt = load_checkpoint(checkpoint)
+    sim = SimConfig.from_dict(ckpt["config"]["sim"])
+    obs = observation_buffer(sim, 1)
+    actor = build_actor(ckpt, obs, 1 if sim.discrete_actions else 2)
+    module = ExportModel(actor).eval()
+    example = (obs[LIDAR], obs[CROPS], obs[STATE])
+    info = {"inputs": {k: list(obs[k].shape[1:]) for k in (LIDAR, CROPS, STATE)},
+            "output": [1] if sim.discrete_actions else [2], "sim_config": sim.to_dict(),
+            "checkpoint_iteration": int(ckpt.get("iteration", 0))}
+    out = Path(out)
+    with atomic_path(out) as tmp:
+        if fmt == "onnx":
+            torch.onnx.export(module, example, str(tmp), input_names=[LIDAR, CROPS, STATE], output_names=["action"],
+                              dynamic_axes={k: {0: "batch"} for k in (LIDAR, CROPS, STATE, "action")},
+                              opset_version=18, dynamo=False)
+            import onnx
+
+            model = onnx.load(str(tmp))
+            entry = model.metadata_props.add()
+            entry.key, entry.value = "autosearch", json.dumps(info)
+            onnx.save(model, str(tmp))
+        else:
+            torch.jit.trace(module, example).save(str(tmp))
+    if fmt == "torchscript":
+        with atomic_path(out.with_suffix(out.suffix + ".json")) as tmp:
+            tmp.write_text(json.dumps(info, indent=1))
+    return info

@@ -1,0 +1,85 @@
+"""The learned policy as the ``ppo`` method: ``eval``, ``view`` and ``collect`` run it
+through the rollout driver like any planner.
+
+The checkpoint's simulator settings become the run's defaults (the registry's
+``sim_defaults``); settings that change the observations or actions (beams, ranges,
+crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
+naming them. Actions are the distribution's mode (deterministic) unless
+``stochastic``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from rsl_rl.utils import resolve_class
+
+from toolkit.errors import AutosearchError
+from toolkit.policy import BasePolicy
+from toolkit.rl.checkpoint import load_checkpoint, load_state
+from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
+from toolkit.sim.batch import BatchSim
+
+#: Simulator settings a policy's observations and actions depend on.
+SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "discrete_actions",
+               "v_min", "v_max", "w_max", "max_steps", "dt")
+
+
+def build_actor(ckpt: dict, obs, num_actions: int) -> torch.nn.Module:
+    """The checkpoint's actor (weights loaded), for observation groups shaped like ``obs``."""
+    actor_cfg = dict(ckpt["rsl_rl"]["actor"])
+    cls, kwargs = resolve_class(actor_cfg)
+    actor = cls(obs, ckpt["rsl_rl"]["obs_groups"], "actor", num_actions, **kwargs)
+    load_state(actor, ckpt["actor_state_dict"], "actor", ckpt["path"])
+    actor.eval()
+    return actor
+
+
+class PPOPolicy(BasePolicy):
+    """A trained actor driving ``sim``.
+
+    Args:
+        sim: the simulator (its settings must match the checkpoint's ``SPEC_FIELDS``).
+        checkpoint: a file written by ``autosearch train`` (or its run folder).
+        stochastic: sample actions instead of taking the mode.
+    """
+
+    def __init__(self, sim: BatchSim, checkpoint: str, stochastic: bool = False):
+        ckpt = load_checkpoint(checkpoint)
+        check_spec(ckpt, sim.config)
+        self.sim_config = sim.config
+        self.stochastic = stochastic
+        self._obs = observation_buffer(sim.config, sim.num_envs)
+        self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
+        self._out = np.zeros((sim.num_envs, 2))
+
+    def act(self, obs, sim: BatchSim) -> np.ndarray:
+        write_observations(self._obs, obs)
+        with torch.inference_mode():
+            a = self.actor(self._obs, stochastic_output=self.stochastic)
+        return policy_to_sim(a.numpy(), self.sim_config, self._out)
+
+
+def _norm(v):
+    return list(v) if isinstance(v, (list, tuple)) else v
+
+
+def check_spec(ckpt: dict, config) -> None:
+    """Refuse simulator settings whose observations or actions differ from training."""
+    trained = ckpt["config"]["sim"]
+    mine = config.to_dict()
+    diffs = [f"{k}={mine[k]!r} (here) vs {trained.get(k)!r} (checkpoint)" for k in SPEC_FIELDS
+             if _norm(mine[k]) != _norm(trained.get(k))]
+    if diffs:
+        raise AutosearchError(f"checkpoint {ckpt['path']!r} was trained with other simulator settings: "
+                              f"{'; '.join(diffs)}; use the checkpoint's")
+
+
+def check_config(cfg) -> None:
+    """The method registry's check of a ``ppo`` run (before any work)."""
+    check_spec(load_checkpoint(cfg.checkpoint), cfg.sim)
+
+
+def build(sim: BatchSim, cfg) -> PPOPolicy:
+    """The ``ppo`` method (the method registry's builder)."""
+    return PPOPolicy(sim, cfg.checkpoint)

@@ -1,0 +1,153 @@
+"""A training run folder, from ``autosearch train``:
+
+- ``manifest.json``: format ``autosearch.run``, kind ``train``, the resolved config,
+  command, provenance, SHA-256 of the world banks and the warm-start dataset, status
+  (``running``, ``finished``, ``interrupted``) and counters;
+- ``config.yaml``: the resolved TrainConfig (load it with ``--config`` to rerun);
+- ``episodes.csv``: one row per finished training episode (``trainer.TRAIN_COLUMNS``);
+- ``checkpoints/``: ``model_<iteration>.pt`` every ``checkpoint_every`` iterations and
+  ``latest.pt``; ``bc.pt`` after a warm start;
+- ``bc.csv``: the behaviour-cloning loss per batch (with a warm start);
+- ``tb/``: TensorBoard logs.
+
+A new run is written in place (a killed run can be resumed); replacing an existing run
+(``force``) builds the new one under a temporary name and swaps it in when it ends.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from toolkit.errors import AutosearchError
+from toolkit.provenance import file_sha256, provenance
+from toolkit.rl.checkpoint import LATEST, load_checkpoint
+from toolkit.rl.config import TrainConfig
+from toolkit.rundir import EPISODES, atomic_path, check_output, is_run, read_run, replace_dir, write_manifest
+from toolkit.settings import from_mapping
+
+
+@dataclasses.dataclass
+class TrainOutcome:
+    path: Path
+    iterations: int
+    env_steps: int
+    episodes: int
+    wall_s: float
+    status: str
+    bc: Any = None
+
+
+def _inputs(cfg: TrainConfig) -> list[str | None]:
+    return [cfg.worlds, cfg.subt_worlds, cfg.warm_start.dataset]
+
+
+def _manifest(cfg: TrainConfig, status: str, trainer, argv, extra: dict | None = None) -> dict[str, Any]:
+    inputs = {p: file_sha256(p) for p in (cfg.worlds, cfg.subt_worlds) if p}
+    m = {"kind": "train", "config": cfg.to_dict(), "command": list(argv if argv is not None else sys.argv),
+         "seed": cfg.seed, **provenance(), "world_banks_sha256": inputs, "status": status}
+    if cfg.warm_start.dataset:
+        from toolkit.dataset.files import locate
+
+        m["warm_start_dataset_sha256"] = file_sha256(locate(cfg.warm_start.dataset).main)
+    if trainer is not None:
+        m.update(iterations=trainer.iteration, env_steps=trainer.env_steps, episodes=trainer.episodes,
+                 wall_s=round(trainer.wall_s, 3), levels=[lv.name for lv in trainer.curriculum.levels])
+    return {**m, **(extra or {})}
+
+
+def resume_config(run: str | os.PathLike, iterations: int | None = None) -> tuple[TrainConfig, dict]:
+    """The config and latest checkpoint of run folder ``run`` (``iterations``: a new
+    total to reach)."""
+    r = read_run(run)
+    if r.kind != "train":
+        raise AutosearchError(f"{str(run)!r} is a run of kind {r.kind!r}, not a training run: give a folder written "
+                              "by 'autosearch train'")
+    ckpt = load_checkpoint(Path(run) / "checkpoints" / LATEST)
+    data = dict(ckpt["config"])
+    if iterations is not None:
+        data["iterations"] = iterations
+    return from_mapping(TrainConfig, data, f"{run} config"), ckpt
+
+
+def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Path:
+    """Every refusal for a new run's ``--out``, before any work."""
+    return check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
+
+
+def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, resume: dict | None = None,
+              device: str = "cpu", argv: list[str] | None = None,
+              on_iteration: Callable | None = None, on_bc: Callable | None = None) -> TrainOutcome:
+    """Train ``cfg`` into the run folder ``out`` (or continue ``resume``, the latest
+    checkpoint of the run at ``out``)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from toolkit.rl.trainer import Trainer
+
+    out = Path(out)
+    swap = False
+    if resume is None:
+        check_train_out(cfg, out, force)
+        swap = out.exists() and any(out.iterdir())
+        folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".new", dir=out.parent)) if swap else out
+        folder.mkdir(exist_ok=True)
+    else:
+        folder = out
+        _truncate_episodes(folder / EPISODES, int(resume["episodes"]))
+    try:
+        trainer = Trainer(cfg, folder, device=device, resume=resume)
+        write_manifest(folder, _manifest(cfg, "running", trainer, argv))
+        with atomic_path(folder / "config.yaml") as tmp:
+            tmp.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+        bc = None
+        if resume is None and cfg.warm_start.dataset:
+            bc = warm_start(trainer, cfg, folder, on_bc)
+        writer = SummaryWriter(log_dir=str(folder / "tb"), purge_step=trainer.iteration or None)
+        status = "interrupted"
+        try:
+            trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration, writer=writer)
+            status = "finished"
+        finally:
+            writer.close()
+            write_manifest(folder, _manifest(cfg, status, trainer, argv))
+            if swap:
+                replace_dir(folder, out)
+    except BaseException:
+        if swap and folder.exists() and not (folder / "checkpoints" / LATEST).exists():
+            shutil.rmtree(folder, ignore_errors=True)  # nothing worth keeping: the old run stays
+        raise
+    return TrainOutcome(out, trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s, status, bc)
+
+
+def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None = None):
+    """Behaviour cloning into the trainer's actor and critic; writes bc.csv and
+    checkpoints/bc.pt."""
+    from toolkit.rl.bc import behaviour_clone
+    from toolkit.rundir import write_episodes
+
+    w = cfg.warm_start
+    result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.dataset, cfg.sim, w.epochs, w.batch_size,
+                             w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
+                             buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
+                             on_batch=on_bc)
+    write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
+                   [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
+    trainer.save("bc.pt")
+    return result
+
+
+def _truncate_episodes(path: Path, keep: int) -> None:
+    """Keep the header and the first ``keep`` rows: those the checkpoint counted."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    with atomic_path(path) as tmp:
+        tmp.write_text("".join(lines[: keep + 1]))

@@ -1,0 +1,257 @@
+"""PPO training (rsl-rl's PPO, models and storage) over ``SearchVecEnv`` under a
+curriculum: the one training loop, with episodes.csv, TensorBoard logs, atomic
+checkpoints and resumption.
+
+An iteration: every env takes ``num_steps_per_env`` steps with sampled actions (under
+``torch.inference_mode``), returns are computed, PPO updates actor and critic. Time is
+split into the simulator, inference (acting and storing) and the update.
+
+Resumption restores parameters, optimiser, normalisers, curriculum levels and its
+stream, counters and torch's random state; the envs restart their episodes (from a
+seed derived from the run's seed and the iteration), so resuming one checkpoint twice
+gives identical parameters.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from rsl_rl.algorithms import PPO
+
+from toolkit.errors import AutosearchError
+from toolkit.rl.checkpoint import LATEST, load_state, save_checkpoint
+from toolkit.rl.config import TrainConfig, rsl_rl_config
+from toolkit.rl.curriculum import Curriculum, training_bank
+from toolkit.rl.env import SearchVecEnv
+from toolkit.rundir import write_episodes
+from toolkit.sim.batch import BatchSim
+
+#: Columns of a training run's episodes.csv (the data of the paper's Fig. 8).
+TRAIN_COLUMNS = ("episode", "iteration", "env_steps", "wall_s", "world", "level", "search_speed", "search_rate",
+                 "searched_m2", "coverage", "collision", "steps")
+
+
+@dataclasses.dataclass
+class IterationStats:
+    """What one iteration reports (progress bars, logs, benchmarks)."""
+
+    iteration: int
+    env_steps: int
+    episodes: int
+    wall_s: float
+    steps_per_s: float
+    sim_s: float
+    inference_s: float
+    update_s: float
+    search_speed: float
+    """Mean A/T of the episodes finished in this iteration (NaN if none)."""
+    search_rate: float
+    """Mean search rate over the budget of those episodes (NaN if none)."""
+    collisions: float
+    """Fraction of them that ended in a collision (NaN if none)."""
+    level: float
+    """Mean curriculum level of the envs."""
+    losses: dict[str, float]
+
+
+def multi_gpu() -> dict | None:
+    """rsl-rl's multi-GPU settings from torchrun's environment (WORLD_SIZE > 1), or None."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return None
+    return {"global_rank": int(os.environ.get("RANK", "0")), "local_rank": int(os.environ.get("LOCAL_RANK", "0")),
+            "world_size": world}
+
+
+class Trainer:
+    """A training run in folder ``run_dir`` (episodes.csv, checkpoints/, tb/).
+
+    Args:
+        cfg: the resolved settings.
+        run_dir: the run folder (created by the caller, see ``toolkit.rl.run``).
+        device: where the networks live (``cpu`` or ``cuda[:k]``); the simulator stays on
+            the CPU.
+        resume: a checkpoint dict (``load_checkpoint``) to continue from.
+        log: write episodes.csv, TensorBoard and checkpoints (False for benchmarks).
+    """
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path | None, device: str = "cpu",
+                 resume: dict[str, Any] | None = None, log: bool = True):
+        self.cfg = cfg
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.log = log and run_dir is not None
+        self.gpu = multi_gpu()
+        rank = self.gpu["global_rank"] if self.gpu else 0
+        if self.gpu and device != f"cuda:{self.gpu['local_rank']}":
+            raise AutosearchError(f"multi-GPU training: rank {rank} must use --device cuda:{self.gpu['local_rank']}")
+        if self.gpu:
+            torch.distributed.init_process_group(backend="nccl", rank=rank, world_size=self.gpu["world_size"])
+            torch.cuda.set_device(self.gpu["local_rank"])
+        self.log = self.log and rank == 0  # one rank writes the run folder
+        self.device = device
+        self.iteration = int(resume["iteration"]) if resume else 0
+        self.env_steps = int(resume["env_steps"]) if resume else 0
+        self.episodes = int(resume["episodes"]) if resume else 0
+        self.wall_s = float(resume["wall_s"]) if resume else 0.0
+        # every rank and every resume point gets its own streams
+        seed = int(np.random.SeedSequence([cfg.seed, rank, self.iteration]).generate_state(1, np.uint32)[0])
+        torch.manual_seed(seed)
+        self.bank = training_bank(cfg.worlds, cfg.subt_worlds, cfg.curriculum)
+        self.curriculum = Curriculum(self.bank, cfg.curriculum, cfg.envs, cfg.seed + rank)
+        if resume:
+            self.curriculum.load_state(resume["curriculum"])
+        self.sim = BatchSim(self.bank, cfg.sim, num_envs=cfg.envs, seed=seed, reset_hook=self.curriculum)
+        self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()})
+        if cfg.stagger:
+            rng = np.random.default_rng(seed)
+            self.sim.stagger(rng.integers(0, cfg.sim.max_steps, cfg.envs))
+            self.env.restart_observations()
+        self.rl_cfg = rsl_rl_config(cfg)
+        runner_cfg = copy.deepcopy(self.rl_cfg)
+        runner_cfg["multi_gpu"] = self.gpu
+        self.alg: PPO = PPO.construct_algorithm(self.env.get_observations(), self.env, runner_cfg, device)
+        if resume:
+            self.load_weights(resume, optimizer=True)
+            torch.set_rng_state(resume["torch_rng"])
+        if self.gpu:
+            self.alg.broadcast_parameters()
+        self.obs_shapes = {k: list(v.shape[1:]) for k, v in self.env.get_observations().items()}
+        self._rows: list[dict] = []
+
+    # --- state ---------------------------------------------------------------------------
+    def load_weights(self, ckpt: dict[str, Any], optimizer: bool = False, critic: bool = True) -> None:
+        """Parameters (and normalisers) from a checkpoint, checked shape by shape."""
+        where = ckpt.get("path", "checkpoint")
+        load_state(self.alg.actor, ckpt["actor_state_dict"], "actor", where)
+        if critic and "critic_state_dict" in ckpt:
+            load_state(self.alg.critic, ckpt["critic_state_dict"], "critic", where)
+        if optimizer:  # a copy: the optimiser updates its state tensors in place
+            self.alg.optimizer.load_state_dict(copy.deepcopy(ckpt["optimizer_state_dict"]))
+            self.alg.learning_rate = float(ckpt["learning_rate"])
+            for group in self.alg.optimizer.param_groups:
+                group["lr"] = self.alg.learning_rate
+
+    def payload(self) -> dict[str, Any]:
+        return {
+            "config": self.cfg.to_dict(), "rsl_rl": self.rl_cfg, "obs_shapes": self.obs_shapes,
+            "actor_state_dict": self.alg.actor.state_dict(), "critic_state_dict": self.alg.critic.state_dict(),
+            "optimizer_state_dict": self.alg.optimizer.state_dict(), "learning_rate": float(self.alg.learning_rate),
+            "iteration": self.iteration, "env_steps": self.env_steps, "episodes": self.episodes, "wall_s": self.wall_s,
+            "curriculum": self.curriculum.state(), "torch_rng": torch.get_rng_state(),
+        }
+
+    def save(self, name: str | None = None) -> Path | None:
+        """``checkpoints/model_<iteration>.pt`` (or ``name``) and ``latest.pt``."""
+        if not self.log:
+            return None
+        folder = self.run_dir / "checkpoints"
+        folder.mkdir(exist_ok=True)
+        payload = self.payload()
+        path = save_checkpoint(folder / (name or f"model_{self.iteration:06d}.pt"), payload)
+        save_checkpoint(folder / LATEST, payload)
+        return path
+
+    # --- the loop ------------------------------------------------------------------------
+    def _record(self, records: list[dict]) -> None:
+        """Curriculum updates and episodes.csv rows of finished episodes."""
+        levels = self.curriculum.level.copy()
+        self.curriculum.update(records)
+        for r in records:
+            if not r["full"]:
+                continue  # a staggered first episode: shorter budget, left out
+            self._rows.append({
+                "episode": self.episodes, "iteration": self.iteration, "env_steps": self.env_steps,
+                "wall_s": round(self.wall_s, 3), "world": self.bank[r["world"]].name, "level": int(levels[r["env"]]),
+                "search_speed": r["search_speed"], "search_rate": r["search_rate"], "searched_m2": r["searched_m2"],
+                "coverage": r["coverage"], "collision": r["collision"], "steps": r["steps"],
+            })
+            self.episodes += 1
+
+    def run_iteration(self) -> IterationStats:
+        env, alg = self.env, self.alg
+        t0 = time.perf_counter()
+        sim_s = 0.0
+        done_records: list[dict] = []
+        obs = env.get_observations()
+        with torch.inference_mode():
+            for _ in range(self.rl_cfg["num_steps_per_env"]):
+                actions = alg.act(obs)
+                ts = time.perf_counter()
+                obs, rewards, dones, extras = env.step(actions.to("cpu"))
+                sim_s += time.perf_counter() - ts
+                alg.process_env_step(obs, rewards, dones, extras)
+                self.env_steps += env.num_envs
+                if env.finished:
+                    done_records += env.finished
+                    self._record(env.finished)
+                    env.finished = []
+            alg.compute_returns(obs)
+        t1 = time.perf_counter()
+        losses = alg.update()
+        t2 = time.perf_counter()
+        self.iteration += 1
+        self.wall_s += t2 - t0
+        full = [r for r in done_records if r["full"]]
+
+        def mean(key: str) -> float:
+            return float(np.mean([r[key] for r in full])) if full else float("nan")
+
+        steps = self.rl_cfg["num_steps_per_env"] * env.num_envs
+        return IterationStats(
+            iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes, wall_s=self.wall_s,
+            steps_per_s=steps / (t2 - t0), sim_s=sim_s, inference_s=t1 - t0 - sim_s, update_s=t2 - t1,
+            search_speed=mean("search_speed"), search_rate=mean("search_rate"), collisions=mean("collision"),
+            level=float(self.curriculum.level.mean()), losses=losses)
+
+    def train(self, iterations: int, on_iteration: Callable[[IterationStats], None] | None = None,
+              writer=None) -> list[IterationStats]:
+        """Run ``iterations`` iterations (or until ``time_limit_s``), appending to
+        episodes.csv every iteration and checkpointing every ``checkpoint_every``; a
+        Ctrl-C writes a checkpoint of the last finished iteration, then stops."""
+        history = []
+        csv_path = self.run_dir / "episodes.csv" if self.log else None
+        target = self.iteration + iterations
+        try:
+            while self.iteration < target:
+                stats = self.run_iteration()
+                history.append(stats)
+                if self.log:
+                    write_episodes(csv_path, TRAIN_COLUMNS, self._rows, append=csv_path.exists())
+                    self._rows = []
+                    if writer is not None:
+                        self.write_scalars(writer, stats)
+                    if self.iteration % self.cfg.checkpoint_every == 0:
+                        self.save()
+                if on_iteration is not None:
+                    on_iteration(stats)
+                if self.cfg.time_limit_s and self.wall_s >= self.cfg.time_limit_s:
+                    break
+        except KeyboardInterrupt:
+            self.save()
+            raise
+        if history and self.iteration % self.cfg.checkpoint_every != 0:
+            self.save()
+        return history
+
+    def write_scalars(self, writer, s: IterationStats) -> None:
+        it = s.iteration
+        for key, value in s.losses.items():
+            writer.add_scalar(f"Loss/{key}", value, it)
+        writer.add_scalar("Loss/learning_rate", self.alg.learning_rate, it)
+        writer.add_scalar("Perf/steps_per_s", s.steps_per_s, it)
+        for key in ("sim_s", "inference_s", "update_s"):
+            writer.add_scalar(f"Perf/{key}", getattr(s, key), it)
+        for key in ("search_speed", "search_rate", "collisions"):
+            if np.isfinite(getattr(s, key)):
+                writer.add_scalar(f"Episode/{key}", getattr(s, key), it)
+        writer.add_scalar("Curriculum/mean_level", s.level, it)
+        for k, count in enumerate(self.curriculum.histogram()):
+            writer.add_scalar(f"Curriculum/level_{k}", int(count), it)
