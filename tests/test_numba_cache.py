@@ -18,7 +18,7 @@ def test_cache_folder_is_named_by_the_source_digest(tmp_path):
     assert cache_dir == str(tmp_path / "autosearch" / "numba" / digest)
 
 
-def test_digest_changes_with_any_source_file(tmp_path):
+def test_digest_changes_with_any_numba_source_file(tmp_path):
     copy = tmp_path / "toolkit"
     shutil.copytree(REPO / "toolkit", copy, ignore=shutil.ignore_patterns("__pycache__"))
     code = "import toolkit; print(toolkit.source_digest())"
@@ -29,6 +29,9 @@ def test_digest_changes_with_any_source_file(tmp_path):
                               check=True).stdout.strip()
 
     before = digest()
+    with open(copy / "rl" / "config.py", "a") as fh:  # no numba in it: the compiled code is the same
+        fh.write("\n# changed\n")
+    assert digest() == before
     with open(copy / "frontier" / "grid.py", "a") as fh:
         fh.write("\n# changed\n")
     assert digest() != before

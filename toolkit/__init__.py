@@ -7,12 +7,16 @@ from pathlib import Path
 
 
 def source_digest() -> str:
-    """Short SHA-256 of every source file of the package."""
+    """Short SHA-256 of every source file of the package that uses numba (compiled
+    code only calls code in such files; editing the others keeps the cache)."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
+        text = path.read_bytes()
+        if b"numba" not in text:
+            continue
         h.update(path.relative_to(root).as_posix().encode())
-        h.update(path.read_bytes())
+        h.update(text)
     return h.hexdigest()[:16]
 
 

@@ -100,6 +100,9 @@ register(Method("oracle-camera-frontier", "camera frontier planning paths on the
 register(Method("oracle-map-frontier", "map frontier planning paths on the ground-truth map", _FRONTIER,
                 uses_alpha=True, paper_alpha=(0.0, 1.0)))
 register(Method("random", "uniform random actions", "toolkit.policy:build_random"))
+_TRAINED = {"needs_checkpoint": True, "sim_defaults": "toolkit.rl.checkpoint:sim_settings",
+            "checker": "toolkit.rl.method:check_config"}
 register(Method("ppo", "a policy trained by 'autosearch train' (PPO, rsl-rl), its distribution's mode",
-                "toolkit.rl.method:build", needs_checkpoint=True, sim_defaults="toolkit.rl.checkpoint:sim_settings",
-                checker="toolkit.rl.method:check_config"))
+                "toolkit.rl.method:build", **_TRAINED))
+register(Method("ppo-safe", "the trained policy behind a LiDAR safety stop (speed capped so the robot cannot "
+                "reach what its last scan saw)", "toolkit.rl.method:build_safe", **_TRAINED))

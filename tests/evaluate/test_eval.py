@@ -89,8 +89,9 @@ def test_paper_protocol_file():
     assert cfe.alpha_range == (0.25, 0.75) and mfe.alpha_range == (0.0, 1.0)
     assert cfe.world_names == ("urban_circuit_practice_03",) and cfe.episodes == 64
     assert cfe.sim == SimConfig()  # the paper's robot and sensors are the defaults
-    with pytest.raises(AutosearchError, match="no settings for method"):
-        load_protocol(PAPER, "teleport")
+    with pytest.raises(AutosearchError, match="unknown method 'teleport'"):
+        eval_config("teleport", PAPER)
+    assert load_protocol(PAPER, "ppo-safe")["world_names"] == ["urban_circuit_practice_03"]  # not listed: top level
 
 
 def test_protocol_with_unknown_setting(tmp_path):

@@ -54,7 +54,8 @@ def test_eval_view_collect_and_export_the_policy(trained, banks, tmp_path):
     proc, _ = banks
     ckpt = str(run / "checkpoints" / "latest.pt")
     base = ["--method", "ppo", "--checkpoint", ckpt, "--worlds", str(proc), "--world", "easy_a"]
-    r = runner.invoke(app, ["eval", *base, "--episodes", "3", "--envs", "2", "--out", str(tmp_path / "ev")])
+    r = runner.invoke(app, ["eval", *base[:3], str(run), *base[4:], "--episodes", "3", "--envs", "2", "--out",
+                            str(tmp_path / "ev")])  # a run folder stands for its latest checkpoint
     assert r.exit_code == 0, r.output
     ev = read_run(tmp_path / "ev")
     assert ev.method == "ppo" and len(ev) == 3 and ev.manifest["config"]["sim"]["lidar_beams"] == 16

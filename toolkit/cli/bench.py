@@ -103,6 +103,45 @@ def bench_frontier(
     out.print(table)
 
 
+@command(bench_app, "train")
+def bench_train(
+    config: Annotated[Optional[Path], typer.Option(help="Training config (default: the built-in defaults).")] = None,
+    envs: Annotated[Optional[int], typer.Option(help="Environments (default: the config's).")] = None,
+    iterations: Annotated[int, typer.Option(help="Timed iterations (the median is reported).")] = 5,
+    threads: Threads = None,
+    torch_threads: Annotated[Optional[int], typer.Option(help="torch threads (default: torch's).")] = None,
+    as_json: Json = False,
+) -> None:
+    """Env-steps/s of the full PPO loop and its split (simulator, inference, update).
+
+    Example: autosearch bench train --config data/configs/train_default.yaml --threads 1 --torch-threads 1
+    """
+    from toolkit.rl.bench import run_bench
+    from toolkit.rl.config import load_train_config
+    from toolkit.threads import set_threads
+
+    if iterations < 1:
+        raise AutosearchError("--iterations must be at least 1")
+    set_threads(threads, torch_threads)
+    cfg = load_train_config(config, {"envs": envs})
+    r = run_bench(cfg, iterations)
+    if as_json:
+        out.print_json(json.dumps(r, default=str))
+        return
+    table = Table(title=f"PPO loop: {r['envs']} envs x {cfg.ppo.num_steps_per_env} steps per iteration, "
+                        f"{r['epochs']} epochs x {r['mini_batches']} mini-batches, numba threads {r['numba_threads']}, "
+                        f"torch threads {r['torch_threads']} (median of {iterations} iterations)")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for name, value in [("env-steps/s (collection + update)", f"{r['env_steps_per_s']:,.0f}"),
+                        ("simulator", f"{r['sim_s']:.2f} s ({100 * r['sim_share']:.0f} %)"),
+                        ("inference (act, store)", f"{r['inference_s']:.2f} s ({100 * r['inference_share']:.0f} %)"),
+                        ("update", f"{r['update_s']:.2f} s ({100 * r['update_share']:.0f} %)"),
+                        ("actor / critic parameters", f"{r['actor_parameters']:,} / {r['critic_parameters']:,}")]:
+        table.add_row(name, value)
+    out.print(table)
+
+
 @command(bench_app, "dataset")
 def bench_dataset(
     worlds: Annotated[Path, typer.Option(help="World bank.")] = Path("data/worlds/subt.h5"),

@@ -11,7 +11,7 @@ from rich.table import Table
 
 from toolkit.cli.app import app, command, out, progress, say
 from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
-                                 Seed, Threads, WorldNames, Worlds, rollout_overrides)
+                                 Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
 from toolkit.errors import AutosearchError
 
 
@@ -24,6 +24,7 @@ def collect(
     config: Protocol = None,
     worlds: Worlds = None,
     world: WorldNames = None,
+    split: Split = None,
     episodes: Annotated[Optional[int], typer.Option(help="Episodes of the whole run (all shards together).")] = None,
     envs: Envs = None,
     seed: Seed = None,
@@ -46,15 +47,14 @@ def collect(
     from toolkit.dataset.collect import build_collect_config, collect as run_collect, parse_shard
     from toolkit.dataset.writer import check_folder
     from toolkit.threads import set_threads
-    from toolkit.worldgen.bank import WorldBank
 
-    overrides, sim = rollout_overrides(worlds, world, episodes, envs, seed, alpha, alpha_range, checkpoint, max_steps,
-                                       random_start)
+    overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
+                                       max_steps, random_start)
     overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None)
     cfg = build_collect_config(method, config, overrides, sim)
     check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint])
     set_threads(threads)
-    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    bank = cfg.load_worlds()
     with progress() as bar:
         task = bar.add_task(f"collecting {cfg.method}", total=len(cfg.episode_range), last="")
         result = run_collect(cfg, bank, out_dir, force=force, on_episode=lambda a: bar.update(

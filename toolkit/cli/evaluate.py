@@ -10,7 +10,7 @@ from rich.table import Table
 
 from toolkit.cli.app import command, out, progress, say
 from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
-                                 Seed, Threads, WorldNames, Worlds, rollout_overrides)
+                                 Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
 
 
 def print_summary(rows: list[dict], title: str) -> None:
@@ -35,6 +35,7 @@ def eval(  # noqa: A001 - the command's name
     config: Protocol = None,
     worlds: Worlds = None,
     world: WorldNames = None,
+    split: Split = None,
     episodes: Annotated[Optional[int], typer.Option(help="Episodes per world.")] = None,
     envs: Envs = None,
     seed: Seed = None,
@@ -52,14 +53,13 @@ def eval(  # noqa: A001 - the command's name
     from toolkit.evaluate.rundir import check_eval_out, write_run
     from toolkit.evaluate.runner import run_eval
     from toolkit.threads import set_threads
-    from toolkit.worldgen.bank import WorldBank
 
-    overrides, sim = rollout_overrides(worlds, world, episodes, envs, seed, alpha, alpha_range, checkpoint, max_steps,
-                                       random_start)
+    overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
+                                       max_steps, random_start)
     cfg = eval_config(method, config, overrides, sim)
     check_eval_out(out_dir, force, cfg)
     set_threads(threads)
-    bank = WorldBank.load(cfg.worlds, names=list(cfg.world_names) or None)
+    bank = cfg.load_worlds()
     with progress() as bar:
         task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
         result = run_eval(cfg, bank, on_episode=lambda r: bar.update(

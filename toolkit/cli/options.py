@@ -19,6 +19,7 @@ AlphaRange = Annotated[Optional[tuple[float, float]],
 Protocol = Annotated[Optional[Path], typer.Option("--config", help="Protocol file, e.g. data/configs/paper.yaml.")]
 Worlds = Annotated[Optional[Path], typer.Option(help="World bank (default data/worlds/subt.h5).")]
 WorldNames = Annotated[Optional[list[str]], typer.Option("--world", help="World name (repeat for several; default all).")]
+Split = Annotated[Optional[str], typer.Option(help="Only the bank's worlds of this split (train or test).")]
 Envs = Annotated[Optional[int], typer.Option(help="Environments stepped together (does not change the episodes).")]
 Seed = Annotated[Optional[int], typer.Option(help="Seed of the run's random streams.")]
 Threads = Annotated[Optional[int], typer.Option(help="numba threads (default: numba's).")]
@@ -32,7 +33,8 @@ MaxSteps = Annotated[Optional[int], typer.Option(help="Steps per episode (defaul
 Json = Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")]
 
 
-def rollout_overrides(worlds: Path | None, world: list[str] | None, episodes: int | None, envs: int | None,
+def rollout_overrides(worlds: Path | None, world: list[str] | None, split: str | None, episodes: int | None,
+                      envs: int | None,
                       seed: int | None, alpha: float | None, alpha_range: tuple[float, float] | None,
                       checkpoint: Path | None, max_steps: int | None,
                       random_start: bool | None) -> tuple[dict, dict]:
@@ -42,7 +44,8 @@ def rollout_overrides(worlds: Path | None, world: list[str] | None, episodes: in
 
     if alpha is not None and alpha_range is not None:
         raise AutosearchError("give --alpha or --alpha-range, not both")
-    settings = {"worlds": str(worlds) if worlds else None, "world_names": world or None, "episodes": episodes,
+    settings = {"worlds": str(worlds) if worlds else None, "world_names": world or None, "split": split,
+                "episodes": episodes,
                 "envs": envs, "seed": seed, "alpha_range": (alpha, alpha) if alpha is not None else alpha_range,
                 "checkpoint": str(checkpoint) if checkpoint else None}
     return settings, {"max_steps": max_steps, "random_start": random_start}

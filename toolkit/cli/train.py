@@ -24,7 +24,7 @@ def check_device(device: str) -> None:
 
     if device == "cpu":
         return
-    if not device.startswith("cuda"):
+    if not (device == "cuda" or device.startswith("cuda:") and device[5:].isdigit()):
         raise AutosearchError(f"--device {device!r}: use cpu or cuda (cuda:K for GPU K)")
     if not torch.cuda.is_available():
         raise AutosearchError(f"--device {device}: this torch build or machine has no CUDA GPU; use --device cpu")

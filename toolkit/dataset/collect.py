@@ -90,8 +90,10 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
         # the protocol's episodes are per world; a collection counts the whole run
         protocol_episodes = settings["episodes"]
         names = settings.get("world_names") or ()
-        count = len(names) if names and not isinstance(names, str) else len(
-            WorldBank.index(settings.get("worlds", CollectConfig.worlds)))
+        split = settings.get("split") or ""
+        index = WorldBank.index(settings.get("worlds", CollectConfig.worlds))
+        count = len(names) if names and not isinstance(names, str) else sum(
+            1 for e in index if not split or e.get("split", "") == split)
         settings["episodes"] = convert(protocol_episodes, int, "episodes") * count
     return build_config(CollectConfig, method, settings, where=str(protocol) if protocol else "settings")
 

@@ -39,7 +39,7 @@ def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, f
         "wall_s": result.seconds,
     }
     if config.checkpoint is not None:
-        manifest["checkpoint_sha256"] = file_sha256(config.checkpoint)
+        manifest["checkpoint_sha256"] = file_sha256(config.checkpoint_file)
     with output_dir(path) as tmp:
         write_episodes(tmp / EPISODES, COLUMNS, result.rows)
         write_curves(tmp / CURVES, config.sim.dt, {"searched_m2": result.curves})

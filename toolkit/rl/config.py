@@ -130,6 +130,9 @@ class TrainConfig:
     reward_scale: float = 0.1
     """Factor on the reward (the paper's newly searched m² per second; -200 on collision)
     so values stay near 1 for PPO."""
+    safety_stop: bool = False
+    """Train behind the LiDAR safety stop (``toolkit.sim.safety``): the filter is part
+    of the environment, and the policy keeps it when evaluated as ``ppo``."""
     stagger: bool = True
     """Begin the first episodes at random steps so envs do not finish together (those
     partial episodes are left out of episodes.csv and the curriculum)."""

@@ -12,7 +12,8 @@ Observation groups (a TensorDict, batch first, float32; never the ground truth):
 Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are clipped),
 mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
 the index of one of RobLearn's 7 actions. Reward: the simulator's (newly searched m² /
-dt, or the collision penalty) times ``reward_scale``. ``dones`` = collision or time
+dt, or the collision penalty) times ``reward_scale``. With ``safety`` the actions pass
+the LiDAR safety stop first (it sees the scan the policy saw). ``dones`` = collision or time
 limit; ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it);
 ``extras["log"]`` holds per-field tensors of the episodes that just finished.
 
@@ -30,6 +31,7 @@ from tensordict import TensorDict
 
 from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
+from toolkit.sim.safety import SafetyStop
 
 _EP = {name: k for k, name in enumerate(EPISODE_FIELDS)}
 
@@ -87,7 +89,8 @@ class SearchVecEnv:
         cfg: what ``env.cfg`` reports to rsl-rl's logger (the resolved settings).
     """
 
-    def __init__(self, sim: BatchSim, reward_scale: float = 1.0, device: str = "cpu", cfg: dict | None = None):
+    def __init__(self, sim: BatchSim, reward_scale: float = 1.0, device: str = "cpu", cfg: dict | None = None,
+                 safety: bool = False):
         if not sim.autoreset:
             raise ValueError("SearchVecEnv needs a BatchSim with autoreset=True")
         self.sim = sim
@@ -106,6 +109,7 @@ class SearchVecEnv:
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=device)
         self._act = np.zeros((n, 2), np.float64)
         self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
+        self.safety = SafetyStop(sim.config) if safety and not self.discrete else None
         self.finished: list[dict] = []
         self._obs = self._fill(sim.reset())
 
@@ -129,7 +133,10 @@ class SearchVecEnv:
 
     def step(self, actions: torch.Tensor):
         sim = self.sim
-        obs, reward, terminated, truncated, info = sim.step(self.to_sim_actions(actions))
+        act = self.to_sim_actions(actions)
+        if self.safety is not None:
+            act = self.safety(sim.obs["lidar"], act)
+        obs, reward, terminated, truncated, info = sim.step(act)
         self._obs = self._fill(obs)
         self._rewards.copy_(torch.from_numpy(reward))
         self._rewards.mul_(self.reward_scale)

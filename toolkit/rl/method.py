@@ -5,7 +5,8 @@ The checkpoint's simulator settings become the run's defaults (the registry's
 ``sim_defaults``); settings that change the observations or actions (beams, ranges,
 crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
 naming them. Actions are the distribution's mode (deterministic) unless
-``stochastic``.
+``stochastic``. ``ppo-safe`` puts the policy behind the LiDAR safety stop
+(``toolkit.sim.safety``); a policy trained behind it keeps it under ``ppo`` too.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
 from toolkit.sim.batch import BatchSim
+from toolkit.sim.safety import SafetyStop
 
 #: Simulator settings a policy's observations and actions depend on.
 SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "discrete_actions",
@@ -44,11 +46,12 @@ class PPOPolicy(BasePolicy):
         stochastic: sample actions instead of taking the mode.
     """
 
-    def __init__(self, sim: BatchSim, checkpoint: str, stochastic: bool = False):
+    def __init__(self, sim: BatchSim, checkpoint: str, stochastic: bool = False, safety: bool = False):
         ckpt = load_checkpoint(checkpoint)
         check_spec(ckpt, sim.config)
         self.sim_config = sim.config
         self.stochastic = stochastic
+        self.safety = SafetyStop(sim.config) if safety and not sim.config.discrete_actions else None
         self._obs = observation_buffer(sim.config, sim.num_envs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
         self._out = np.zeros((sim.num_envs, 2))
@@ -57,7 +60,8 @@ class PPOPolicy(BasePolicy):
         write_observations(self._obs, obs)
         with torch.inference_mode():
             a = self.actor(self._obs, stochastic_output=self.stochastic)
-        return policy_to_sim(a.numpy(), self.sim_config, self._out)
+        actions = policy_to_sim(a.numpy(), self.sim_config, self._out)
+        return actions if self.safety is None else self.safety(obs["lidar"], actions)
 
 
 def _norm(v):
@@ -77,9 +81,19 @@ def check_spec(ckpt: dict, config) -> None:
 
 def check_config(cfg) -> None:
     """The method registry's check of a ``ppo`` run (before any work)."""
-    check_spec(load_checkpoint(cfg.checkpoint), cfg.sim)
+    check_spec(load_checkpoint(cfg.checkpoint_file), cfg.sim)
 
 
 def build(sim: BatchSim, cfg) -> PPOPolicy:
     """The ``ppo`` method (the method registry's builder)."""
-    return PPOPolicy(sim, cfg.checkpoint)
+    return PPOPolicy(sim, cfg.checkpoint_file, safety=_trained_with_safety(cfg))
+
+
+def build_safe(sim: BatchSim, cfg) -> PPOPolicy:
+    """The ``ppo-safe`` method: the policy behind the LiDAR safety stop."""
+    return PPOPolicy(sim, cfg.checkpoint_file, safety=True)
+
+
+def _trained_with_safety(cfg) -> bool:
+    """A policy trained behind the safety stop keeps it (it is part of its world)."""
+    return bool(load_checkpoint(cfg.checkpoint_file)["config"].get("safety_stop", False))

@@ -90,8 +90,16 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
     checkpoint of the run at ``out``)."""
     from torch.utils.tensorboard import SummaryWriter
 
-    from toolkit.rl.trainer import Trainer
+    from toolkit.rl.trainer import Trainer, multi_gpu
 
+    gpu = multi_gpu()
+    if gpu is not None:
+        device = f"cuda:{gpu['local_rank']}" if device == "cuda" else device
+        if gpu["global_rank"] != 0:  # only rank 0 writes the run folder
+            trainer = Trainer(cfg, None, device=device, resume=resume, log=False)
+            trainer.train(max(cfg.iterations - trainer.iteration, 0))
+            return TrainOutcome(Path(out), trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s,
+                                "finished")
     out = Path(out)
     swap = False
     if resume is None:

@@ -29,7 +29,9 @@ class RolloutConfig:
     worlds: str = "data/worlds/subt.h5"
     """World bank file."""
     world_names: tuple[str, ...] = ()
-    """Worlds of the bank to run on, in this order (empty: all)."""
+    """Worlds of the bank to run on, in this order (empty: all, or those of ``split``)."""
+    split: str = ""
+    """With no ``world_names``: only the bank's worlds of this split (``train``, ``test``)."""
     episodes: int = 64
     """Episodes (per world in an evaluation, of the whole run in a collection)."""
     envs: int = 64
@@ -42,7 +44,8 @@ class RolloutConfig:
     frontier: FrontierConfig = dataclasses.field(default_factory=FrontierConfig)
     """Planner parameters (frontier methods)."""
     checkpoint: str | None = None
-    """Trained policy file (methods that need one)."""
+    """Trained policy file, or a training run folder (its ``checkpoints/latest.pt``),
+    for methods that need one."""
 
     def __post_init__(self) -> None:
         method = get_method(self.method)
@@ -53,6 +56,10 @@ class RolloutConfig:
             raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
         if method.needs_checkpoint and self.checkpoint is None:
             raise AutosearchError(f"method {self.method!r} needs --checkpoint (a file written by 'autosearch train')")
+        if self.split not in ("", "train", "test"):
+            raise AutosearchError(f"split {self.split!r}: use train or test (or leave it out)")
+        if self.split and self.world_names:
+            raise AutosearchError("give world names or a split, not both")
         if len(set(self.world_names)) != len(self.world_names):
             raise AutosearchError(f"world names repeat: {', '.join(self.world_names)}: give each world once")
         method.check(self)
@@ -60,6 +67,24 @@ class RolloutConfig:
     def to_dict(self) -> dict[str, Any]:
         """The resolved config as plain JSON types."""
         return to_plain(self)
+
+    @property
+    def checkpoint_file(self) -> str | None:
+        """``checkpoint`` as a file (a run folder's latest checkpoint)."""
+        if self.checkpoint is None:
+            return None
+        path = Path(self.checkpoint)
+        return str(path / "checkpoints" / "latest.pt") if path.is_dir() else str(path)
+
+    def load_worlds(self):
+        """The run's worlds: ``world_names`` in order, or the bank's (of ``split``)."""
+        from toolkit.worldgen.bank import WorldBank
+
+        bank = WorldBank.load(self.worlds, names=list(self.world_names) or None, split=self.split or None)
+        if not len(bank):
+            raise AutosearchError(f"{self.worlds!r} has no worlds of split {self.split!r}: see 'autosearch worlds "
+                                  f"{self.worlds}'")
+        return bank
 
 
 def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
@@ -81,14 +106,13 @@ def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
 
 def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
     """The settings a protocol file gives ``method``: its top-level keys (worlds,
-    world_names, episodes, envs, seed, sim, frontier) merged with ``methods[method]``."""
+    world_names, episodes, envs, seed, sim, frontier) merged with ``methods[method]``
+    (a method the file does not list takes the top-level settings alone)."""
     data = read_yaml(path)
     methods = data.pop("methods", {}) or {}
     if not isinstance(methods, dict):
         raise AutosearchError(f"config {str(path)!r}: 'methods' must map method names to their settings")
-    if method not in methods:
-        raise AutosearchError(f"config {str(path)!r} has no settings for method {method!r}; it has: {', '.join(methods)}")
-    extra = methods[method] or {}
+    extra = methods.get(method) or {}
     if not isinstance(extra, dict):
         raise AutosearchError(f"config {str(path)!r}: methods.{method} must be a mapping of settings")
     data.update(extra)

@@ -1,0 +1,69 @@
+"""A LiDAR safety stop: caps each step's forward speed so that the robot disc, moving
+straight ahead, cannot reach an obstacle the last scan saw; a robot stopped this way
+turns towards the freer side. Any method can be wrapped with it (``ppo-safe``).
+
+For a beam at angle theta to the heading with range d, the hit point lies at
+(d cos theta, d sin theta) in the robot's frame. A disc of radius R = radius + margin
+centred at (s, 0) touches it when (d cos theta - s)² + (d sin theta)² = R², so the
+robot may travel s < d cos theta - sqrt(R² - (d sin theta)²) towards every point with
+|d sin theta| < R ahead of it: v is capped at that, over dt. Arcs (w != 0) are taken
+as straight within one step; the margin covers the difference at these speeds. Turning
+in place never collides (the robot is a disc).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolkit.sim.config import SimConfig
+
+
+class SafetyStop:
+    """Filter (v, w) actions of N envs by their last LiDAR scans.
+
+    Args:
+        config: the simulator's settings (robot radius, dt, beams, limits).
+        margin: extra clearance kept from obstacles, m.
+        turn_below: when the cap leaves less than this fraction of v_max and the robot
+            is turning slower than half w_max, it turns at w_max towards the side whose
+            beams see farther.
+    """
+
+    def __init__(self, config: SimConfig, margin: float = 0.1, turn_below: float = 0.1):
+        if config.discrete_actions:
+            raise ValueError("the safety stop filters continuous (v, w) actions")
+        b = config.lidar_beams
+        angle = 2 * np.pi * np.arange(b) / b
+        self._cos, self._sin = np.cos(angle), np.abs(np.sin(angle))
+        self._ahead = self._cos > 1e-9  # beams exactly abeam are not ahead (cos(pi/2) is 6e-17)
+        self._left = (angle > 0) & (angle < np.pi)
+        self._right = angle > np.pi
+        self.reach = config.robot_radius + margin
+        self.config = config
+        self.turn_below = turn_below
+        self.stopped = 0
+        """Steps on which the cap cut the speed (for reports)."""
+
+    def travel(self, lidar: np.ndarray) -> np.ndarray:
+        """float (N,): how far each robot may drive straight ahead, m (lidar: the
+        observation, ranges / lidar_range)."""
+        d = lidar.astype(np.float64) * self.config.lidar_range
+        lateral = d * self._sin
+        inside = self._ahead & (lateral < self.reach)
+        allowed = d * self._cos - np.sqrt(np.maximum(self.reach**2 - lateral**2, 0.0))
+        return np.where(inside, allowed, np.inf).min(axis=1).clip(min=0.0)
+
+    def __call__(self, lidar: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The filtered (v, w) float (N, 2) (a new array)."""
+        c = self.config
+        out = np.array(actions, dtype=np.float64, copy=True)
+        cap = self.travel(lidar) / c.dt
+        cut = out[:, 0] > cap
+        self.stopped += int(cut.sum())
+        out[:, 0] = np.minimum(out[:, 0], cap)
+        stuck = (out[:, 0] < self.turn_below * c.v_max) & (np.abs(out[:, 1]) < 0.5 * c.w_max) & cut
+        if stuck.any():
+            d = lidar[stuck]
+            left = (d * self._left).sum(1) >= (d * self._right).sum(1)
+            out[stuck, 1] = np.where(left, c.w_max, -c.w_max)
+        return out
