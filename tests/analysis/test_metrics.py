@@ -1,17 +1,95 @@
-"""Per-world summaries against hand-computed values."""
+"""Every metric against hand-computed values on hand-made run folders."""
 
+import math
+
+import numpy as np
 import pytest
 
-from toolkit.analysis.metrics import per_world_summary
+from tests.analysis.helpers import eval_run, three_episodes, train_run
+from toolkit.analysis.metrics import (Summary, bound_m2, bound_speed, budget_s, episode_metrics, per_world_summary,
+                                      search_rate, search_speed)
+from toolkit.analysis.runs import load_run
+from toolkit.analysis.tables import groups, summary_rows
+
+
+def test_definitions_by_hand():
+    assert budget_s({"max_steps": 1000, "dt": 0.5}) == 500.0
+    # pi 5^2 + 2 * 5 * 0.6 * 500 = 78.54 + 3000 = 3078.54 m^2, over 500 s: 6.157 m^2/s (the paper's setup)
+    assert bound_m2(5.0, 0.6, 500.0) == pytest.approx(25 * math.pi + 3000)
+    assert bound_speed(5.0, 0.6, 500.0) == pytest.approx(6.1571, abs=1e-4)
+    # a robot that sees 20 m^2 and crashes after 1 s: A/T = 20 m^2/s, but over a 500 s budget 0.04
+    assert search_speed(20.0, 1.0) == 20.0 and search_rate(20.0, 500.0) == 0.04
+
+
+def test_three_episodes_of_a_run(tmp_path):
+    run = load_run(eval_run(tmp_path / "cfe", "camera-frontier", three_episodes()), "eval", "test")
+    m = episode_metrics(run.run.columns, run.sim)
+    # T_budget = 100 steps x 0.5 s = 50 s; durations 50, 1, 50 s
+    np.testing.assert_allclose(m.duration, [50.0, 1.0, 50.0])
+    np.testing.assert_allclose(m.speed, [2.0, 20.0, 1.5])  # A/T
+    np.testing.assert_allclose(m.rate, [2.0, 0.4, 1.5])  # A/T_budget: the crash keeps its 20 m^2 over 50 s
+    assert m.collided.tolist() == [False, True, False]
+    # bound(50 s) = 78.5398 + 300 = 378.5398 m^2; bound(1 s) = 78.5398 + 6 = 84.5398 m^2
+    np.testing.assert_allclose(m.rate_bound, [100 / 378.5398, 20 / 378.5398, 75 / 378.5398], rtol=1e-6)
+    np.testing.assert_allclose(m.speed_bound, [100 / 378.5398, 20 / 84.5398, 75 / 378.5398], rtol=1e-6)
+
+    (row,) = summary_rows(groups([run]))
+    speed, rate = row["speed"], row["rate"]
+    assert speed.n == 3 and speed.mean == pytest.approx(23.5 / 3) and speed.max == 20.0
+    # deviations from 7.8333: -5.8333, 12.1667, -6.3333; squares sum 222.1667; / 2 -> 111.0833
+    assert speed.std == pytest.approx(math.sqrt(111.08333), rel=1e-5)
+    assert rate.mean == pytest.approx(1.3) and rate.max == 2.0
+    assert rate.std == pytest.approx(math.sqrt(0.67))  # (0.49 + 0.81 + 0.04) / 2
+    assert rate.lo <= rate.mean <= rate.hi and 0.4 <= rate.lo and rate.hi <= 2.0
+    assert row["collided"] == 1 and row["coverage"] == pytest.approx(195 / 3000)
+    assert row["rate_bound"] == pytest.approx(1.3 * 50 / 378.5398, rel=1e-6)
+    assert row["bound_speed_budget"] == pytest.approx(378.5398 / 50, rel=1e-6)
+    assert row["oracle"] is None
+
+
+def test_fraction_of_oracle(tmp_path):
+    eps = [{"area": 100.0, "start": (1, 1, 0)}, {"area": 50.0, "start": (2, 2, 0)}]
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier", eps)
+    # the oracle ran the same episodes (same starts) with a different LiDAR, which it does not use
+    oracle = eval_run(tmp_path / "or", "oracle-camera-frontier", [{**e, "area": 2 * e["area"]} for e in eps],
+                      sim={"lidar_range": 5.0})
+    rows = summary_rows(groups([load_run(cfe, "eval", "t"), load_run(oracle, "eval", "t")]))
+    o = rows[0]["oracle"]
+    # mean rate 75 / 50 = 1.5 m^2/s against 150 / 50 = 3: exactly half in every paired resample
+    assert o["ratio"] == 0.5 and o["paired"] and o["lo"] == pytest.approx(0.5) and o["hi"] == pytest.approx(0.5)
+    assert rows[0]["setting"] == "LiDAR 100 m" and rows[1]["oracle"] is None
+    # an oracle of another budget is not the same world and setting
+    other = eval_run(tmp_path / "or2", "oracle-camera-frontier", eps, sim={"max_steps": 200})
+    rows = summary_rows(groups([load_run(cfe, "eval", "t"), load_run(other, "eval", "t")]))
+    assert rows[0]["oracle"] is None
+
+
+def test_training_run_metrics(tmp_path):
+    run = load_run(train_run(tmp_path / "t", [{"area": 100.0}, {"area": 20.0, "steps": 2, "collision": True}]),
+                   "train", "t")
+    m = episode_metrics(run.run.columns, run.sim, "train")
+    # duration = steps x dt: 50 s and 1 s; the same definitions as for evaluations
+    np.testing.assert_allclose(m.speed, [2.0, 20.0])
+    np.testing.assert_allclose(m.rate, [2.0, 0.4])
+    np.testing.assert_allclose(m.speed, run.run.columns["search_speed"])
+    np.testing.assert_allclose(m.rate, run.run.columns["search_rate"])
+    assert m.collided.tolist() == [False, True]
+
+
+def test_summary_of_one_and_none():
+    s = Summary.of([3.0])
+    assert (s.n, s.mean, s.max, s.lo, s.hi) == (1, 3.0, 3.0, 3.0, 3.0) and math.isnan(s.std)
+    assert Summary.of([]).n == 0 and math.isnan(Summary.of([]).mean)
 
 
 def test_per_world_summary():
     rows = [
-        {"world": "b", "search_speed": 1.0, "coverage": 0.1, "collisions": 0, "exhausted": False},
-        {"world": "a", "search_speed": 3.0, "coverage": 0.5, "collisions": 1, "exhausted": False},
-        {"world": "b", "search_speed": 2.0, "coverage": 0.3, "collisions": 1, "exhausted": True},
+        {"world": "b", "searched_m2": 10.0, "time_s": 10.0, "coverage": 0.1, "collisions": 0, "exhausted": False},
+        {"world": "a", "searched_m2": 3.0, "time_s": 1.0, "coverage": 0.5, "collisions": 1, "exhausted": False},
+        {"world": "b", "searched_m2": 40.0, "time_s": 20.0, "coverage": 0.3, "collisions": 1, "exhausted": True},
     ]
     b, a = per_world_summary(rows)  # in order of first appearance
+    # A/T: 10 / 10 = 1 and 40 / 20 = 2 on b; 3 / 1 on a
     assert b == {"world": "b", "episodes": 2, "speed_mean": 1.5, "speed_max": 2.0,
                  "coverage_mean": pytest.approx(0.2), "collisions": 1, "exhausted": 1}
     assert a["episodes"] == 1 and a["speed_mean"] == 3.0 and a["collisions"] == 1 and a["exhausted"] == 0
