@@ -1,0 +1,97 @@
+"""Fig. 7, Fig. 8, compare and sensitivity on hand-made run folders: the numbers they
+draw, the files they write."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.analysis.helpers import eval_run, train_run
+from toolkit.analysis.compare import hold_last, plot_compare
+from toolkit.analysis.fig7 import plot_fig7
+from toolkit.analysis.fig8 import ALL, plot_fig8, rolling_max, rolling_mean
+from toolkit.analysis.sensitivity import plot_sensitivity
+from toolkit.provenance import file_sha256
+
+
+def slow_rolling(x, w, f):
+    return np.array([f(x[max(0, i - w + 1): i + 1]) for i in range(len(x))])
+
+
+@pytest.mark.parametrize("w", [1, 2, 3, 4, 7, 50])
+def test_rolling_against_slow_reference(w):
+    x = np.random.default_rng(3).normal(size=40)
+    np.testing.assert_allclose(rolling_mean(x, w), slow_rolling(x, w, np.mean))
+    np.testing.assert_array_equal(rolling_max(x, w), slow_rolling(x, w, np.max))
+
+
+def test_fig7_bins_and_sidecar(tmp_path):
+    # CFE: alphas 0.3 and 0.35 share bin [0.3, 0.4): A/T 2 and 4 -> mean 3; MFE one episode in [0.9, 1.0]
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier", [{"area": 100.0, "alpha": 0.3}, {"area": 200.0, "alpha": 0.35},
+                                                         {"area": 50.0, "alpha": 0.6}])
+    mfe = eval_run(tmp_path / "mfe", "map-frontier", [{"area": 60.0, "alpha": 0.95}])
+    out = tmp_path / "f" / "fig7.png"
+    out.parent.mkdir()
+    data = plot_fig7([cfe, mfe], out)
+    d = data["camera-frontier"]
+    assert d["n"][3] == 2 and d["mean"][3] == 3.0 and d["n"][6] == 1 and d["mean"][6] == 1.0
+    assert np.isnan(d["lo"][6])  # one episode: no interval
+    assert d["overall_mean"] == pytest.approx(350 / 150) and data["map-frontier"]["mean"][9] == pytest.approx(1.2)
+    assert out.stat().st_size > 10_000 and out.with_suffix(".pdf").read_bytes()[:4] == b"%PDF"
+    side = json.loads(out.with_suffix(".json").read_text())
+    assert [i["path"] for i in side["inputs"]] == [str(cfe), str(mfe)]
+    assert side["inputs"][0]["sha256"]["episodes.csv"] == file_sha256(cfe / "episodes.csv")
+    assert side["inputs"][0]["sha256"]["manifest.json"] == file_sha256(cfe / "manifest.json")
+    assert side["paper_mean"] == {"camera-frontier": 2.38, "map-frontier": 1.01}
+    assert sorted(p.name for p in out.parent.iterdir()) == ["fig7.json", "fig7.pdf", "fig7.png"]  # no temp files
+
+
+def test_fig8_rolling_per_world_and_references(tmp_path):
+    # worlds alternate a, b; A/T = area / 50 s: a: 1, 3, 5; b: 2, 4, 6
+    eps = [{"world": w, "area": 50.0 * v} for v, w in zip([1, 2, 3, 4, 5, 6], "ababab")]
+    t = train_run(tmp_path / "t", eps)
+    t2 = train_run(tmp_path / "t2", eps[:4])
+    ref = eval_run(tmp_path / "cfe", "camera-frontier", [{"world": "a", "area": 100.0}, {"world": "b", "area": 200.0},
+                                                         {"world": "z", "area": 1.0}])
+    data = plot_fig8([t, t2], tmp_path / "fig8.png", window=2, references=[ref])
+    s = data["series"][str(t)]
+    np.testing.assert_allclose(s[ALL]["mean"], [1, 1.5, 2.5, 3.5, 4.5, 5.5])
+    np.testing.assert_allclose(s["a"]["mean"], [1, 2, 4]) and np.testing.assert_array_equal(s["a"]["episode"], [0, 2, 4])
+    np.testing.assert_allclose(s["b"]["max"], [2, 4, 6])
+    # CFE: 2 m^2/s on a, 4 on b (world z is not trained on); over the training worlds 3
+    assert data["references"]["CFE"] == {"method": "camera-frontier", "a": 2.0, "b": 4.0, ALL: 3.0}
+    assert data["bound"] == pytest.approx(378.5398 / 50, rel=1e-6)
+    assert len(data["series"]) == 2 and (tmp_path / "fig8.pdf").exists()
+
+
+def test_compare_holds_the_last_area(tmp_path):
+    c = np.array([[0, 1, 2, np.nan, np.nan], [0, 2, 4, 6, 8]], np.float32)
+    np.testing.assert_array_equal(hold_last(c), [[0, 1, 2, 2, 2], [0, 2, 4, 6, 8]])
+    a = eval_run(tmp_path / "a", "camera-frontier", [{"area": 100.0}, {"area": 20.0, "steps": 2, "collisions": 1},
+                                                     {"area": 50.0}])
+    b = eval_run(tmp_path / "b", "random", [{"area": 10.0, "steps": 10}])
+    data = plot_compare([a, b], tmp_path / "c.png")
+    cfe, rnd = data["w"]
+    np.testing.assert_allclose(cfe["rate"], [2.0, 0.4, 1.0])
+    # at the end: areas 100, 20 (held after the crash), 50 -> median 50; quartiles 35 and 75
+    assert cfe["median"][-1] == 50.0 and cfe["q25"][-1] == 35.0 and cfe["q75"][-1] == 75.0
+    assert rnd["median"][-1] == pytest.approx(10.0) and cfe["bound"][-1] == pytest.approx(378.5398, rel=1e-6)
+
+
+def test_sensitivity_paired_ratio(tmp_path):
+    runs = []
+    for lr, gain in ((100.0, 1.0), (10.0, 2.0)):
+        eps = [{"world": w, "area": a, "start": (k, 0, 0), "episode": k} for k, (w, a) in
+               enumerate([("u", 100.0), ("u", 50.0), ("t", 40.0), ("t", 80.0)])]
+        runs.append(eval_run(tmp_path / f"c{lr:g}", "camera-frontier", [{**e, "area": e["area"] * gain} for e in eps],
+                             sim={"lidar_range": lr}))
+        runs.append(eval_run(tmp_path / f"m{lr:g}", "map-frontier", eps, sim={"lidar_range": lr}))
+    cells = plot_sensitivity(runs, tmp_path / "s.png")
+    by = {(c["lidar_range"], c["set"]): c for c in cells}
+    # at 10 m CFE searches twice as much in every paired episode: ratio 2, interval [2, 2]
+    c = by[(10.0, "all worlds")]
+    assert c["ratio"] == 2.0 and c["paired"] and c["lo"] == pytest.approx(2.0) and c["hi"] == pytest.approx(2.0)
+    assert by[(100.0, "u")]["ratio"] == 1.0 and by[(100.0, "u")]["cfe"].mean == pytest.approx(1.5)
+    assert by[(10.0, "t")]["mfe"].n == 2 and by[(10.0, "all worlds")]["cfe"].n == 4
+    side = json.loads((tmp_path / "s.json").read_text())
+    assert len(side["inputs"]) == 4 and side["paper_ratio"] == pytest.approx(2.38 / 1.01)

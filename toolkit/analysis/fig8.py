@@ -1,0 +1,143 @@
+"""Fig. 8 of the paper: average search speed against training episodes, per world and
+over all worlds; several training runs overlay (e.g. warm start against scratch), with
+the frontier methods' means on the same worlds as references.
+
+Each curve is a trailing window over the run's finished episodes (of that world, in
+finish order): the mean (thick) and the maximum (thin) of the last ``window`` episodes,
+fewer at the start.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d
+
+from toolkit.analysis.figures import check_figure_out, colour, json_floats, new_figure, save_figure
+from toolkit.analysis.fig7 import check_metric
+from toolkit.analysis.metrics import bound_speed, budget_s, episode_metrics
+from toolkit.analysis.paper import PAPER
+from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance, short
+from toolkit.errors import AutosearchError
+
+ALL = "all worlds"
+#: Colours of training runs (apart from the methods' colours of the references).
+RUN_COLOURS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:cyan", "k")
+
+
+def rolling_mean(x, window: int) -> np.ndarray:
+    """Mean of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    x = np.asarray(x, np.float64)
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    i = np.arange(1, x.size + 1)
+    lo = np.maximum(0, i - window)
+    return (c[i] - c[lo]) / (i - lo)
+
+
+def rolling_max(x, window: int) -> np.ndarray:
+    """Max of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    x = np.asarray(x, np.float64)
+    if x.size == 0:
+        return x
+    # A centred filter shifted by origin to end at i; 'nearest' pads with x[0], which
+    # lies in every window that the padding reaches, so the start is exact.
+    return maximum_filter1d(x, size=window, origin=(window - 1) // 2, mode="nearest") if window > 1 else x.copy()
+
+
+def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (), window: int = 1000,
+              metric: str = "speed") -> dict[str, Any]:
+    """Per training run: per world and over all, episode numbers and the rolling mean
+    and max of the metric; per reference method: its mean per training world and over
+    them (the mean of the per-world means)."""
+    attr, _ = check_metric(metric)
+    if window < 1:
+        raise AutosearchError(f"--window must be at least 1, got {window}")
+    series: dict[str, dict[str, dict[str, np.ndarray]]] = {}
+    worlds: list[str] = []
+    for r in runs:
+        m = episode_metrics(r.run.columns, r.sim, "train")
+        order = np.argsort(m.episode, kind="stable")  # finish order
+        m = m.select(order)
+        value = getattr(m, attr)
+        per = {ALL: {"episode": m.episode, "mean": rolling_mean(value, window), "max": rolling_max(value, window)}}
+        for w in r.worlds:
+            sel = m.world == w
+            per[w] = {"episode": m.episode[sel], "mean": rolling_mean(value[sel], window),
+                      "max": rolling_max(value[sel], window)}
+            if w not in worlds:
+                worlds.append(w)
+        series[r.label] = per
+    refs: dict[str, dict[str, float]] = {}
+    for ref in references:
+        m = episode_metrics(ref.run.columns, ref.sim, "eval")
+        value = getattr(m, attr)
+        shared = [w for w in worlds if w in set(m.world.tolist())]
+        if not shared:
+            raise AutosearchError(f"reference run {ref.label!r} has none of the training worlds "
+                                  f"({', '.join(worlds)}): give an evaluation on those worlds")
+        name = short(ref.method)
+        d = refs.setdefault(name, {"method": ref.method})
+        for w in shared:
+            d[w] = float(value[m.world == w].mean())
+        d[ALL] = float(np.mean([d[w] for w in worlds if w in d]))
+    bounds = {round(float(bound_speed(r.sim["camera_range"], r.sim["v_max"], budget_s(r.sim))), 6) for r in runs}
+    return {"series": series, "worlds": worlds, "references": refs, "window": window, "metric": metric,
+            "bound": bounds.pop() if len(bounds) == 1 else None}
+
+
+def draw_fig8(data: dict[str, Any]):
+    _, ylabel = check_metric(data["metric"])
+    panels = [ALL] + data["worlds"]
+    cols = 1 if len(panels) == 1 else 2
+    rows = math.ceil(len(panels) / cols)
+    fig = new_figure(5.2 * cols, 3.3 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, panel in zip(axes, panels):
+        for k, (label, per) in enumerate(data["series"].items()):
+            if panel not in per:
+                continue
+            s, c = per[panel], RUN_COLOURS[k % len(RUN_COLOURS)]
+            ax.plot(s["episode"], s["mean"], color=c, lw=1.6, label=f"{label}: mean of {data['window']}")
+            ax.plot(s["episode"], s["max"], color=c, lw=0.7, alpha=0.6, label=f"{label}: max of {data['window']}")
+        for name, ref in data["references"].items():
+            if panel in ref:
+                ax.axhline(ref[panel], color=colour(ref["method"]), ls="--", lw=1.1, label=f"{name} eval mean")
+        if panel == ALL and data["metric"] == "speed":
+            ax.axhline(PAPER["ppo"][0], color="k", ls="-.", lw=1, label=f"paper DRL, last 50k: {PAPER['ppo'][0]}")
+        if data["bound"] is not None:
+            ax.axhline(data["bound"], color="k", ls=":", lw=1, label=f"physical bound over the budget: {data['bound']:.2f}")
+        ax.set_title(panel, fontsize=9)
+        ax.set_xlabel("training episodes (finished)")
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    axes[0].legend(fontsize=6, loc="lower right")
+    fig.suptitle(f"Fig. 8: {ylabel.split(' (')[0]} during training (trailing window of {data['window']} episodes)",
+                 fontsize=10)
+    return fig
+
+
+def plot_fig8(paths: Sequence[str | os.PathLike], out: str | os.PathLike, window: int = 1000,
+              references: Sequence[str | os.PathLike] = (), metric: str = "speed", force: bool = False) -> dict:
+    """``autosearch plot fig8``: check the outputs, read the runs, draw, write."""
+    check_metric(metric)
+    check_figure_out(out, force, inputs=[*paths, *references])
+    runs = load_runs(paths, "train", "plot fig8")
+    refs = [load_runs([p], "eval", "plot fig8 --reference")[0] for p in references]
+    data = fig8_data(runs, refs, window, metric)
+    save_figure(draw_fig8(data), out, sidecar(data, runs, refs))
+    return data
+
+
+def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun], refs: Sequence[AnalysisRun]) -> dict[str, Any]:
+    last = {label: {w: {"episodes": int(s["episode"].size), "last_mean": json_floats(s["mean"][-1:])[0]}
+                    for w, s in per.items()} for label, per in data["series"].items()}
+    return {"figure": "fig8", "metric": data["metric"], "window": data["window"],
+            "inputs": [run_provenance(r) for r in runs], "references": [run_provenance(r) for r in refs],
+            "reference_means": data["references"], "final": last, "paper_drl_mean": PAPER["ppo"][0]}

@@ -1,0 +1,74 @@
+"""Writing a figure: PNG and PDF of the same stem and a sidecar JSON of its inputs, each
+file atomic (``toolkit.rundir.atomic_path``), every refusal checked before work.
+
+Figures are ``matplotlib.figure.Figure`` objects drawn on the Agg canvas: no pyplot, no
+global state, no display needed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from toolkit.errors import AutosearchError
+from toolkit.rundir import atomic_path, check_output
+
+#: Colours per method, the same in every figure.
+COLOURS = {"camera-frontier": "tab:blue", "map-frontier": "tab:orange", "oracle-camera-frontier": "tab:green",
+           "oracle-map-frontier": "tab:olive", "random": "tab:gray", "ppo": "tab:red"}
+DPI = 110
+
+
+def colour(method: str, k: int = 0) -> str:
+    return COLOURS.get(method, f"C{(k + 4) % 10}")
+
+
+def figure_paths(out: str | os.PathLike) -> tuple[Path, Path, Path]:
+    """(PNG, PDF, JSON sidecar) of ``--out F.png``."""
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise AutosearchError(f"--out {str(out)!r} must name a .png file (a .pdf and a .json of the same stem "
+                              "are written beside it)")
+    return out, out.with_suffix(".pdf"), out.with_suffix(".json")
+
+
+def check_figure_out(out: str | os.PathLike, force: bool, inputs: Sequence[str | os.PathLike] = (),
+                     option: str = "--out") -> tuple[Path, Path, Path]:
+    """Every refusal for a figure's three files, before any work."""
+    paths = figure_paths(out)
+    for p in paths:
+        check_output(p, force=force, folder=False, inputs=inputs, what="figure file", option=option)
+    return paths
+
+
+def new_figure(width: float, height: float):
+    """A Figure on the Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig, out: str | os.PathLike, sidecar: dict[str, Any]) -> tuple[Path, Path, Path]:
+    """Write ``out`` (PNG), its PDF and its JSON sidecar, each atomically."""
+    png, pdf, side = figure_paths(out)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
+    # No creation date in the PDF: the same runs give the same bytes.
+    with atomic_path(pdf) as tmp:
+        fig.savefig(tmp, format="pdf", metadata={"CreationDate": None})
+    with atomic_path(side) as tmp:
+        tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    return png, pdf, side
+
+
+def json_floats(x) -> list[float | None]:
+    """Floats for a JSON sidecar (JSON has no NaN: NaN and infinity become null)."""
+    import math
+
+    return [float(v) if math.isfinite(v) else None for v in x]
