@@ -11,6 +11,7 @@ from toolkit.analysis.compare import hold_last, plot_compare
 from toolkit.analysis.fig7 import plot_fig7
 from toolkit.analysis.fig8 import ALL, plot_fig8, rolling_max, rolling_mean
 from toolkit.analysis.sensitivity import plot_sensitivity
+from toolkit.errors import AutosearchError
 from toolkit.provenance import file_sha256
 
 
@@ -95,3 +96,17 @@ def test_sensitivity_paired_ratio(tmp_path):
     assert by[(10.0, "t")]["mfe"].n == 2 and by[(10.0, "all worlds")]["cfe"].n == 4
     side = json.loads((tmp_path / "s.json").read_text())
     assert len(side["inputs"]) == 4 and side["paper_ratio"] == pytest.approx(2.38 / 1.01)
+
+
+def test_sensitivity_beams_and_refusals(tmp_path):
+    eps = [{"world": "u", "area": 100.0, "start": (0, 0, 0)}, {"world": "u", "area": 60.0, "start": (1, 0, 0)}]
+    runs = [eval_run(tmp_path / f"{m}{b}", m, [{**e, "area": e["area"] * (2 if m == "camera-frontier" and b == 360
+                                                                           else 1)} for e in eps],
+                     sim={"lidar_beams": b}) for m in ("camera-frontier", "map-frontier") for b in (36, 360)]
+    cells = plot_sensitivity(runs, tmp_path / "s.png")
+    assert [(c["lidar_range"], c["lidar_beams"], c["ratio"]) for c in cells if c["level"] == "world"] == [
+        (100.0, 36, 1.0), (100.0, 360, 2.0)]
+    other = eval_run(tmp_path / "long", "map-frontier", eps, sim={"max_steps": 200})
+    with pytest.raises(AutosearchError, match="differ in max_steps besides the LiDAR"):
+        plot_sensitivity([runs[0], other], tmp_path / "s2.png")
+    assert not (tmp_path / "s2.png").exists()

@@ -79,12 +79,14 @@ def plan(evals: Sequence[AnalysisRun], trains: Sequence[AnalysisRun]) -> dict[st
         if {r.method for r in rs} == set(fig7_mod.METHODS):
             p["fig7"] = rs
             break
-    # The LiDAR study: a setting (LiDAR aside) with both methods at two ranges or more.
-    for rs in _by_setting(frontier, ["lidar_range"]).values():
-        both = [lr for lr in {r.sim["lidar_range"] for r in rs}
-                if {r.method for r in rs if r.sim["lidar_range"] == lr} == set(fig7_mod.METHODS)]
+    # The LiDAR study: a setting (LiDAR aside) with both methods at two LiDARs or more.
+    def lidar(r: AnalysisRun) -> tuple:
+        return tuple(r.sim[k] for k in sens_mod.VARIED)
+
+    for rs in _by_setting(frontier, sens_mod.VARIED).values():
+        both = [x for x in {lidar(r) for r in rs} if {r.method for r in rs if lidar(r) == x} == set(fig7_mod.METHODS)]
         if len(both) >= 2:
-            p["sensitivity"] = [r for r in rs if r.sim["lidar_range"] in both]
+            p["sensitivity"] = [r for r in rs if lidar(r) in both]
             break
     p["compare"] = [rs for rs in _by_setting(evals).values() if len({r.method for r in rs}) >= 2]
     if trains:
@@ -215,18 +217,20 @@ def _metrics_table(rows: list[dict[str, Any]]) -> list[str]:
 def sensitivity_table(cells: list[dict[str, Any]]) -> list[str]:
     """Rows: world kinds, all worlds, then single worlds; columns: LiDAR ranges; cells:
     CFE/MFE ratio [CI] (CFE mean / MFE mean)."""
-    ranges = sorted({c["lidar_range"] for c in cells}, reverse=True)
+    lidars = list(dict.fromkeys((c["lidar_range"], c["lidar_beams"]) for c in cells))
+    one_count = len({b for _, b in lidars}) == 1
     order = {"kind": 0, "all": 1, "world": 2}
     names = sorted(dict.fromkeys((c["level"], c["set"]) for c in cells), key=lambda x: order[x[0]])
     body = []
     for level, name in names:
         row = [f"**{name}**" if level != "world" else name]
-        for lr in ranges:
-            c = next((c for c in cells if c["set"] == name and c["lidar_range"] == lr), None)
+        for lr, b in lidars:
+            c = next((c for c in cells if c["set"] == name and (c["lidar_range"], c["lidar_beams"]) == (lr, b)), None)
             row.append("–" if c is None else f"{_f(c['ratio'])} [{_f(c['lo'])}, {_f(c['hi'])}] "
                                               f"({_f(c['cfe'].mean)} / {_f(c['mfe'].mean)})")
         body.append(row)
-    return _table(["world set"] + [f"LiDAR {lr:g} m" for lr in ranges], body)
+    return _table(["world set"] + [f"LiDAR {lr:g} m" + ("" if one_count else f", {b} beams") for lr, b in lidars],
+                  body)
 
 
 def sensitivity_section(cells: list[dict[str, Any]], fig_name: str) -> list[str]:

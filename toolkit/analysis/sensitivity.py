@@ -1,8 +1,9 @@
 """When does the camera frontier beat the map frontier? The CFE/MFE ratio of mean
-search rate against LiDAR range, per world, per world kind and over all worlds.
+search rate against LiDAR range (and beam count), per world, per world kind and over
+all worlds.
 
 Input: evaluation runs of camera-frontier and map-frontier that share every simulator
-setting but ``lidar_range``. The ratio's interval is a paired bootstrap when both
+setting but ``lidar_range`` and ``lidar_beams``. The ratio's interval is a paired bootstrap when both
 methods ran the same episodes (one seed, ``--random-start``: episode j has the same world
 and start for both), stratified by world when worlds are pooled (each world keeps its
 episodes in every resample, so pooling never reweights worlds).
@@ -30,48 +31,58 @@ PAPER_RATIO = PAPER["camera-frontier"][0] / PAPER["map-frontier"][0]
 ALL = "all worlds"
 
 
+#: The simulator fields the study varies; runs must agree on every other one.
+VARIED = ("lidar_range", "lidar_beams")
+
+
 def sensitivity_cells(runs: Sequence[AnalysisRun], metric: str = "rate") -> list[dict[str, Any]]:
-    """One cell per LiDAR range and world set (each world, each world kind, all worlds)
-    where both methods ran: CFE and MFE ``Summary`` and the ratio of their means."""
+    """One cell per LiDAR (range, beams) and world set (each world, each world kind, all
+    worlds) where both methods ran: CFE and MFE ``Summary`` and the ratio of their means."""
     attr, _ = check_metric(metric)
-    other = [k for k in varying_keys([r.sim for r in runs]) if k != "lidar_range"]
+    other = [k for k in varying_keys([r.sim for r in runs]) if k not in VARIED]
     if other:
-        raise AutosearchError(f"the runs differ in {', '.join(other)} besides lidar_range: give the CFE and MFE "
+        raise AutosearchError(f"the runs differ in {', '.join(other)} besides the LiDAR: give the CFE and MFE "
                               "runs of one setting")
-    by: dict[tuple[float, str, str], Group] = {}
+    by: dict[tuple[tuple[float, int], str, str], Group] = {}
     for g in groups(runs):
-        by[(float(g.sim["lidar_range"]), g.world, g.method)] = g
+        by[((float(g.sim["lidar_range"]), int(g.sim["lidar_beams"])), g.world, g.method)] = g
     cells = []
-    for lr in sorted({k[0] for k in by}, reverse=True):
-        worlds = [w for (r, w, m) in by if r == lr and m == METHODS[0] and (r, w, METHODS[1]) in by]
-        kinds = list(dict.fromkeys(by[(lr, w, METHODS[0])].kind or "unknown kind" for w in worlds))
+    for lidar in sorted({k[0] for k in by}, key=lambda x: (x[1], -x[0])):
+        worlds = [w for (r, w, m) in by if r == lidar and m == METHODS[0] and (r, w, METHODS[1]) in by]
+        kind = {w: by[(lidar, w, METHODS[0])].kind or "unknown kind" for w in worlds}
         sets = [(w, "world", [w]) for w in worlds]
-        sets += [(k, "kind", [w for w in worlds if (by[(lr, w, METHODS[0])].kind or "unknown kind") == k])
-                 for k in kinds]
+        sets += [(k, "kind", [w for w in worlds if kind[w] == k]) for k in dict.fromkeys(kind.values())]
         if len(worlds) > 1:
             sets.append((ALL, "all", worlds))
         for name, level, ws in sets:
-            cfe = [by[(lr, w, METHODS[0])].metrics for w in ws]
-            mfe = [by[(lr, w, METHODS[1])].metrics for w in ws]
+            cfe = [by[(lidar, w, METHODS[0])].metrics for w in ws]
+            mfe = [by[(lidar, w, METHODS[1])].metrics for w in ws]
             a = np.concatenate([getattr(m, attr) for m in cfe])
             b = np.concatenate([getattr(m, attr) for m in mfe])
             sa = np.concatenate([m.world for m in cfe])
             sb = np.concatenate([m.world for m in mfe])
             pair = all(paired(x, y) for x, y in zip(cfe, mfe))
             cells.append({
-                "lidar_range": lr, "set": name, "level": level, "worlds": ws,
-                "kind": by[(lr, ws[0], METHODS[0])].kind if level == "world" else name,
+                "lidar_range": lidar[0], "lidar_beams": lidar[1], "set": name, "level": level, "worlds": ws,
+                "kind": kind[ws[0]] if level == "world" else name,
                 "cfe": Summary.of(a, sa), "mfe": Summary.of(b, sb),
                 "collided": (int(sum(m.collided.sum() for m in cfe)), int(sum(m.collided.sum() for m in mfe))),
                 **ratio(a, b, pair, sa, sb)})
     if not cells:
-        raise AutosearchError("no world has both a camera-frontier and a map-frontier run at the same LiDAR range")
+        raise AutosearchError("no world has both a camera-frontier and a map-frontier run with the same LiDAR")
     return cells
 
 
 def draw_sensitivity(cells: list[dict[str, Any]], metric: str = "rate"):
     _, ylabel = check_metric(metric)
     sets = list(dict.fromkeys(c["set"] for c in cells if c["level"] in ("kind", "all")))
+    beams = sorted({c["lidar_beams"] for c in cells})
+    styles = dict(zip(beams, ("-", "--", ":", "-.")))
+    markers = dict(zip(beams, ("o", "s", "^", "D")))
+
+    def tag(b: int) -> str:
+        return f", {b} beams" if len(beams) > 1 else ""
+
     # The ratio on the left, spanning the rows; the means per world set in two columns.
     rows = max(1, -(-len(sets) // 2))
     fig = new_figure(4.6 + 3.6 * min(2, len(sets)), 2.9 * rows + 0.4)
@@ -80,15 +91,19 @@ def draw_sensitivity(cells: list[dict[str, Any]], metric: str = "rate"):
     axes = [ax] + [fig.add_subplot(grid[k // 2, 1 + k % 2]) for k in range(len(sets))]
     ranges = sorted({c["lidar_range"] for c in cells})
     for k, s in enumerate(sets):
-        cs = sorted((c for c in cells if c["set"] == s), key=lambda c: c["lidar_range"])
-        x = np.array([c["lidar_range"] for c in cs]) * (1 + 0.03 * (k - len(sets) / 2))  # side by side
-        y = np.array([c["ratio"] for c in cs])
-        err = np.abs(np.vstack([y - [c["lo"] for c in cs], [c["hi"] for c in cs] - y]))
-        ax.errorbar(x, y, yerr=err, marker="o", ms=4, capsize=3, lw=2.2 if s == ALL else 1.2,
-                    color="k" if s == ALL else f"C{k}", label=s)
+        for b in beams:
+            cs = sorted((c for c in cells if c["set"] == s and c["lidar_beams"] == b), key=lambda c: c["lidar_range"])
+            if not cs:
+                continue
+            x = np.array([c["lidar_range"] for c in cs]) * (1 + 0.03 * (k - len(sets) / 2))  # side by side
+            y = np.array([c["ratio"] for c in cs])
+            err = np.abs(np.vstack([y - [c["lo"] for c in cs], [c["hi"] for c in cs] - y]))
+            ax.errorbar(x, y, yerr=err, marker=markers[b], ms=4, capsize=3, lw=2.2 if s == ALL else 1.2,
+                        ls=styles[b], color="k" if s == ALL else f"C{k}", label=s + tag(b))
     for c in cells:
         if c["level"] == "world":
-            ax.plot(c["lidar_range"], c["ratio"], ".", color="0.6", ms=4, zorder=0)
+            ax.plot(c["lidar_range"], c["ratio"], marker=markers[c["lidar_beams"]], ls="none", color="0.6", ms=3,
+                    zorder=0)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.axhline(PAPER_RATIO, color="k", ls="--", lw=1, label=f"paper (2.38 / 1.01 = {PAPER_RATIO:.2f})")
     ax.set_xscale("log")
@@ -100,22 +115,26 @@ def draw_sensitivity(cells: list[dict[str, Any]], metric: str = "rate"):
     ax.legend(fontsize=6)
     ax.grid(alpha=0.3)
     for ax, s in zip(axes[1:], sets):
-        cs = sorted((c for c in cells if c["set"] == s), key=lambda c: c["lidar_range"])
-        x = np.array([c["lidar_range"] for c in cs])
-        for key, method, dx in (("cfe", "camera-frontier", 0.97), ("mfe", "map-frontier", 1.03)):
-            y = np.array([c[key].mean for c in cs])
-            err = np.abs(np.vstack([y - [c[key].lo for c in cs], [c[key].hi for c in cs] - y]))
-            ax.errorbar(x * dx, y, yerr=err, marker="o", ms=4, capsize=3, color=colour(method),
-                        label="CFE" if key == "cfe" else "MFE")
+        n_worlds = n = 0
+        for b in beams:
+            cs = sorted((c for c in cells if c["set"] == s and c["lidar_beams"] == b), key=lambda c: c["lidar_range"])
+            if not cs:
+                continue
+            n_worlds, n = len(cs[0]["worlds"]), cs[0]["cfe"].n
+            x = np.array([c["lidar_range"] for c in cs])
+            for key, method, dx in (("cfe", "camera-frontier", 0.97), ("mfe", "map-frontier", 1.03)):
+                y = np.array([c[key].mean for c in cs])
+                err = np.abs(np.vstack([y - [c[key].lo for c in cs], [c[key].hi for c in cs] - y]))
+                ax.errorbar(x * dx, y, yerr=err, marker=markers[b], ms=4, capsize=3, ls=styles[b],
+                            color=colour(method), label=("CFE" if key == "cfe" else "MFE") + tag(b))
         ax.set_xscale("log")
         ax.set_xticks(ranges, [f"{r:g}" for r in ranges])
         ax.minorticks_off()
         ax.set_ylim(bottom=0)
         ax.set_xlabel("LiDAR range (m)")
         ax.set_ylabel(ylabel, fontsize=8)
-        n = cs[0]["cfe"].n if cs else 0
-        ax.set_title(f"{s} ({len(cs[0]['worlds']) if cs else 0} worlds, {n} episodes each method)", fontsize=8)
-        ax.legend(fontsize=7)
+        ax.set_title(f"{s} ({n_worlds} worlds, {n} episodes each method)", fontsize=8)
+        ax.legend(fontsize=6)
         ax.grid(alpha=0.3)
     fig.suptitle("When does the camera frontier beat the map frontier?", fontsize=10)
     return fig
@@ -142,4 +161,4 @@ def cell_json(c: dict[str, Any]) -> dict[str, Any]:
 def sidecar(cells: list[dict[str, Any]], runs: Sequence[AnalysisRun], metric: str) -> dict[str, Any]:
     return {"figure": "sensitivity", "metric": metric, "inputs": [run_provenance(r) for r in runs],
             "paper_ratio": PAPER_RATIO, "cells": [cell_json(c) for c in cells],
-            "setting": json.loads(sim_key(runs[0].sim, ["lidar_range"]))}
+            "setting": json.loads(sim_key(runs[0].sim, VARIED))}

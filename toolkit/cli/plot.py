@@ -78,7 +78,7 @@ def compare(runs: EvalRuns, out: FigureOut, force: Force = False) -> None:
 
 @command(plot)
 def sensitivity(runs: EvalRuns, out: FigureOut, metric: Metric = "rate", force: Force = False) -> None:
-    """CFE/MFE ratio against LiDAR range, per world kind.
+    """CFE/MFE ratio against LiDAR range (and beams), per world kind.
 
     Example: autosearch plot sensitivity runs/sensitivity/lidar*_camera-frontier_* runs/sensitivity/lidar*_map-frontier_* --out s.png
     """
@@ -87,7 +87,7 @@ def sensitivity(runs: EvalRuns, out: FigureOut, metric: Metric = "rate", force: 
     cells = plot_sensitivity(runs, out, metric, force)
     for c in cells:
         if c["level"] != "world":
-            say(f"LiDAR {c['lidar_range']:g} m, {c['set']}: CFE {c['cfe'].mean:.2f} / MFE {c['mfe'].mean:.2f} = "
+            say(f"LiDAR {c['lidar_range']:g} m, {c['lidar_beams']} beams, {c['set']}: CFE {c['cfe'].mean:.2f} / MFE {c['mfe'].mean:.2f} = "
                 f"{c['ratio']:.2f} [{c['lo']:.2f}, {c['hi']:.2f}]")
     _written(out)
 
