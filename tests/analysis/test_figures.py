@@ -60,7 +60,8 @@ def test_fig8_rolling_per_world_and_references(tmp_path):
     np.testing.assert_allclose(s["a"]["mean"], [1, 2, 4]) and np.testing.assert_array_equal(s["a"]["episode"], [0, 2, 4])
     np.testing.assert_allclose(s["b"]["max"], [2, 4, 6])
     # CFE: 2 m^2/s on a, 4 on b (world z is not trained on); over the training worlds 3
-    assert data["references"]["CFE"] == {"method": "camera-frontier", "a": 2.0, "b": 4.0, ALL: 3.0}
+    assert data["references"]["CFE"] == {"method": "camera-frontier", "a": 2.0, "b": 4.0, ALL: 3.0,
+                                         "coverage": "2 of 2 worlds"}
     assert data["bound"] == pytest.approx(378.5398 / 50, rel=1e-6)
     assert len(data["series"]) == 2 and (tmp_path / "fig8.pdf").exists()
 

@@ -78,7 +78,8 @@ def draw_compare(data: dict[str, list[dict[str, Any]]]):
     for (box, curve), world in zip(axes, worlds):
         items = data[world]
         bp = box.boxplot([d["rate"] for d in items], widths=0.6, patch_artist=True, showmeans=True,
-                         meanprops={"marker": "D", "markersize": 4, "markerfacecolor": "w"}, **_HORIZONTAL)
+                         meanprops={"marker": "D", "markersize": 4, "markerfacecolor": "w"},
+                         medianprops={"color": "k"}, **_HORIZONTAL)
         box.set_yticks(range(1, len(items) + 1), [d["group"].name for d in items])
         for patch, d in zip(bp["boxes"], items):
             patch.set_facecolor(colour(d["group"].method))

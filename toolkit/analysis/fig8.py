@@ -70,7 +70,8 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
                       "max": rolling_max(value[sel], window)}
             if w not in worlds:
                 worlds.append(w)
-        series[r.label] = per
+        # A folder made by tools/demo_train_run.py says so in every legend.
+        series[r.label + (" (synthetic)" if r.run.manifest.get("synthetic") else "")] = per
     refs: dict[str, dict[str, float]] = {}
     for ref in references:
         m = episode_metrics(ref.run.columns, ref.sim, "eval")
@@ -83,7 +84,9 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
         d = refs.setdefault(name, {"method": ref.method})
         for w in shared:
             d[w] = float(value[m.world == w].mean())
-        d[ALL] = float(np.mean([d[w] for w in worlds if w in d]))
+        have = [w for w in worlds if w in d]
+        d[ALL] = float(np.mean([d[w] for w in have]))
+        d["coverage"] = f"{len(have)} of {len(worlds)} worlds"
     bounds = {round(float(bound_speed(r.sim["camera_range"], r.sim["v_max"], budget_s(r.sim))), 6) for r in runs}
     return {"series": series, "worlds": worlds, "references": refs, "window": window, "metric": metric,
             "bound": bounds.pop() if len(bounds) == 1 else None}
@@ -105,7 +108,9 @@ def draw_fig8(data: dict[str, Any]):
             ax.plot(s["episode"], s["max"], color=c, lw=0.7, alpha=0.6, label=f"{label}: max of {data['window']}")
         for name, ref in data["references"].items():
             if panel in ref:
-                ax.axhline(ref[panel], color=colour(ref["method"]), ls="--", lw=1.1, label=f"{name} eval mean")
+                part = f" ({ref['coverage']})" if panel == ALL and not ref["coverage"].startswith(
+                    f"{len(data['worlds'])} of") else ""
+                ax.axhline(ref[panel], color=colour(ref["method"]), ls="--", lw=1.1, label=f"{name} eval mean{part}")
         if panel == ALL and data["metric"] == "speed":
             ax.axhline(PAPER["ppo"][0], color="k", ls="-.", lw=1, label=f"paper DRL, last 50k: {PAPER['ppo'][0]}")
         if data["bound"] is not None:
@@ -117,7 +122,8 @@ def draw_fig8(data: dict[str, Any]):
         ax.grid(alpha=0.3)
     for ax in axes[len(panels):]:
         ax.set_visible(False)
-    axes[0].legend(fontsize=6, loc="lower right")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=min(3, len(labels)))
     fig.suptitle(f"Fig. 8: {ylabel.split(' (')[0]} during training (trailing window of {data['window']} episodes)",
                  fontsize=10)
     return fig
