@@ -28,7 +28,8 @@ def test_report_tables_figures_provenance(tmp_path):
     text = out.read_text()
     # the paper's figures beside ours: CFE at LiDAR 100 m has A/T (100 + 60) / 2 / 50 s = 1.60 m^2/s
     assert "| **CFE, paper** | Fig. 7, Urban Circuit Practice 03" in text and "| 2.38 | 3.34 |" in text
-    assert "| CFE, ours | u (LiDAR 100 m) | 1.60 [1.20, 2.00] | 2.00 | 1.60 [1.20, 2.00] | 2 |" in text
+    assert "| CFE, ours | u | 1.60 [1.20, 2.00] | 2.00 | 1.60 [1.20, 2.00] | 2 |" in text
+    assert "our runs of the Fig. 7 setting (LiDAR 100 m)" in text
     # CFE searches half of what the oracle does: oracle fraction 0.50 (paired: the same starts)
     assert "| 0.50 [0.50, 0.50] |" in text
     # sensitivity: CFE twice MFE at both ranges

@@ -117,7 +117,10 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
     lines = _head(evals, trains)
     all_groups = groups(evals)
     rows = summary_rows(all_groups)
-    lines += _paper_table(rows, trains)
+    # Beside the paper: the setting of Fig. 7 (the paper's protocol when given), else all.
+    ref = sim_key(p["fig7"][0].sim) if "fig7" in p else None
+    lines += _paper_table([r for g, r in zip(all_groups, rows) if ref is None or sim_key(g.sim) == ref], trains,
+                          setting_label(p["fig7"][0].sim, keys) if "fig7" in p else "")
     lines += _metrics_table(rows)
     if "fig7" in p:
         data = fig7_mod.fig7_data(p["fig7"])
@@ -171,13 +174,13 @@ def _head(evals, trains) -> list[str]:
 LAST_TRAINING = 50_000
 
 
-def _paper_table(rows: list[dict[str, Any]], trains) -> list[str]:
+def _paper_table(rows: list[dict[str, Any]], trains, setting: str) -> list[str]:
     body = []
     for method, (mean, mx) in PAPER.items():
         mine = [r for r in rows if r["method"] == method]
         body.append([f"**{short(method)}, paper**", PAPER_WHERE[method], f"{mean:.2f}", f"{mx:.2f}", "–", "–"])
         for r in mine:
-            where = r["world"] + (f" ({r['setting']})" if r["setting"] else "")
+            where = r["world"]
             body.append([f"{short(method)}, ours", where, _ci(r["speed"]), _f(r["speed"].max), _ci(r["rate"]),
                          str(r["episodes"])])
         if method == "ppo":
@@ -190,7 +193,9 @@ def _paper_table(rows: list[dict[str, Any]], trains) -> list[str]:
             if not mine and not trains:
                 body.append([f"{short(method)}, ours", "no run of a trained policy given", "–", "–", "–", "–"])
     out = ["", "## Ours beside the paper", "",
-           "Search speed A/T (the paper's metric) and search rate over the budget, m²/s; mean [95 % CI].", ""]
+           "Search speed A/T (the paper's metric) and search rate over the budget, m²/s; mean [95 % CI]"
+           + (f"; our runs of the Fig. 7 setting ({setting}), every other setting in the next table." if setting
+              else "."), ""]
     out += _table(["method", "world", "A/T mean", "A/T max", "rate mean", "episodes"], body)
     out += ["", f"Note: {DRL_MAX_NOTE}."]
     return out

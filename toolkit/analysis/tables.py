@@ -31,6 +31,8 @@ def _label(key: str, value: Any) -> str:
         return f"LiDAR {value:g} m"
     if key == "random_start":
         return "random start" if value else "fixed start"
+    if key == "lidar_beams":
+        return f"{value} beams"
     if key == "max_steps":
         return f"{value} steps"
     return f"{key}={value}"
