@@ -75,3 +75,26 @@ def test_commands_print_results(tmp_path):
     r = run("plot", "fig8", train, "--window", "3", "--reference", cfe, "--out", tmp_path / "f8.png")
     assert r.exit_code == 0, r.output
     assert f"{train}: 5 episodes, last rolling mean 2.00 m²/s (speed)" in r.stdout
+
+
+def test_real_eval_runs_end_to_end(tmp_path):
+    """Run folders written by 'autosearch eval' itself (a tiny world, 30 steps) go
+    through fig7, compare and report: the analysis reads the runner's real format."""
+    from tests.evaluate.test_eval import two_rooms
+    from toolkit.worldgen.bank import WorldBank
+
+    bank = tmp_path / "b.h5"
+    WorldBank([two_rooms()]).save(bank)
+    for method, alpha in (("camera-frontier", ("0.25", "0.75")), ("map-frontier", ("0", "1"))):
+        r = run("eval", "--method", method, "--alpha-range", *alpha, "--worlds", bank, "--episodes", "3", "--envs", "3",
+                "--max-steps", "30", "--random-start", "--threads", "1", "--out", tmp_path / method)
+        assert r.exit_code == 0, r.output
+    cfe, mfe = tmp_path / "camera-frontier", tmp_path / "map-frontier"
+    r = run("plot", "fig7", cfe, mfe, "--out", tmp_path / "f7.png")
+    assert r.exit_code == 0 and "CFE: 3 episodes" in r.stdout, r.output
+    r = run("plot", "compare", cfe, mfe, "--out", tmp_path / "c.png")
+    assert r.exit_code == 0 and "rooms: CFE" in r.stdout, r.output
+    r = run("report", cfe, mfe, "--out", tmp_path / "R.md")
+    assert r.exit_code == 0, r.output
+    text = (tmp_path / "R.md").read_text()
+    assert "| rooms |" in text and "](R_fig7.png)" in text and "](R_compare0.png)" in text
