@@ -60,8 +60,9 @@ def test_fig8_rolling_per_world_and_references(tmp_path):
     np.testing.assert_allclose(s["a"]["mean"], [1, 2, 4]) and np.testing.assert_array_equal(s["a"]["episode"], [0, 2, 4])
     np.testing.assert_allclose(s["b"]["max"], [2, 4, 6])
     # CFE: 2 m^2/s on a, 4 on b (world z is not trained on); over the training worlds 3
-    assert data["references"]["CFE"] == {"method": "camera-frontier", "a": 2.0, "b": 4.0, ALL: 3.0,
-                                         "coverage": "2 of 2 worlds"}
+    cfe_ref = data["references"]["CFE"]
+    assert cfe_ref["world"] == {"a": 2.0, "b": 4.0} and cfe_ref["panel"] == {ALL: 3.0, "a": 2.0, "b": 4.0}
+    assert cfe_ref["coverage"][ALL] == (2, 2) and data["panels"] == ["a", "b"] and data["by"] == "world"
     assert data["bound"] == pytest.approx(378.5398 / 50, rel=1e-6)
     assert len(data["series"]) == 2 and (tmp_path / "fig8.pdf").exists()
 
@@ -111,3 +112,22 @@ def test_sensitivity_beams_and_refusals(tmp_path):
     with pytest.raises(AutosearchError, match="differ in max_steps besides the LiDAR"):
         plot_sensitivity([runs[0], other], tmp_path / "s2.png")
     assert not (tmp_path / "s2.png").exists()
+
+
+def test_fig8_panels_per_curriculum_level(tmp_path):
+    # 8 worlds (more than AUTO_WORLDS): panels per level; levels 0, 0, 1, 1, ... by episode
+    eps = [{"world": f"w{k}", "area": 50.0 * (k + 1)} for k in range(8)]
+    t = train_run(tmp_path / "t", eps)
+    csv = (t / "episodes.csv").read_text().splitlines()
+    rows = [csv[0]] + [",".join(r.split(",")[:5] + [str(i // 2)] + r.split(",")[6:]) for i, r in enumerate(csv[1:])]
+    (t / "episodes.csv").write_text("\n".join(rows) + "\n")
+    ref = eval_run(tmp_path / "r", "map-frontier", [{"world": "w0", "area": 50.0}, {"world": "w3", "area": 100.0}])
+    data = plot_fig8([t], tmp_path / "f.png", window=2, references=[ref])
+    assert data["by"] == "level" and data["panels"] == ["level 0", "level 1", "level 2", "level 3"]
+    s = data["series"][str(t)]
+    # level 1 holds w2 and w3: A/T 3 and 4 m^2/s
+    np.testing.assert_allclose(s["level 1"]["mean"], [3.0, 3.5])
+    mfe = data["references"]["MFE"]
+    # the reference covers w0 (1 m^2/s) and w3 (2 m^2/s): level 0 -> 1, level 1 -> 2, all -> 1.5
+    assert mfe["panel"] == {ALL: 1.5, "level 0": 1.0, "level 1": 2.0}
+    assert mfe["coverage"][ALL] == (2, 8) and mfe["coverage"]["level 1"] == (1, 2)

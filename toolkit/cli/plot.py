@@ -47,14 +47,18 @@ def fig8(runs: Annotated[list[Path], typer.Argument(help="Training run folders (
          window: Annotated[int, typer.Option(help="Trailing window of the rolling mean and max, in episodes.")] = 1000,
          reference: Annotated[Optional[list[Path]], typer.Option(
              help="Evaluation run whose mean on the training worlds is drawn as a reference (repeat).")] = None,
-         metric: Metric = "speed", force: Force = False) -> None:
-    """Fig. 8: average search speed vs training episodes, per world and over all.
+         metric: Metric = "speed",
+         panels: Annotated[str, typer.Option(help="Panels besides all worlds: world, level (curriculum), all "
+                                                  "(none), or auto (per world up to 6 worlds, else per level).")]
+         = "auto",
+         force: Force = False) -> None:
+    """Fig. 8: average search speed vs training episodes, per world or level and over all.
 
     Example: autosearch plot fig8 runs/train_warm runs/train_scratch --reference runs/cfe --out fig8.png
     """
     from toolkit.analysis.fig8 import ALL, plot_fig8
 
-    data = plot_fig8(runs, out, window, reference or [], metric, force)
+    data = plot_fig8(runs, out, window, reference or [], metric, force, panels)
     for label, per in data["series"].items():
         s = per[ALL]
         say(f"{label}: {s['episode'].size} episodes, last rolling mean {s['mean'][-1]:.2f} m²/s ({metric})")
