@@ -93,3 +93,14 @@ def test_per_world_summary():
     assert b == {"world": "b", "episodes": 2, "speed_mean": 1.5, "speed_max": 2.0,
                  "coverage_mean": pytest.approx(0.2), "collisions": 1, "exhausted": 1}
     assert a["episodes"] == 1 and a["speed_mean"] == 3.0 and a["collisions"] == 1 and a["exhausted"] == 0
+
+
+def test_setting_labels_name_what_differs():
+    from toolkit.analysis.tables import label_keys, setting_label
+
+    a = {"lidar_range": 100.0, "random_start": False, "crop_size": 32, "max_steps": 1000}
+    b = {"lidar_range": 30.0, "random_start": True, "crop_size": 16, "max_steps": 1000}
+    assert label_keys([a, b]) == ["lidar_range", "random_start"]  # crops left out beside real differences
+    assert setting_label(b, label_keys([a, b])) == "LiDAR 30 m, random start"
+    assert label_keys([a, {**a, "crop_size": 16}]) == ["crop_size"]  # but named when they are all that differs
+    assert label_keys([a, a]) == []

@@ -25,7 +25,7 @@ from toolkit.analysis.figures import check_figure_out, save_figure
 from toolkit.analysis.metrics import Summary, episode_metrics
 from toolkit.analysis.paper import DRL_MAX_NOTE, PAPER, PAPER_BOUND, PAPER_WHERE
 from toolkit.analysis.runs import AnalysisRun, load_run, run_provenance, short
-from toolkit.analysis.tables import groups, setting_label, sim_key, summary_rows, varying_keys
+from toolkit.analysis.tables import groups, label_keys, setting_label, sim_key, summary_rows
 from toolkit.errors import AutosearchError
 from toolkit.provenance import git_commit
 from toolkit.rundir import atomic_path, check_output, read_run
@@ -113,7 +113,7 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
         check_figure_out(f, force, inputs=paths)
 
     written: list[Path] = []
-    keys = varying_keys([r.sim for r in evals + trains])
+    keys = label_keys([r.sim for r in evals + trains])
     lines = _head(evals, trains)
     all_groups = groups(evals)
     rows = summary_rows(all_groups)
@@ -187,8 +187,9 @@ def _paper_table(rows: list[dict[str, Any]], trains, setting: str) -> list[str]:
             for t in trains:  # the paper's DRL figure is a training average: ours likewise
                 m = episode_metrics(t.run.columns, t.sim, "train")
                 m = m.select(np.argsort(m.episode, kind="stable")[-LAST_TRAINING:])
+                ws = t.worlds
                 body.append([f"{short(method)}, ours (training)", f"{t.label}: last {len(m):,} episodes, "
-                             f"{', '.join(t.worlds)}", _ci(Summary.of(m.speed)), _f(float(m.speed.max())),
+                             f"{', '.join(ws) if len(ws) <= 3 else f'{len(ws)} worlds'}", _ci(Summary.of(m.speed)), _f(float(m.speed.max())),
                              _ci(Summary.of(m.rate)), str(len(m))])
             if not mine and not trains:
                 body.append([f"{short(method)}, ours", "no run of a trained policy given", "–", "–", "–", "–"])

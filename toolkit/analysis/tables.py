@@ -43,10 +43,22 @@ def sim_key(sim: dict[str, Any], drop: Sequence[str] = ()) -> str:
     return json.dumps({k: v for k, v in sim.items() if k not in drop}, sort_keys=True)
 
 
+#: Observation-crop fields: named in a setting's label only when nothing else differs
+#: (frontier methods do not read the crops).
+CROPS = ("crop_size", "crop_resolution", "crop_scales")
+
+
 def varying_keys(sims: Sequence[dict[str, Any]]) -> list[str]:
     """Simulator fields whose values differ among ``sims`` (sorted)."""
     keys = sorted({k for s in sims for k in s})
     return [k for k in keys if len({json.dumps(s.get(k), sort_keys=True) for s in sims}) > 1]
+
+
+def label_keys(sims: Sequence[dict[str, Any]]) -> list[str]:
+    """The fields that setting labels name: those that vary, crops only when alone."""
+    keys = varying_keys(sims)
+    rest = [k for k in keys if k not in CROPS]
+    return rest or keys
 
 
 def setting_label(sim: dict[str, Any], keys: Sequence[str]) -> str:
@@ -75,7 +87,7 @@ class Group:
 
 def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
     """Groups in the order of the runs, then of their worlds."""
-    keys = varying_keys([r.sim for r in runs])
+    keys = label_keys([r.sim for r in runs])
     out: dict[tuple[str, str, str], Group] = {}
     for r in runs:
         kinds = world_kinds(r)
