@@ -7,7 +7,8 @@
 #
 # One eval at a time with one numba thread (the machine is shared); an existing run
 # is kept, so an interrupted study resumes where it stopped. About 2 million
-# env-steps: 15-25 minutes on 2 shared cores (360-beam runs are the slow ones). PY=... picks the interpreter.
+# env-steps: about 30 minutes on 2 shared cores (the 360-beam runs are the slow
+# ones). PY=... picks the interpreter.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
