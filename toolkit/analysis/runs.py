@@ -25,7 +25,8 @@ TRAIN_COLUMNS = ("episode", "iteration", "env_steps", "wall_s", "world", "level"
 SIM_KEYS = ("max_steps", "dt", "camera_range", "v_max")
 #: Short names of methods for legends and tables.
 SHORT = {"camera-frontier": "CFE", "map-frontier": "MFE", "oracle-camera-frontier": "oracle CFE",
-         "oracle-map-frontier": "oracle MFE", "random": "random", "ppo": "DRL (PPO)"}
+         "oracle-map-frontier": "oracle MFE", "random": "random", "ppo": "DRL (PPO)",
+         "ppo-safe": "DRL (PPO) + safety stop"}
 _KINDS = {"eval": "an evaluation run ('autosearch eval')", "train": "a training run ('autosearch train')"}
 
 
@@ -55,6 +56,12 @@ class AnalysisRun:
     def method(self) -> str:
         # A training run's episodes are the learned policy's.
         return self.run.method or ("ppo" if self.kind == "train" else "")
+
+    @property
+    def display(self) -> str:
+        """What tables and legends call the run's method: the label it was run with
+        (``eval --label``, e.g. "BC only"), else the method."""
+        return str(self.run.manifest.get("label") or self.method)
 
     @property
     def worlds(self) -> list[str]:

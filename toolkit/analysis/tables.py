@@ -94,13 +94,13 @@ def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
         m = episode_metrics(r.run.columns, r.sim, r.kind)
         for w in r.worlds:
             sel = m.select(m.world == w)
-            k = (r.method, sim_key(r.sim), w)
+            k = (r.display, sim_key(r.sim), w)
             if k in out:
                 g = out[k]
                 g.runs.append(r.label)
                 g.metrics = _concat(g.metrics, sel)
             else:
-                out[k] = Group(r.method, w, kinds.get(w, ""), setting_label(r.sim, keys), r.sim, [r.label], sel)
+                out[k] = Group(r.display, w, kinds.get(w, ""), setting_label(r.sim, keys), r.sim, [r.label], sel)
     return list(out.values())
 
 

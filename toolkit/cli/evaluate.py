@@ -11,6 +11,7 @@ from rich.table import Table
 from toolkit.cli.app import command, out, progress, say
 from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
                                  Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
+from toolkit.errors import AutosearchError
 
 
 def print_summary(rows: list[dict], title: str) -> None:
@@ -43,6 +44,8 @@ def eval(  # noqa: A001 - the command's name
     random_start: RandomStart = None,
     checkpoint: Checkpoint = None,
     threads: Threads = None,
+    label: Annotated[Optional[str], typer.Option(help="What tables and figures call this run (default: the "
+                                                      "method), e.g. 'BC only'.")] = None,
     force: Force = False,
 ) -> None:
     """Evaluate a method: episodes.csv, curves.h5 and manifest.json in a run folder.
@@ -54,6 +57,8 @@ def eval(  # noqa: A001 - the command's name
     from toolkit.evaluate.runner import run_eval
     from toolkit.threads import set_threads
 
+    if label is not None and (not label.strip() or len(label) > 100 or not label.isprintable()):
+        raise AutosearchError("--label must be 1 to 100 printable characters")
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
                                        max_steps, random_start)
     cfg = eval_config(method, config, overrides, sim)
@@ -64,6 +69,6 @@ def eval(  # noqa: A001 - the command's name
         task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
         result = run_eval(cfg, bank, on_episode=lambda r: bar.update(
             task, advance=1, last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
-    write_run(out_dir, cfg, result, force)
+    write_run(out_dir, cfg, result, force, label=label)
     print_summary(result.rows, f"{cfg.method} -> {out_dir}")
     say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")

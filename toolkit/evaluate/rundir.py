@@ -24,8 +24,8 @@ def check_eval_out(path: str | os.PathLike, force: bool, config: EvalConfig) -> 
 
 
 def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, force: bool = False,
-              argv: list[str] | None = None) -> Path:
-    """Write a complete run folder at ``path``."""
+              argv: list[str] | None = None, label: str | None = None) -> Path:
+    """Write a complete run folder at ``path`` (``label``: what tables call the method)."""
     path = check_eval_out(path, force, config)
     manifest: dict[str, Any] = {
         "kind": "eval",
@@ -38,6 +38,8 @@ def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, f
         "env_steps": result.env_steps,
         "wall_s": result.seconds,
     }
+    if label:
+        manifest["label"] = label
     if config.checkpoint is not None:
         manifest["checkpoint_sha256"] = file_sha256(config.checkpoint_file)
     with output_dir(path) as tmp:

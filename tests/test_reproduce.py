@@ -1,0 +1,45 @@
+"""autosearch reproduce: refusals (fast) and the whole smoke study (slow)."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cli import app
+from tests.test_cli_worlds import one_line_error
+from toolkit.reproduce import BUDGETS
+from toolkit.rundir import read_run
+
+runner = CliRunner()
+
+
+def test_bad_budget_and_foreign_folder(tmp_path):
+    one_line_error(runner.invoke(app, ["reproduce", "--budget", "huge", "--out", str(tmp_path / "r")]),
+                   "--budget 'huge': use one of smoke, paper")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    one_line_error(runner.invoke(app, ["reproduce", "--out", str(mine)]), "is not a reproduction folder")
+    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+    one_line_error(runner.invoke(app, ["reproduce", "--out", str(tmp_path / "no" / "where")]), "does not exist")
+    assert set(BUDGETS) == {"smoke", "paper"}
+
+
+@pytest.mark.slow
+def test_smoke_study_end_to_end_and_continue(shared_dir, tmp_path):
+    out = tmp_path / "study"
+    r = runner.invoke(app, ["reproduce", "--budget", "smoke", "--out", str(out), "--subt-dir",
+                            str(shared_dir / "subt"), "--threads", "1", "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    record = json.loads((out / "reproduce.json").read_text())
+    assert record["budget"] == "smoke" and "held-out evaluations" in record["steps"]
+    assert (out / "report" / "REPORT.md").exists() and (out / "fig8.png").exists()
+    assert read_run(out / "train_warm").manifest["status"] == "finished"
+    bc = read_run(out / "eval" / "test_bc_only")
+    assert bc.manifest["label"] == "BC only" and len(bc) == 18
+    before = (out / "eval" / "test_cfe" / "episodes.csv").read_text()
+    r = runner.invoke(app, ["reproduce", "--budget", "smoke", "--out", str(out), "--subt-dir",
+                            str(shared_dir / "subt"), "--threads", "1", "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output  # finished steps are kept
+    assert (out / "eval" / "test_cfe" / "episodes.csv").read_text() == before
+    assert json.loads((out / "reproduce.json").read_text())["wall_s"] < record["wall_s"]

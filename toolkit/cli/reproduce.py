@@ -1,0 +1,37 @@
+"""The whole study in one command: reproduce."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from toolkit.cli.app import command, err, say
+from toolkit.cli.options import Threads, TorchThreads
+from toolkit.cli.worlds import DEFAULT_SUBT_DIR
+
+
+@command()
+def reproduce(
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder of the study (rerunning continues it).")],
+    budget: Annotated[str, typer.Option(help="smoke (under 15 minutes) or paper (the paper's protocol sizes, "
+                                             "about 2 hours).")] = "smoke",
+    seed: Annotated[int, typer.Option(help="Seed of every step.")] = 0,
+    subt_dir: Annotated[Path, typer.Option(help="Folder with the SubT worlds/ and tile_catalog.json.")] = DEFAULT_SUBT_DIR,
+    threads: Threads = None,
+    torch_threads: TorchThreads = None,
+) -> None:
+    """Run the whole study: worlds, Fig. 7 runs, frontier rollouts, BC warm start and PPO
+    (Fig. 8), held-out evaluations of every method, figures and REPORT.md.
+
+    Example: autosearch reproduce --budget smoke --out outputs/smoke
+    """
+    from toolkit.reproduce import check_study, reproduce as run
+    from toolkit.threads import set_threads
+
+    set_threads(threads, torch_threads)
+    b = check_study(budget, out_dir)
+    err.print(f"reproducing the study ({budget}: {b.expected}) in {out_dir}", markup=False)
+    record = run(budget, out_dir, subt_dir, seed, on_step=lambda s, t: err.print(f"{s}: {t}", markup=False))
+    say(f"study ({budget}) finished in {record['wall_s']:.0f} s: {out_dir / 'report' / 'REPORT.md'}")
