@@ -1,7 +1,8 @@
 # Held-out evaluation on three SubT layouts (schematic interiors) that the curriculum
 # never trains on: Urban Circuit Practice 03 (the paper's world) and two urban circuit
 # worlds standing in for the unpublished Alpha and Beta courses. 16 episodes per world
-# from random starts, sensors and crops as in train_default.yaml.
+# from random starts;
+# a trained policy evaluates with its checkpoint's sensors and crops.
 worlds: data/worlds/subt.h5
 world_names: [urban_circuit_practice_03, urban_circuit_01, urban_circuit_05]
 episodes: 16
@@ -9,9 +10,6 @@ envs: 48
 seed: 100
 sim:
   random_start: true
-  crop_size: 16
-  crop_resolution: 0.5
-  crop_scales: [1, 4]
 methods:
   camera-frontier: {alpha_range: [0.25, 0.75]}
   map-frontier: {alpha_range: [0.0, 1.0]}
