@@ -1,9 +1,11 @@
 """Simulator speed benchmark: env-steps/s of ``BatchSim.step`` with random actions.
 
 For every (N, beams, threads): build the sim, warm it up, then time ``repeats`` runs of
-``steps`` steps and report the median. Also memory per env on a 600 x 600-cell world
-and the JIT compile time, cold (empty numba cache) and cached, each measured in a fresh
-interpreter.
+``steps`` steps and report the median, with the memory per env on the benchmark worlds.
+The worlds are the same layouts at any cell size (``resolution``): 600 x 600 cells at
+0.5 m, 3000 x 3000 at 0.1 m, where one env's three bit planes take 3.4 MB (4096 envs:
+13.8 GB). Also memory per env on a 600 x 600-cell world and the JIT compile time, cold
+(empty numba cache) and cached, each measured in a fresh interpreter.
 """
 
 from __future__ import annotations
@@ -24,11 +26,12 @@ from toolkit.sim.config import SimConfig
 from toolkit.worldgen.world import World
 
 
-def bench_worlds(seed: int = 0) -> list[World]:
-    """Two tunnel and two urban worlds of 300 m x 300 m at 0.5 m (600 x 600 cells)."""
+def bench_worlds(seed: int = 0, resolution: float = 0.5) -> list[World]:
+    """Two tunnel and two urban worlds of 300 m x 300 m with ``resolution`` m cells (600 x
+    600 cells at 0.5 m); the layouts do not depend on the cell size."""
     from toolkit.worldgen.generate import generate_worlds
 
-    return generate_worlds("mixed", 4, seed, (0.3, 0.7), 300.0)
+    return generate_worlds("mixed", 4, seed, (0.3, 0.7), 300.0, resolution=resolution)
 
 
 def time_steps(sim: BatchSim, steps: int, repeats: int, seed: int = 0) -> float:
@@ -86,9 +89,12 @@ def run_bench(
     crop_size: int = SimConfig.crop_size,
     with_compile: bool = True,
     on_row: Callable[[dict], None] | None = None,
+    resolution: float = 0.5,
 ) -> dict:
-    """Run the benchmark; returns {"rows": [...], "bytes_per_env": ..., "compile_s": ...}."""
-    worlds = bench_worlds()
+    """Run the benchmark on ``bench_worlds`` at ``resolution`` m per cell; returns {"rows":
+    [...], "bytes_per_env_600x600": ..., "compile_s": ...}, each row with the memory per
+    env on those worlds."""
+    worlds = bench_worlds(resolution=resolution)
     before = numba.get_num_threads()
     rows = []
     try:
@@ -100,6 +106,7 @@ def run_bench(
                         continue
                     sim = BatchSim(worlds, config, num_envs=n, seed=0, num_threads=k, world_ids=np.arange(n) % len(worlds))
                     row = {"num_envs": n, "beams": b, "threads": k, "crop_size": crop_size,
+                           "resolution": resolution, "bytes_per_env": sim.bytes_per_env,
                            "env_steps_per_s": time_steps(sim, steps, repeats)}
                     rows.append(row)
                     if on_row is not None:
