@@ -55,13 +55,17 @@ def ray_cells(grid, px, py, dx, dy, until):
 
 
 def visible_cells(grid, px, py, yaw, range_cells, fov):
-    """Free cells whose centre is within range and the FOV, with an unblocked segment."""
+    """Free cells whose centre is within range and the FOV, with an unblocked segment.
+
+    Only cells in the range's bounding box can qualify, and only occupied cells that
+    meet the segment's bounding box can block it: the loops skip the rest."""
     rows, cols = grid.shape
     hx, hy = math.cos(yaw), math.sin(yaw)
-    occupied = list(zip(*np.nonzero(grid)))
     out = set()
-    for r in range(rows):
-        for c in range(cols):
+    r0, r1 = max(math.floor(py - range_cells), 0), min(math.floor(py + range_cells), rows - 1)
+    c0, c1 = max(math.floor(px - range_cells), 0), min(math.floor(px + range_cells), cols - 1)
+    for r in range(r0, r1 + 1):
+        for c in range(c0, c1 + 1):
             if grid[r, c]:
                 continue
             dx, dy = c + 0.5 - px, r + 0.5 - py
@@ -69,11 +73,12 @@ def visible_cells(grid, px, py, yaw, range_cells, fov):
             if d > range_cells or dx * hx + dy * hy < math.cos(fov / 2) * d:
                 continue
             blocked = False
-            for orow, ocol in occupied:
-                iv = open_square_interval(px, py, dx, dy, orow, ocol)
-                if iv and iv[1] > 0 and iv[0] < 1:
-                    blocked = True
-                    break
+            for orow in range(max(math.floor(min(py, r + 0.5)), 0), min(math.floor(max(py, r + 0.5)), rows - 1) + 1):
+                for ocol in range(max(math.floor(min(px, c + 0.5)), 0), min(math.floor(max(px, c + 0.5)), cols - 1) + 1):
+                    if grid[orow, ocol]:
+                        iv = open_square_interval(px, py, dx, dy, orow, ocol)
+                        if iv and iv[1] > 0 and iv[0] < 1:
+                            blocked = True
             if not blocked:
                 out.add((r, c))
     return out

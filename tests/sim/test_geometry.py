@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from toolkit.sim.bits import plane_words, unpack_plane
-from toolkit.sim.geometry import cast_ray, disc_collides, line_of_sight
+from toolkit.sim.geometry import cast_ray, disc_collides
 from toolkit.sim.sensors import camera_sweep
 from tests.sim.reference import disc_hits, ray_cells, ray_hit, visible_cells
 
@@ -75,7 +75,7 @@ def test_ray_through_a_corner_passes_between_diagonal_cells():
     assert not occ.any()
     assert d == pytest.approx(3.5 * math.sqrt(2))
     assert set(zip(*np.nonzero(known))) == {(1, 1), (2, 2), (3, 3), (4, 4)}
-    assert line_of_sight(grid.ravel(), 0, 5, 5, 1.5, 1.5, 3, 3)
+    assert (3, 3) in sweep(grid, 1.5, 1.5, math.pi / 4, 3.0)  # the camera sees through it too
 
 
 def sweep(grid, px, py, yaw, range_cells, fov=math.pi / 2):

@@ -92,29 +92,3 @@ def cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ, m
         t, r, c, tmx, tmy = _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy)
         if t >= max_t:
             return max_t
-
-
-@njit(cache=True)
-def line_of_sight(grids, off, rows, cols, gx, gy, tr, tc):
-    """True when the segment from (gx, gy) to the centre of cell (tr, tc) crosses no
-    occupied cell before reaching that cell (the target cell itself is not tested)."""
-    dx = tc + 0.5 - gx
-    dy = tr + 0.5 - gy
-    length = math.sqrt(dx * dx + dy * dy)
-    c = int(math.floor(gx))
-    r = int(math.floor(gy))
-    if length == 0.0:
-        return True
-    dx /= length
-    dy /= length
-    sc, tmx, tdx = _axis_start(gx, dx)
-    sr, tmy, tdy = _axis_start(gy, dy)
-    limit = length + 2.0  # float guard; the target is met first
-    t = 0.0
-    while t <= limit:
-        if r == tr and c == tc:
-            return True
-        if occupied(grids, off, rows, cols, r, c):
-            return False
-        t, r, c, tmx, tmy = _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy)
-    return False

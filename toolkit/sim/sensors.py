@@ -2,10 +2,11 @@
 
 import math
 
+import numpy as np
 from numba import njit
 
 from toolkit.sim.bits import get_bit, set_bit
-from toolkit.sim.geometry import cast_ray, line_of_sight
+from toolkit.sim.geometry import cast_ray, occupied
 
 
 @njit(cache=True)
@@ -18,32 +19,182 @@ def lidar_scan(grids, off, rows, cols, tcols, gx, gy, yaw, beam_angles, range_ce
         out[out_row, b] = d * res / lidar_range
 
 
+# The camera sweeps four quadrants around the robot: quadrant q's axis points at angle
+# q * pi / 2 (E, N, W, S); u is the distance along it and v across it, and the quadrant
+# holds the directions of slope v / u in [-1, 1]. Every cell centre but one exactly
+# under the robot lies in one (those on a diagonal in two, which agree; the searched
+# bit counts them once).
+_PAD = 1e-6  # rad: the FOV slope window is a superset; each cell gets the exact test
+_EPS = 1e-9  # cells: margin for rounding when turning a slope interval into cells
+
+
+@njit(cache=True, inline="always")
+def _blocked_slopes(va, vb, ua, ub):
+    """Open interval (lo, hi) of the slopes v / u of rays from the origin that cross the
+    open box (ua, ub) x (va, vb), 0 <= ua < ub: lo through its lowest, hi through its
+    highest corner (infinite when the box touches u = 0)."""
+    if va >= 0.0:
+        lo = va / ub
+    elif ua > 0.0:
+        lo = va / ua
+    else:
+        lo = -math.inf
+    if vb <= 0.0:
+        hi = vb / ub
+    elif ua > 0.0:
+        hi = vb / ua
+    else:
+        hi = math.inf
+    return lo, hi
+
+
+@njit(cache=True, inline="always")
+def _fov_window(q, heading, half):
+    """Slope intervals [lo0, hi0], [lo1, hi1] of quadrant ``q`` that the field of view
+    (``heading`` in [-pi, pi], half angle ``half`` < pi, padded) reaches: (count, lo0,
+    hi0, lo1, hi1), disjoint; the two only when the view wraps round behind the robot."""
+    quarter = math.pi / 4
+    # A slope s of quadrant q is the direction q * pi / 2 + flip * atan(s).
+    flip = q == 1 or q == 2
+    delta = heading - q * (math.pi / 2)
+    if delta <= -math.pi:
+        delta += 2.0 * math.pi
+    n = 0
+    lo0 = hi0 = lo1 = hi1 = 0.0
+    for k in (-1, 0, 1):
+        a = max(delta + 2.0 * math.pi * k - half - _PAD, -quarter)
+        b = min(delta + 2.0 * math.pi * k + half + _PAD, quarter)
+        if a > b:
+            continue
+        if flip:
+            a, b = -b, -a
+        # tan(pi / 4) rounds below 1: the diagonals themselves must stay inside
+        lo = -1.0 if a <= -quarter else math.tan(a)
+        hi = 1.0 if b >= quarter else math.tan(b)
+        if n == 0:
+            lo0, hi0 = lo, hi
+        else:
+            lo1, hi1 = lo, hi
+        n += 1
+    return n, lo0, hi0, lo1, hi1
+
+
+@njit(cache=True)
+def _grown(iv, cap):
+    """``iv`` (float64 (2, 2, k)) copied into a (2, 2, ``cap``) array, cap >= k."""
+    out = np.empty((2, 2, cap))
+    out[:, :, : iv.shape[2]] = iv
+    return out
+
+
 @njit(cache=True)
 def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_half_fov, searched):
     """Mark as searched every ground-truth-free cell whose centre is within
-    ``range_cells`` of (gx, gy), inside the field of view (angle to the heading at most
-    half the FOV, i.e. cos >= ``cos_half_fov``) and in line of sight. Returns how many
-    cells were newly searched."""
+    ``range_cells`` of (gx, gy) (d² <= range²), inside the field of view (angle to the
+    heading ``yaw`` at most half the FOV, i.e. cos >= ``cos_half_fov``) and in line of
+    sight: the segment from (gx, gy) to the centre crosses no occupied cell's (nor any
+    cell outside the grid's) open interior, so a ray through a corner between two cells
+    passes. Returns how many cells were newly searched.
+
+    ``grids`` is uint8 ground truth (world at ``off``, ``rows`` x ``cols``, row-major);
+    ``searched`` the env's uint64 tile plane (``tcols`` tiles per row); positions in cells.
+
+    Shadowcasting, so the cost follows the cells in view: each quadrant is swept column
+    by column outward from the robot, keeping the closed intervals of slopes v / u that
+    no occupied cell of an earlier column blocks (each blocks the open interval of
+    slopes through its interior). A centre in a column is seen when its slope lies in
+    one of them: the segment to it crosses only earlier columns and its own cell.
+    """
     hx = math.cos(yaw)
     hy = math.sin(yaw)
-    r0 = max(int(math.floor(gy - range_cells)), 0)
-    r1 = min(int(math.floor(gy + range_cells)), rows - 1)
-    c0 = max(int(math.floor(gx - range_cells)), 0)
-    c1 = min(int(math.floor(gx + range_cells)), cols - 1)
+    half = math.acos(min(max(cos_half_fov, -1.0), 1.0))
     r2 = range_cells * range_cells
     new = 0
-    for r in range(r0, r1 + 1):
-        dy = r + 0.5 - gy
-        for c in range(c0, c1 + 1):
-            dx = c + 0.5 - gx
-            d2 = dx * dx + dy * dy
-            if d2 > r2:
-                continue
-            if grids[off + r * cols + c] != 0 or get_bit(searched, r, c, tcols):
-                continue
-            if dx * hx + dy * hy < cos_half_fov * math.sqrt(d2):
-                continue
-            if line_of_sight(grids, off, rows, cols, gx, gy, r, c):
-                set_bit(searched, r, c, tcols)
-                new += 1
+    # the robot exactly on a cell centre: that cell is in no quadrant, and in view
+    r = int(math.floor(gy))
+    c = int(math.floor(gx))
+    if c + 0.5 - gx == 0.0 and r + 0.5 - gy == 0.0 and not occupied(grids, off, rows, cols, r, c):
+        if set_bit(searched, r, c, tcols):
+            new += 1
+    # Slope intervals of the column being swept (iv[cur]) and of the next (iv[1 - cur]):
+    # iv[k, 0, i] lo and iv[k, 1, i] hi of interval i. Each is swept on its own, so
+    # their order does not matter.
+    cap = 16
+    iv = np.empty((2, 2, cap))
+    heading = math.atan2(hy, hx)
+    for q in range(4):
+        along_y = q == 1 or q == 3  # u runs along rows (N, S) or columns (E, W)
+        sign = 1 if q < 2 else -1  # u grows with the major index (E, N) or falls (W, S)
+        pm = gy if along_y else gx
+        pn = gx if along_y else gy
+        n_major = rows if along_y else cols
+        cur = 0
+        if half + _PAD >= math.pi:
+            count = 1
+            iv[cur, 0, 0] = -1.0
+            iv[cur, 1, 0] = 1.0
+        else:
+            count, iv[cur, 0, 0], iv[cur, 1, 0], iv[cur, 0, 1], iv[cur, 1, 1] = _fov_window(q, heading, half)
+        m = int(math.floor(pm)) if sign > 0 else int(math.ceil(pm)) - 1  # first column with u > 0 in it
+        while count > 0 and 0 <= m < n_major:
+            # Column m spans u in (ua, ub); the same float expression gives an edge
+            # shared by two columns (or rows), so a corner has one slope.
+            if sign > 0:
+                ua = m - pm
+                ub = (m + 1) - pm
+            else:
+                ua = pm - (m + 1)
+                ub = pm - m
+            if ua + 0.5 > range_cells:
+                break  # no centre in range here or beyond
+            uc = max(ua, 0.0)
+            # Cells past the range disc neither hold targets nor block a segment to one.
+            lim = math.sqrt(max(r2 - uc * uc, 0.0))
+            nn = 0
+            nxt = 1 - cur
+            for i in range(count):
+                a = iv[cur, 0, i]
+                b = iv[cur, 1, i]
+                n0 = int(math.floor(pn + max(min(a * uc, a * ub), -lim) - _EPS))
+                n1 = int(math.floor(pn + min(max(b * uc, b * ub), lim) + _EPS))
+                if nn + n1 - n0 + 2 > cap:
+                    cap = 2 * (nn + n1 - n0 + 2)
+                    iv = _grown(iv, cap)
+                start = a  # lowest slope of [a, b] not yet blocked in this column
+                for n in range(n0, n1 + 1):
+                    r = m if along_y else n
+                    c = n if along_y else m
+                    if occupied(grids, off, rows, cols, r, c):
+                        blo, bhi = _blocked_slopes(n - pn, (n + 1) - pn, uc, ub)
+                        if blo >= start:
+                            iv[nxt, 0, nn] = start
+                            iv[nxt, 1, nn] = min(blo, b)
+                            nn += 1
+                        start = max(start, bhi)
+                        if start > b:
+                            break
+                        continue
+                    dx = c + 0.5 - gx
+                    dy = r + 0.5 - gy
+                    u = sign * (dy if along_y else dx)
+                    v = dx if along_y else dy
+                    if u <= 0.0:
+                        continue  # behind the robot: another quadrant's
+                    s = v / u
+                    if s < a or s > b:
+                        continue  # blocked by an earlier column, or out of the window
+                    d2 = dx * dx + dy * dy
+                    if d2 > r2 or get_bit(searched, r, c, tcols):
+                        continue
+                    if dx * hx + dy * hy < cos_half_fov * math.sqrt(d2):
+                        continue
+                    set_bit(searched, r, c, tcols)
+                    new += 1
+                if start <= b:
+                    iv[nxt, 0, nn] = start
+                    iv[nxt, 1, nn] = b
+                    nn += 1
+            cur = nxt
+            count = nn
+            m += sign
     return new
