@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from toolkit.sim.bits import plane_words, unpack_plane
+from toolkit.sim.bits import EMPTY_BOX, plane_words, unpack_plane
 from toolkit.sim.geometry import cast_ray, disc_collides
-from toolkit.sim.sensors import camera_sweep
+from toolkit.sim.sensors import camera_sweep, lidar_scan
 from tests.sim.reference import disc_hits, ray_cells, ray_hit, visible_cells
 
 
@@ -47,6 +47,26 @@ def test_lidar_distance_and_map_match_reference(seed):
         expected_known = {rc for rc in crossed if not grid[rc]} | ({cell} if cell else set())
         assert set(zip(*np.nonzero(known))) == expected_known
         assert set(zip(*np.nonzero(occ))) == ({cell} if cell else set())
+
+
+def test_lidar_box_covers_every_cell_it_marks():
+    # The box lets a reset clear only the tiles a scan may have marked: it must cover
+    # every known cell, and stay within a few cells of them (rays start at the robot).
+    for seed in range(20):
+        grid = random_grid(seed, 30, 40, 0.05)
+        rng = np.random.default_rng(400 + seed)
+        rows, cols = grid.shape
+        known = np.zeros(plane_words(rows, cols), np.uint64)
+        occ = np.zeros_like(known)
+        box = np.array(EMPTY_BOX, np.int64)
+        beams = np.sort(rng.uniform(0, 2 * math.pi, 12))
+        for _ in range(3):
+            px, py = free_point(grid, rng)
+            lidar_scan(grid.ravel(), 0, rows, cols, (cols + 7) // 8, px, py, rng.uniform(-3, 3), beams,
+                       rng.choice([4.0, 100.0]), known, occ, np.zeros((1, 12), np.float32), 0, 0.5, 50.0, box)
+        r, c = np.nonzero(unpack_plane(known, rows, cols))
+        assert box[0] <= r.min() and r.max() <= box[1] and box[2] <= c.min() and c.max() <= box[3]
+        assert box[0] >= r.min() - 3 and box[1] <= r.max() + 3 and box[2] >= c.min() - 3 and box[3] <= c.max() + 3
 
 
 def test_lidar_by_hand():

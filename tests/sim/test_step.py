@@ -177,3 +177,34 @@ def test_final_scan_after_a_collision_matches_the_final_pose():
         a = yaw + 2 * math.pi * b / 8
         d, _ = ray_hit(world.grid, x / 0.5, y / 0.5, math.cos(a), math.sin(a), 200.0)
         assert obs["lidar"][0, b] == pytest.approx(d * 0.5 / 100.0, abs=1e-6)
+
+
+def test_a_reset_leaves_the_planes_of_a_fresh_sim():
+    # Episodes alternate between a large world and a small one. A reset clears only the
+    # tiles the sensors touched; after each, the env's planes (every word, also those
+    # past the small world's tiles) must equal a fresh sim's after its first scan from
+    # the same start: nothing of the last episode is left.
+    rng = np.random.default_rng(3)
+    pillars = [tuple(rc) for rc in np.argwhere(rng.random((60, 90)) < 0.02)]
+    big, small = open_world(60, 90, (5.0, 5.0, 0.0), pillars), open_world(20, 26, (3.0, 3.0, 0.0))
+    # Two beams (ahead, behind): the camera's cone reaches past the rays' cells.
+    cfg = SimConfig(max_steps=25, lidar_beams=2, crop_size=0, random_start=True)
+
+    def other_world(ids, sim):
+        sim.next_world[ids] = 1 - sim.world[ids]
+
+    sim = BatchSim([big, small], cfg, num_envs=3, seed=1, world_ids=[0, 1, 0], reset_hook=other_world)
+    sim.reset()
+    switches = set()
+    for _ in range(120):
+        before = sim.world.copy()
+        a = np.stack([rng.uniform(0.2, 0.6, 3), rng.uniform(-1.0, 1.0, 3)], 1)
+        _, _, _, _, info = sim.step(a)
+        for i in np.flatnonzero(info["done"]):
+            fresh = BatchSim([big, small], cfg, num_envs=1, world_ids=[sim.world[i]])
+            fresh.next_start[0] = sim.pose[i]
+            fresh.reset()
+            for name in ("known", "occupied", "searched"):
+                assert np.array_equal(getattr(sim, name)[i], getattr(fresh, name)[0]), name
+            switches.add((int(before[i]), int(sim.world[i])))
+    assert switches == {(0, 1), (1, 0)}

@@ -28,7 +28,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.sim import kernels
-from toolkit.sim.bits import unpack_plane
+from toolkit.sim.bits import EMPTY_BOX, unpack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
 from toolkit.sim.rng import env_states
@@ -96,6 +96,10 @@ class BatchSim:
         self.known = np.zeros((n, b), PLANE_DTYPE)
         self.occupied = np.zeros((n, b), PLANE_DTYPE)
         self.searched = np.zeros((n, b), PLANE_DTYPE)
+        # Cells the sensors may have marked in each env's planes since its last reset:
+        # a reset clears only their tiles, so whoever writes a plane by hand must widen
+        # the box too (see ``bits``).
+        self.touched = np.tile(np.array(EMPTY_BOX, np.int64), (n, 1))
         self.world = np.zeros(n, np.int64)
         self.pose = np.zeros((n, 3), POSE_DTYPE)
         self.t = np.zeros(n, np.int64)
@@ -155,7 +159,7 @@ class BatchSim:
             mask, self.next_world, self.next_start, self.world, self.pose, self.t, self.searched_cells, self.path_m,
             self.rng, s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.start, s.start_cells, s.start_offset,
             self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
-            self.obs["last_action"],
+            self.obs["last_action"], self.touched,
         )
         self.next_start[mask] = np.nan
 
@@ -211,7 +215,7 @@ class BatchSim:
             self._act, self.world, self.pose, self.t, self.searched_cells, self.path_m,
             s.grids, s.offset, s.rows, s.cols, s.res, s.origin, s.reachable_m2,
             self._params, self._beams, self.known, self.occupied, self.searched, self.obs["lidar"],
-            self.reward, self.terminated, self.truncated, self.done, self.episode,
+            self.reward, self.terminated, self.truncated, self.done, self.episode, self.touched,
         )
         last = self.obs["last_action"]
         np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
@@ -239,7 +243,7 @@ class BatchSim:
     @property
     def bytes_per_env(self) -> int:
         """Memory of one env's state and observation buffers."""
-        per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes
+        per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes + self.touched.nbytes
         per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
         per += self.world.nbytes + self.t.nbytes + self.searched_cells.nbytes + self.path_m.nbytes + self.rng.nbytes
         return math.ceil(per / self.num_envs)

@@ -52,3 +52,40 @@ def unpack_plane(plane: np.ndarray, rows: int, cols: int) -> np.ndarray:
     # tile's columns.
     b = np.unpackbits(plane[: tr * tc].astype("<u8").view(np.uint8), bitorder="little")
     return b.reshape(tr, tc, TILE, TILE).transpose(0, 2, 1, 3).reshape(tr * TILE, tc * TILE)[:rows, :cols].astype(bool)
+
+
+# A box of cells, int64 (4,): first row, last row, first column, last column. The
+# sensors widen an env's box over each cell they mark, so a reset clears those tiles
+# only, not a whole plane (3.4 MB per env at 0.1 m cells).
+EMPTY_BOX = (1 << 62, -1, 1 << 62, -1)
+
+
+@njit(cache=True, inline="always")
+def empty_box(box):
+    """Make ``box`` empty."""
+    box[0], box[1], box[2], box[3] = EMPTY_BOX
+
+
+@njit(cache=True, inline="always")
+def widen_box(box, r0, r1, c0, c1):
+    """Grow ``box`` to cover rows r0..r1 and columns c0..c1."""
+    box[0] = min(box[0], r0)
+    box[1] = max(box[1], r1)
+    box[2] = min(box[2], c0)
+    box[3] = max(box[3], c1)
+
+
+@njit(cache=True)
+def clear_box(plane, box, rows, cols):
+    """Clear the tiles of ``plane`` (uint64 tile plane of a rows x cols grid) that hold
+    cells of ``box`` inside the grid."""
+    r0 = max(box[0], 0)
+    r1 = min(box[1], rows - 1)
+    c0 = max(box[2], 0)
+    c1 = min(box[3], cols - 1)
+    if r0 > r1 or c0 > c1:
+        return
+    tcols = (cols + TILE - 1) >> 3
+    for t in range(r0 >> 3, (r1 >> 3) + 1):
+        for word in range(t * tcols + (c0 >> 3), t * tcols + (c1 >> 3) + 1):
+            plane[word] = 0

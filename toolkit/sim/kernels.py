@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from toolkit.sim.bits import tile_index
+from toolkit.sim.bits import clear_box, empty_box, tile_index, widen_box
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -20,29 +20,40 @@ N_PARAMS = 9
 
 
 @njit(cache=True, inline="always")
-def _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles, known, occ, searched, lidar):
-    """Camera then LiDAR at env i's pose; returns newly searched cells."""
+def _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles, known, occ, searched, lidar,
+           touched):
+    """Camera then LiDAR at env i's pose; widens ``touched[i]`` over the cells they may
+    mark; returns newly searched cells."""
     rs = res[w]
     gx = (pose[i, 0] - origin[w, 0]) / rs
     gy = (pose[i, 1] - origin[w, 1]) / rs
     tcols = (cols[w] + 7) >> 3
-    new = camera_sweep(grids, offset[w], rows[w], cols[w], tcols, gx, gy, pose[i, 2], params[P_CAM_RANGE] / rs,
+    cam = params[P_CAM_RANGE] / rs
+    new = camera_sweep(grids, offset[w], rows[w], cols[w], tcols, gx, gy, pose[i, 2], cam,
                        params[P_COS_HALF_FOV], searched[i])
+    widen_box(touched[i], int(math.floor(gy - cam)) - 1, int(math.floor(gy + cam)) + 1,
+              int(math.floor(gx - cam)) - 1, int(math.floor(gx + cam)) + 1)
     lidar_scan(grids, offset[w], rows[w], cols[w], tcols, gx, gy, pose[i, 2], beam_angles,
-               params[P_LIDAR_RANGE] / rs, known[i], occ[i], lidar, i, rs, params[P_LIDAR_RANGE])
+               params[P_LIDAR_RANGE] / rs, known[i], occ[i], lidar, i, rs, params[P_LIDAR_RANGE], touched[i])
     return new
 
 
 @njit(parallel=True, cache=True)
 def reset_envs(mask, next_world, next_start, world, pose, t, searched_cells, path_m, rng,
                grids, offset, rows, cols, res, origin, start, start_cells, start_offset,
-               params, beam_angles, known, occ, searched, lidar, last_action):
+               params, beam_angles, known, occ, searched, lidar, last_action, touched):
     """Start a new episode in every env with ``mask`` set: world ``next_world[i]``, pose
     ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
-    cell and heading when random starts are on); clear its layers and sense once."""
+    cell and heading when random starts are on); clear its layers (the tiles of
+    ``touched[i]`` on its last world) and sense once."""
     for i in prange(mask.shape[0]):
         if not mask[i]:
             continue
+        last = world[i]
+        clear_box(known[i], touched[i], rows[last], cols[last])
+        clear_box(occ[i], touched[i], rows[last], cols[last])
+        clear_box(searched[i], touched[i], rows[last], cols[last])
+        empty_box(touched[i])
         w = next_world[i]
         world[i] = w
         if not math.isnan(next_start[i, 0]):
@@ -59,22 +70,19 @@ def reset_envs(mask, next_world, next_start, world, pose, t, searched_cells, pat
             pose[i, 0] = start[w, 0]
             pose[i, 1] = start[w, 1]
             pose[i, 2] = start[w, 2]
-        known[i, :] = 0
-        occ[i, :] = 0
-        searched[i, :] = 0
         t[i] = 0
         path_m[i] = 0.0
         last_action[i, 0] = 0.0
         last_action[i, 1] = 0.0
         searched_cells[i] = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
-                                   known, occ, searched, lidar)
+                                   known, occ, searched, lidar, touched)
 
 
 @njit(parallel=True, cache=True)
 def step_envs(actions, world, pose, t, searched_cells, path_m,
               grids, offset, rows, cols, res, origin, reachable_m2,
               params, beam_angles, known, occ, searched, lidar,
-              reward, terminated, truncated, done, ep_stats):
+              reward, terminated, truncated, done, ep_stats, touched):
     """Advance every env one step with ``actions`` (N, 2) = clipped (v, w).
 
     Writes reward (newly searched m² / dt, or the collision penalty), terminated
@@ -94,7 +102,7 @@ def step_envs(actions, world, pose, t, searched_cells, path_m,
         # Sense even after a collision: the final observation then matches the final
         # pose, and what the camera saw before the crash counts as searched.
         new = _sense(i, w, pose, grids, offset, rows, cols, res, origin, params, beam_angles,
-                     known, occ, searched, lidar)
+                     known, occ, searched, lidar, touched)
         searched_cells[i] += new
         reward[i] = params[P_PENALTY] if hit else new * rs * rs / dt
         terminated[i] = hit

@@ -5,18 +5,27 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.sim.bits import get_bit, set_bit
+from toolkit.sim.bits import get_bit, set_bit, widen_box
 from toolkit.sim.geometry import cast_ray, occupied
 
 
 @njit(cache=True)
-def lidar_scan(grids, off, rows, cols, tcols, gx, gy, yaw, beam_angles, range_cells, known, occ, out, out_row, res, lidar_range):
+def lidar_scan(grids, off, rows, cols, tcols, gx, gy, yaw, beam_angles, range_cells, known, occ, out, out_row, res,
+               lidar_range, box):
     """Cast every beam from (gx, gy), write distances / ``lidar_range`` (in [0, 1]) into
-    ``out[out_row]`` and mark the robot map."""
+    ``out[out_row]``, mark the robot map and widen ``box`` (int64 (4,), see ``bits``)
+    over the cells marked."""
     for b in range(beam_angles.shape[0]):
         a = yaw + beam_angles[b]
-        d = cast_ray(grids, off, rows, cols, tcols, gx, gy, math.cos(a), math.sin(a), range_cells, known, occ, True)
+        dx = math.cos(a)
+        dy = math.sin(a)
+        d = cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, range_cells, known, occ, True)
         out[out_row, b] = d * res / lidar_range
+        # The ray's cells lie between its ends; 2 cells of margin for rounding.
+        ex = gx + d * dx
+        ey = gy + d * dy
+        widen_box(box, int(math.floor(min(gy, ey))) - 2, int(math.floor(max(gy, ey))) + 2,
+                  int(math.floor(min(gx, ex))) - 2, int(math.floor(max(gx, ex))) + 2)
 
 
 # The camera sweeps four quadrants around the robot: quadrant q's axis points at angle

@@ -1,0 +1,40 @@
+"""Tile planes and the boxes of touched cells that let a reset clear only those tiles."""
+
+import numpy as np
+
+from toolkit.sim.bits import EMPTY_BOX, clear_box, empty_box, plane_words, unpack_plane, widen_box
+
+
+def test_clear_box_clears_exactly_the_tiles_it_touches():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        rows, cols = (int(n) for n in rng.integers(1, 40, 2))
+        plane = rng.integers(0, 2**63, plane_words(rows, cols) + 3, dtype=np.uint64)  # + words of a larger world
+        before = plane.copy()
+        r0, c0 = int(rng.integers(-5, rows + 5)), int(rng.integers(-5, cols + 5))
+        box = np.array([r0, r0 + rng.integers(0, 20), c0, c0 + rng.integers(0, 20)], np.int64)
+        clear_box(plane, box, rows, cols)
+        # By hand: tile (i, j) holds rows 8i..8i+7 and columns 8j..8j+7 of the grid; it
+        # is cleared when those meet the box within the grid.
+        tcols = (cols + 7) // 8
+        for word in range(plane.size):
+            i, j = divmod(word, tcols)
+            rr = set(range(8 * i, min(8 * i + 8, rows))) & set(range(max(box[0], 0), min(box[1], rows - 1) + 1))
+            cc = set(range(8 * j, min(8 * j + 8, cols))) & set(range(max(box[2], 0), min(box[3], cols - 1) + 1))
+            hit = word < plane_words(rows, cols) and rr and cc
+            assert plane[word] == (0 if hit else before[word])
+
+
+def test_empty_box_clears_nothing_and_widens_to_the_first_cells():
+    plane = np.full(plane_words(16, 16), 2**64 - 1, np.uint64)
+    box = np.zeros(4, np.int64)
+    empty_box(box)
+    assert tuple(box) == EMPTY_BOX
+    clear_box(plane, box, 16, 16)
+    assert unpack_plane(plane, 16, 16).all()
+    widen_box(box, 9, 9, 3, 4)
+    widen_box(box, 10, 12, 1, 2)
+    assert box.tolist() == [9, 12, 1, 4]
+    clear_box(plane, box, 16, 16)
+    cells = unpack_plane(plane, 16, 16)
+    assert not cells[8:16, 0:8].any() and cells[:8].all() and cells[8:, 8:].all()  # one tile: rows 8..15, cols 0..7
