@@ -141,3 +141,30 @@ def test_camera_from_inside_an_occupied_cell_sees_nothing():
     new, cells = sweep(grid, 2.5, 2.3, 0.0, 5.0, 2 * math.pi)
     assert new == 0 and not cells.any()
     assert visible_cells(grid, 2.5, 2.3, 0.0, 5.0, 2 * math.pi) == set()
+
+
+def test_centre_range_matches_testing_every_centre():
+    # The sweep finds the centres of a column whose slope lies in a live interval from a
+    # guess corrected at both ends; it must agree with dividing at every centre, also
+    # when an end is a centre's own slope or the float next to it.
+    from toolkit.sim.sensors import _centre_range
+
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        pn = float(rng.choice([rng.uniform(0, 50), rng.integers(0, 50) / 2]))
+        ut = float(rng.choice([rng.uniform(0.01, 30), rng.integers(1, 60) / 2]))
+        n0 = int(math.floor(pn)) - int(rng.integers(0, 30))
+        n1 = n0 + int(rng.integers(-1, 60))
+        slopes = [((n + 0.5) - pn) / ut for n in range(n0, n1 + 1)]
+        ends = []
+        for _ in range(2):
+            if slopes and rng.random() < 0.6:
+                e = slopes[rng.integers(len(slopes))]
+                e = float(np.nextafter(e, rng.choice([-2.0, 2.0]))) if rng.random() < 0.5 else e
+            else:
+                e = rng.uniform(-1, 1)
+            ends.append(min(max(e, -1.0), 1.0))
+        a, b = min(ends), max(ends)
+        inside = [n for n, s in zip(range(n0, n1 + 1), slopes) if a <= s <= b]
+        na, nb = _centre_range(a, b, ut, pn, n0, n1)
+        assert list(range(na, nb + 1)) == inside, (a, b, ut, pn, n0, n1)

@@ -38,23 +38,63 @@ _EPS = 1e-9  # cells: margin for rounding when turning a slope interval into cel
 
 
 @njit(cache=True, inline="always")
-def _blocked_slopes(va, vb, ua, ub):
-    """Open interval (lo, hi) of the slopes v / u of rays from the origin that cross the
-    open box (ua, ub) x (va, vb), 0 <= ua < ub: lo through its lowest, hi through its
-    highest corner (infinite when the box touches u = 0)."""
+def _lowest_slope(va, ua, ub):
+    """Lowest slope v / u of the rays from the origin through the open box (ua, ub) x
+    (va, ...), 0 <= ua < ub: through its corner (ub, va) or (ua, va)."""
     if va >= 0.0:
-        lo = va / ub
-    elif ua > 0.0:
-        lo = va / ua
-    else:
-        lo = -math.inf
+        return va / ub
+    if ua > 0.0:
+        return va / ua
+    return -math.inf
+
+
+@njit(cache=True, inline="always")
+def _highest_slope(vb, ua, ub):
+    """Highest slope of the rays through the open box (ua, ub) x (..., vb)."""
     if vb <= 0.0:
-        hi = vb / ub
-    elif ua > 0.0:
-        hi = vb / ua
-    else:
-        hi = math.inf
-    return lo, hi
+        return vb / ub
+    if ua > 0.0:
+        return vb / ua
+    return math.inf
+
+
+@njit(cache=True, inline="always")
+def _slope_at_least(v, u, a):
+    """``v / u >= a`` (u > 0) as the rounded division decides it; divides only when
+    v - a u is too close to 0 for its sign to be sure."""
+    d = v - a * u
+    if abs(d) > 1e-12 * (abs(v) + u):
+        return d > 0.0
+    return v / u >= a
+
+
+@njit(cache=True, inline="always")
+def _slope_at_most(v, u, b):
+    """``v / u <= b`` (u > 0), like ``_slope_at_least``."""
+    d = v - b * u
+    if abs(d) > 1e-12 * (abs(v) + u):
+        return d < 0.0
+    return v / u <= b
+
+
+@njit(cache=True, inline="always")
+def _centre_range(a, b, ut, pn, n0, n1):
+    """(first, last) n in n0..n1 whose cell centre, at u = ``ut`` and v = n + 0.5 - pn,
+    has a slope in [a, b] (first > last: none). Slopes grow with n; the guess from a
+    and b is corrected by exact tests at both ends."""
+    if ut <= 0.0:
+        return n1 + 1, n1
+    na = min(max(int(math.ceil(a * ut + pn - 0.5)), n0), n1 + 1)
+    while na > n0 and _slope_at_least((na - 1) + 0.5 - pn, ut, a):
+        na -= 1
+    while na <= n1 and not _slope_at_least(na + 0.5 - pn, ut, a):
+        na += 1
+    nb = min(max(int(math.floor(b * ut + pn - 0.5)), n0 - 1), n1)
+    while nb < n1 and _slope_at_most((nb + 1) + 0.5 - pn, ut, b):
+        nb += 1
+    while nb >= n0 and not _slope_at_most(nb + 0.5 - pn, ut, b):
+        nb -= 1
+    return na, nb
 
 
 @njit(cache=True, inline="always")
@@ -161,6 +201,7 @@ def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_ha
             lim = math.sqrt(max(r2 - uc * uc, 0.0))
             nn = 0
             nxt = 1 - cur
+            ut = sign * ((m + 0.5) - pm)  # u of the column's centres, as dx or dy below
             for i in range(count):
                 a = iv[cur, 0, i]
                 b = iv[cur, 1, i]
@@ -169,36 +210,42 @@ def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_ha
                 if nn + n1 - n0 + 2 > cap:
                     cap = 2 * (nn + n1 - n0 + 2)
                     iv = _grown(iv, cap)
+                na, nb = _centre_range(a, b, ut, pn, n0, n1)
                 start = a  # lowest slope of [a, b] not yet blocked in this column
+                # The open slope intervals of occupied cells n, n + 1 overlap, so a run of
+                # them blocks (lowest of its first, highest of its last). (Between two
+                # whose shared edge lies at v = 0 slope 0 stays open, but then pn is a
+                # whole number and no centre has v = 0.)
+                run = False
                 for n in range(n0, n1 + 1):
                     r = m if along_y else n
                     c = n if along_y else m
                     if occupied(grids, off, rows, cols, r, c):
-                        blo, bhi = _blocked_slopes(n - pn, (n + 1) - pn, uc, ub)
+                        if run:
+                            continue
+                        run = True
+                        blo = _lowest_slope(n - pn, uc, ub)
                         if blo >= start:
                             iv[nxt, 0, nn] = start
                             iv[nxt, 1, nn] = min(blo, b)
                             nn += 1
-                        start = max(start, bhi)
+                        continue
+                    if run:
+                        run = False
+                        start = max(start, _highest_slope(n - pn, uc, ub))
                         if start > b:
                             break
+                    if n < na or n > nb or get_bit(searched, r, c, tcols):
                         continue
                     dx = c + 0.5 - gx
                     dy = r + 0.5 - gy
-                    u = sign * (dy if along_y else dx)
-                    v = dx if along_y else dy
-                    if u <= 0.0:
-                        continue  # behind the robot: another quadrant's
-                    s = v / u
-                    if s < a or s > b:
-                        continue  # blocked by an earlier column, or out of the window
                     d2 = dx * dx + dy * dy
-                    if d2 > r2 or get_bit(searched, r, c, tcols):
-                        continue
-                    if dx * hx + dy * hy < cos_half_fov * math.sqrt(d2):
+                    if d2 > r2 or dx * hx + dy * hy < cos_half_fov * math.sqrt(d2):
                         continue
                     set_bit(searched, r, c, tcols)
                     new += 1
+                if run:
+                    start = max(start, _highest_slope((n1 + 1) - pn, uc, ub))
                 if start <= b:
                     iv[nxt, 0, nn] = start
                     iv[nxt, 1, nn] = b
