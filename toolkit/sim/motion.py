@@ -23,19 +23,27 @@ def move(pose, i, v, w, dt, max_sub, grids, off, rows, cols, res, ox, oy, radius
     travelled = 0.0
     rc = radius / res
     hit = False
+    # sin and cos of the heading carry over from one sub-step's end to the next's start
+    s0 = math.sin(th)
+    c0 = math.cos(th)
     for _ in range(n):
         if abs(w) > 1e-12:
             th1 = th + w * h
-            nx = x + v / w * (math.sin(th1) - math.sin(th))
-            ny = y - v / w * (math.cos(th1) - math.cos(th))
+            s1 = math.sin(th1)
+            c1 = math.cos(th1)
+            nx = x + v / w * (s1 - s0)
+            ny = y - v / w * (c1 - c0)
         else:
             th1 = th
-            nx = x + v * h * math.cos(th)
-            ny = y + v * h * math.sin(th)
+            s1 = s0
+            c1 = c0
+            nx = x + v * h * c0
+            ny = y + v * h * s0
         hit = disc_collides(grids, off, rows, cols, (nx - ox) / res, (ny - oy) / res, rc)
         if hit:
             break
         x, y, th = nx, ny, th1
+        s0, c0 = s1, c1
         travelled += abs(v) * h
     pose[i, 0] = x
     pose[i, 1] = y
