@@ -55,16 +55,6 @@ def _axis_start(g, d):
     return 0, math.inf, math.inf
 
 
-@njit(cache=True, inline="always")
-def _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy):
-    """One traversal step: (t at entry, r, c, tmx, tmy) of the next cell crossed."""
-    if tmx < tmy:
-        return tmx, r, c + sc, tmx + tdx, tmy
-    if tmy < tmx:
-        return tmy, r + sr, c, tmx, tmy + tdy
-    return tmx, r + sr, c + sc, tmx + tdx, tmy + tdy  # exactly through a corner
-
-
 @njit(cache=True)
 def cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ, mark):
     """Distance (cells) from (gx, gy) along the unit vector (dx, dy) to the first
@@ -89,6 +79,14 @@ def cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ, m
             if mark:
                 occ[word] |= mask
             return t
-        t, r, c, tmx, tmy = _next_cell(r, c, tmx, tmy, sr, sc, tdx, tdy)
+        # Next cell crossed: along x, along y, or both exactly through a corner. As
+        # selects, not branches: which way a short ray steps next is hard to predict.
+        step_x = tmx <= tmy
+        step_y = tmy <= tmx
+        t = min(tmx, tmy)
+        c = c + sc if step_x else c
+        tmx = tmx + tdx if step_x else tmx
+        r = r + sr if step_y else r
+        tmy = tmy + tdy if step_y else tmy
         if t >= max_t:
             return max_t
