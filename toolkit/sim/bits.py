@@ -7,7 +7,10 @@ is what keeps the per-env layers of thousands of envs from thrashing the cache.
 """
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
 
 TILE = 8
 
@@ -89,3 +92,44 @@ def clear_box(plane, box, rows, cols):
     for t in range(r0 >> 3, (r1 >> 3) + 1):
         for word in range(t * tcols + (c0 >> 3), t * tcols + (c1 >> 3) + 1):
             plane[word] = 0
+
+
+def prefetch(planes, i, word):
+    """Ask the CPU to start loading ``planes[i, word]`` (a uint64 (N, words) array) into
+    its cache; no effect on results (without JIT, nothing)."""
+
+
+@intrinsic
+def _prefetch(typingctx, planes, i, word):
+    if not (isinstance(planes, types.Array) and planes.ndim == 2):
+        return None
+
+    def codegen(context, builder, sig, args):
+        array = context.make_array(sig.args[0])(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, sig.args[0], array, args[1:], wraparound=False)
+        byte_ptr = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = builder.module.declare_intrinsic(
+            "llvm.prefetch", [byte_ptr], ir.FunctionType(ir.VoidType(), [byte_ptr, i32, i32, i32]))
+        builder.call(fn, [builder.bitcast(ptr, byte_ptr), i32(0), i32(3), i32(1)])  # read, keep, data
+        return context.get_dummy_value()
+
+    return types.void(planes, i, word), codegen
+
+
+@overload(prefetch)
+def _prefetch_jit(planes, i, word):
+    return lambda planes, i, word: _prefetch(planes, i, word)
+
+
+@njit(cache=True)
+def prefetch_box(planes, i, r0, r1, c0, c1, rows, cols):
+    """Start loading the words of env i's plane (uint64 (N, words), a rows x cols grid)
+    that hold rows r0..r1 and columns c0..c1, one per 64-byte cache line: a loop that
+    then reads them in an order that waits on each one finds them loaded."""
+    tcols = (cols + TILE - 1) >> 3
+    c0 = max(c0, 0) >> 3
+    c1 = min(c1, cols - 1) >> 3
+    for t in range(max(r0, 0) >> 3, (min(r1, rows - 1) >> 3) + 1):
+        for word in range(t * tcols + c0, t * tcols + c1 + 8, 8):
+            prefetch(planes, i, min(word, t * tcols + c1))

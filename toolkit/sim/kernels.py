@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from toolkit.sim.bits import clear_box, empty_box, tile_index, widen_box
+from toolkit.sim.bits import clear_box, empty_box, prefetch_box, tile_index, widen_box
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -149,6 +149,15 @@ def observe(world, pose, t, grids, offset, rows, cols, res, origin, known, occ, 
             day = -cs * st / rs
             dbx = cs * st / rs
             dby = -cs * ct / rs
+            # The sample loop waits on each plane word in turn, and at fine cells most
+            # miss the cache (the other envs' steps evicted them): load the crop's tiles
+            # ahead, unless the samples are sparser than tiles.
+            if cs <= 8 * rs:
+                e = int(crop_size * cs / rs * 0.71) + 2  # half the crop's diagonal, cells
+                gx = int((px - ox) / rs)
+                gy = int((py - oy) / rs)
+                for plane in (known, occ, searched):
+                    prefetch_box(plane, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
             for a in range(crop_size):
                 for b in range(crop_size):
                     c = int(math.floor(x0 + a * dax + b * dbx))
