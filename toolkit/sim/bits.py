@@ -127,9 +127,12 @@ def prefetch_box(planes, i, r0, r1, c0, c1, rows, cols):
     """Start loading the words of env i's plane (uint64 (N, words), a rows x cols grid)
     that hold rows r0..r1 and columns c0..c1, one per 64-byte cache line: a loop that
     then reads them in an order that waits on each one finds them loaded."""
+    c0 = max(c0, 0)
+    c1 = min(c1, cols - 1)
+    if c0 > c1:
+        return
     tcols = (cols + TILE - 1) >> 3
-    c0 = max(c0, 0) >> 3
-    c1 = min(c1, cols - 1) >> 3
     for t in range(max(r0, 0) >> 3, (min(r1, rows - 1) >> 3) + 1):
-        for word in range(t * tcols + c0, t * tcols + c1 + 8, 8):
-            prefetch(planes, i, min(word, t * tcols + c1))
+        last = t * tcols + (c1 >> 3)
+        for word in range(t * tcols + (c0 >> 3), last + 8, 8):
+            prefetch(planes, i, min(word, last))

@@ -12,9 +12,10 @@ from toolkit.sim.geometry import cast_ray, occupied
 @njit(cache=True)
 def lidar_scan(grids, off, rows, cols, tcols, gx, gy, yaw, beam_angles, range_cells, known, occ, out, out_row, res,
                lidar_range, box):
-    """Cast every beam from (gx, gy), write distances / ``lidar_range`` (in [0, 1]) into
-    ``out[out_row]``, mark the robot map and widen ``box`` (int64 (4,), see ``bits``)
-    over the cells marked."""
+    """Cast every beam (float64 (beams,) angles from ``yaw``) from (gx, gy), write
+    distances / ``lidar_range`` (in [0, 1]) into ``out[out_row]`` (float32 (N, beams)),
+    mark the robot map (uint64 tile planes ``known``, ``occ``) and widen ``box``
+    (int64 (4,), see ``bits``) over the cells marked."""
     for b in range(beam_angles.shape[0]):
         a = yaw + beam_angles[b]
         dx = math.cos(a)
@@ -61,7 +62,8 @@ def _highest_slope(vb, ua, ub):
 @njit(cache=True, inline="always")
 def _slope_at_least(v, u, a):
     """``v / u >= a`` (u > 0) as the rounded division decides it; divides only when
-    v - a u is too close to 0 for its sign to be sure."""
+    v - a u is too close to 0 for its sign to be sure (it rounds at about 1e-16 of
+    |v| + u, the margin is 1e-12)."""
     d = v - a * u
     if abs(d) > 1e-12 * (abs(v) + u):
         return d > 0.0
