@@ -3,9 +3,10 @@
 For every (N, beams, threads): build the sim, warm it up, then time ``repeats`` runs of
 ``steps`` steps and report the median, with the memory per env on the benchmark worlds.
 The worlds are the same layouts at any cell size (``resolution``): 600 x 600 cells at
-0.5 m, 3000 x 3000 at 0.1 m, where one env's three bit planes take 3.4 MB (4096 envs:
-13.8 GB). Also memory per env on a 600 x 600-cell world and the JIT compile time, cold
-(empty numba cache) and cached, each measured in a fresh interpreter.
+0.5 m, 3000 x 3000 at 0.1 m, where an env takes 3.4 MB (its three bit planes), so the
+default N of 4096 needs 13.9 GB there: pass fewer envs on a smaller machine. Also
+memory per env on a 600 x 600-cell world and the JIT compile time, cold (empty numba
+cache) and cached, each measured in a fresh interpreter.
 """
 
 from __future__ import annotations
