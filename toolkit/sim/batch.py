@@ -27,7 +27,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.sim import kernels
-from toolkit.sim.bits import unpack_plane
+from toolkit.sim.bits import EMPTY_BOX, unpack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
 from toolkit.sim.geometry import disc_collides
@@ -97,6 +97,10 @@ class BatchSim:
         self.known = np.zeros((n, b), PLANE_DTYPE)
         self.occupied = np.zeros((n, b), PLANE_DTYPE)
         self.searched = np.zeros((n, b), PLANE_DTYPE)
+        # Cells the sensors may have marked in each env's planes since its last reset:
+        # a reset clears only their tiles, so whoever writes a plane by hand must widen
+        # the box too (see ``bits``).
+        self.touched = np.tile(np.array(EMPTY_BOX, np.int64), (n, 1))
         self.world = np.zeros(n, np.int64)
         self.pose = np.zeros((n, 3), POSE_DTYPE)
         self.t = np.zeros(n, np.int64)
@@ -134,7 +138,7 @@ class BatchSim:
 
     @property
     def planes(self) -> Planes:
-        return Planes(self.known, self.occupied, self.searched)
+        return Planes(self.known, self.occupied, self.searched, self.touched)
 
     # --- boundary checks --------------------------------------------------------
     def _check_world_ids(self, world_ids) -> np.ndarray:
@@ -283,7 +287,7 @@ class BatchSim:
     @property
     def bytes_per_env(self) -> int:
         """Memory of one env's state and observation buffers."""
-        per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes
+        per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes + self.touched.nbytes
         per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
         per += self.world.nbytes + self.t.nbytes + self.t_start.nbytes + self.searched_cells.nbytes
         per += self.path_m.nbytes + self.rng.nbytes

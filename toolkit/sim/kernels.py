@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from toolkit.sim.bits import tile_index
+from toolkit.sim.bits import clear_box, empty_box, prefetch_box, tile_index, widen_box
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -27,7 +27,8 @@ N_PARAMS = 9
 
 @njit(cache=True, inline="always")
 def _sense(i, w, pose, ws, params, beam_angles, planes, lidar):
-    """Camera then LiDAR at env i's pose on world w; returns newly searched cells."""
+    """Camera then LiDAR at env i's pose on world w; widens ``planes.touched[i]`` over
+    the cells they may mark; returns newly searched cells."""
     rs = ws.res[w]
     gx = (pose[i, 0] - ws.origin[w, 0]) / rs
     gy = (pose[i, 1] - ws.origin[w, 1]) / rs
@@ -35,10 +36,15 @@ def _sense(i, w, pose, ws, params, beam_angles, planes, lidar):
     cols = ws.cols[w]
     off = ws.offset[w]
     tcols = (cols + 7) >> 3
-    new = camera_sweep(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], params[P_CAM_RANGE] / rs,
+    cam = params[P_CAM_RANGE] / rs
+    box = planes.touched[i]
+    new = camera_sweep(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], cam,
                        params[P_COS_HALF_FOV], planes.searched[i])
+    widen_box(box, int(math.floor(gy - cam)) - 1, int(math.floor(gy + cam)) + 1,
+              int(math.floor(gx - cam)) - 1, int(math.floor(gx + cam)) + 1)
     lidar_scan(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], beam_angles,
-               params[P_LIDAR_RANGE] / rs, planes.known[i], planes.occupied[i], lidar, i, rs, params[P_LIDAR_RANGE])
+               params[P_LIDAR_RANGE] / rs, planes.known[i], planes.occupied[i], lidar, i, rs, params[P_LIDAR_RANGE],
+               box)
     return new
 
 
@@ -47,7 +53,7 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
     """Start a new episode in every env with ``mask`` set: world ``next_world[i]``, pose
     ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
     cell and heading drawn from the env's stream when random starts are on); clear its
-    layers and sense once."""
+    layers (the tiles of ``planes.touched[i]`` on its last world) and sense once."""
     world = env.world
     pose = env.pose
     t = env.t
@@ -58,7 +64,9 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
     known = planes.known
     occ = planes.occupied
     searched = planes.searched
+    touched = planes.touched
     origin = ws.origin
+    rows = ws.rows
     cols = ws.cols
     res = ws.res
     cells = starts.cells
@@ -67,6 +75,11 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
     for i in prange(mask.shape[0]):
         if not mask[i]:
             continue
+        last = world[i]
+        clear_box(known[i], touched[i], rows[last], cols[last])
+        clear_box(occ[i], touched[i], rows[last], cols[last])
+        clear_box(searched[i], touched[i], rows[last], cols[last])
+        empty_box(touched[i])
         w = next_world[i]
         world[i] = w
         if not math.isnan(next_start[i, 0]):
@@ -83,9 +96,6 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
             pose[i, 0] = start[w, 0]
             pose[i, 1] = start[w, 1]
             pose[i, 2] = start[w, 2]
-        known[i, :] = 0
-        occ[i, :] = 0
-        searched[i, :] = 0
         t[i] = 0
         t_start[i] = 0
         path_m[i] = 0.0
@@ -198,6 +208,16 @@ def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, 
             day = -cs * st / rs
             dbx = cs * st / rs
             dby = -cs * ct / rs
+            # The sample loop waits on each plane word in turn, and at fine cells most
+            # miss the cache (the other envs' steps evicted them): load the crop's tiles
+            # ahead, unless the samples are sparser than tiles.
+            if cs <= 8 * rs:
+                e = int(crop_size * cs / rs * 0.71) + 2  # half the crop's diagonal, cells
+                gx = int((px - ox) / rs)
+                gy = int((py - oy) / rs)
+                prefetch_box(known, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
+                prefetch_box(occ, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
+                prefetch_box(searched, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
             for a in range(crop_size):
                 for b in range(crop_size):
                     c = int(math.floor(x0 + a * dax + b * dbx))

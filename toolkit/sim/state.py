@@ -60,11 +60,15 @@ class EnvState(NamedTuple):
 
 
 class Planes(NamedTuple):
-    """Per-env bit planes, uint64 (N, words) each (see ``bits``)."""
+    """Per-env bit planes, uint64 (N, words) each (see ``bits``), and the box of cells
+    the sensors may have marked in them since the env's last reset."""
 
     known: np.ndarray
     occupied: np.ndarray
     searched: np.ndarray
+    touched: np.ndarray
+    """int64 (N, 4): a reset clears only these tiles, so whoever writes a plane by hand
+    must widen the box too (``bits.widen_box``)."""
 
 
 class StepOut(NamedTuple):
