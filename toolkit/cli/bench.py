@@ -36,12 +36,13 @@ def bench_sim(
     steps: Annotated[int, typer.Option(help="Steps per timed run.")] = 50,
     repeats: Annotated[int, typer.Option(help="Timed runs per setting (the median is reported).")] = 5,
     crop_size: Annotated[int, typer.Option(help="Map crop side in cells (0: no crops).")] = 32,
+    resolution: Annotated[float, typer.Option(help="Cell size of the benchmark worlds, m (same layouts).")] = 0.5,
     as_json: Json = False,
     compile_time: Annotated[bool, typer.Option("--compile/--no-compile", help="Also time JIT compilation (fresh interpreters).")] = True,
 ) -> None:
     """Env-steps/s of the simulator on 300 m worlds, memory per env, JIT compile time.
 
-    Example: autosearch bench sim --envs 1024 --beams 36,180 --threads 2
+    Example: autosearch bench sim --envs 256 --beams 36 --threads 1 --resolution 0.1
     """
     import numba
 
@@ -49,6 +50,8 @@ def bench_sim(
 
     if steps < 1 or repeats < 1 or crop_size < 0:
         raise AutosearchError("--steps and --repeats must be at least 1, --crop-size at least 0")
+    if not 0.05 <= resolution <= 1.0:
+        raise AutosearchError(f"--resolution {resolution}: give a cell size between 0.05 and 1 m")
     ns, bs, ts = int_list(envs, "envs"), int_list(beams, "beams"), int_list(threads, "threads")
     limit = numba.config.NUMBA_NUM_THREADS
     if max(ts) > limit:
@@ -56,12 +59,13 @@ def bench_sim(
     with progress() as bar:
         task = bar.add_task("timing", total=len(ns) * len(bs) * len(ts), last="")
         result = run_bench(ns, bs, ts, steps, repeats, crop_size, compile_time,
-                           on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"))
+                           on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"),
+                           resolution=resolution)
     if as_json:
         out.print_json(json.dumps(result))
         return
-    table = Table(title=f"BatchSim.step, random actions, 300 m worlds, crops {crop_size}x{crop_size} "
-                        f"(median of {repeats} x {steps} steps)")
+    table = Table(title=f"BatchSim.step, random actions, 300 m worlds at {resolution:g} m, crops "
+                        f"{crop_size}x{crop_size} (median of {repeats} x {steps} steps)")
     for col in ("N", "beams", "threads", "env-steps/s"):
         table.add_column(col, justify="right")
     for r in result["rows"]:

@@ -39,7 +39,8 @@ def train(
     seed: Seed = None,
     warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start.")] = None,
     resume: Annotated[Optional[Path], typer.Option(help="Continue this run folder from its last checkpoint.")] = None,
-    time_limit: Annotated[Optional[float], typer.Option(help="Stop after this many seconds of training.")] = None,
+    time_limit: Annotated[Optional[float], typer.Option(help="Stop after this many seconds of training (with "
+                                                             "--resume: the run's new total).")] = None,
     device: Annotated[str, typer.Option(help="cpu or cuda[:K] for the networks (the simulator stays on the CPU).")] = "cpu",
     threads: Threads = None,
     torch_threads: TorchThreads = None,
@@ -63,8 +64,9 @@ def train(
         if out_dir is not None and Path(out_dir).resolve() != resume.resolve():
             raise AutosearchError("--resume continues its own run folder: leave out --out (or give the same folder)")
         if config is not None or envs is not None or seed is not None or warm_start is not None:
-            raise AutosearchError("--resume takes the run's own settings: give only --iterations (and threads, device)")
-        cfg, ckpt = resume_config(resume, iterations)
+            raise AutosearchError("--resume takes the run's own settings: give only --iterations, --time-limit "
+                                  "(new totals), threads and device")
+        cfg, ckpt = resume_config(resume, iterations, time_limit)
         out_dir = resume
     else:
         if out_dir is None:

@@ -64,9 +64,10 @@ def _manifest(cfg: TrainConfig, status: str, trainer, argv, extra: dict | None =
     return {**m, **(extra or {})}
 
 
-def resume_config(run: str | os.PathLike, iterations: int | None = None) -> tuple[TrainConfig, dict]:
-    """The config and latest checkpoint of run folder ``run`` (``iterations``: a new
-    total to reach)."""
+def resume_config(run: str | os.PathLike, iterations: int | None = None,
+                  time_limit_s: float | None = None) -> tuple[TrainConfig, dict]:
+    """The config and latest checkpoint of run folder ``run`` (``iterations``,
+    ``time_limit_s``: new totals to reach)."""
     r = read_run(run)
     if r.kind != "train":
         raise AutosearchError(f"{str(run)!r} is a run of kind {r.kind!r}, not a training run: give a folder written "
@@ -75,6 +76,8 @@ def resume_config(run: str | os.PathLike, iterations: int | None = None) -> tupl
     data = dict(ckpt["config"])
     if iterations is not None:
         data["iterations"] = iterations
+    if time_limit_s is not None:
+        data["time_limit_s"] = time_limit_s
     return from_mapping(TrainConfig, data, f"{run} config"), ckpt
 
 
