@@ -103,3 +103,14 @@ def test_staggered_first_episodes_are_shorter_and_marked():
         env.step(still)
     assert [(r["env"], r["steps"], r["full"]) for r in env.finished] == [(0, 2, False)]
     assert env.finished[0]["search_rate"] == pytest.approx(env.finished[0]["searched_m2"] / 1.0)  # 2 steps of budget
+
+
+def test_training_behind_the_safety_stop_never_collides():
+    # full speed ahead: without the stop the robot hits the wall of its 10 m room
+    sim = BatchSim([room("a")], SimConfig(**{**SIM.to_dict(), "max_steps": 200}), num_envs=2, seed=3)
+    env = SearchVecEnv(sim, safety=True)
+    full = torch.tensor([[1.0, 0.05]] * 2)
+    for _ in range(200):
+        _, _, dones, extras = env.step(full)
+        assert not (dones.bool() & ~extras["time_outs"]).any()
+    assert env.safety.stopped > 0

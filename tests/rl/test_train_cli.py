@@ -60,6 +60,11 @@ def test_eval_view_collect_and_export_the_policy(trained, banks, tmp_path):
     ev = read_run(tmp_path / "ev")
     assert ev.method == "ppo" and len(ev) == 3 and ev.manifest["config"]["sim"]["lidar_beams"] == 16
     assert len(ev.manifest["checkpoint_sha256"]) == 64
+    r = runner.invoke(app, ["eval", *base, "--method", "ppo-safe", "--episodes", "2", "--envs", "2", "--out",
+                            str(tmp_path / "safe")])
+    assert r.exit_code == 0, r.output
+    safe = read_run(tmp_path / "safe")
+    assert safe.method == "ppo-safe" and safe.columns["collisions"].sum() == 0
     r = runner.invoke(app, ["view", str(proc), "--world", "easy_a", "--policy", "ppo", "--checkpoint", str(run),
                             "--beams", "16", "--out", str(tmp_path / "v.png")])
     assert r.exit_code == 0, r.output

@@ -8,11 +8,13 @@ import contextlib
 import io
 from typing import Any
 
+import numba
 import numpy as np
 import torch
 
 from toolkit.rl.config import TrainConfig
 from toolkit.rl.trainer import Trainer
+from toolkit.settings import to_plain
 
 
 def run_bench(cfg: TrainConfig, iterations: int = 5, warmup: int = 2) -> dict[str, Any]:
@@ -32,6 +34,6 @@ def run_bench(cfg: TrainConfig, iterations: int = 5, warmup: int = 2) -> dict[st
         "sim_share": s.sim_s / total[k], "inference_share": s.inference_s / total[k],
         "update_share": s.update_s / total[k], "actor_parameters": count(trainer.alg.actor),
         "critic_parameters": count(trainer.alg.critic), "torch_threads": torch.get_num_threads(),
-        "numba_threads": __import__("numba").get_num_threads(), "model": cfg.model.__dict__ | {},
+        "numba_threads": numba.get_num_threads(), "model": to_plain(cfg.model),
         "epochs": cfg.ppo.num_learning_epochs, "mini_batches": cfg.ppo.num_mini_batches,
     }
