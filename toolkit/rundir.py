@@ -52,17 +52,67 @@ def _old(path: Path) -> Path:
     return path.with_name(f".{path.name}.old")
 
 
+def _remove(path: Path) -> None:
+    """Delete a file, link or folder tree at ``path`` (nothing if absent)."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+
+
 def recover_swap(path: str | os.PathLike) -> None:
     """Repair an interrupted :func:`replace_dir` at ``path``: restore the old output
-    if the new one never arrived, else delete the stale old copy."""
+    if the new one never arrived, else delete the stale old copy. Refuses (before any
+    work) when the stale copy cannot be removed or is not a folder."""
     path = Path(path)
     old = _old(path)
-    if not old.exists():
+    if not (old.exists() or old.is_symlink()):
         return
-    if path.exists():
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(old, path)
+    if old.is_symlink() or not old.is_dir():
+        raise AutosearchError(f"{str(old)!r} is in the way of replacing {str(path)!r} (autosearch keeps the old "
+                              "output there while it swaps in the new one): move or remove it")
+    try:
+        if path.exists():
+            shutil.rmtree(old)
+        else:
+            os.replace(old, path)
+    except OSError as exc:
+        raise AutosearchError(f"cannot clear the stale {str(old)!r} left by an interrupted command "
+                              f"({exc.strerror}): remove it by hand") from None
+
+
+@contextlib.contextmanager
+def locked(path: str | os.PathLike, timeout_s: float = 120.0) -> Iterator[None]:
+    """Hold an exclusive advisory lock for changing the file ``path``, so that two
+    commands that read, change and rewrite one file (``import-world --append``) take
+    turns instead of one losing the other's change. The lock is ``fcntl.flock`` on the
+    folder holding ``path`` (no lock file is left behind; the file itself cannot carry
+    the lock, since it is replaced by a rename). Waits up to ``timeout_s`` for another
+    holder, then refuses."""
+    import fcntl
+    import time
+
+    path = Path(path)
+    folder = path.parent
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError as exc:
+        raise AutosearchError(f"cannot open the folder {str(folder)!r} to lock {path.name!r} ({exc.strerror})") from None
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise AutosearchError(f"another command has been writing into {str(folder)!r} for over "
+                                          f"{timeout_s:g} s: wait for it to finish, then retry") from None
+                time.sleep(0.05)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def _inside(a: Path, b: Path) -> bool:
@@ -104,7 +154,8 @@ def check_output(
                               f"(mkdir -p {parent}) or choose another {option}")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise AutosearchError(f"cannot write into {str(parent)!r} (read-only or not yours): choose another {option}")
-    recover_swap(path)
+    if folder:
+        recover_swap(path)
     target = path.resolve()
     for item in inputs:
         if item is None:
@@ -140,6 +191,22 @@ def check_output(
     return path
 
 
+def check_creatable(folder: str | os.PathLike, option: str) -> Path:
+    """A folder the command creates if needed (``--preview``): it is a folder if it
+    exists, and its nearest existing ancestor is a writable folder."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise AutosearchError(f"{option} {str(folder)!r} is a file, not a folder: choose another {option}")
+    base = folder
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise AutosearchError(f"{option} {str(folder)!r}: {str(base)!r} is a file, not a folder: choose another {option}")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise AutosearchError(f"cannot write into {str(base)!r} (read-only or not yours): choose another {option}")
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; rename it onto ``path`` on success.
@@ -159,9 +226,10 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         with open(tmp_path, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp_path, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        _name_the_output(exc, path)
         raise
 
 
@@ -169,10 +237,10 @@ def replace_dir(tmp: Path, path: Path) -> None:
     """Move the complete folder ``tmp`` to ``path``, replacing what is there."""
     if path.exists():
         old = _old(path)
-        shutil.rmtree(old, ignore_errors=True)
+        _remove(old)
         os.replace(path, old)
         os.replace(tmp, path)
-        shutil.rmtree(old)
+        shutil.rmtree(old, ignore_errors=True)  # recover_swap finishes what is left
     else:
         os.replace(tmp, path)
 
@@ -190,9 +258,17 @@ def output_dir(path: str | os.PathLike) -> Iterator[Path]:
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private
         replace_dir(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        _name_the_output(exc, path)
         raise
+
+
+def _name_the_output(exc: BaseException, path: Path) -> None:
+    """A failed write (a full disk raises from ``write`` with no file name) names the
+    output it was for, not the temporary file that is gone."""
+    if isinstance(exc, OSError) and (exc.filename is None or ".tmp" in str(exc.filename)):
+        exc.filename = str(path)
 
 
 # --- run folders ----------------------------------------------------------------------
@@ -230,9 +306,10 @@ def write_episodes(path: Path, columns: Sequence[str], rows: Sequence[dict[str, 
 
 def write_curves(path: Path, dt: float, arrays: dict[str, np.ndarray]) -> None:
     """``curves.h5``: float32 arrays (episodes, steps + 1), row i = CSV row i."""
-    import h5py
+    from toolkit.h5file import new_hdf5
 
-    with h5py.File(path, "w") as fh:
+    size = sum(np.asarray(a).size * 4 for a in arrays.values()) + (1 << 20)
+    with new_hdf5(path, size, "writing curves.h5") as fh:
         fh.attrs["format"] = CURVES_FORMAT
         fh.attrs["format_version"] = CURVES_VERSION
         fh.attrs["dt"] = dt
