@@ -155,8 +155,8 @@ def test_plain_image_keeps_its_resolution(tmp_path):
     "yaml_text, message",
     [
         ("image: m.pgm\nresolution: 0.5\norigin: [0, 0, 0]\nnegate: 0\nfree_thresh: 0.2\n", "lacks the key\\(s\\) occupied_thresh"),
-        ("image: m.pgm\nresolution: -1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.6\nfree_thresh: 0.2\n", "'resolution' must be positive"),
-        ("image: m.pgm\nresolution: 0\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.6\nfree_thresh: 0.2\n", "'resolution' must be positive"),
+        ("image: m.pgm\nresolution: -1\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.6\nfree_thresh: 0.2\n", "'resolution' must be between"),
+        ("image: m.pgm\nresolution: 0\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.6\nfree_thresh: 0.2\n", "'resolution' must be between"),
         ("image: [unclosed\n", "not valid YAML"),
         ("just a string\n", "not a map_server YAML"),
         ("image: gone.pgm\nresolution: 0.5\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.6\nfree_thresh: 0.2\n", "not found"),
@@ -197,10 +197,10 @@ def test_large_image_refused_before_decoding(tmp_path, monkeypatch):
 
 
 def test_grid_too_large_refused_before_decoding(tmp_path, monkeypatch):
-    y = write_map(tmp_path, arena(40, 40), res=0.05)
+    y = write_map(tmp_path, arena(100, 100), res=0.05)  # 5 m: 5000 cells a side at 1 mm
     monkeypatch.setattr(Image.Image, "load", lambda self: (_ for _ in ()).throw(AssertionError("decoded")))
     with pytest.raises(AutosearchError, match="exceeds the limit"):
-        import_ros_map(y, resolution=0.0001)
+        import_ros_map(y, resolution=0.001)
 
 
 def test_map_with_no_free_space(tmp_path):

@@ -100,7 +100,7 @@ def test_start_without_clearance_is_refused():
 def test_bad_grids_are_refused():
     with pytest.raises(AutosearchError, match="0 \\(free\\) or 1"):
         World(np.full((5, 5), 3, np.uint8), 0.5, (0, 0), (1, 1, 0))
-    with pytest.raises(AutosearchError, match="resolution must be positive"):
+    with pytest.raises(AutosearchError, match="resolution must be between"):
         World(box(10, 10), 0.0, (0, 0), (1, 1, 0))
     with pytest.raises(AutosearchError, match="exceeds the limit"):
         World(np.zeros((5000, 2), np.uint8), 0.5)

@@ -17,6 +17,7 @@ target, so an interrupted write leaves no file or the old one.
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -24,9 +25,10 @@ from typing import Any
 
 import h5py
 
-from toolkit.rundir import atomic_path
+from toolkit.h5file import new_hdf5
+from toolkit.rundir import locked
 from toolkit.errors import AutosearchError
-from toolkit.worldgen.world import World, grid_checksum
+from toolkit.worldgen.world import World, check_name, grid_checksum
 
 FORMAT = "autosearch.worldbank"
 FORMAT_VERSION = 1
@@ -50,6 +52,9 @@ def _entry(world: World) -> dict[str, Any]:
 def _open(path: str | os.PathLike) -> h5py.File:
     """Open a bank for reading, checking that it is one and of our version."""
     path = Path(path)
+    if path.is_dir():
+        raise AutosearchError(f"{str(path)!r} is a folder, not a world bank: give a .h5 file written by "
+                              "'autosearch gen-worlds' or 'autosearch import-world'")
     if not path.is_file():
         raise AutosearchError(f"world bank {str(path)!r} not found: check the path, or create it with 'autosearch gen-worlds' or 'autosearch import-world'")
     try:
@@ -70,13 +75,69 @@ def _open(path: str | os.PathLike) -> h5py.File:
     return fh
 
 
+#: Index keys every entry needs, and what each must be (free and reachable areas and
+#: the checksum are derived; a missing one only costs the listing its figure).
+_ENTRY_KEYS = {"name": "a string", "kind": "a string", "shape": "[rows, cols]", "resolution": "a number",
+               "origin": "[x, y]", "start": "[x, y, yaw]", "difficulty": "a number", "provenance": "a mapping"}
+
+
+def _check_entry(entry: Any, i: int, path: str | os.PathLike) -> dict[str, Any]:
+    """Index entry ``i`` if it has every key of the right type (a hand-edited or
+    damaged index is refused here, in one line, not deep inside a command)."""
+    where = f"world bank {str(path)!r}: index entry {i}"
+    if not isinstance(entry, dict):
+        raise AutosearchError(f"{where} is {type(entry).__name__}, not a mapping: the index is damaged or "
+                              "hand-edited, regenerate the bank")
+    missing = [k for k in _ENTRY_KEYS if k not in entry]
+    if missing:
+        raise AutosearchError(f"{where} lacks {', '.join(map(repr, missing))}: the index is damaged or hand-edited, "
+                              "regenerate the bank")
+    shape = entry["shape"]
+    ok = {
+        "name": isinstance(entry["name"], str),
+        "kind": isinstance(entry["kind"], str),
+        "shape": isinstance(shape, list) and len(shape) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in shape),
+        "resolution": _is_number(entry["resolution"]),
+        "origin": isinstance(entry["origin"], list) and len(entry["origin"]) == 2 and all(map(_is_number, entry["origin"])),
+        "start": isinstance(entry["start"], list) and len(entry["start"]) == 3 and all(map(_is_number, entry["start"])),
+        "difficulty": _is_number(entry["difficulty"]),
+        "provenance": isinstance(entry["provenance"], dict),
+    }
+    bad = [k for k, good in ok.items() if not good]
+    if bad:
+        k = bad[0]
+        raise AutosearchError(f"{where}: {k!r} must be {_ENTRY_KEYS[k]} (finite), got {entry[k]!r}: the index is "
+                              "damaged or hand-edited, regenerate the bank")
+    try:
+        check_name(entry["name"])
+    except AutosearchError as exc:
+        raise AutosearchError(f"{where}: {exc}: regenerate the bank") from None
+    for k in ("free_area_m2", "reachable_area_m2"):
+        if k in entry and not _is_number(entry[k]):
+            raise AutosearchError(f"{where}: {k!r} must be a number, got {entry[k]!r}: regenerate the bank")
+    return entry
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def _index(fh: h5py.File, path: str | os.PathLike) -> list[dict[str, Any]]:
     try:
         index = json.loads(fh.attrs["index"])
-        assert isinstance(index, list)
-        return index
-    except (KeyError, ValueError, AssertionError):
+    except (KeyError, ValueError, TypeError):
         raise AutosearchError(f"world bank {str(path)!r} has a missing or damaged index: regenerate it") from None
+    if not isinstance(index, list):
+        raise AutosearchError(f"world bank {str(path)!r} has a damaged index (not a list of worlds): regenerate it")
+    seen: set[str] = set()
+    for i, entry in enumerate(index):
+        name = _check_entry(entry, i, path)["name"]
+        if name in seen:
+            raise AutosearchError(f"world bank {str(path)!r} holds two worlds named {name!r}: the file is damaged or "
+                                  "was edited by hand, regenerate it")
+        seen.add(name)
+    return index
 
 
 def _read_world(fh: h5py.File, key: str, path: str | os.PathLike) -> World:
@@ -84,21 +145,26 @@ def _read_world(fh: h5py.File, key: str, path: str | os.PathLike) -> World:
         group = fh["worlds"][key]
         meta = json.loads(group.attrs["meta"])
         grid = group["grid"][()]
-    except (KeyError, ValueError, OSError):
+    except (KeyError, ValueError, OSError, TypeError):
         raise AutosearchError(f"world bank {str(path)!r}: world {key} is missing or damaged: regenerate the bank") from None
+    meta = _check_entry(meta, int(key), path)
     if grid_checksum(grid) != meta.get("checksum"):
         raise AutosearchError(f"world bank {str(path)!r}: grid of world {meta['name']!r} does not match its checksum: the file is damaged, regenerate it")
-    return World(
-        grid=grid,
-        resolution=meta["resolution"],
-        origin=tuple(meta["origin"]),
-        start=tuple(meta["start"]),
-        name=meta["name"],
-        kind=meta["kind"],
-        difficulty=meta["difficulty"],
-        split=meta.get("split", ""),
-        provenance=meta["provenance"],
-    )
+    try:
+        return World(
+            grid=grid,
+            resolution=meta["resolution"],
+            origin=tuple(meta["origin"]),
+            start=tuple(meta["start"]),
+            name=meta["name"],
+            kind=meta["kind"],
+            difficulty=meta["difficulty"],
+            split=meta.get("split", ""),
+            provenance=meta["provenance"],
+        )
+    except AutosearchError as exc:
+        raise AutosearchError(f"world bank {str(path)!r}, world {key}: {exc} (the file is damaged or was edited "
+                              "by hand: regenerate the bank)") from None
 
 
 class WorldBank(Sequence[World]):
@@ -117,7 +183,8 @@ class WorldBank(Sequence[World]):
     def add(self, world: World) -> None:
         """Append ``world``; its name must be new to the bank."""
         if world.name in self._by_name:
-            raise AutosearchError(f"a world named {world.name!r} is already in the bank: choose another name (--name)")
+            raise AutosearchError(f"a world named {world.name!r} is already in the bank: give the new world another "
+                                  "name (import-world --name)")
         self._by_name[world.name] = len(self._worlds)
         self._worlds.append(world)
 
@@ -140,28 +207,33 @@ class WorldBank(Sequence[World]):
 
     # --- files ---------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> None:
-        """Write the bank to ``path`` atomically (replacing any file there)."""
-        with atomic_path(path) as tmp:
-            # libver pinned so the same worlds give the same bytes across h5py builds.
-            with h5py.File(tmp, "w", libver=("earliest", "v110"), track_order=False) as fh:
-                fh.attrs["format"] = FORMAT
-                fh.attrs["format_version"] = FORMAT_VERSION
-                entries = [_entry(w) for w in self._worlds]
-                fh.attrs["index"] = json.dumps(entries, sort_keys=True)
-                worlds = fh.create_group("worlds")
-                for i, (world, entry) in enumerate(zip(self._worlds, entries)):
-                    group = worlds.create_group(f"{i:06d}")
-                    group.attrs["meta"] = json.dumps(entry, sort_keys=True)
-                    h, w = world.shape
-                    group.create_dataset(
-                        "grid",
-                        data=world.grid,
-                        chunks=(min(h, _CHUNK), min(w, _CHUNK)),
-                        compression="gzip",
-                        compression_opts=_GZIP_LEVEL,
-                        shuffle=False,
-                        track_times=False,
-                    )
+        """Write the bank to ``path`` atomically (replacing any file there), holding
+        the bank's lock (see ``append_to``)."""
+        with locked(path):
+            self._save(path)
+
+    def _save(self, path: str | os.PathLike) -> None:
+        size = sum(w.grid.size for w in self._worlds) + (1 << 20)  # at most, before compression
+        # libver pinned so the same worlds give the same bytes across h5py builds.
+        with new_hdf5(path, size, "writing the world bank", libver=("earliest", "v110"), track_order=False) as fh:
+            fh.attrs["format"] = FORMAT
+            fh.attrs["format_version"] = FORMAT_VERSION
+            entries = [_entry(w) for w in self._worlds]
+            fh.attrs["index"] = json.dumps(entries, sort_keys=True)
+            worlds = fh.create_group("worlds")
+            for i, (world, entry) in enumerate(zip(self._worlds, entries)):
+                group = worlds.create_group(f"{i:06d}")
+                group.attrs["meta"] = json.dumps(entry, sort_keys=True)
+                h, w = world.shape
+                group.create_dataset(
+                    "grid",
+                    data=world.grid,
+                    chunks=(min(h, _CHUNK), min(w, _CHUNK)),
+                    compression="gzip",
+                    compression_opts=_GZIP_LEVEL,
+                    shuffle=False,
+                    track_times=False,
+                )
 
     @classmethod
     def load(
@@ -196,10 +268,13 @@ class WorldBank(Sequence[World]):
     @classmethod
     def append_to(cls, path: str | os.PathLike, worlds: Iterable[World]) -> WorldBank:
         """Add ``worlds`` to the bank at ``path`` (created if missing) and return the
-        whole bank. The old file stays intact until the new one is complete."""
-        bank = cls.load(path) if Path(path).exists() else cls()
-        for world in worlds:
-            bank.add(world)
-        bank.save(path)
+        whole bank. The old file stays intact until the new one is complete. Holds the
+        bank's lock from reading to renaming, so concurrent appends take turns and each
+        sees the worlds the others added."""
+        with locked(path):
+            bank = cls.load(path) if Path(path).exists() else cls()
+            for world in worlds:
+                bank.add(world)
+            bank._save(path)
         return bank
 

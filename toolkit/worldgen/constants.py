@@ -29,3 +29,16 @@ MAX_GRID_CELLS_PER_SIDE = 4096
 
 #: Largest source image an importer reads, in pixels (refused before decoding).
 MAX_IMAGE_PIXELS = 64_000_000
+
+#: Resolutions a world may have, metres per cell: below a millimetre the robot disc's
+#: footprint alone has millions of cells; above 100 m a cell is larger than any robot.
+MIN_RESOLUTION = 1e-3
+MAX_RESOLUTION = 100.0
+
+#: Largest coordinate of an origin or start, metres (beyond it float32 poses lose the
+#: centimetres that a cell needs, and sums such as origin + width may overflow).
+MAX_COORDINATE = 1e9
+
+#: World names: at most this many characters, none of them control characters (names
+#: are printed in tables, progress bars and file listings).
+MAX_NAME_LENGTH = 200

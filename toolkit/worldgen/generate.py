@@ -12,11 +12,18 @@ from collections.abc import Callable
 import numpy as np
 
 from toolkit.errors import AutosearchError
+from toolkit.memory import check_fits
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION
 from toolkit.worldgen.procedural import check_resolution, check_size
 from toolkit.worldgen.tunnel import TunnelGenerator
 from toolkit.worldgen.urban import UrbanGenerator
 from toolkit.worldgen.world import World
+
+#: Most worlds one bank may hold (a bank is built in memory, then written).
+MAX_WORLDS = 100_000
+#: Memory a generated world holds until the bank is written, per cell: the grid and
+#: the derived maps its bank entry computes (clearance float32, reachable masks).
+BYTES_PER_CELL = 8
 
 GENERATORS = {"tunnel": TunnelGenerator, "urban": UrbanGenerator}
 KINDS = ("tunnel", "urban", "mixed")
@@ -42,12 +49,18 @@ def check_args(kind: str, count: int, seed: int, size_m: float, resolution: floa
         raise AutosearchError(f"unknown world kind {kind!r}: use one of {', '.join(KINDS)}")
     if count < 1:
         raise AutosearchError(f"--count must be at least 1, got {count}")
+    if count > MAX_WORLDS:
+        raise AutosearchError(f"--count {count:,} is over the limit of {MAX_WORLDS:,} worlds per bank: generate "
+                              "several banks (each --seed gives other worlds)")
     if split not in ("", "train", "test"):
         raise AutosearchError(f"split must be 'train', 'test' or '', got {split!r}")
     if seed < 0:
         raise AutosearchError(f"--seed must be non-negative, got {seed}")
     check_size(size_m)
     check_resolution(resolution, size_m)
+    cells = (size_m / resolution) ** 2
+    check_fits(count * cells * BYTES_PER_CELL, f"{count:,} worlds of {size_m:g} m at {resolution:g} m",
+               "ask for fewer worlds (--count), smaller ones (--size) or a coarser --resolution")
 
 
 def generate_worlds(

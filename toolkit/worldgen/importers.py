@@ -65,3 +65,27 @@ def import_world(path: str | os.PathLike, resolution: float | None = None, name:
             raise AutosearchError("--start is not used for SubT worlds: they start at the staging area")
         return import_subt(path, catalog, DEFAULT_RESOLUTION if resolution is None else resolution, name=name)
     raise AutosearchError(f"cannot import {str(path)!r}: give a map_server .yaml, a .png/.pgm image or a SubT .sdf")
+
+
+def source_files(path: str | os.PathLike, catalog: str | os.PathLike | None = None) -> list[Path]:
+    """Every file importing ``path`` reads (a map YAML's image; an .sdf's .dot and tile
+    catalog), so that a command can refuse to write over one of them. Files that are
+    missing or unparsable are left to the importer to report."""
+    path = Path(path)
+    files = [path]
+    suffix = path.suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        import yaml
+
+        try:
+            image = yaml.safe_load(path.read_text()).get("image")
+        except (OSError, UnicodeDecodeError, AttributeError, yaml.YAMLError):
+            image = None
+        if isinstance(image, str) and image.strip():
+            files.append(path.parent / image)
+    elif suffix == ".sdf":
+        files.append(path.with_suffix(".dot"))
+        files.append(Path(catalog) if catalog is not None else path.resolve().parent.parent / "tile_catalog.json")
+    elif catalog is not None:
+        files.append(Path(catalog))
+    return files

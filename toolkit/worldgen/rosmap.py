@@ -39,7 +39,7 @@ from toolkit.worldgen.constants import (
     MAX_IMAGE_PIXELS,
     OCCUPIED,
 )
-from toolkit.worldgen.world import World, nearest_start
+from toolkit.worldgen.world import World, check_point, check_resolution, nearest_start
 
 _REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
@@ -58,9 +58,13 @@ def read_image(
     against ``MAX_GRID_CELLS_PER_SIDE``.
     """
     path = Path(path)
+    if path.is_dir():
+        raise AutosearchError(f"image {str(path)!r} is a folder: give a PGM or PNG file (a map YAML's 'image' is relative to the YAML)")
     if not path.is_file():
         raise AutosearchError(f"image {str(path)!r} not found: check the path (a map YAML's 'image' is relative to the YAML)")
+    bomb_limit = Image.MAX_IMAGE_PIXELS
     try:
+        Image.MAX_IMAGE_PIXELS = None  # our own, lower limit is checked below, from the header
         with Image.open(path) as img:
             w, h = img.size
             if w * h > MAX_IMAGE_PIXELS:
@@ -77,6 +81,8 @@ def read_image(
         raise
     except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
         raise AutosearchError(f"cannot read image {str(path)!r} ({exc}): is it a complete PGM or PNG file?") from None
+    finally:
+        Image.MAX_IMAGE_PIXELS = bomb_limit
     if arr.ndim == 2:
         grey = arr.astype(np.float64)
         if mode in ("I", "I;16", "I;16B"):  # 16-bit PGM: scale to 8-bit levels
@@ -150,14 +156,26 @@ def check_grid_size(rows: int, cols: int, resolution: float) -> None:
         )
 
 
-def _positive(value: Any, key: str, where: str) -> float:
+def _positive(value: Any, key: str, where: str, fix: str = "fix the YAML") -> float:
+    """A resolution (metres per cell or pixel) in the range a world may have."""
     try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise AutosearchError(f"{where}: '{key}' must be a number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise AutosearchError(f"{where}: '{key}' must be positive, got {value!r}: fix the YAML")
-    return v
+        return check_resolution(value, f"{where}: '{key}'")
+    except AutosearchError as exc:
+        raise AutosearchError(f"{exc}: {fix}") from None
+
+
+def _fraction(value: Any, key: str, where: str) -> float:
+    """A threshold in [0, 1] (a number, not a string or a bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        raise AutosearchError(f"{where}: '{key}' must be a number in [0, 1], got {value!r}: fix the YAML")
+    return float(value)
+
+
+def _flag(value: Any, key: str, where: str) -> bool:
+    """map_server's 0/1 flags (YAML true/false too)."""
+    if value not in (0, 1) or isinstance(value, float):
+        raise AutosearchError(f"{where}: '{key}' must be 0 or 1, got {value!r}: fix the YAML")
+    return bool(value)
 
 
 def _grid_world(
@@ -207,20 +225,24 @@ def import_ros_map(
         raise AutosearchError(f"{where} lacks the key(s) {', '.join(missing)}: add them (see the ROS map_server format)")
     src_res = _positive(meta["resolution"], "resolution", where)
     if resolution is not None:
-        resolution = _positive(resolution, "target resolution", "--resolution")
+        resolution = _positive(resolution, "target resolution", "--resolution", "give another --resolution")
     origin = meta["origin"]
-    if not (isinstance(origin, list) and len(origin) in (2, 3) and all(isinstance(v, (int, float)) for v in origin)):
+    if not (isinstance(origin, list) and len(origin) in (2, 3)):
         raise AutosearchError(f"{where}: 'origin' must be [x, y, yaw], got {origin!r}")
-    mode = str(meta.get("mode", "trinary"))
+    origin = list(check_point(origin, f"{where}: 'origin' [x, y, yaw]", len(origin)))
+    mode = meta.get("mode", "trinary")
     if mode not in _MODES:
         raise AutosearchError(f"{where}: unknown mode {mode!r}; use one of {', '.join(_MODES)}")
-    occ_t = float(meta["occupied_thresh"])
-    free_t = float(meta["free_thresh"])
+    occ_t = _fraction(meta["occupied_thresh"], "occupied_thresh", where)
+    free_t = _fraction(meta["free_thresh"], "free_thresh", where)
     if not 0.0 <= free_t <= occ_t <= 1.0:
         raise AutosearchError(f"{where}: need 0 <= free_thresh <= occupied_thresh <= 1, got {free_t} and {occ_t}")
-    image_path = yaml_path.parent / str(meta["image"])
+    negate = _flag(meta["negate"], "negate", where)
+    if not isinstance(meta["image"], str) or not meta["image"].strip():
+        raise AutosearchError(f"{where}: 'image' must be a file name (relative to the YAML), got {meta['image']!r}")
+    image_path = yaml_path.parent / meta["image"]
     grey, alpha = read_image(image_path, src_res, resolution)
-    free = classify(grey, alpha, negate=bool(int(meta["negate"])), occupied_thresh=occ_t, free_thresh=free_t, mode=mode)
+    free = classify(grey, alpha, negate=negate, occupied_thresh=occ_t, free_thresh=free_t, mode=mode)
     approximate = ["unknown cells counted as occupied"]
     yaw = float(origin[2]) if len(origin) == 3 else 0.0
     if yaw != 0.0:
@@ -263,7 +285,7 @@ def import_image(
     image_path = Path(image_path)
     if resolution is None:
         raise AutosearchError(f"image {str(image_path)!r}: a plain image needs --resolution (metres per pixel)")
-    res = _positive(resolution, "resolution", f"image {str(image_path)!r}")
+    res = _positive(resolution, "resolution", f"image {str(image_path)!r}", "give its metres per pixel with --resolution")
     grey, alpha = read_image(image_path, res, None)
     free = classify(grey, alpha, negate=False, occupied_thresh=DEFAULT_OCCUPIED_THRESH, free_thresh=DEFAULT_FREE_THRESH)
     if start is None:

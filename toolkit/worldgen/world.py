@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import hashlib
 import math
+import unicodedata
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,11 @@ from toolkit.worldgen.constants import (
     DEFAULT_RESOLUTION,
     FREE,
     GRID_DTYPE,
+    MAX_COORDINATE,
     MAX_GRID_CELLS_PER_SIDE,
+    MAX_NAME_LENGTH,
+    MAX_RESOLUTION,
+    MIN_RESOLUTION,
     OCCUPIED,
     ROBOT_RADIUS,
     START_MARGIN,
@@ -61,6 +66,64 @@ def disc_fits(grid: np.ndarray, radius: float, resolution: float) -> np.ndarray:
     return ~hit[k : k + grid.shape[0], k : k + grid.shape[1]]
 
 
+#: Characters that reorder the text printed after them (a name must not disguise itself).
+_BIDI_CONTROLS = frozenset("\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
+
+
+def check_name(name: object, what: str = "world name") -> str:
+    """``name`` if it is a usable world name: a non-empty string of at most
+    ``MAX_NAME_LENGTH`` characters without control characters (newlines, escapes)."""
+    if not isinstance(name, str) or not name.strip():
+        raise AutosearchError(f"{what} must be a non-empty string, got {name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise AutosearchError(f"{what} {name[:40]!r}... has {len(name):,} characters; the limit is {MAX_NAME_LENGTH}: "
+                              "choose a shorter name")
+    bad = sorted({c for c in name if unicodedata.category(c) in ("Cc", "Zl", "Zp") or c in _BIDI_CONTROLS})
+    if bad:
+        raise AutosearchError(f"{what} {name!r} holds control characters ({', '.join(map(repr, bad))}): "
+                              "choose a name of printable characters")
+    return name
+
+
+def _number(value: object, what: str) -> float:
+    """``value`` as a finite float (not a bool, string or None)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise AutosearchError(f"{what} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise AutosearchError(f"{what} must be a finite number, got {value!r}")
+    return v
+
+
+def check_resolution(value: object, what: str = "resolution") -> float:
+    """``value`` as metres per cell in [``MIN_RESOLUTION``, ``MAX_RESOLUTION``]."""
+    v = _number(value, what)
+    if not MIN_RESOLUTION <= v <= MAX_RESOLUTION:
+        raise AutosearchError(f"{what} must be between {MIN_RESOLUTION:g} and {MAX_RESOLUTION:g} metres per cell, "
+                              f"got {value!r}")
+    return v
+
+
+def _plain(values) -> list:
+    return [v.item() if isinstance(v, np.generic) else v for v in values]
+
+
+def check_point(values: object, what: str, n: int = 2) -> tuple[float, ...]:
+    """``values`` as ``n`` finite numbers of magnitude at most ``MAX_COORDINATE``
+    (metres, and radians for a yaw)."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") or len(values) != n:
+        names = "(x, y)" if n == 2 else "(x, y, yaw)"
+        raise AutosearchError(f"{what} must be {n} numbers {names}, got {values!r}")
+    try:
+        out = tuple(_number(v, what) for v in values)
+    except AutosearchError:
+        raise AutosearchError(f"{what} must be {n} finite numbers, got {_plain(values)!r}") from None
+    if max(abs(v) for v in out) > MAX_COORDINATE:
+        raise AutosearchError(f"{what} {_plain(values)!r} lies more than {MAX_COORDINATE:g} m from the frame's origin: "
+                              "give coordinates in metres of the map frame")
+    return out
+
+
 def grid_checksum(grid: np.ndarray) -> str:
     """SHA-256 of a grid's shape and bytes, to name a world's content."""
     h = hashlib.sha256(f"{grid.shape[0]}x{grid.shape[1]}:".encode())
@@ -99,6 +162,7 @@ class World:
     provenance: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        self.name = check_name(self.name)
         grid = np.asarray(self.grid)
         if grid.ndim != 2 or grid.size == 0:
             raise AutosearchError(f"world {self.name!r}: grid must be a non-empty 2-D array, got shape {grid.shape}")
@@ -112,14 +176,16 @@ class World:
         grid = np.ascontiguousarray(grid, dtype=GRID_DTYPE)
         grid.setflags(write=False)
         self.grid = grid
-        if not (math.isfinite(self.resolution) and self.resolution > 0):
-            raise AutosearchError(f"world {self.name!r}: resolution must be positive, got {self.resolution}")
-        self.resolution = float(self.resolution)
-        self.origin = (float(self.origin[0]), float(self.origin[1]))
-        self.start = tuple(float(v) for v in self.start)  # type: ignore[assignment]
-        if not 0.0 <= self.difficulty <= 1.0:
-            raise AutosearchError(f"world {self.name!r}: difficulty must be in [0, 1], got {self.difficulty}")
-        self.difficulty = float(self.difficulty)
+        where = f"world {self.name!r}:"
+        self.resolution = check_resolution(self.resolution, f"{where} resolution")
+        self.origin = check_point(self.origin, f"{where} origin")  # type: ignore[assignment]
+        self.start = check_point(self.start, f"{where} start", 3)  # type: ignore[assignment]
+        difficulty = _number(self.difficulty, f"{where} difficulty")
+        if not 0.0 <= difficulty <= 1.0:
+            raise AutosearchError(f"{where} difficulty must be in [0, 1], got {self.difficulty}")
+        self.difficulty = difficulty
+        if not isinstance(self.kind, str) or not isinstance(self.provenance, dict):
+            raise AutosearchError(f"{where} kind must be a string and provenance a mapping")
         if self.split not in ("", "train", "test"):
             raise AutosearchError(f"world {self.name!r}: split must be 'train', 'test' or '', got {self.split!r}")
         r, c = self.cell_of(self.start[0], self.start[1])
@@ -255,6 +321,8 @@ def nearest_start(
     centre if the cell of (x, y) is not itself allowed. Raises ``AutosearchError`` when
     no cell of the grid is allowed.
     """
+    x, y, yaw = check_point((x, y, yaw), "start", 3)
+    resolution = check_resolution(resolution)
     fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, resolution)
     if not fits.any():
         raise AutosearchError(

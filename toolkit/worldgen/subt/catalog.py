@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from toolkit.errors import AutosearchError
-from toolkit.worldgen.subt.constants import LIGHTS_SUFFIX
+from toolkit.worldgen.subt.constants import LIGHTS_SUFFIX, MAX_COORDINATE_M
 from toolkit.worldgen.subt.files import read_bytes
 
 
@@ -73,6 +73,9 @@ def parse_catalog(raw: bytes, path: Path) -> dict[str, TileType]:
             raise AutosearchError(f"{where}: kind must be 'room' or 'corridor', got {kind!r}")
         if not (all(math.isfinite(v) for v in box) and box[0] < box[1] and box[2] < box[3]) or not np.isfinite(conns).all():
             raise AutosearchError(f"{where}: footprint_m needs xmin < xmax and ymin < ymax, all finite, and finite connections")
+        if max(map(abs, box)) > MAX_COORDINATE_M or (conns.size and np.abs(conns).max() > MAX_COORDINATE_M):
+            raise AutosearchError(f"{where}: footprint_m and connections_xyz_m must lie within {MAX_COORDINATE_M:g} m of "
+                                  "the tile origin (metres in the tile frame); fix the entry")
         guessed = entry.get("footprint_source") == "guessed"
         out[name.strip()] = TileType(name.strip(), kind, box, conns, guessed)  # type: ignore[arg-type]
     return out

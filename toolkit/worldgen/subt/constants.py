@@ -65,6 +65,11 @@ STAGING_SPAWN_M = {"Urban Starting Area": (6.0, 27.0), "subt_tunnel_staging_area
 #: to search; the largest shipped courses reach about 0.9).
 DIFFICULTY_AREA_M2 = 40_000.0
 
+#: Largest coordinate (and angle) a world file or the catalog may give, metres (radians):
+#: the SubT courses span a few hundred metres; 100 km is far beyond any, and keeps every
+#: sum and cell index of the geometry finite.
+MAX_COORDINATE_M = 1e5
+
 # Cell centres on a shape's edge count as outside (so edges that fall on cell centres,
 # as at 1 m resolution, give walls at least as thick as asked).
 EPS = 1e-6

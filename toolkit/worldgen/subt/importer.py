@@ -29,7 +29,7 @@ from toolkit.worldgen.subt.layout import Layout, build_layout
 from toolkit.worldgen.subt.raster import paint, rasterise
 from toolkit.worldgen.subt.sdf import parse_sdf
 from toolkit.worldgen.subt.tile import tile_family
-from toolkit.worldgen.world import World, disc_fits, keep_reachable, nearest_start
+from toolkit.worldgen.world import World, check_resolution, disc_fits, keep_reachable, nearest_start
 
 
 def _start(layout: Layout, grid: np.ndarray, res: float, origin: tuple[float, float]) -> tuple[tuple[float, float, float], str]:
@@ -76,12 +76,7 @@ def import_subt(
     unreadable or malformed file, tile types missing from the catalog, or a bad resolution.
     """
     sdf_path = Path(sdf_path)
-    try:
-        res = float(resolution)
-    except (TypeError, ValueError):
-        res = float("nan")
-    if not (math.isfinite(res) and res > 0):
-        raise AutosearchError(f"resolution must be a positive number of metres per cell, got {resolution!r}")
+    res = check_resolution(resolution, "--resolution")
     raw = read_bytes(sdf_path, "SubT world", "pass the path of a SubT world .sdf (e.g. subt/worlds/urban_circuit_01.sdf)")
     catalog_path = Path(catalog_path) if catalog_path is not None else default_catalog(sdf_path)
     catalog_raw = read_bytes(catalog_path, "SubT tile catalog", CATALOG_FIX)
@@ -134,6 +129,9 @@ def import_subt(
     if layout.barriers:
         length, width = JERSEY_BARRIER_SIZE_M
         approximate.append(f"{len(layout.barriers)} Jersey barriers drawn as occupied {length:g} x {width:g} m boxes")
+    if dot is None:
+        approximate.append(f"no .dot tile graph beside the .sdf ({dot_path.name}): the check that every graph edge "
+                           "is joined in the free space was skipped")
     if layout.tilted:
         approximate.append("roll and pitch ignored for: " + ", ".join(layout.tilted))
     if layout.seams:

@@ -8,6 +8,7 @@ import urllib.parse
 import xml.etree.ElementTree as ET
 
 from toolkit.errors import AutosearchError
+from toolkit.worldgen.subt.constants import MAX_COORDINATE_M
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +46,9 @@ def parse_sdf(data: bytes, source: str = "<sdf>") -> list[Include]:
             pose = []
         if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
             raise AutosearchError(f"SubT world {source!r}: {label} has pose {pose_text!r}; give six numbers 'x y z roll pitch yaw'")
+        if max(map(abs, pose)) > MAX_COORDINATE_M:
+            raise AutosearchError(f"SubT world {source!r}: {label} has pose {pose_text!r}, beyond {MAX_COORDINATE_M:g} m "
+                                  "(or rad) of the world origin: give the pose in metres and radians")
         includes.append(Include(name, type_name, *pose))
     if not includes:
         raise AutosearchError(f"SubT world {source!r} has no <include> elements: pass a SubT world .sdf (a list of tile includes)")
