@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from toolkit.cli.app import command, out, progress, say
+from toolkit.cli.app import command, literal, out, progress, say
 from toolkit.cli.options import Force
 
 # The shared folder sits beside the repository (../shared from the repo root).
@@ -39,13 +39,15 @@ def gen_worlds(
 
     Example: autosearch gen-worlds --kind tunnel --count 16 --seed 7 --difficulty 0..1 --size 300 --out tunnels.h5
     """
-    from toolkit.rundir import check_output
+    from toolkit.rundir import check_creatable, check_output
     from toolkit.worldgen.bank import WorldBank
     from toolkit.worldgen.generate import check_args, generate_worlds, parse_range
 
     check_output(out_file, force=force, folder=False, what="world bank")
     lo_hi = parse_range(difficulty)
     check_args(kind, count, seed, size, resolution, split)
+    if preview is not None:
+        check_creatable(preview, "--preview")
     with progress() as bar:
         task = bar.add_task(f"generating {kind} worlds", total=count, last="")
         worlds = generate_worlds(
@@ -77,25 +79,36 @@ def import_world(
 
     Example: autosearch import-world ../shared/subt/worlds/urban_circuit_practice_03.sdf --out subt.h5 --append
     """
-    from toolkit.rundir import check_output
+    from toolkit.rundir import check_creatable, check_output
     from toolkit.worldgen.bank import WorldBank
     from toolkit.worldgen.importers import import_world as load_world
     from toolkit.worldgen.importers import parse_pose
 
-    check_output(out_file, force=force, folder=False, append=append, inputs=[path, catalog], what="world bank",
-                 hint=" (or --append to add to it)")
+    from toolkit.worldgen.importers import source_files
+
+    check_output(out_file, force=force, folder=False, append=append, inputs=source_files(path, catalog),
+                 what="world bank", hint=" (or --append to add to it)")
+    if preview is not None:
+        check_creatable(preview, "--preview")
     world = load_world(path, resolution, name, parse_pose(start), catalog)
+    # everything to print is worked out before the bank is written: a command that
+    # wrote its output never fails afterwards
+    w, h = world.size_m
+    lines = [f"{world.name}: {w:.1f} x {h:.1f} m, free {world.free_area_m2:,.1f} m², "
+             f"reachable {world.reachable_area_m2:,.1f} m²"]
+    if world.provenance.get("importer") == "subt":
+        dot = world.provenance.get("dot_check")
+        check = (f".dot edges joined {dot.get('edges_joined')}/{dot.get('edges')}" if isinstance(dot, dict)
+                 else f"no {path.with_suffix('.dot').name} beside it: the .dot graph check was skipped (noted in provenance)")
+        lines.append(f"tiles {world.provenance.get('tiles')}, {check}")
     if append:
         bank = WorldBank.append_to(out_file, [world])
         say(f"added {world.name!r} to {out_file} ({len(bank)} worlds)")
     else:
         WorldBank([world]).save(out_file)
         say(f"wrote {world.name!r} to {out_file}")
-    w, h = world.size_m
-    say(f"{world.name}: {w:.1f} x {h:.1f} m, free {world.free_area_m2:,.1f} m², reachable {world.reachable_area_m2:,.1f} m²")
-    if "dot_check" in world.provenance:
-        dot = world.provenance["dot_check"]
-        say(f"tiles {world.provenance.get('tiles')}, .dot edges joined {dot.get('edges_joined')}/{dot.get('edges')}")
+    for line in lines:
+        say(line)
     if preview is not None:
         _write_previews([world], preview)
 
@@ -116,19 +129,26 @@ def worlds(
 
     Example: autosearch worlds data/worlds/subt.h5 --preview previews/
     """
+    from toolkit.rundir import check_creatable
     from toolkit.worldgen.bank import WorldBank
 
+    if preview is not None:
+        check_creatable(preview, "--preview")
     index = WorldBank.index(bank_file)
-    table = Table(title=f"{bank_file} ({len(index)} worlds)")
+    table = Table(title=literal(f"{bank_file} ({len(index)} worlds)"))
     for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "difficulty", "source"):
         table.add_column(col, justify="right" if col in ("free (m²)", "reachable (m²)", "difficulty") else "left")
+
+    def area(e: dict, key: str) -> str:
+        return f"{e[key]:,.0f}" if isinstance(e.get(key), (int, float)) else "?"
+
     for e in index:
         rows, cols = e["shape"]
         res = e["resolution"]
-        table.add_row(
+        table.add_row(*map(literal, (
             e["name"], e["kind"], e.get("split", ""), f"{cols * res:.1f} x {rows * res:.1f}",
-            f"{e['free_area_m2']:,.0f}", f"{e['reachable_area_m2']:,.0f}", f"{e['difficulty']:.2f}", _source(e),
-        )
+            area(e, "free_area_m2"), area(e, "reachable_area_m2"), f"{e['difficulty']:.2f}", _source(e),
+        )))
     out.print(table)
     if preview is not None:
         _write_previews(list(WorldBank.load(bank_file)), preview)
@@ -145,12 +165,16 @@ def default_worlds(
 
     Example: autosearch default-worlds --out outputs/worlds --preview outputs/previews
     """
-    from toolkit.rundir import check_output
+    from toolkit.rundir import check_creatable, check_output
     from toolkit.worldgen.defaults import BANK_FILES, build_default_worlds, default_world_count
 
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not out_dir.is_dir():
+        check_output(out_dir, folder=True, option="--out")  # its parent must exist and be writable
+        out_dir.mkdir()
     for file in BANK_FILES:
         check_output(out_dir / file, force=force, folder=False, inputs=[subt_dir], what="world bank")
+    if preview is not None:
+        check_creatable(preview, "--preview")
     with progress() as bar:
         task = bar.add_task("building default worlds", total=default_world_count(), last="")
         banks = build_default_worlds(out_dir, subt_dir, on_world=lambda w: bar.update(task, advance=1, last=w.name))
