@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 from rich.table import Table
 
-from toolkit.cli.app import app, command, out, progress
+from toolkit.cli.app import app, command, literal, out, print_json, progress, say
 from toolkit.cli.options import Json, Threads
 from toolkit.errors import AutosearchError
 
@@ -62,7 +61,7 @@ def bench_sim(
                            on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"),
                            resolution=resolution)
     if as_json:
-        out.print_json(json.dumps(result))
+        print_json(result)
         return
     table = Table(title=f"BatchSim.step, random actions, 300 m worlds at {resolution:g} m, crops "
                         f"{crop_size}x{crop_size} (median of {repeats} x {steps} steps)")
@@ -71,12 +70,12 @@ def bench_sim(
     for r in result["rows"]:
         table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}")
     out.print(table)
-    out.print(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
+    say(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
               f"(4096 envs: {4096 * result['bytes_per_env_600x600'] / 2**30:.2f} GiB)")
-    out.print(f"numba threading layer: {result['threading_layer']}")
+    say(f"numba threading layer: {result['threading_layer']}")
     if "compile_s" in result:
         c = result["compile_s"]
-        out.print(f"JIT compile + first step: cold {c['cold']:.1f} s, cached {c['cached']:.1f} s")
+        say(f"JIT compile + first step: cold {c['cold']:.1f} s, cached {c['cached']:.1f} s")
 
 
 @command(bench_app, "frontier")
@@ -96,13 +95,13 @@ def bench_frontier(
         raise AutosearchError("--steps must be at least 1")
     rows = run_bench(bench_worlds(worlds, world), steps=steps)
     if as_json:
-        out.print_json(json.dumps(rows))
+        print_json(rows)
         return
     table = Table(title="one planning decision (Dijkstra + candidates + choice), 1 thread")
     for col in ("world", "cells", "method", "decisions", "median ms", "p90 ms"):
         table.add_column(col, justify="left" if col in ("world", "method") else "right")
     for r in rows:
-        table.add_row(r["world"], f"{r['cells']:,}", r["method"], str(r["decisions"]), f"{r['median_ms']:.2f}",
+        table.add_row(literal(r["world"]), f"{r['cells']:,}", r["method"], str(r["decisions"]), f"{r['median_ms']:.2f}",
                       f"{r['p90_ms']:.2f}")
     out.print(table)
 
@@ -130,7 +129,7 @@ def bench_train(
     cfg = load_train_config(config, {"envs": envs})
     r = run_bench(cfg, iterations)
     if as_json:
-        out.print_json(json.dumps(r, default=str))
+        print_json(r)
         return
     table = Table(title=f"PPO loop: {r['envs']} envs x {cfg.ppo.num_steps_per_env} steps per iteration, "
                         f"{r['epochs']} epochs x {r['mini_batches']} mini-batches, numba threads {r['numba_threads']}, "
@@ -175,10 +174,10 @@ def bench_dataset(
     if read is not None:
         r = read_bench(read, batch_size, passes, buffer)
         if as_json:
-            out.print_json(json.dumps(r))
+            print_json(r)
             return
-        table = Table(title=f"shuffled reads of {read} ({r['read_dataset_transitions']:,} transitions, "
-                            f"batches of {batch_size}, buffer {buffer:,}, {passes} passes)")
+        table = Table(title=literal(f"shuffled reads of {read} ({r['read_dataset_transitions']:,} transitions, "
+                            f"batches of {batch_size}, buffer {buffer:,}, {passes} passes)"))
         table.add_column("reader")
         table.add_column("transitions/s", justify="right")
         for name, key in (("numpy, uint8 codes", "read_numpy_codes_per_s"), ("numpy, float32", "read_numpy_float_per_s"),
@@ -193,11 +192,11 @@ def bench_dataset(
         r = run_bench(str(worlds), names, method, alpha, episodes, envs, max_steps, batch_size, passes, buffer, out=keep,
                       on_episode=lambda a: bar.update(task, advance=1, last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
     if as_json:
-        out.print_json(json.dumps(r))
+        print_json(r)
         return
-    table = Table(title=f"dataset: {r['method']} on {', '.join(r['worlds'])}, {r['episodes']} episodes x "
-                        f"{r['max_steps']} steps, {r['envs']} envs, numba threads {r['numba_threads']}, "
-                        f"torch threads {r['torch_threads']}")
+    table = Table(title=literal(f"dataset: {r['method']} on {', '.join(r['worlds'])}, {r['episodes']} episodes x "
+                                f"{r['max_steps']} steps, {r['envs']} envs, numba threads {r['numba_threads']}, "
+                                f"torch threads {r['torch_threads']}"))
     table.add_column("figure")
     table.add_column("value", justify="right")
     rows = [

@@ -8,7 +8,7 @@ from typing import Annotated, Optional
 import typer
 from rich.table import Table
 
-from toolkit.cli.app import command, out, progress, say
+from toolkit.cli.app import command, literal, out, progress, say
 from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
                                  Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
 from toolkit.errors import AutosearchError
@@ -18,11 +18,11 @@ def print_summary(rows: list[dict], title: str) -> None:
     """The per-world table of an evaluation's rows."""
     from toolkit.analysis.metrics import per_world_summary
 
-    table = Table(title=title)
+    table = Table(title=literal(title))
     for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted"):
         table.add_column(col, justify="left" if col == "world" else "right")
     for s in per_world_summary(rows):
-        table.add_row(s["world"], str(s["episodes"]), f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
+        table.add_row(literal(s["world"]), str(s["episodes"]), f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
                       f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]))
     out.print(table)
 
@@ -54,7 +54,7 @@ def eval(  # noqa: A001 - the command's name
     """
     from toolkit.evaluate.config import eval_config
     from toolkit.evaluate.rundir import check_eval_out, write_run
-    from toolkit.evaluate.runner import run_eval
+    from toolkit.evaluate.runner import check_eval_memory, run_eval
     from toolkit.threads import set_threads
 
     if label is not None and (not label.strip() or len(label) > 100 or not label.isprintable()):
@@ -65,6 +65,7 @@ def eval(  # noqa: A001 - the command's name
     check_eval_out(out_dir, force, cfg)
     set_threads(threads)
     bank = cfg.load_worlds()
+    check_eval_memory(cfg, len(bank))
     with progress() as bar:
         task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
         result = run_eval(cfg, bank, on_episode=lambda r: bar.update(

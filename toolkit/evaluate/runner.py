@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 
 from toolkit.evaluate.config import EvalConfig
+from toolkit.memory import check_fits
 from toolkit.policy import Policy
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
 from toolkit.sim.batch import BatchSim
@@ -56,11 +57,21 @@ class CurveRecorder(Observer):
             self.done[e.episode] = self.area[e.slot].copy()
 
 
+def check_eval_memory(config: EvalConfig, worlds: int) -> None:
+    """Refuse an evaluation whose curves (float32, episodes x (max_steps + 1)) cannot
+    fit in memory."""
+    rows = config.episodes * worlds + min(config.envs, config.episodes * worlds)
+    check_fits(rows * (config.sim.max_steps + 1) * 4 * 2,
+               f"the curves of {config.episodes * worlds:,} episodes of {config.sim.max_steps:,} steps",
+               "run fewer --episodes or shorter episodes (--max-steps)")
+
+
 def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None,
              make_policy: Callable[[BatchSim], Policy] | None = None) -> EvalResult:
     """Run ``config.episodes`` episodes of ``config.method`` on every world of ``bank``
     (``make_policy`` overrides the registry's policy, e.g. a network in training)."""
     total = config.episodes * len(bank)
+    check_eval_memory(config, len(bank))
     curves = CurveRecorder(config.sim.max_steps)
     rows: dict[int, dict] = {}
 

@@ -16,6 +16,13 @@ from toolkit.settings import from_mapping, to_plain
 from toolkit.sim.config import SimConfig
 
 
+#: Most episodes one run may plan (an evaluation's per world): its bookkeeping is per
+#: episode, in memory.
+MAX_EPISODES = 10_000_000
+#: Most environments stepped together (4096 take about 0.6 GiB on 300 m worlds).
+MAX_ENVS = 65_536
+
+
 @dataclasses.dataclass(frozen=True)
 class RolloutConfig:
     """A method run over the worlds of a bank: episode j runs on world j mod W with
@@ -52,6 +59,12 @@ class RolloutConfig:
         check_alpha_range(*self.alpha_range)
         if self.episodes < 1 or self.envs < 1:
             raise AutosearchError(f"--episodes and --envs must be at least 1, got {self.episodes} and {self.envs}")
+        if self.episodes > MAX_EPISODES:
+            raise AutosearchError(f"episodes {self.episodes:,} (--episodes) is over the limit of {MAX_EPISODES:,} per "
+                                  "run: split the work into several runs (other --seed values, or --shard for a "
+                                  "collection)")
+        if self.envs > MAX_ENVS:
+            raise AutosearchError(f"envs {self.envs:,} (--envs) is over the limit of {MAX_ENVS:,} environments")
         if self.seed < 0:
             raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
         if method.needs_checkpoint and self.checkpoint is None:

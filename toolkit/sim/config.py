@@ -9,6 +9,14 @@ from typing import Any
 from toolkit.errors import AutosearchError
 
 
+#: Largest value of each setting. Far beyond any robot or sensor, they keep every sum
+#: of the simulator finite (e.g. steps x dt) and every buffer allocatable.
+_LIMITS = {"robot_radius": 100.0, "dt": 3600.0, "max_steps": 1_000_000, "lidar_range": 10_000.0,
+           "camera_range": 10_000.0, "collision_penalty": 1e9, "v_max": 100.0, "w_max": 100.0,
+           "crop_size": 1024, "crop_resolution": 100.0}
+_LIMIT_REASON = "give metres, seconds and radians of a real robot"
+
+
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
     """Parameters of a batched search simulation (SI units)."""
@@ -73,6 +81,17 @@ class SimConfig:
             raise AutosearchError(f"SimConfig.crop_scales must be integers >= 1, got {self.crop_scales!r}")
         if self.lidar_beams > 4096:
             raise AutosearchError(f"SimConfig.lidar_beams must be at most 4096, got {self.lidar_beams}")
+        for name in ("collision_penalty", "v_min"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise AutosearchError(f"SimConfig.{name} must be a finite number, got {value!r}")
+        for name, limit in _LIMITS.items():
+            value = getattr(self, name)
+            if abs(value) > limit:
+                raise AutosearchError(f"SimConfig.{name} must be at most {limit:g} in size, got {value!r}: "
+                                      f"{_LIMIT_REASON}")
+        if len(self.crop_scales) > 8 or max(self.crop_scales) > 64:
+            raise AutosearchError(f"SimConfig.crop_scales: at most 8 scales of at most 64, got {self.crop_scales!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved config as plain JSON types."""
