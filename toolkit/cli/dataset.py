@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 from rich.table import Table
 
-from toolkit.cli.app import app, command, out, progress, say
+from toolkit.cli.app import app, command, literal, out, print_json, progress, say
 from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
                                  Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
 from toolkit.errors import AutosearchError
@@ -36,15 +35,18 @@ def collect(
     description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
     author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
     threads: Threads = None,
-    force: Force = False,
+    force: Annotated[bool, typer.Option(help="Replace an existing dataset (once the new one is complete).")] = False,
+    resume: Annotated[bool, typer.Option(
+        help="Continue the interrupted collection at --out (same settings) from its committed episodes.")] = False,
 ) -> None:
     """Collect rollouts of a method into a dataset folder (Minari layout, HDF5).
 
-    Every finished episode is on disk at once: a killed run keeps them.
+    Every finished episode is on disk at once: a killed run keeps them, and the same
+    command with --resume continues it.
 
     Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
     """
-    from toolkit.dataset.collect import build_collect_config, collect as run_collect, parse_shard
+    from toolkit.dataset.collect import build_collect_config, check_collect_memory, collect as run_collect, parse_shard
     from toolkit.dataset.writer import check_folder
     from toolkit.threads import set_threads
 
@@ -52,16 +54,22 @@ def collect(
                                        max_steps, random_start)
     overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None)
     cfg = build_collect_config(method, config, overrides, sim)
-    check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint])
+    check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
+    check_collect_memory(cfg)
     set_threads(threads)
     bank = cfg.load_worlds()
     with progress() as bar:
         task = bar.add_task(f"collecting {cfg.method}", total=len(cfg.episode_range), last="")
-        result = run_collect(cfg, bank, out_dir, force=force, on_episode=lambda a: bar.update(
-            task, advance=1, last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
-    say(f"wrote {result.episodes} episodes ({result.steps:,} transitions) to {out_dir}: "
-        f"{result.bytes / 1e6:.1f} MB, {result.bytes / result.steps:.0f} B/transition")
-    say(f"{result.seconds:.1f} s ({result.steps / result.seconds:,.0f} transitions/s; writing "
+        result = run_collect(cfg, bank, out_dir, force=force, resume=resume,
+                             on_plan=lambda todo, committed: bar.update(task, completed=committed),
+                             on_episode=lambda a: bar.update(task, advance=1,
+                                                             last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
+    if result.resumed_from is not None:
+        say(f"resumed {out_dir}: {result.resumed_from} episodes were committed, "
+            f"{result.episodes - result.resumed_from} collected now")
+    say(f"wrote {result.episodes} episodes ({result.total_steps:,} transitions) to {out_dir}: "
+        f"{result.bytes / 1e6:.1f} MB, {result.bytes / max(result.total_steps, 1):.0f} B/transition")
+    say(f"{result.seconds:.1f} s ({result.steps / max(result.seconds, 1e-9):,.0f} transitions/s; writing "
         f"{result.write_seconds + result.finish_seconds:.1f} s)")
 
 
@@ -82,7 +90,7 @@ def dataset_info(
 
     info = info_of(path)
     if as_json:
-        out.print_json(json.dumps(info))
+        print_json(info)
         return
     c = info["collection"]
     state = "complete" if c.get("complete") else f"incomplete ({info['episodes']} of {c.get('episodes_planned')} episodes)"
@@ -95,7 +103,7 @@ def dataset_info(
     for col in ("world", "episodes", "steps", "speed mean (m²/s)", "speed max", "coverage mean", "collisions"):
         table.add_column(col, justify="left" if col == "world" else "right")
     for w in info["worlds"]:
-        table.add_row(w["world"], str(w["episodes"]), f"{w['steps']:,}", f"{w['speed_mean']:.2f}",
+        table.add_row(literal(w["world"]), str(w["episodes"]), f"{w['steps']:,}", f"{w['speed_mean']:.2f}",
                       f"{w['speed_max']:.2f}", f"{w['coverage_mean']:.3f}", str(w["collisions"]))
     out.print(table)
 
@@ -117,7 +125,12 @@ def dataset_validate(
         say(f"problem: {problem}")
     if report.problems:
         raise AutosearchError(f"{str(path)!r} is not a valid dataset: {len(report.problems)} problem(s) listed above")
-    say(f"{path}: valid, {report.episodes} episodes, {report.steps:,} transitions")
+    state = ""
+    if report.complete is False:
+        of = f" of {report.planned}" if report.planned is not None else ""
+        state = (f", incomplete ({report.episodes}{of} episodes: the collection was interrupted; continue it with "
+                 "'autosearch collect ... --resume')")
+    say(f"{path}: valid{state}, {report.episodes} episodes, {report.steps:,} transitions")
 
 
 @command(dataset_app, "merge")

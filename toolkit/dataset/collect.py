@@ -27,8 +27,10 @@ import numpy as np
 
 from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
-from toolkit.dataset.writer import DatasetWriter, check_folder
+from toolkit.dataset.files import load_metadata, locate
+from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
+from toolkit.memory import check_fits
 from toolkit.methods import get_method
 from toolkit.provenance import file_sha256, git_commit, package_versions
 from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
@@ -88,14 +90,24 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
     settings = resolve_settings(method, protocol, overrides, sim_overrides)
     if protocol is not None and "episodes" in settings and (overrides or {}).get("episodes") is None:
         # the protocol's episodes are per world; a collection counts the whole run
-        protocol_episodes = settings["episodes"]
-        names = settings.get("world_names") or ()
-        split = settings.get("split") or ""
-        index = WorldBank.index(settings.get("worlds", CollectConfig.worlds))
-        count = len(names) if names and not isinstance(names, str) else sum(
-            1 for e in index if not split or e.get("split", "") == split)
-        settings["episodes"] = convert(protocol_episodes, int, "episodes") * count
+        where = str(protocol)
+        protocol_episodes = convert(settings["episodes"], int, f"{where}.episodes")
+        names = convert(settings.get("world_names") or (), tuple[str, ...], f"{where}.world_names")
+        split = convert(settings.get("split") or "", str, f"{where}.split")
+        index = WorldBank.index(convert(settings.get("worlds", CollectConfig.worlds), str, f"{where}.worlds"))
+        count = len(names) if names else sum(1 for e in index if not split or e.get("split", "") == split)
+        settings["episodes"] = protocol_episodes * count
     return build_config(CollectConfig, method, settings, where=str(protocol) if protocol else "settings")
+
+
+def check_collect_memory(cfg: CollectConfig) -> None:
+    """Refuse a collection whose per-env episode buffers cannot fit in memory."""
+    sim = cfg.sim
+    crops = 2 * len(sim.crop_scales) * sim.crop_size**2  # map and searched codes, uint8
+    row = 4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2  # observations, infos, action, reward, flags
+    envs = min(cfg.envs, len(cfg.episode_range))
+    check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
+               "use fewer --envs or shorter episodes (--max-steps)")
 
 
 def parse_shard(text: str) -> tuple[int, int]:
@@ -121,6 +133,10 @@ class CollectResult:
     """Time of the final consolidation into one file."""
     bytes: int
     """Size of data/ on disk at the end."""
+    total_steps: int = 0
+    """Transitions in the dataset (``steps`` counts those collected by this call)."""
+    resumed_from: int | None = None
+    """Episodes already committed when this call resumed the collection (None: a new one)."""
 
 
 def _description(cfg: CollectConfig, bank: WorldBank) -> str:
@@ -251,14 +267,60 @@ def copy_episode(e: Episode) -> Episode:
                    dict(e.attrs))
 
 
+def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
+    """Why the dataset of ``meta`` cannot be continued with ``cfg`` (None: it can)."""
+    old = dict((meta.get("collection") or {}).get("config") or {})
+    new = cfg.to_dict()
+    ignore = ("envs",)  # does not change the episodes
+    diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
+    if diff:
+        return "its settings differ: " + ", ".join(f"{k}={old.get(k)!r} (dataset) vs {new.get(k)!r} (now)"
+                                                    for k in diff[:4])
+    banks = meta.get("world_banks") or [{}]
+    if banks[0].get("sha256") != file_sha256(cfg.worlds):
+        return f"the world bank {cfg.worlds!r} has changed since (its SHA-256 differs)"
+    return None
+
+
 def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: bool = False,
             on_episode: Callable[[dict[str, Any]], None] | None = None, argv: list[str] | None = None,
-            consolidate: bool = True) -> CollectResult:
-    """Collect this shard's episodes of ``cfg`` on ``bank`` into the dataset folder ``out``."""
+            consolidate: bool = True, resume: bool = False,
+            on_plan: Callable[[int, int], None] | None = None) -> CollectResult:
+    """Collect this shard's episodes of ``cfg`` on ``bank`` into the dataset folder ``out``.
+
+    ``force`` replaces an existing dataset, but only once the new one is complete: if
+    the collection fails or is interrupted the old one stays. ``resume`` continues an
+    interrupted collection of the same settings at ``out`` from its committed episodes
+    (episode j owns stream j, so the result equals an uninterrupted run); with nothing
+    at ``out`` it starts one. ``on_plan(to_run, committed)`` is called before the run.
+    ``KeyboardInterrupt`` is re-raised with a note saying what was kept.
+    """
     t0 = time.perf_counter()
-    out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint])
-    dataset_id = cfg.dataset_id or schema.default_dataset_id(out.name)
-    writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
+    out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
+    check_collect_memory(cfg)
+    todo = list(cfg.episode_range)
+    if resume and is_dataset(out):
+        meta = load_metadata(locate(out))
+        problem = _resume_problem(meta, cfg)
+        if problem:
+            raise AutosearchError(f"cannot resume {str(out)!r}: {problem}; run it with the settings it was "
+                                  "collected with, or start over with --force")
+        if (meta.get("collection") or {}).get("complete") is True:  # nothing left to do: touch nothing
+            files = locate(out)
+            size = sum(p.stat().st_size for p in files.data.rglob("*") if p.is_file())
+            return CollectResult(out, int(meta.get("total_episodes", 0)), 0, time.perf_counter() - t0, 0.0, 0.0, size,
+                                 int(meta.get("total_steps", 0)), int(meta.get("total_episodes", 0)))
+        note = {"command": list(argv if argv is not None else sys.argv), "git_commit": git_commit()}
+        writer = DatasetWriter.resume(out, note)
+        resumed_from = writer.total_episodes
+        done = set(writer.committed_indices())
+        todo = [j for j in todo if j not in done]
+    else:
+        resumed_from = None
+        dataset_id = cfg.dataset_id or schema.default_dataset_id(out.name)
+        writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
+    if on_plan is not None:
+        on_plan(len(todo), writer.total_episodes)
     timing = {"write": 0.0, "last_end": time.perf_counter(), "last_cost": 0.0}
     pending: list[Episode] = []
 
@@ -296,19 +358,35 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             else:
                 pending.extend(copy_episode(e) for e in finished)  # their slots reset next
 
+    env_steps = 0
     try:
-        result = run_episodes(bank, cfg.sim, cfg.episode_range, cfg.seed, cfg.envs, cfg=cfg,
-                              observers=[recorder, Writing()])
+        if todo:
+            env_steps = run_episodes(bank, cfg.sim, todo, cfg.seed, cfg.envs, cfg=cfg,
+                                     observers=[recorder, Writing()]).env_steps
         if pending:
             flush()
-    except KeyboardInterrupt:
-        if pending:
-            flush()  # keep every finished episode
+    except KeyboardInterrupt as exc:
+        if writer.replacing:
+            writer.abort()
+            exc.add_note(f"{str(out)!r} was left as it was; the new collection was discarded (run it again to "
+                         "replace the dataset)")
+        else:
+            if pending:
+                flush()  # keep every finished episode
+            exc.add_note(f"{writer.total_episodes} of {len(cfg.episode_range)} episodes are in {str(out)!r}; "
+                         "continue with the same command and --resume")
+        raise
+    except BaseException:
+        writer.abort()
         raise
     write_s = timing["write"]
     tf = time.perf_counter()
-    writer.finish(consolidate=consolidate, complete=True)
+    try:
+        writer.finish(consolidate=consolidate, complete=True)
+    except BaseException:
+        writer.abort()
+        raise
     finish_s = time.perf_counter() - tf
     size = sum(p.stat().st_size for p in writer.files.data.rglob("*") if p.is_file())
-    return CollectResult(out, writer.total_episodes, result.env_steps, time.perf_counter() - t0, write_s,
-                         finish_s, size)
+    return CollectResult(out, writer.total_episodes, env_steps, time.perf_counter() - t0, write_s,
+                         finish_s, size, writer.total_steps, resumed_from)

@@ -29,7 +29,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from toolkit.rundir import atomic_path
+from toolkit.h5file import new_hdf5
 from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.writer import GZIP_LEVEL, LIBVER
@@ -56,6 +56,20 @@ def _create(fh: h5py.Group, name: str, shape: tuple[int, ...], dtype) -> h5py.Da
                              compression_opts=GZIP_LEVEL, shuffle=np.dtype(dtype).itemsize > 1, track_times=False)
 
 
+def _check_shapes(ep, k: int, subspaces, act_shape, infos, where: str) -> None:
+    """Refuse an episode whose arrays do not have the shapes of the spaces (and of the
+    infos of the episodes before it), naming the episode and array."""
+    want = {f"observations/{key}": tuple(subspaces[key]["shape"]) for key in subspaces}
+    want["actions"] = tuple(act_shape)
+    want.update({f"infos/{key}": tuple(ds.shape[1:]) for key, ds in infos.items()})
+    have = {**{f"observations/{key}": v for key, v in ep.observations.items()}, "actions": ep.actions,
+            **{f"infos/{key}": v for key, v in ep.infos.items()}}
+    for path, shape in want.items():
+        if path in have and tuple(have[path].shape[1:]) != shape:
+            raise AutosearchError(f"episode_{k}/{path} of {where!r} has rows of shape {tuple(have[path].shape[1:])}, "
+                                  f"expected {shape}: run 'autosearch dataset validate' on it")
+
+
 def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str = "flat",
                 next_observations: bool = True, on_episode: Callable[[int], None] | None = None) -> ExportResult:
     """Write the dataset at ``path`` as one D4RL-style file ``out``."""
@@ -74,7 +88,10 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
             layout.append({"key": key, "start": start, "stop": start + size, "shape": subspaces[key]["shape"]})
             start += size
         act_dtype, act_shape, _, _ = schema.space_arrays(reader.action_space)
-        with atomic_path(out) as tmp, h5py.File(tmp, "w", libver=LIBVER) as fh:
+        # measured: about 3.6x (flat, with next_observations) and 2x (dict) the dataset's bytes
+        source = sum(p.stat().st_size for p in reader.files.data.rglob("*") if p.is_file())
+        hint = int(source * (4 if obs_layout == "flat" else 2.5)) + (1 << 20)
+        with new_hdf5(out, hint, "the export", libver=LIBVER) as fh:
             fh.attrs["format"] = FORMAT
             fh.attrs["format_version"] = FORMAT_VERSION
             fh.attrs["dataset_id"] = reader.metadata.get("dataset_id", "")
@@ -95,8 +112,9 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
             infos = {}
             row = 0
             for k in range(len(reader)):
-                ep = reader.episode(k)
+                ep = reader.episode(k)  # row counts checked against total_steps
                 t = len(ep)
+                _check_shapes(ep, k, subspaces, act_shape, infos, str(reader.files.root))
                 sl = slice(row, row + t)
                 for name, rows in (("observations", slice(0, t)), ("next_observations", slice(1, t + 1))):
                     if name not in obs_ds:

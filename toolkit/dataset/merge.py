@@ -18,14 +18,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 
 from toolkit.dataset import schema
 from toolkit.dataset.files import DatasetFiles, data_size_mb, write_json_atomic
 from toolkit.dataset.reader import RolloutReader
+from toolkit.dataset.validate import check_episode
 from toolkit.dataset.writer import LIBVER, check_folder, create_array
 from toolkit.errors import AutosearchError
+from toolkit.h5file import new_hdf5
 from toolkit.provenance import git_commit, package_versions
 from toolkit.rundir import output_dir
 
@@ -87,13 +88,15 @@ def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike,
         plan = _plan(readers, one_run)
         worlds, banks, remaps = _merge_worlds(readers)
         meta = _metadata(readers, out, dataset_id, description, one_run, plan, worlds, banks)
+        size = sum(r.files.main.stat().st_size for r in readers) + (1 << 20)
         with output_dir(out) as tmp:
             files = DatasetFiles(tmp)
             files.data.mkdir()
             steps = 0
-            with h5py.File(files.main, "w", libver=LIBVER) as dst:
+            with new_hdf5(files.main, size, "the merged dataset", libver=LIBVER) as dst:
                 for k, (src_i, src_k) in enumerate(plan):
                     r = readers[src_i]
+                    _check_source(r, src_k)
                     r.file.copy(r.group(src_k), dst, name=f"episode_{k}")
                     g = dst[f"episode_{k}"]
                     g.attrs["id"] = k
@@ -112,6 +115,17 @@ def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike,
         for r in readers:
             r.close()
     return MergeResult(out, len(plan), steps, len(readers), one_run)
+
+
+def _check_source(r: RolloutReader, k: int) -> None:
+    """Refuse to copy an episode that breaks a rule of the format (lengths, dtypes,
+    bounds, a chunk whose checksum fails): a merge must not pass damage on."""
+    problems = check_episode(r.group(k), k, r.observation_space, r.action_space, len(r.metadata.get("worlds") or []),
+                             max_problems=3)
+    if problems:
+        raise AutosearchError(f"cannot merge {str(r.files.root)!r}: {problems[0]}"
+                              + (f" (and {len(problems) - 1} more problem(s))" if len(problems) > 1 else "")
+                              + "; run 'autosearch dataset validate' on it, and leave it out or re-collect it")
 
 
 def _plan(readers: Sequence[RolloutReader], one_run: bool) -> list[tuple[int, int]]:

@@ -100,6 +100,10 @@ class RolloutReader:
         name = f"episode_{k}"
         if not 0 <= k < len(self):
             raise AutosearchError(f"episode {k} out of range: {str(self.files.root)!r} holds {len(self)} episodes")
+        link = self.file.get(name, getlink=True)
+        if isinstance(link, h5py.ExternalLink) and schema.part_of_link(link.filename) is None:
+            raise AutosearchError(f"{name} of {str(self.files.root)!r} links to {link.filename!r}, outside the "
+                                  "dataset's parts/ folder: refusing to follow it (run 'autosearch dataset validate')")
         try:
             group = self.file[name]
         except (KeyError, OSError):
@@ -119,7 +123,7 @@ class RolloutReader:
         """Episode k's array at ``path``, or read into ``out[start:]``; ``rows``: the
         number of rows it must have."""
         ds = self._dataset(k, path, group)
-        if rows is not None and ds.shape[0] != rows or out is not None and ds.shape[1:] != out.shape[1:]:
+        if rows is not None and (not ds.shape or ds.shape[0] != rows) or out is not None and ds.shape[1:] != out.shape[1:]:
             raise AutosearchError(f"episode_{k}/{path} of {str(self.files.root)!r} has shape {ds.shape}, expected "
                                   f"{(rows, *(ds.shape[1:] if out is None else out.shape[1:]))}: run "
                                   "'autosearch dataset validate' on it")
@@ -144,6 +148,13 @@ class RolloutReader:
                                       "attribute: run 'autosearch dataset validate' on it")
         return self._lengths
 
+    def _length(self, k: int, group: h5py.Group) -> int:
+        n = group.attrs.get("total_steps")
+        if n is None or not np.issubdtype(np.asarray(n).dtype, np.integer) or int(n) < 1:
+            raise AutosearchError(f"episode_{k} of {str(self.files.root)!r} has no valid 'total_steps' attribute: "
+                                  "run 'autosearch dataset validate' on it")
+        return int(n)
+
     def attrs(self, k: int) -> dict[str, Any]:
         """An episode's attributes as plain Python values."""
         return {key: (v.item() if isinstance(v, np.generic) else v) for key, v in self.group(k).attrs.items()}
@@ -151,15 +162,16 @@ class RolloutReader:
     def episode(self, k: int) -> Episode:
         """Episode k, every array read."""
         group = self.group(k)
+        n = self._length(k, group)  # N steps: N + 1 rows of observations and infos, N of the rest
         infos = group.get("infos")
         info_keys = list(infos.keys()) if isinstance(infos, h5py.Group) else []
         return Episode(
-            observations={key: self._read(k, f"observations/{key}") for key in self.obs_keys},
-            actions=self._read(k, "actions"),
-            rewards=self._read(k, "rewards"),
-            terminations=self._read(k, "terminations"),
-            truncations=self._read(k, "truncations"),
-            infos={key: self._read(k, f"infos/{key}") for key in info_keys},
+            observations={key: self._read(k, f"observations/{key}", rows=n + 1, group=group) for key in self.obs_keys},
+            actions=self._read(k, "actions", rows=n, group=group),
+            rewards=self._read(k, "rewards", rows=n, group=group),
+            terminations=self._read(k, "terminations", rows=n, group=group),
+            truncations=self._read(k, "truncations", rows=n, group=group),
+            infos={key: self._read(k, f"infos/{key}", rows=n + 1, group=group) for key in info_keys},
             attrs=self.attrs(k),
         )
 

@@ -60,6 +60,18 @@ MAIN_FILE = "main_data.hdf5"
 METADATA_FILE = "metadata.json"
 PARTS_DIR = "parts"
 
+#: The part files a main_data.hdf5 may link to while collecting: parts/part_NNNNNN.h5.
+_PART_LINK = re.compile(r"parts/(part_\d{6}\.h5)")
+
+
+def part_of_link(filename: str) -> str | None:
+    """The part file named by an external link of main_data.hdf5, or None when the link
+    leads anywhere else (an absolute path, ``..``, another folder): links must stay
+    inside the dataset, or copying or deleting one dataset silently breaks another."""
+    m = _PART_LINK.fullmatch(filename)
+    return m[1] if m else None
+
+
 #: Metadata keys Minari needs to load (and ``dataset_size`` to list) a dataset.
 MINARI_KEYS = ("dataset_id", "data_format", "minari_version", "total_episodes", "total_steps",
                "observation_space", "action_space", "dataset_size", "jpeg_encoding")

@@ -42,6 +42,10 @@ class Report:
     notes: list[str] = dataclasses.field(default_factory=list)
     episodes: int = 0
     steps: int = 0
+    complete: bool | None = None
+    """The collection finished (metadata ``collection.complete``); None: not recorded."""
+    planned: int | None = None
+    """Episodes the collection planned (``collection.episodes_planned``)."""
 
     @property
     def ok(self) -> bool:
@@ -72,6 +76,11 @@ def validate(path: str | os.PathLike, max_problems: int = 100) -> Report:
         report.problems.append(str(exc))
         return report
     spaces = _check_metadata(meta, files.root, problems, report.notes)
+    collection = meta.get("collection") if isinstance(meta.get("collection"), dict) else {}
+    if isinstance(collection.get("complete"), bool):
+        report.complete = collection["complete"]
+    if isinstance(collection.get("episodes_planned"), int):
+        report.planned = collection["episodes_planned"]
     if not files.main.is_file():
         problems.add("data/main_data.hdf5 is missing: the dataset is incomplete, re-collect it")
     else:
@@ -177,10 +186,21 @@ def _check_file(fh: h5py.File, meta, spaces, files, problems: _Problems, report:
                             "writer stopped); readers ignore them")
     steps = checked = 0
     n_worlds = len(meta.get("worlds") or [])
+    outside = 0
     for k in range(total):
         name = f"episode_{k}"
-        if name not in fh:
+        link = fh.get(name, getlink=True)
+        if link is None:
             problems.add(f"{name} is missing (metadata lists {total} episodes)")
+            continue
+        if isinstance(link, h5py.ExternalLink) and schema.part_of_link(link.filename) is None:
+            outside += 1
+            problems.add(f"{name} links to {link.filename!r}, outside the dataset's data/parts/: links must stay inside "
+                         "the dataset (an absolute path or '..' breaks when either dataset is moved, copied or "
+                         "deleted); re-collect it, or merge it into a self-contained dataset")
+            continue
+        if name not in fh:
+            problems.add(f"{name} cannot be opened: its part file is missing, truncated or half-written")
             continue
         try:
             group = fh[name]
@@ -197,21 +217,25 @@ def _check_file(fh: h5py.File, meta, spaces, files, problems: _Problems, report:
     report.steps = steps
     if isinstance(meta.get("total_steps"), int) and checked == total and steps != meta["total_steps"]:
         problems.add(f"metadata total_steps={meta['total_steps']} but the episodes hold {steps} steps")
-    _check_leftovers(fh, files, meta, report)
+    _check_leftovers(fh, files, meta, report, outside)
 
 
-def _check_leftovers(fh: h5py.File, files, meta, report: Report) -> None:
+def _check_leftovers(fh: h5py.File, files, meta, report: Report, outside: int = 0) -> None:
     linked = set()
     for name in fh:
         link = fh.get(name, getlink=True)
         if isinstance(link, h5py.ExternalLink):
-            linked.add(Path(link.filename).name)
+            part = schema.part_of_link(link.filename)
+            if part is not None:
+                linked.add(part)
+    # with links that lead outside, an unreferenced part may be the one copy of episodes
+    verdict = "keep it until the links above are fixed" if outside else "safe to delete"
     if files.parts.is_dir():
         for p in sorted(files.parts.iterdir()):
             if p.name.startswith("."):
                 report.notes.append(f"parts/{p.name}: a temporary file of an interrupted flush (safe to delete)")
             elif p.name not in linked:
-                report.notes.append(f"parts/{p.name} is not referenced by main_data.hdf5 (safe to delete)")
+                report.notes.append(f"parts/{p.name} is not referenced by main_data.hdf5 ({verdict})")
     size = meta.get("dataset_size")
     if isinstance(size, (int, float)) and abs(data_size_mb(files) - size) > 0.15:
         report.notes.append(f"metadata dataset_size={size} MB, the files hold {data_size_mb(files)} MB")
@@ -246,8 +270,9 @@ def _check_array(group, path, where, rows, shape, dtype, problems, low=None, hig
         return None
     want = (rows, *shape)
     if ds.shape != want:
+        plus_one = path.startswith(("observations/", "infos/"))
         problems.add(f"{where}/{path} has shape {ds.shape}, must be {want} "
-                     f"({'N + 1' if rows else 'N'} rows for N = total_steps)")
+                     f"({'N + 1' if plus_one else 'N'} rows for N = total_steps)")
         return None
     if ds.dtype != dtype:
         problems.add(f"{where}/{path} has dtype {ds.dtype}, must be {dtype}")
@@ -272,6 +297,16 @@ def _check_array(group, path, where, rows, shape, dtype, problems, low=None, hig
 
 def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
+
+
+def check_episode(group: h5py.Group, k: int, observation_space, action_space, n_worlds: int,
+                  max_problems: int = 10) -> list[str]:
+    """Every rule an episode group must follow (see the module docstring), as problem
+    lines naming the episode and array (empty: it is valid). Reads every array, so a
+    corrupt chunk (its Fletcher-32 checksum) is found."""
+    problems = _Problems(max_problems)
+    _check_episode(group, f"episode_{k}", k, (observation_space, action_space), n_worlds, problems)
+    return list(problems)
 
 
 def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems) -> int:

@@ -21,8 +21,11 @@ episode, in the order of the run (``episode_index``), into one self-contained
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import shutil
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -32,9 +35,10 @@ import numpy as np
 
 from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
-from toolkit.dataset.files import DatasetFiles, write_json_atomic
+from toolkit.dataset.files import DatasetFiles, load_metadata, locate, write_json_atomic
 from toolkit.errors import AutosearchError
-from toolkit.rundir import atomic_path, check_output
+from toolkit.h5file import new_hdf5
+from toolkit.rundir import check_output, replace_dir
 
 #: gzip levels, measured on 1000-step CFE episodes: level 4 for float arrays (the LiDAR
 #: scans: 104 B per transition; level 6 saves 1 % and writes 30 % slower); level 6 for
@@ -90,46 +94,145 @@ def is_dataset(path: Path) -> bool:
     return (path / schema.DATA_DIR / schema.METADATA_FILE).is_file()
 
 
-def check_folder(path: str | os.PathLike, force: bool, inputs=()) -> Path:
+def check_folder(path: str | os.PathLike, force: bool, inputs=(), resume: bool = False) -> Path:
     """Every refusal for a dataset folder to be created at ``path`` (changes nothing):
-    an existing one only with ``force``, and never a folder that is not a dataset."""
-    return check_output(path, force=force, inputs=inputs, replaceable=is_dataset, what="dataset folder")
+    an existing one only with ``force`` (or continued with ``resume``), and never a
+    folder that is not a dataset."""
+    if force and resume:
+        raise AutosearchError("give --force (start over) or --resume (continue), not both")
+    root = check_output(path, force=force, inputs=inputs, replaceable=is_dataset, what="dataset folder", append=resume,
+                        hint=" (or --resume to continue an interrupted collection)")
+    if resume and root.exists() and any(root.iterdir()) and not is_dataset(root):
+        raise AutosearchError(f"{str(root)!r} is not a dataset folder: there is no collection to resume in it")
+    return root
 
 
-def prepare_folder(path: str | os.PathLike, force: bool) -> DatasetFiles:
-    """An empty dataset folder at ``path`` (an old dataset there is deleted with ``force``)."""
-    root = check_folder(path, force)
-    if root.exists() and any(root.iterdir()):
-        shutil.rmtree(root)
-    files = DatasetFiles(root)
-    files.parts.mkdir(parents=True, exist_ok=True)
-    return files
+def _write_failed(exc: OSError, where: Path, kept: str) -> AutosearchError:
+    what = f"{exc.strerror or exc}" + (f" ({exc.filename})" if exc.filename else "")
+    return AutosearchError(f"cannot write the dataset at {str(where)!r}: {what}; {kept}")
+
+
+def _part_number(name: str) -> int | None:
+    m = re.fullmatch(r"part_(\d+)\.h5", name)
+    return int(m[1]) if m else None
 
 
 class DatasetWriter:
     """Create a dataset folder and add episodes to it.
 
     Args:
-        path: the dataset folder to create.
+        path: the dataset folder to create (absent or empty).
         metadata: the dataset's metadata except the totals (see ``build_metadata``).
-        force: replace an existing dataset folder.
+        force: replace an existing dataset folder. The new dataset is then built in a
+            temporary folder beside it and swapped in by ``finish``: until then, and
+            if the collection fails or is interrupted (``abort``), the old one stays.
 
     ``add(episodes)`` flushes (one part file, links, metadata); ``finish()`` marks the
-    collection complete and consolidates into one file.
+    collection complete and consolidates into one file. ``DatasetWriter.resume(path)``
+    continues an interrupted collection from its committed episodes. A failing write
+    (a full disk) raises ``AutosearchError`` and leaves the committed episodes as they
+    were, with no temporary file.
     """
 
-    def __init__(self, path: str | os.PathLike, metadata: dict[str, Any], force: bool = False):
-        self.files = prepare_folder(path, force)
-        self.metadata = dict(metadata)
+    def __init__(self, path: str | os.PathLike, metadata: dict[str, Any] | None, force: bool = False,
+                 _resume: bool = False):
+        path = check_folder(path, force, resume=_resume)
+        self.path = path
+        self._replacing = force and path.exists() and any(path.iterdir())
+        self.metadata = dict(metadata or {})
         self.total_steps = 0
         self._links: list[str] = []  # part file of episode k
         self._part_bytes = 0
-        self._write_main()
-        self._commit()
+        self._next_part = 0
+        if _resume:
+            self.files = DatasetFiles(path)
+            return
+        if self._replacing:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private
+            self.files = DatasetFiles(tmp)
+        else:
+            path.mkdir(exist_ok=True)
+            self.files = DatasetFiles(path)
+        try:
+            self.files.parts.mkdir(parents=True, exist_ok=True)
+            self._write_main()
+            self._commit()
+        except OSError as exc:
+            self.abort()
+            raise _write_failed(exc, path, "nothing was collected") from None
 
     @property
     def total_episodes(self) -> int:
         return len(self._links)
+
+    @property
+    def replacing(self) -> bool:
+        """True while building a dataset that replaces an existing one (``force``)."""
+        return self._replacing
+
+    @classmethod
+    def resume(cls, path: str | os.PathLike, note: dict[str, Any] | None = None) -> DatasetWriter:
+        """A writer that continues the interrupted collection at ``path``: its committed
+        episodes (``total_episodes`` in the metadata) stay, in place; anything past them
+        (flushed but never committed) is dropped. ``note`` is appended to the
+        metadata's ``collection.resumed`` list."""
+        files = locate(path)
+        meta = load_metadata(files)
+        where = str(files.root)
+        total, steps = meta.get("total_episodes"), meta.get("total_steps")
+        if not (isinstance(total, int) and isinstance(steps, int) and total >= 0 and steps >= 0):
+            raise AutosearchError(f"{where!r}: metadata total_episodes / total_steps are damaged: cannot resume, "
+                                  "collect it again with --force")
+        self = cls(files.root, meta, _resume=True)
+        self.total_steps = steps
+        names = {p.name for p in files.parts.iterdir()} if files.parts.is_dir() else set()
+        numbers = [n for n in map(_part_number, names) if n is not None]
+        self._next_part = max(numbers) + 1 if numbers else 0
+        links: list[str | None] = []
+        try:
+            with h5py.File(files.main, "r") as fh:
+                for k in range(total):
+                    link = fh.get(f"episode_{k}", getlink=True)
+                    if isinstance(link, h5py.ExternalLink):
+                        part = schema.part_of_link(link.filename)
+                        if part is None or part not in names:
+                            raise AutosearchError(f"{where!r}: episode_{k} links to {link.filename!r}, not to a part "
+                                                  "file of this dataset: cannot resume, collect it again with --force")
+                        links.append(part)
+                    elif isinstance(link, h5py.HardLink):
+                        links.append(None)  # already in main_data.hdf5 (consolidated)
+                    else:
+                        raise AutosearchError(f"{where!r}: episode_{k} is missing from main_data.hdf5: cannot "
+                                              "resume, collect it again with --force")
+        except OSError:
+            raise AutosearchError(f"{str(files.main)!r} is not readable (truncated or half-written): cannot resume, "
+                                  "collect it again with --force") from None
+        if None in links:
+            # a consolidated main file (killed before the final commit): it becomes a part
+            part = f"part_{self._next_part:06d}.h5"
+            self._next_part += 1
+            files.parts.mkdir(exist_ok=True)
+            os.replace(files.main, files.parts / part)
+            links = [part if p is None else p for p in links]
+        self._links = links  # type: ignore[assignment]
+        self._part_bytes = sum((files.parts / p).stat().st_size for p in set(links))
+        collection = dict(self.metadata.get("collection") or {})
+        collection["resumed"] = [*collection.get("resumed", []), {**(note or {}), "committed_before": total}]
+        self.metadata["collection"] = collection
+        try:
+            self._write_main()
+            self._commit()
+        except OSError as exc:
+            raise _write_failed(exc, files.root, f"its {total} committed episodes are kept") from None
+        return self
+
+    def committed_indices(self) -> list[int]:
+        """``episode_index`` of every committed episode (the run's episode numbers)."""
+        with h5py.File(self.files.main, "r") as fh:
+            return [int(fh[f"episode_{k}"].attrs.get("episode_index", -1)) for k in range(self.total_episodes)]
 
     def add(self, episodes: Sequence[Episode]) -> list[int]:
         """Write ``episodes`` and commit them; return their ids."""
@@ -137,33 +240,66 @@ class DatasetWriter:
             return []
         first = self.total_episodes
         ids = list(range(first, first + len(episodes)))
-        part = f"part_{len(set(self._links)):06d}.h5"
-        with atomic_path(self.files.parts / part) as tmp:
-            with h5py.File(tmp, "w", libver=LIBVER) as fh:
+        part = f"part_{self._next_part:06d}.h5"
+        size = sum(sum(a.nbytes for a in e.arrays().values()) for e in episodes) + (1 << 20)
+        try:
+            with new_hdf5(self.files.parts / part, size, "writing episodes", libver=LIBVER) as fh:
                 for episode, k in zip(episodes, ids):
                     write_episode(fh.create_group(f"episode_{k}"), episode, k)
-        self._links.extend([part] * len(episodes))
-        self._part_bytes += (self.files.parts / part).stat().st_size
-        self.total_steps += sum(len(e) for e in episodes)
-        self._write_main()
-        self._commit()
+            self._next_part += 1
+            self._links.extend([part] * len(episodes))
+            self._part_bytes += (self.files.parts / part).stat().st_size
+            self.total_steps += sum(len(e) for e in episodes)
+            self._write_main()
+            self._commit()
+        except OSError as exc:
+            committed = self._committed_on_disk()
+            self._links = self._links[:committed]
+            raise _write_failed(exc, self.path, self._after_failure(committed)) from None
         return ids
 
     def finish(self, consolidate: bool = True, **collection: Any) -> None:
         """Record ``collection`` updates (e.g. ``complete=True``) and, with
-        ``consolidate``, make main_data.hdf5 self-contained."""
-        self.metadata["collection"] = {**self.metadata.get("collection", {}), **collection}
-        if consolidate:
-            consolidate_links(self.files, self.total_episodes)
-            self._part_bytes = 0
-        self._commit()
+        ``consolidate``, make main_data.hdf5 self-contained; a replacing writer then
+        swaps the new dataset in."""
+        try:
+            if consolidate:
+                consolidate_links(self.files, self.total_episodes, self._part_bytes)
+                self._part_bytes = 0
+            self.metadata["collection"] = {**self.metadata.get("collection", {}), **collection}
+            self._commit()
+        except OSError as exc:
+            raise _write_failed(exc, self.path, self._after_failure(self.total_episodes)) from None
+        if self._replacing:
+            replace_dir(self.files.root, self.path)
+            self.files = DatasetFiles(self.path)
+            self._replacing = False
+
+    def abort(self) -> None:
+        """Give up: a replacing writer removes its new dataset (the old one stays); any
+        other keeps what it committed."""
+        if self._replacing:
+            shutil.rmtree(self.files.root, ignore_errors=True)
 
     # --- internals -------------------------------------------------------------------
+    def _after_failure(self, committed: int) -> str:
+        """What a failed write left (a replacing writer removes its new dataset)."""
+        if self._replacing:
+            shutil.rmtree(self.files.root, ignore_errors=True)
+            return "the dataset that was there is left as it was"
+        return (f"its {committed} committed episode(s) are kept: free some space, then continue with the same "
+                "command and --resume")
+
+    def _committed_on_disk(self) -> int:
+        try:
+            return int(json.loads(self.files.metadata.read_text())["total_episodes"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return 0
+
     def _write_main(self) -> None:
-        with atomic_path(self.files.main) as tmp:
-            with h5py.File(tmp, "w", libver=LIBVER) as fh:
-                for k, part in enumerate(self._links):
-                    fh[f"episode_{k}"] = h5py.ExternalLink(f"{schema.PARTS_DIR}/{part}", f"/episode_{k}")
+        with new_hdf5(self.files.main, 1 << 20, "writing main_data.hdf5", libver=LIBVER) as fh:
+            for k, part in enumerate(self._links):
+                fh[f"episode_{k}"] = h5py.ExternalLink(f"{schema.PARTS_DIR}/{part}", f"/episode_{k}")
 
     def _commit(self) -> None:
         meta = self.metadata
@@ -182,13 +318,13 @@ def copy_episodes(src: h5py.File, pairs: Sequence[tuple[str, int]], dst: h5py.Fi
         dst[f"episode_{k}"].attrs["id"] = k
 
 
-def consolidate_links(files: DatasetFiles, total_episodes: int) -> None:
+def consolidate_links(files: DatasetFiles, total_episodes: int, size_hint: int = 0) -> None:
     """Replace a main_data.hdf5 of external links by one holding the episodes, in the
     order of their ``episode_index`` (the order of the run, whatever the order they
-    finished in), then remove the part files."""
-    with h5py.File(files.main, "r") as src, atomic_path(files.main) as tmp:
+    finished in), then remove the part files. On an error nothing changes."""
+    with h5py.File(files.main, "r") as src:
         names = [f"episode_{k}" for k in range(total_episodes)]
         names.sort(key=lambda name: int(src[name].attrs.get("episode_index", -1)))
-        with h5py.File(tmp, "w", libver=LIBVER) as dst:
+        with new_hdf5(files.main, size_hint + (1 << 20), "consolidating the dataset", libver=LIBVER) as dst:
             copy_episodes(src, [(name, k) for k, name in enumerate(names)], dst)
     shutil.rmtree(files.parts, ignore_errors=True)
