@@ -1,0 +1,208 @@
+"""Commands under hostile use (issue 11): read-only outputs and stale swap folders
+found before any work, outputs that would replace inputs, config files of the wrong
+types, counts beyond what fits, and user text printed literally."""
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import toolkit.dataset.collect as collect_module
+import toolkit.evaluate.runner as runner_module
+import toolkit.rundir as rundir
+from cli import app
+from tests.dataset.conftest import collect_to
+from tests.test_cli_worlds import one_line_error
+from tests.worldgen.test_hardening import png, room
+from toolkit.worldgen.bank import WorldBank
+
+runner = CliRunner()
+
+
+def run(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+@pytest.fixture()
+def bank(tmp_path):
+    path = tmp_path / "bank.h5"
+    WorldBank([room("roomA"), room("roomB")]).save(path)
+    return path
+
+
+def forbid_work(monkeypatch):
+    """Fail the test if a rollout starts: refusals must come before any work."""
+
+    def forbidden(*a, **kw):
+        raise AssertionError("the command started working before refusing")
+
+    monkeypatch.setattr(runner_module, "run_episodes", forbidden)
+    monkeypatch.setattr(collect_module, "run_episodes", forbidden)
+
+
+@pytest.fixture()
+def no_work(monkeypatch):
+    forbid_work(monkeypatch)
+
+
+def _eval(bank, out, *extra):
+    return run("eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3,
+               "--out", out, *extra)
+
+
+# --- 5, 13: read-only outputs are refused before work ------------------------------------------------------
+def test_read_only_outputs_are_refused_before_any_work(bank, tmp_path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ds = collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1).path
+    forbid_work(monkeypatch)
+    png(tmp_path / "room.png")
+    real = os.access
+    # a read-only mount refuses even root, which CI runs as: stand it in with os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if ro in (Path(p), *Path(p).parents) else real(p, mode))
+    commands = {
+        "import-world": ["import-world", tmp_path / "room.png", "--resolution", 0.1, "--out", ro / "b.h5"],
+        "gen-worlds": ["gen-worlds", "--count", 1, "--size", 40, "--out", ro / "g.h5"],
+        "view": ["view", bank, "--world", "roomA", "--steps", 2, "--out", ro / "v.png"],
+        "export": ["dataset", "export", ds, "--out", ro / "x.h5"],
+        "merge": ["dataset", "merge", ds, "--out", ro / "m-v0"],
+        "collect": ["collect", "--method", "random", "--worlds", bank, "--episodes", 2, "--envs", 1,
+                    "--max-steps", 3, "--out", ro / "c-v0"],
+        "eval": ["eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--out", ro / "run"],
+        "default-worlds": ["default-worlds", "--out", ro / "worlds"],
+        "preview": ["worlds", bank, "--preview", ro / "previews"],
+    }
+    for name, args in commands.items():
+        one_line_error(run(*args), "read-only or not yours")
+    assert list(ro.iterdir()) == []
+
+
+def test_stale_swap_folder_that_cannot_be_cleared_is_refused_before_the_run(bank, tmp_path, monkeypatch):
+    assert _eval(bank, tmp_path / "run").exit_code == 0
+    (tmp_path / ".run.old").mkdir()
+    (tmp_path / ".run.old/manifest.json").write_text("{}")
+    # cleared when it can be (the common case) ...
+    assert _eval(bank, tmp_path / "run", "--force").exit_code == 0 and not (tmp_path / ".run.old").exists()
+    # ... refused before the run when it cannot (not root, someone else's files)
+    (tmp_path / ".run.old").mkdir()
+
+    def denied(path, *a, **kw):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(rundir.shutil, "rmtree", denied)
+    monkeypatch.setattr(runner_module, "run_episodes", lambda *a, **kw: pytest.fail("ran before refusing"))
+    one_line_error(_eval(bank, tmp_path / "run", "--force"), "cannot clear the stale")
+    monkeypatch.undo()
+    shutil.rmtree(tmp_path / ".run.old")
+    (tmp_path / ".run.old").write_text("someone's file")  # not ours: never deleted
+    one_line_error(_eval(bank, tmp_path / "run", "--force"), "is in the way of replacing")
+    assert (tmp_path / ".run.old").read_text() == "someone's file"
+    assert (tmp_path / "run/manifest.json").is_file()
+
+
+# --- 8, 9: outputs that are inputs or exist ------------------------------------------------------------------
+def test_export_into_its_own_dataset_is_refused(bank, tmp_path):
+    ds = collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1).path
+    before = (ds / "data/main_data.hdf5").read_bytes()
+    one_line_error(run("dataset", "export", ds, "--out", ds / "data/main_data.hdf5", "--force"), "lies inside the input")
+    assert (ds / "data/main_data.hdf5").read_bytes() == before
+
+
+def test_default_worlds_never_replaces_without_force(tmp_path, no_work):
+    (tmp_path / "D").mkdir()
+    (tmp_path / "D/subt.h5").write_bytes(b"mine")
+    one_line_error(run("default-worlds", "--out", tmp_path / "D"), "already exists")
+    assert (tmp_path / "D/subt.h5").read_bytes() == b"mine"
+    one_line_error(run("default-worlds", "--out", tmp_path / "no/such/D"), "does not exist")
+    assert not (tmp_path / "no").exists()
+
+
+# --- 12: config files: types, not only keys -----------------------------------------------------------------
+@pytest.mark.parametrize("line, message", [
+    ("episodes: ten", "episodes must be an integer, got 'ten'"),
+    ("seed: [1]", "seed must be an integer, got [1]"),
+    ("sim: 5", "sim must be a mapping of settings"),
+    ("methods: [a, b]", "'methods' must map method names"),
+    ("alpha_range: ab", "alpha_range must be a list of 2 values"),
+    ("worlds: 5", "worlds must be a string, got 5"),
+    ("world_names: roomA", "world_names must be a list of strings, got 'roomA'"),
+    ("world_names: [roomA, 3]", "world_names[1] must be a string, got 3"),
+    ("envs: 2.5", "envs must be an integer, got 2.5"),
+    ("envs: true", "envs must be an integer, got True"),
+    ("episodes: 1.0e+15", "over the limit of 10,000,000"),
+    ("sim: {max_steps: 1000000000000}", "SimConfig.max_steps must be at most"),
+    ("sim: {dt: 1.0e+308}", "SimConfig.dt must be at most"),
+    ("sim: {camera_range: .nan}", "sim.camera_range must be a finite number"),
+    ("split: 5", "split must be a string"),
+])
+@pytest.mark.parametrize("command", ["eval", "collect"])
+def test_config_values_are_type_checked(bank, tmp_path, no_work, line, message, command):
+    base = {"worlds": str(bank), "episodes": "1", "envs": "1", "sim": "{max_steps: 5}"}
+    key, value = line.split(":", 1)
+    base[key] = value.strip()
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("".join(f"{k}: {v}\n" for k, v in base.items()))
+    one_line_error(run(command, "--method", "random", "--config", cfg, "--out", tmp_path / "out"), message)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", ["eval", "collect"])
+def test_binary_config_file(tmp_path, command):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_bytes(bytes(range(256)) * 4)
+    one_line_error(run(command, "--config", cfg, "--out", tmp_path / "out"), "give a YAML file")
+
+
+# --- 13: counts beyond what fits ---------------------------------------------------------------------------------
+def test_counts_beyond_what_fits_are_refused(bank, tmp_path, no_work):
+    one_line_error(run("gen-worlds", "--count", 10**12, "--size", 40, "--out", tmp_path / "g.h5"),
+                   "over the limit of 100,000 worlds")
+    one_line_error(run("gen-worlds", "--count", 90_000, "--size", 300, "--resolution", 0.1, "--out", tmp_path / "g.h5"),
+                   "would need about")
+    one_line_error(run("eval", "--worlds", bank, "--episodes", 5_000_000, "--max-steps", 100_000,
+                       "--out", tmp_path / "r"), "would need about")
+    one_line_error(run("collect", "--worlds", bank, "--episodes", 100, "--envs", 60_000, "--max-steps", 1_000_000,
+                       "--out", tmp_path / "c"), "would need about")
+    one_line_error(run("view", bank, "--world", "roomA", "--seed", -1, "--out", tmp_path / "v.png"),
+                   "must be non-negative")
+    assert list(tmp_path.iterdir()) == [bank]
+
+
+def test_bench_sim_refuses_more_threads_than_numba_runs():
+    import numba
+
+    one_line_error(run("bench", "sim", "--threads", numba.config.NUMBA_NUM_THREADS + 3, "--envs", 4, "--beams", 8,
+                       "--steps", 1, "--repeats", 1, "--no-compile"), "numba threads")
+
+
+# --- 14: user text printed literally ----------------------------------------------------------------------------------
+def test_bracketed_text_is_printed_literally(tmp_path):
+    r = run("import-world", tmp_path / "[b]nothere.png", "--resolution", 0.1, "--out", tmp_path / "b.h5")
+    one_line_error(r, "[b]nothere.png")
+    (tmp_path / "m.yaml").write_text("image: m.png\nresolution: 0.1\norigin: hello\nnegate: 0\n"
+                                     "occupied_thresh: 0.65\nfree_thresh: 0.2\n")
+    one_line_error(run("import-world", tmp_path / "m.yaml", "--out", tmp_path / "b.h5"),
+                   "'origin' must be [x, y, yaw], got 'hello'")
+
+
+@pytest.mark.parametrize("name", ["[b]bold[/b] [red]x", "x[/b]", "[link=http://x]y"])
+def test_world_names_with_brackets_in_tables_and_progress(tmp_path, name):
+    png(tmp_path / "room.png")
+    r = run("import-world", tmp_path / "room.png", "--resolution", 0.1, "--name", name, "--out", tmp_path / "b.h5")
+    assert r.exit_code == 0 and f"{name}: 6.0 x 4.0 m" in r.stdout, r.output
+    r = run("worlds", tmp_path / "b.h5")
+    assert r.exit_code == 0 and name in r.stdout, r.output
+    r = _eval(tmp_path / "b.h5", tmp_path / "run")
+    assert r.exit_code == 0 and name in r.stdout and "Traceback" not in r.output, r.output
+
+
+def test_json_output_is_strict(capsys):
+    import json
+
+    from toolkit.cli.app import print_json
+
+    print_json({"a": float("nan"), "b": [float("inf"), 1.5], "c": "[b]x"})
+    text = capsys.readouterr().out
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(c)) == {"a": None, "b": [None, 1.5], "c": "[b]x"}
