@@ -12,7 +12,6 @@ import sys
 import time
 
 import h5py
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -294,36 +293,43 @@ def test_resume_refusals(bank_file, cfe_dataset, tmp_path):
     assert tree_digest(copy) == before
 
 
+def _committed(path) -> int:
+    try:
+        return json.loads((path / "data" / "metadata.json").read_text())["total_episodes"]
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
 @pytest.mark.slow
 def test_resume_after_sigkill(bank_file, tmp_path):
     """SIGKILL a collecting process, resume it from the command line: the dataset
     equals an uninterrupted run, episode for episode."""
     out = tmp_path / "k-v0"
     args = [sys.executable, "cli.py", "collect", "--method", "camera-frontier", "--alpha-range", "0.25", "0.75",
-            "--worlds", str(bank_file), "--episodes", "40", "--envs", "2", "--seed", "3", "--max-steps", "60",
+            "--worlds", str(bank_file), "--episodes", "150", "--envs", "1", "--seed", "3", "--max-steps", "100",
             "--out", str(out), "--threads", "1"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     proc = subprocess.Popen(args, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 240
-        while validate(out).episodes < 4 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
+        while _committed(out) < 4 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
     finally:
         if proc.poll() is None:
             proc.kill()
     killed = validate(out)
-    assert killed.ok and killed.complete is False and 4 <= killed.episodes < 40
+    assert killed.ok and killed.complete is False and 4 <= killed.episodes < 150
     p = subprocess.run(args + ["--resume"], cwd=REPO, env=env, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-2000:]
     assert f"resumed {out}: {killed.episodes} episodes were committed" in p.stdout
     from toolkit.sim.config import SimConfig
 
-    cfg = config(bank_file, episodes=40, envs=4, seed=3, sim=SimConfig(max_steps=60))
+    cfg = config(bank_file, episodes=150, envs=4, seed=3, sim=SimConfig(max_steps=100))
     clean = read_all(collect(cfg, WorldBank.load(bank_file), tmp_path / "clean-v0", argv=[]).path)
     resumed = read_all(out)
-    assert len(resumed) == 40
+    assert len(resumed) == 150
     for a, b in zip(resumed, clean):
         assert_episode_equal(a, b)
-    np.testing.assert_equal(len(list(out.rglob(".*"))), 0)
+    assert list(out.rglob(".*")) == []
