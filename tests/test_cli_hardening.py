@@ -206,3 +206,13 @@ def test_json_output_is_strict(capsys):
     print_json({"a": float("nan"), "b": [float("inf"), 1.5], "c": "[b]x"})
     text = capsys.readouterr().out
     assert json.loads(text, parse_constant=lambda c: pytest.fail(c)) == {"a": None, "b": [None, 1.5], "c": "[b]x"}
+
+
+def test_interrupted_eval_says_nothing_was_written(bank, tmp_path, monkeypatch):
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner_module, "run_episodes", interrupted)
+    r = _eval(bank, tmp_path / "run")
+    assert r.exit_code == 130 and "nothing was written" in r.stderr and "finished work was kept" not in r.stderr
+    assert not (tmp_path / "run").exists()

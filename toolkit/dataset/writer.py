@@ -217,6 +217,7 @@ class DatasetWriter:
             files.parts.mkdir(exist_ok=True)
             os.replace(files.main, files.parts / part)
             links = [part if p is None else p for p in links]
+        files.parts.mkdir(exist_ok=True)
         self._links = links  # type: ignore[assignment]
         self._part_bytes = sum((files.parts / p).stat().st_size for p in set(links))
         collection = dict(self.metadata.get("collection") or {})
