@@ -17,6 +17,12 @@ are complete, readers ignore them and ``validate`` notes them. ``finish`` copies
 episode, in the order of the run (``episode_index``), into one self-contained
 ``main_data.hdf5`` (raw chunks, no recompression), renames it into place and removes
 ``parts/``.
+
+Every HDF5 file is built in memory and written with plain file I/O
+(``toolkit.h5file.new_hdf5``), so a full disk fails one write cleanly: the committed
+episodes stay, no temporary file is left, and ``DatasetWriter.resume`` continues the
+collection later. A writer that replaces an existing dataset builds the new one in a
+temporary folder beside it and swaps it in only when complete.
 """
 
 from __future__ import annotations
@@ -94,14 +100,15 @@ def is_dataset(path: Path) -> bool:
     return (path / schema.DATA_DIR / schema.METADATA_FILE).is_file()
 
 
-def check_folder(path: str | os.PathLike, force: bool, inputs=(), resume: bool = False) -> Path:
+def check_folder(path: str | os.PathLike, force: bool, inputs=(), resume: bool | None = None) -> Path:
     """Every refusal for a dataset folder to be created at ``path`` (changes nothing):
-    an existing one only with ``force`` (or continued with ``resume``), and never a
-    folder that is not a dataset."""
+    an existing one only with ``force`` (or continued with ``resume``; None: the
+    command cannot resume), and never a folder that is not a dataset."""
     if force and resume:
         raise AutosearchError("give --force (start over) or --resume (continue), not both")
-    root = check_output(path, force=force, inputs=inputs, replaceable=is_dataset, what="dataset folder", append=resume,
-                        hint=" (or --resume to continue an interrupted collection)")
+    hint = "" if resume is None else " (or --resume to continue an interrupted collection)"
+    root = check_output(path, force=force, inputs=inputs, replaceable=is_dataset, what="dataset folder",
+                        append=bool(resume), hint=hint)
     if resume and root.exists() and any(root.iterdir()) and not is_dataset(root):
         raise AutosearchError(f"{str(root)!r} is not a dataset folder: there is no collection to resume in it")
     return root
@@ -136,7 +143,7 @@ class DatasetWriter:
 
     def __init__(self, path: str | os.PathLike, metadata: dict[str, Any] | None, force: bool = False,
                  _resume: bool = False):
-        path = check_folder(path, force, resume=_resume)
+        path = check_folder(path, force, resume=_resume or None)
         self.path = path
         self._replacing = force and path.exists() and any(path.iterdir())
         self.metadata = dict(metadata or {})
