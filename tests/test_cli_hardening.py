@@ -216,3 +216,47 @@ def test_interrupted_eval_says_nothing_was_written(bank, tmp_path, monkeypatch):
     r = _eval(bank, tmp_path / "run")
     assert r.exit_code == 130 and "nothing was written" in r.stderr and "finished work was kept" not in r.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_option_numbers_that_are_not_finite(bank, tmp_path, no_work):
+    one_line_error(run("gen-worlds", "--count", 1, "--size", "nan", "--out", tmp_path / "g.h5"), "got nan")
+    one_line_error(run("gen-worlds", "--count", 1, "--difficulty", "nan..1", "--out", tmp_path / "g.h5"),
+                   "need 0 <= LO <= HI <= 1")
+    one_line_error(run("eval", "--worlds", bank, "--alpha", "nan", "--out", tmp_path / "r"), "must be a finite number")
+    one_line_error(run("view", bank, "--world", "roomA", "--alpha", "inf", "--out", tmp_path / "v.png"),
+                   "must be a finite number")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5"]
+
+
+# --- 4: a full disk under every writing command -----------------------------------------------------------
+def _disk_full(monkeypatch):
+    """Every plain file write fails with ENOSPC (how HDF5 images and CSV files reach the disk)."""
+    import errno
+
+    import toolkit.h5file as h5file
+
+    real = open
+
+    def full(path, mode="r", *a, **kw):
+        if "w" in mode or "a" in mode:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, mode, *a, **kw)
+
+    monkeypatch.setattr(h5file, "open", full, raising=False)
+    monkeypatch.setattr(rundir, "open", full, raising=False)
+
+
+def test_full_disk_is_one_line_for_every_writer(bank, tmp_path, monkeypatch):
+    ds = collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1).path
+    png(tmp_path / "room.png")
+    _disk_full(monkeypatch)
+    outs = {"run": ["eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+            "g.h5": ["gen-worlds", "--count", 1, "--size", 40],
+            "b.h5": ["import-world", tmp_path / "room.png", "--resolution", 0.1],
+            "x.h5": ["dataset", "export", ds],
+            "m-v0": ["dataset", "merge", ds]}
+    for name, args in outs.items():
+        r = run(*args, "--out", tmp_path / name)
+        one_line_error(r, f"the disk is full at '{tmp_path / name}' (No space left on device)")
+        assert not (tmp_path / name).exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

@@ -71,10 +71,10 @@ def eval(  # noqa: A001 - the command's name
             task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
             result = run_eval(cfg, bank, on_episode=lambda r: bar.update(
                 task, advance=1, last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
+            write_run(out_dir, cfg, result, force, label=label)  # inside the bar: a write error is the one line printed
     except KeyboardInterrupt as exc:
         exc.add_note(f"nothing was written: a run folder is written once all its episodes are done, and "
                      f"{str(out_dir)!r} was left as it was")
         raise
-    write_run(out_dir, cfg, result, force, label=label)
     print_summary(result.rows, f"{cfg.method} -> {out_dir}")
     say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")

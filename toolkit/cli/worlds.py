@@ -54,7 +54,7 @@ def gen_worlds(
             kind, count, seed, lo_hi, size, resolution, split=split,
             on_world=lambda w: bar.update(task, advance=1, last=w.name),
         )
-    WorldBank(worlds).save(out_file)
+        WorldBank(worlds).save(out_file)  # inside the bar: a write error is the one line printed
     say(f"wrote {len(worlds)} worlds to {out_file}")
     if preview is not None:
         _write_previews(worlds, preview)
