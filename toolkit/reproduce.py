@@ -175,14 +175,16 @@ def _dataset(folder: Path, procedural: Path, b: Budget, seed: int, sim) -> None:
     from toolkit.dataset.collect import build_collect_config, collect
 
     meta = folder / "data" / "metadata.json"
-    if meta.exists() and json.loads(meta.read_text()).get("collection", {}).get("complete"):
+    started = meta.exists()
+    if started and json.loads(meta.read_text()).get("collection", {}).get("complete"):
         return
     folder.parent.mkdir(exist_ok=True)
     cfg = build_collect_config("camera-frontier", CONFIGS / "bc_cfe.yaml",
                                {"worlds": str(procedural), "seed": seed, "episodes": b.bc_episodes_per_world * 36},
                                {k: getattr(sim, k) for k in ("max_steps", "lidar_beams", "crop_size", "crop_resolution")}
                                | {"crop_scales": list(sim.crop_scales)})
-    collect(cfg, cfg.load_worlds(), folder, force=True, argv=["autosearch reproduce"])
+    # an interrupted collection continues from its committed episodes
+    collect(cfg, cfg.load_worlds(), folder, resume=started, argv=["autosearch reproduce"])
 
 
 def _train_config(b: Budget, procedural: Path, subt: Path, seed: int):
