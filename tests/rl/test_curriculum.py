@@ -86,3 +86,20 @@ def test_training_bank_takes_the_train_split_and_subt_layouts(banks):
     assert training_bank(str(proc), str(subt), CurriculumConfig(subt_top=False)).names == ["easy_a", "hard_a",
                                                                                             "big_easy"]
     assert training_bank(None, str(subt), CurriculumConfig(mode="paper", paper_worlds=("subt_a",))).names == ["subt_a"]
+
+
+def test_review_draws_easier_levels():
+    class FakeSim:
+        next_world = np.zeros(1, np.int64)
+
+    sim = FakeSim()
+    for review, expect in ((0.0, {3}), (1.0, {0, 1, 2, 3})):
+        cur = Curriculum(bank(), CurriculumConfig(review=review, held_out=("ucp03",)), 1, 0)
+        cur.level[:] = 3  # "12 m hard", world 3
+        seen = set()
+        for _ in range(200):
+            cur(np.arange(1), sim)
+            seen.add(int(sim.next_world[0]))
+        assert seen == expect  # levels 0..3 hold worlds 0..3, one each
+    with pytest.raises(AutosearchError, match="review must be a probability"):
+        CurriculumConfig(review=1.5)

@@ -9,7 +9,8 @@ Modes:
   evaluated on). An env moves up a level when a full episode reaches
   ``promote_coverage`` of its world's reachable area or searches at ``promote_rate`` m²/s
   over the budget without a collision, and down a level on a collision (with
-  ``demote_on_collision``). Envs start at ``start_level``.
+  ``demote_on_collision``). Envs start at ``start_level``. A share ``review`` of the
+  episodes runs on a level drawn at or below the env's own.
 - ``none``: one level, every chosen world.
 - ``paper``: the paper's set-up: ``paper_worlds`` (three urban worlds) mixed, one level.
 
@@ -44,6 +45,10 @@ class CurriculumConfig:
     """A collision moves the env down a level."""
     start_level: int = 0
     """Level of every env at the start."""
+    review: float = 0.25
+    """Probability that an env's next episode runs on a level drawn uniformly from those
+    at or below its own, so skills of easier levels are not forgotten (without it, every
+    env ended on the top level within 15 minutes and the policy specialised there)."""
     easy_max: float = 0.4
     """Procedural worlds of difficulty up to this are a size's easy level."""
     subt_top: bool = True
@@ -61,6 +66,8 @@ class CurriculumConfig:
             raise AutosearchError("curriculum.promote_coverage must be in [0, 1] and promote_rate non-negative")
         if self.start_level < 0:
             raise AutosearchError("curriculum.start_level must be non-negative")
+        if not 0 <= self.review <= 1:
+            raise AutosearchError("curriculum.review must be a probability in [0, 1]")
 
 
 @dataclasses.dataclass
@@ -117,7 +124,10 @@ class Curriculum:
 
     def __call__(self, env_ids: np.ndarray, sim) -> None:
         for i in env_ids:
-            worlds = self.levels[self.level[i]].worlds
+            level = int(self.level[i])
+            if level > 0 and self.rng.random() < self.config.review:
+                level = int(self.rng.integers(level + 1))
+            worlds = self.levels[level].worlds
             sim.next_world[i] = worlds[int(self.rng.integers(len(worlds)))]
 
     def update(self, records: list[dict]) -> None:

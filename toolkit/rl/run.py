@@ -151,6 +151,7 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
                              on_batch=on_bc)
     write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
                    [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
+    trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)
     trainer.save("bc.pt")
     return result
 
