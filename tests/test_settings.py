@@ -25,7 +25,7 @@ from toolkit.sim.config import SimConfig
     ({"alpha_range": ["a", 0.2]}, "alpha_range\\[0\\] must be a number"),
     ({"world_names": "urban_circuit_01"}, "world_names must be a list of strings"),
     ({"world_names": [1, 2]}, "world_names\\[0\\] must be a string"),
-    ({"frontier": {"margin": "wide"}}, "frontier.margin must be a number"),
+    ({"frontier": {"clearance": "wide"}}, "frontier.clearance must be a number"),
     ({"speed": 9}, "unknown setting\\(s\\) speed"),
 ])
 def test_wrong_types_are_refused_with_the_setting_named(data, message):

@@ -50,3 +50,32 @@ def buffers(cells: int):
     """dist, parent, order, seen, done, nxt, prv: the scratch arrays of ``dijkstra``,
     filled with -1 as the policy allocates them."""
     return tuple(np.full(cells, -1, np.int64) for _ in range(7))
+
+
+def clear_of(obstacles: np.ndarray, cap: float) -> np.ndarray:
+    """float32 (rows * cols,) ``costmap`` clearance of a bool obstacle mask, by stamping
+    every obstacle cell into the grid-edge distances."""
+    from toolkit.frontier.costmap import reset_clearance, stamp, stamp_offsets
+
+    rows, cols = obstacles.shape
+    clear = np.zeros(rows * cols, np.float32)
+    reset_clearance(clear, rows, cols, cap)
+    dr, dc, d = stamp_offsets(cap)
+    for r, c in zip(*np.nonzero(obstacles)):
+        stamp(clear, rows, cols, int(r), int(c), dr, dc, d)
+    return clear
+
+
+def slow_clear(obstacles: np.ndarray, cap: float) -> np.ndarray:
+    """The same from its definition: min over obstacle squares and the outside of the
+    grid of the distance from the cell centre, in cells, capped."""
+    rows, cols = obstacles.shape
+    out = np.zeros((rows, cols))
+    occ = [(int(r), int(c)) for r, c in zip(*np.nonzero(obstacles))]
+    for r in range(rows):
+        for c in range(cols):
+            best = min(r, c, rows - 1 - r, cols - 1 - c) + 0.5
+            for orr, occ_c in occ:
+                best = min(best, float(np.hypot(max(abs(r - orr) - 0.5, 0.0), max(abs(c - occ_c) - 0.5, 0.0))))
+            out[r, c] = min(best, cap)
+    return out.ravel()

@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from tests.frontier.maps import F, FOOT1_DC, FOOT1_DR, O, U, buffers, robot_planes, set_bits
-from toolkit.frontier.candidates import CAMERA, MAP, choose, disc_count, disc_half_widths, is_candidate, utility_prefix
-from toolkit.frontier.grid import ROBOT_MAP, dijkstra, traversable_map
+from tests.frontier.maps import F, O, U, buffers, robot_planes, set_bits
+from toolkit.frontier.blocks import is_candidate, label_cells
+from toolkit.frontier.candidates import choose, disc_count, disc_half_widths, utility_prefix
+from toolkit.frontier.constants import CAMERA, MAP
+from toolkit.frontier.search import graph_dijkstra
 
 
 def brute_disc(radius):
@@ -39,6 +41,9 @@ def test_disc_half_widths_match_a_brute_force_disc(radius, expected):
         assert hw[k] == 10 and hw[k + 6] == 8 and hw[k + 8] == 6  # 8² + 6² = 10²
 
 
+NO_COUNTS = np.zeros(0, np.uint16)  # k = 1 counts per cell on the fly
+
+
 def slow_count(indicator, r, c, radius):
     rows, cols = indicator.shape
     return sum(1 for dy, dx in brute_disc(radius)
@@ -60,7 +65,7 @@ def test_disc_count_matches_brute_force_everywhere_including_edges(method, radiu
         indicator = codes == U
     hw = disc_half_widths(radius)
     # whole grid as the window
-    pre = utility_prefix(method, known, occ, plane, cols, 0, rows, 0, cols)
+    pre = utility_prefix(method, 1, known, occ, plane, cols, NO_COUNTS, 0, rows, 0, cols)
     assert pre.shape == (rows, cols + 1) and (pre[:, 0] == 0).all()
     assert np.array_equal(pre[:, -1], indicator.sum(1))
     for r in range(rows):
@@ -70,7 +75,7 @@ def test_disc_count_matches_brute_force_everywhere_including_edges(method, radiu
     # builds it): the count must not change
     k = len(hw) // 2
     r0, r1, c0, c1 = max(4 - k, 0), min(9 + k, rows), max(5 - k, 0), min(11 + k, cols)
-    pre = utility_prefix(method, known, occ, plane, cols, r0, r1, c0, c1)
+    pre = utility_prefix(method, 1, known, occ, plane, cols, NO_COUNTS, r0, r1, c0, c1)
     for r in range(4, 9):
         for c in range(5, 11):
             assert disc_count(pre, r0, c0, r, c, hw) == slow_count(indicator, r, c, radius), (r, c)
@@ -80,7 +85,7 @@ def test_disc_count_at_a_corner_by_hand():
     # 5 x 5, all unknown, the plus (R = 1): 5 cells in the middle, 3 at a corner (2
     # outside), 4 on an edge.
     known, occ = robot_planes(np.full((5, 5), U))
-    pre = utility_prefix(MAP, known, occ, set_bits(np.zeros((5, 5), bool)), 5, 0, 5, 0, 5)
+    pre = utility_prefix(MAP, 1, known, occ, set_bits(np.zeros((5, 5), bool)), 5, NO_COUNTS, 0, 5, 0, 5)
     hw = disc_half_widths(1.0)
     assert [disc_count(pre, 0, 0, r, c, hw) for r, c in [(2, 2), (0, 0), (4, 4), (0, 2)]] == [5, 3, 3, 4]
 
@@ -100,11 +105,19 @@ def test_is_candidate_by_hand():
     def cand(method):
         return np.array([[is_candidate(method, known, occ, s, 4, 4, r, c) for c in range(4)] for r in range(4)])
 
-    # CAMERA: unsearched with a searched 8-neighbour: the ring around (1, 1), not (1, 1).
+    # CAMERA: on either side of the searched region's boundary: the ring around (1, 1)
+    # (unsearched, a searched 8-neighbour) and (1, 1) itself (searched, an unsearched
+    # 8-neighbour that is not known-occupied).
     expected = np.zeros((4, 4), bool)
     expected[0:3, 0:3] = True
-    expected[1, 1] = False
     assert np.array_equal(cand(CAMERA), expected)
+    # ... but not beside a known wall: with its unsearched neighbours walls, a searched
+    # cell is not a candidate
+    walls = np.array([[O, O, O], [O, F, O], [O, O, O]], np.uint8)
+    kw, ow = robot_planes(walls)
+    one = np.zeros((3, 3), bool)
+    one[1, 1] = True
+    assert not is_candidate(CAMERA, kw, ow, set_bits(one), 3, 3, 1, 1)
     # MAP: an unknown 4-neighbour. (1, 3)'s: (0,3) (2,3) (1,2); (3, 2)'s: (2,2) (3,1)
     # (3,3). (2, 3) and (2, 2) border both. A diagonal unknown does not count:
     # (0, 2) touches (1, 3) only diagonally.
@@ -118,22 +131,26 @@ def test_is_candidate_by_hand():
 
 
 def plan(codes, searched, start, method, alpha, min_cost=200, black=(), black_radius=1, radius=1.5):
-    """Point-robot Dijkstra then ``choose``; returns (waypoint (r, c) or None, stats, dist)."""
+    """Point-robot graph search (k = 1, no inflation) then ``choose``; returns
+    (waypoint (r, c) or None, stats, dist)."""
     codes = np.asarray(codes, np.uint8)
     rows, cols = codes.shape
     known, occ = robot_planes(codes)
     s = set_bits(np.asarray(searched, bool))
-    trav = np.zeros(rows * cols, bool)
-    grids = np.ones(rows * cols, np.uint8)  # robot-map mode never reads it
-    traversable_map(ROBOT_MAP, grids, 0, rows, cols, known, occ, FOOT1_DR, FOOT1_DC, trav)
+    clear = np.full(rows * cols, 9.0, np.float32)  # nothing lethal
+    label = np.zeros(rows * cols, np.uint8)
+    label_cells(False, np.zeros(1, np.uint8), 0, known, occ, s, clear, 0.0, rows, cols, label)
     dist, parent, order, seen, done, nxt, prv = buffers(rows * cols)
-    n = dijkstra(ROBOT_MAP, grids, 0, rows, cols, known, occ, start[0], start[1], trav, dist, parent, order,
-                 seen, done, nxt, prv, 1)
+    e16, e8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
+    n = graph_dijkstra(1, rows, cols, cols, rows, label, clear, np.zeros(1, np.int64), e16, e16, e8,
+                       np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64), 1, dist, parent, order, seen,
+                       done, nxt, prv, 1)
     hw = disc_half_widths(radius)
     stats = np.zeros(4)
     bl = np.array([r * cols + c for r, c in black] + [0], np.int64)
-    wp = choose(method, alpha, known, occ, s, rows, cols, order, n, dist, hw,
-                float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius, stats)
+    wp, node = choose(method, alpha, 1, known, occ, s, rows, cols, np.zeros(0, np.int32), NO_COUNTS, order, n, dist,
+                      hw, float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius, stats)
+    assert node == wp  # at k = 1 a node is its cell
     return (None if wp < 0 else (wp // cols, wp % cols)), stats, dist
 
 
@@ -178,14 +195,13 @@ def test_map_frontier_choice_by_alpha(alpha, cell, d, u):
     assert wp == cell
     assert stats[0] == 6  # candidates
     assert stats[1] == pytest.approx(d) and stats[2] == pytest.approx(u)
-    assert stats[3] == pytest.approx(cell[1])  # cost in cells: 100 c / 100
 
 
 def test_min_cost_skips_candidates_at_the_robot():
     # min_cost 0: the robot's own cell (1, 0) (unknown (0, 0) below it) is a candidate
     # at d = 0, the nearest: alpha = 1 takes it. 7 candidates.
     wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 1.0, min_cost=0)
-    assert wp == (1, 0) and stats[0] == 7 and stats[3] == 0.0
+    assert wp == (1, 0) and stats[0] == 7 and stats[1] == 0.0
     # min_cost 201 drops (1, 2) at 200 too: the nearest left is (1, 4); 5 candidates.
     wp, stats, _ = plan(CORRIDOR, NOTHING, (1, 0), MAP, 1.0, min_cost=201)
     assert wp == (1, 4) and stats[0] == 5
@@ -212,34 +228,39 @@ def test_blacklist_skips_candidates_near_a_blacklisted_cell():
 
 
 # Camera frontier corridor, row 0 first: known walls around a known-free corridor,
-# except an unknown stretch above its far end; searched: (1, 0..3) and (1, 7..8).
+# except an unknown stretch below its far end; searched: (1, 0..3) and (1, 8..9).
 #          c: 0  1  2  3  4  5  6  7  8  9 10 11 12
 CAM_MAP = [[O, O, O, O, O, O, O, O, O, O, O, O, O],  # r0
            [F, F, F, F, F, F, F, F, F, F, F, F, F],  # r1
-           [O, O, O, O, O, O, O, O, O, U, U, U, U]]  # r2
+           [O, O, O, O, O, O, O, O, O, O, U, U, U]]  # r2
 CAM_SEARCHED = np.zeros((3, 13), bool)
-CAM_SEARCHED[1, 0:4] = CAM_SEARCHED[1, 7:9] = True
-# Candidates (unsearched, a searched 8-neighbour) and utility (unsearched and not known
-# occupied, over the 9 cells of the 3 x 3 disc):
-#   (1, 4) dist 400: next to (1, 3)   u = 2/9 {(1,4) (1,5)}
-#   (1, 6) dist 600: next to (1, 7)   u = 2/9 {(1,5) (1,6)}
-#   (1, 9) dist 900: next to (1, 8)   u = 4/9 {(1,9) (1,10) (2,9) (2,10)}  (unknown counts)
-# (1, 5) has no searched neighbour. Max cost 900; d + (1 - u):
-#   (1,4) 0.4444 + 0.7778 = 1.2222 <-  (1,6) 0.6667 + 0.7778 = 1.4444  (1,9) 1 + 0.5556 = 1.5556
-@pytest.mark.parametrize("alpha, cell", [(1.0, (1, 4)), (0.5, (1, 4)), (0.0, (1, 9))])
+CAM_SEARCHED[1, 0:4] = CAM_SEARCHED[1, 8:10] = True
+# Candidates (either side of the searched region's boundary) and utility (unsearched
+# and not known-occupied, over the 9 cells of the 3 x 3 disc):
+#   (1, 3)  dist  300: searched, (1, 4) beside it   u = 1/9 {(1,4)}
+#   (1, 4)  dist  400: next to (1, 3)               u = 2/9 {(1,4) (1,5)}
+#   (1, 7)  dist  700: next to (1, 8)               u = 2/9 {(1,6) (1,7)}
+#   (1, 8)  dist  800: searched, (1, 7) beside it   u = 1/9 {(1,7)}
+#   (1, 9)  dist  900: searched, (1, 10) beside it  u = 2/9 {(1,10) (2,10)}  (unknown counts)
+#   (1, 10) dist 1000: next to (1, 9)               u = 4/9 {(1,10) (1,11) (2,10) (2,11)}
+# (1, 5), (1, 6), (1, 11), (1, 12) have no searched neighbour, (1, 0..2) no unsearched
+# one but walls. Max cost 1000; d + (1 - u) (= 2 f at alpha 0.5):
+#   (1,3) 0.3 + 0.8889 = 1.1889   (1,4) 0.4 + 0.7778 = 1.1778 <-   (1,7) 1.4778
+#   (1,8) 1.6889   (1,9) 1.6778   (1,10) 1.0 + 0.5556 = 1.5556
+@pytest.mark.parametrize("alpha, cell", [(1.0, (1, 3)), (0.5, (1, 4)), (0.0, (1, 10))])
 def test_camera_frontier_choice_by_alpha(alpha, cell):
     wp, stats, _ = plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, alpha)
-    assert wp == cell and stats[0] == 3
-    u = {(1, 4): 2 / 9, (1, 9): 4 / 9}[cell]
-    assert stats[1] == pytest.approx(100 * cell[1] / 900) and stats[2] == pytest.approx(u)
+    assert wp == cell and stats[0] == 6
+    u = {(1, 3): 1 / 9, (1, 4): 2 / 9, (1, 10): 4 / 9}[cell]
+    assert stats[1] == pytest.approx(100 * cell[1] / 1000) and stats[2] == pytest.approx(u)
 
 
 def test_alpha_trades_distance_for_utility_where_it_should():
-    # On the camera corridor (1, 9) beats (1, 4) when
-    # alpha * 1 + (1 - alpha) 5/9 < alpha 4/9 + (1 - alpha) 7/9, i.e. alpha < 2/7 = 0.2857
-    # ((1, 6) never wins: same utility as (1, 4), farther).
-    assert plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, 0.28)[0] == (1, 9)
-    assert plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, 0.29)[0] == (1, 4)
+    # (1, 10) beats (1, 4) when alpha + (1 - alpha) 5/9 < 0.4 alpha + (1 - alpha) 7/9,
+    # i.e. alpha < (2/9) / (0.6 + 2/9) = 0.2703; (1, 3) beats (1, 4) when
+    # 0.3 alpha + (1 - alpha) 8/9 < 0.4 alpha + (1 - alpha) 7/9, i.e. alpha > 1/1.9 = 0.5263.
+    for alpha, cell in [(0.26, (1, 10)), (0.28, (1, 4)), (0.52, (1, 4)), (0.53, (1, 3))]:
+        assert plan(CAM_MAP, CAM_SEARCHED, (1, 0), CAMERA, alpha)[0] == cell, alpha
 
 
 def test_no_candidate_returns_minus_one():

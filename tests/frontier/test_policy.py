@@ -306,11 +306,12 @@ def test_bad_input_raises_the_project_error(kwargs, match):
         FrontierPolicy(sim, **({"method": "camera-frontier"} | kwargs))
 
 
-@pytest.mark.parametrize("field, value", [("margin", -0.1), ("replan_interval", 0), ("utility_radius", -5.0)])
+@pytest.mark.parametrize("field, value", [("clearance", -0.1), ("replan_interval", 0), ("utility_radius", -5.0),
+                                          ("inflation_radius", 0.0), ("plan_resolution", -0.5)])
 def test_bad_planner_config_raises_the_project_error(field, value):
     with pytest.raises(AutosearchError, match=f"FrontierConfig.{field} must be positive"):
         FrontierConfig(**{field: value})
-    FrontierConfig(margin=0.0)  # a zero margin is allowed
+    FrontierConfig(clearance=0.0)  # a zero clearance is allowed
 
 
 def test_discrete_action_sim_is_refused():
@@ -548,10 +549,10 @@ def test_oracles_read_the_ground_truth_where_the_robot_has_not_looked(method, or
     assert wa == wb and np.array_equal(sa, sb) and np.array_equal(aa, ab)
     # the oracle plans on the ground truth: in A the east hall (seen through the
     # window) and the corridor are reachable, in B they are cut off, so fewer cells are
-    # settled and fewer candidates found (measured: camera 15 -> 6, map 71 -> 4).
+    # settled and fewer candidates found (measured: camera 29 -> 17, map 71 -> 4).
     _, wa, sa, _ = first_decision(a, oracle)
     _, wb, sb, _ = first_decision(b, oracle)
     assert sa[0] > sb[0]
     if oracle == "oracle-camera-frontier":
-        # ... and it changes the choice: (7, 6) in A, (7, 5) in B
-        assert (divmod(wa, 26), divmod(wb, 26)) == ((7, 6), (7, 5))
+        # ... and it changes the choice (measured): (7, 7) in A, (5, 6) in B
+        assert (divmod(wa, 26), divmod(wb, 26)) == ((7, 7), (5, 6))

@@ -1,58 +1,211 @@
 """Planner bugs found in evaluation runs, each pinned by a test."""
 
+import math
+
 import numpy as np
 import pytest
 
-from tests.frontier.maps import FOOT3_DC, FOOT3_DR, buffers, robot_planes
-from toolkit.frontier.grid import ROBOT_MAP, dijkstra, traversable_map
+from tests.frontier.maps import F, O, U, clear_of, robot_planes
+from tests.frontier.test_policy import begin
+from toolkit.frontier.control import follow, segment_safe
+from toolkit.frontier.policy import FrontierPolicy
+from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
+from toolkit.sim.config import SimConfig
+from toolkit.sim.geometry import disc_collides
+from toolkit.sim.motion import move
+from toolkit.worldgen.world import World
+
+NO_GT = np.zeros(1, np.uint8)
 
 
-def test_traversable_start_does_not_step_next_to_a_wall():
-    # Regression (tunnel_circuit_practice_01, map frontier): from a traversable start the
-    # search also took the start's relaxation step into a known-free cell beside a wall
-    # corner, and the robot clipped the corner. Wall block rows 0..3, cols 0..3; start
-    # (5, 4) is traversable (no wall in its 3x3); its side neighbour (4, 4) is known-free
-    # but not traversable (wall (3, 3) is diagonal to it).
-    codes = np.ones((10, 10), np.uint8)
-    codes[0:4, 0:4] = 2
+def follow_on(codes, res, pose, path_cells, lookahead=1.0):
+    """``follow`` on a fully known robot map (codes, row 0 first) for a robot at
+    ``pose`` (x, y, yaw in metres) along ``path_cells`` [(r, c), ...]; returns (v, w)
+    and the robot map's planes."""
+    codes = np.asarray(codes, np.uint8)
+    rows, cols = codes.shape
     known, occ = robot_planes(codes)
-    dr, dc = FOOT3_DR, FOOT3_DC
-    n = 100
-    trav = np.zeros(n, bool)
-    traversable_map(ROBOT_MAP, np.zeros(n, np.uint8), 0, 10, 10, known, occ, dr, dc, trav)
-    assert trav[5 * 10 + 4] and not trav[4 * 10 + 4]
-    bufs = buffers(n)
-    settled = dijkstra(ROBOT_MAP, np.zeros(n, np.uint8), 0, 10, 10, known, occ, 5, 4, trav, *bufs, 1)
-    reached = set(bufs[2][:settled].tolist())
-    assert all(trav[k] for k in reached)  # only traversable cells, the start included
-    assert 4 * 10 + 4 not in reached
+    searched = np.zeros_like(known)
+    clear = clear_of(codes == O, 0.5 / res)  # the follower needs no farther
+    path = np.array([r * cols + c for r, c in path_cells], np.int64)
+    v, w, _ = follow(pose[0], pose[1], pose[2], path, len(path), 0, rows, cols, res, 0.0, 0.0, lookahead, 0.6, 0.6,
+                     1.25, 0.5, 0.25 * res, 0.35, 0.01, False, NO_GT, 0, known, occ, searched, clear)
+    return v, w
 
 
-def test_path_following_does_not_cut_a_wall_corner():
-    # Regression (tunnel_circuit_practice_01, map frontier): the lookahead target was the
-    # first path point 1 m away, and the straight line to it cut a wall corner.
-    # Wall block rows 0..4, cols 0..4: traversable cells are those with r >= 6 or c >= 6.
-    # Robot at (gx, gy) = (6.6, 5.2) facing +y; the path climbs to row 7 and turns left.
-    from toolkit.frontier.control import follow
+def collides(codes, res, pose, v, w):
+    """Does the simulator's motion at (v, w) from ``pose`` hit a wall of ``codes``?"""
+    grid = (np.asarray(codes) == O).astype(np.uint8)
+    p = np.array([list(pose)], np.float64)
+    hit, _ = move(p, 0, v, w, 0.5, 0.25 * res, grid.ravel(), 0, grid.shape[0], grid.shape[1], res, 0.0, 0.0, 0.35)
+    return hit
 
-    codes = np.ones((12, 12), np.uint8)
-    codes[0:5, 0:5] = 2
+
+def test_path_following_keeps_clear_of_a_wall_corner():
+    # Regression (tunnel_circuit_practice_01, map frontier): the straight line to the
+    # lookahead point cut a wall corner. 0.5 m cells, a wall block rows 0..4, cols 0..4
+    # (its corner at (2.5 m, 2.5 m)), the robot at (3.3, 2.6) m. The segment to the
+    # centre of (7, 3), (1.75, 3.75) m, passes the corner 0.557 m away (closest at
+    # t = 0.302): safe; the one to (5, 4), (2.25, 2.75) m, crosses x = 2.5 m at
+    # y = 2.714 m, 0.214 m above the block: not. Safe means 0.35 + 0.01 m clear.
+    codes = np.full((12, 12), F, np.uint8)
+    codes[0:5, 0:5] = O
     known, occ = robot_planes(codes)
-    dr, dc = FOOT3_DR, FOOT3_DC
-    path = np.array([r * 12 + c for r, c in [(5, 6), (6, 6), (7, 6), (7, 5), (7, 4), (7, 3), (7, 2)]], np.int64)
-    v, w, pos = follow(6.6 * 0.5, 5.2 * 0.5, np.pi / 2, path, len(path), 0, 12, 0.5, 0.0, 0.0, 2.0, 0.6, 0.6, 1.25,
-                       0.5, ROBOT_MAP, np.zeros(144, np.uint8), 0, 12, known, occ, dr, dc)
-    # Cells within one cell of the block (r <= 5 and c <= 5) are not traversable. Within
-    # 2 m, the straight line to (7, 5), centre (5.5, 7.5), stays in traversable cells
-    # ((5, 6), (6, 6), (6, 5), (7, 5)); the lines to (7, 4) and (7, 3) cross (5, 5) beside
-    # the corner. So the target is (7, 5), at heading atan2(2.3, -1.1); the robot faces
-    # pi/2 and w = error / dt.
-    from toolkit.frontier.control import segment_clear
+    clear = clear_of(codes == O, 2.0)
+    searched = np.zeros_like(known)
+    args = (0.36, 12, 12, 0.5, 0.0, 0.0, False, NO_GT, 0, known, occ, searched, clear)
+    assert segment_safe(3.3, 2.6, 1.75, 3.75, *args)
+    assert not segment_safe(3.3, 2.6, 2.25, 2.75, *args)
+    # Following the path up and round the block (lookahead 2 m): (7, 3) is the farthest
+    # point within 2 m ((7, 2) is 2.35 m away), 0.93 rad off a robot facing +y: turn.
+    path = [(5, 6), (6, 6), (7, 6), (7, 5), (7, 4), (7, 3), (7, 2)]
+    v, w = follow_on(codes, 0.5, (3.3, 2.6, math.pi / 2), path, lookahead=2.0)
+    err = math.atan2(1.15, -1.55) - math.pi / 2
+    assert v == 0.0 and w == pytest.approx(min(err / 0.5, 1.25))
 
-    gt = np.zeros(144, np.uint8)
-    assert segment_clear(ROBOT_MAP, gt, 0, 12, 12, known, occ, dr, dc, 6.6, 5.2, 5.5, 7.5)
-    assert not segment_clear(ROBOT_MAP, gt, 0, 12, 12, known, occ, dr, dc, 6.6, 5.2, 4.5, 7.5)
-    err = np.arctan2(2.3, -1.1) - np.pi / 2
-    # 0.45 rad off, under the 0.6 rad turn threshold: drive at v_max cos(error)
-    assert pos == 0 and v == pytest.approx(0.6 * np.cos(err))
-    assert w == pytest.approx(err / 0.5)
+
+def test_follower_does_not_overshoot_a_near_target_into_a_wall():
+    # Regression (nav2_depot at 0.05 m, camera frontier: 2 collisions in 16 episodes):
+    # when the follower could aim only at the next path point, 6 cm ahead (the farther
+    # ones were not safe to aim at), the robot drove v_max cos(error), 0.3 m in a step,
+    # past it into the wall beyond; the speed was capped only by the path's end. 0.05 m
+    # cells, a wall along row 30 (y >= 1.5 m), the robot at (1.025, 1.025) m facing it;
+    # the path goes one cell north, then east. A 6 cm lookahead leaves only the next
+    # point, (21, 20), centre (1.025, 1.075) m, 5 cm ahead.
+    codes = np.full((40, 60), F, np.uint8)
+    codes[30, :] = O
+    pose = (1.025, 1.025, math.pi / 2)
+    path = [(20, 20), (21, 20)] + [(21, c) for c in range(21, 45)]
+    v, w = follow_on(codes, 0.05, pose, path, lookahead=0.06)
+    assert v == pytest.approx(0.05 / 0.5) and w == pytest.approx(0.0)  # the 5 cm in one step
+    assert not collides(codes, 0.05, pose, v, w)
+    assert collides(codes, 0.05, pose, 0.6, 0.0)  # the old speed: 0.3 m north, 0.175 m from the wall
+
+
+@pytest.mark.parametrize("res", [0.05, 0.1, 0.5])
+def test_no_step_of_the_follower_hits_a_known_wall(res):
+    # Whatever the path asks, the step the follower returns never hits a wall the robot
+    # knows (here the robot map is the ground truth): random walls, random collision-
+    # free poses, random paths.
+    rng = np.random.default_rng(int(res * 100))
+    rows = cols = int(round(6.0 / res))  # 6 m x 6 m
+    for case in range(40):
+        codes = np.full((rows, cols), F, np.uint8)
+        for _ in range(8):  # boxes of 0.1..1 m
+            x0, y0 = rng.uniform(0, 6, 2)
+            w_, h_ = rng.uniform(0.1, 1.0, 2)
+            codes[int(y0 / res):int((y0 + h_) / res) + 1, int(x0 / res):int((x0 + w_) / res) + 1] = O
+        grid = (codes == O).astype(np.uint8).ravel()
+        while True:
+            x, y = rng.uniform(0.4, 5.6, 2)
+            if not disc_collides(grid, 0, rows, cols, x / res, y / res, 0.35 / res):
+                break
+        r, c = int(y / res), int(x / res)
+        path = [(r, c)]
+        for _ in range(int(2.0 / res)):  # a random walk of 2 m or more
+            dr, dc = rng.integers(-1, 2, 2)
+            path.append((min(max(path[-1][0] + dr, 0), rows - 1), min(max(path[-1][1] + dc, 0), cols - 1)))
+        pose = (x, y, rng.uniform(-math.pi, math.pi))
+        v, w = follow_on(codes, res, pose, path)
+        assert not collides(codes, res, pose, v, w), case
+
+
+def test_follower_keeps_clear_of_unknown_cells_beside_known_walls():
+    # Regression (nav2_depot at 0.05 m, map frontier): a box's corner cell was unknown
+    # (no LiDAR beam had hit it) beside a known one; the path kept 0.37 m from the known
+    # cells and the robot clipped the unknown corner. 0.05 m cells: a wall along row 20
+    # (y 1.0..1.05 m) for x < 1.5 m, its end (20, 30) (x 1.5..1.55 m) unknown. The
+    # robot at x = 1.87 m clears the known end by 0.37 m, the unknown one by 0.32 m, and
+    # drives north past it along the path (col 37, x = 1.875 m).
+    codes = np.full((40, 60), F, np.uint8)
+    codes[20, :30] = O
+    codes[20, 30] = U
+    pose = (1.87, 0.75, math.pi / 2)
+    path = [(r, 37) for r in range(15, 36)]
+    v, w = follow_on(codes, 0.05, pose, path)
+    truth = codes.copy()
+    truth[20, 30] = O  # it was the wall's end: 0.3 m north it would have hit it
+    assert collides(truth, 0.05, pose, 0.6, w) and not collides(truth, 0.05, pose, v, w)
+    # halved twice: 0.15 m north it would pass 0.335 m from the corner, 0.075 m north
+    # it keeps 0.365 m
+    assert v == pytest.approx(0.15, abs=1e-3)
+    codes[20, 30] = F  # known free instead: nothing to fear, full speed
+    v2, _ = follow_on(codes, 0.05, pose, path)
+    assert v2 == pytest.approx(0.6, abs=1e-3)
+
+
+def room_world(res, door_m, start=(0.8, 0.8, 0.0)):
+    """A 2 x 2 m room (x 0.2..2.2 m) whose only way out is a door of ``door_m`` in its
+    east wall (x 2.2..2.4 m), into a 6 x 4 m hall (x 2.4..8.4 m): the rest of the
+    world is behind the door."""
+    n_x, n_y = int(round(8.6 / res)), int(round(4.4 / res))
+    g = np.ones((n_y, n_x), np.uint8)
+
+    def free(x0, x1, y0, y1):
+        g[int(round(y0 / res)):int(round(y1 / res)), int(round(x0 / res)):int(round(x1 / res))] = 0
+
+    free(0.2, 2.2, 0.2, 2.2)
+    free(2.4, 8.4, 0.2, 4.2)
+    mid = 1.25  # door edges on cell edges at 0.05, 0.1 and 0.5 m
+    free(2.2, 2.4, mid - door_m / 2, mid + door_m / 2)
+    return World(g, res, (0.0, 0.0), start, name=f"door{res}")
+
+
+@pytest.mark.parametrize("res, door_m", [(0.05, 0.8), (0.1, 0.9), (0.5, 1.5)])
+@pytest.mark.parametrize("method", ["camera-frontier", "map-frontier"])
+def test_the_robot_goes_through_a_narrow_door_to_the_rest(res, door_m, method):
+    # Regression (real maps at 0.05-0.1 m): traversable space kept 0.45 m from walls, so
+    # doors under 0.9 m (plus rounding) were closed, the planners saw only the first
+    # room and gave up. Doors of the robot (0.7 m) plus clearance stay open: the robot
+    # leaves the room, searches the hall and never collides.
+    world = room_world(res, door_m)
+    steps = 200
+    sim = BatchSim([world], SimConfig(crop_size=0, max_steps=steps), num_envs=1, autoreset=False)
+    obs = sim.reset()
+    pol = FrontierPolicy(sim, method, (0.5, 0.5))
+    begin(pol)
+    hall = 0
+    for _ in range(steps):
+        obs, _, term, _, info = sim.step(pol.act(obs, sim).copy())
+        assert not term[0]
+        hall = max(hall, sim.pose[0, 0] > 2.6)
+    searched = sim.layer(0, "searched")
+    x = (np.arange(world.shape[1]) + 0.5) * res
+    hall_cells = (world.grid == 0) & (x[None, :] > 2.4)
+    assert hall and searched[hall_cells].mean() > 0.5
+
+
+def test_a_robot_that_starts_in_a_lethal_cell_leaves_it():
+    # Regression: a start within the lethal distance of a wall (random starts at fine
+    # resolutions put the robot anywhere its disc fits) was not traversable, the path
+    # began with a step into untraversable cells, and the path check replanned every
+    # step while the robot stood still. 0.05 m cells; the robot 0.36 m from the wall.
+    world = room_world(0.05, 0.8)
+    sim = BatchSim([world], SimConfig(crop_size=0, max_steps=40), num_envs=1, autoreset=False)
+    sim.next_start[0] = (0.56, 1.25, 0.0)  # 0.36 m from the room's west wall (x = 0.2 m)
+    obs = sim.reset()
+    pol = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5))
+    begin(pol)
+    for _ in range(20):
+        obs, _, term, _, _ = sim.step(pol.act(obs, sim).copy())
+        assert not term[0]
+    assert pol.decisions[0] <= 4  # not a replan per step
+    assert sim.pose[0, 0] - 0.2 > 0.37  # out of the lethal band along the west wall
+
+
+@pytest.mark.parametrize("method", ["camera-frontier", "map-frontier", "oracle-camera-frontier"])
+def test_no_collision_on_a_fine_urban_floor_plan(method):
+    # Regression (floor plans at 0.05-0.1 m: camera and map frontiers collided in 7 and
+    # 4 of 16 episodes): 3 random starts on a 40 m urban world at 0.1 m, 120 steps.
+    from toolkit.worldgen.urban import UrbanGenerator
+
+    world = UrbanGenerator.from_difficulty(0.8, 40.0, 0.1).generate(2, name="u")
+    sim = BatchSim([world], SimConfig(crop_size=0, max_steps=120, random_start=True), num_envs=3, seed=3,
+                   autoreset=False)
+    obs = sim.reset()
+    pol = FrontierPolicy(sim, method, (0.5, 0.5))
+    begin(pol, np.arange(3))
+    for _ in range(120):
+        obs, _, term, _, info = sim.step(pol.act(obs, sim).copy())
+        assert not term.any()
+    assert (info["episode"][:, EPISODE_FIELDS.index("searched_m2")] > 20).all()

@@ -1,16 +1,18 @@
 """Candidate waypoints, their utility, and the choice by f = alpha d + (1 - alpha)(1 - u).
 
-- Camera frontier (CFE): traversable cells that are not yet searched and have a searched
-  8-neighbour: the unsearched side of the searched region's boundary, where the camera
-  is about to look. Utility u: cells within ``utility_radius`` of the candidate that are
-  unsearched and not known-occupied, divided by the number of cells in that disc.
-- Map frontier (MFE): traversable (known-free) cells with an unknown 4-neighbour.
-  Utility u: unknown cells within the radius, over the cells in the disc.
-- Every settled (reachable) cell is tested; no clustering or thinning is needed because
-  a disc count costs 2R + 1 lookups in row-wise prefix sums.
-- Cost d: the Dijkstra path length to the candidate divided by the largest such length
-  among the candidates, so d and u both lie in [0, 1]. (``dist`` is in hundredths of
-  a cell, see ``grid``; ``min_cost`` too.)
+- Camera frontier (CFE): traversable cells on the boundary of the searched region
+  (``blocks.is_candidate``), where the camera is about to look. Utility u: cells within
+  ``utility_radius`` of the candidate that are unsearched and not known-occupied,
+  divided by the number of cells in that disc.
+- Map frontier (MFE): traversable cells with an unknown 4-neighbour. Utility u:
+  unknown cells within the radius, over the cells in the disc.
+- One candidate per node of the planning graph (a cell when k = 1, else the most clear
+  candidate cell of a block's component) and utilities counted per block: at k = 1
+  exactly the per-cell definitions; finer grids count blocks whose centres lie in the
+  disc. A disc count costs 2R + 1 lookups in row-wise prefix sums.
+- Cost d: the node's graph distance divided by the largest such distance among the
+  candidates, so d and u both lie in [0, 1] (``dist`` in hundredths of a fine cell,
+  ``min_cost`` too).
 - Candidates closer than ``min_cost`` (the robot is already there) or within
   ``blacklist_radius`` cells (Chebyshev) of a blacklisted waypoint are skipped.
 - Ties go to the candidate settled first (the nearer), so choices are deterministic.
@@ -21,11 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.frontier.grid import ORTH, known_occupied
-from toolkit.sim.bits import tile_index
-
-CAMERA = 0
-MAP = 1
+from toolkit.frontier.blocks import is_candidate, utility_cell
+from toolkit.frontier.constants import MAX_COMPONENTS
 
 
 def disc_half_widths(radius_cells: float) -> np.ndarray:
@@ -36,29 +35,29 @@ def disc_half_widths(radius_cells: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def utility_prefix(method, known, occ, searched, cols, r0, r1, c0, c1):
-    """int32 (r1 - r0, c1 - c0 + 1) row-wise prefix sums of the utility indicator over
-    rows r0..r1-1 and columns c0..c1-1 (only the window the candidates' discs touch)."""
+def utility_prefix(method, k, known, occ, searched, cols, ucount, r0, r1, c0, c1):
+    """int32 (r1 - r0, c1 - c0 + 1) row-wise prefix sums of the utility count over
+    block rows r0..r1-1 and columns c0..c1-1 (only the window the candidates' discs
+    touch): per cell (k = 1) the indicator ``utility_cell``, else ``ucount``."""
     tcols = (cols + 7) >> 3
+    bcols = (cols + k - 1) // k
     pre = np.zeros((r1 - r0, c1 - c0 + 1), np.int32)
     for r in range(r0, r1):
         acc = 0
         for c in range(c0, c1):
-            word, mask = tile_index(r, c, tcols)
-            if method == CAMERA:
-                hit = (searched[word] & mask) == 0 and not known_occupied(known, occ, r, c, tcols)
+            if k == 1:
+                if utility_cell(method, known, occ, searched, r, c, tcols):
+                    acc += 1
             else:
-                hit = (known[word] & mask) == 0
-            if hit:
-                acc += 1
+                acc += int(ucount[2 * (r * bcols + c) + method])
             pre[r - r0, c - c0 + 1] = acc
     return pre
 
 
 @njit(cache=True)
 def disc_count(pre, r0, c0, r, c, half_widths):
-    """Indicator cells in the disc around (r, c); cells outside the window (and so
-    outside the grid) count 0."""
+    """Counted cells in the disc around block (r, c); blocks outside the window (and
+    so outside the grid) count 0."""
     rows = pre.shape[0]
     cols = pre.shape[1] - 1
     k = half_widths.shape[0] // 2
@@ -74,60 +73,37 @@ def disc_count(pre, r0, c0, r, c, half_widths):
     return total
 
 
-@njit(cache=True)
-def is_candidate(method, known, occ, searched, rows, cols, r, c):
-    """The frontier test of a (traversable) cell for ``method``."""
-    tcols = (cols + 7) >> 3
-    if method == CAMERA:
-        word, mask = tile_index(r, c, tcols)
-        if searched[word] & mask:
-            return False
-        for dr in range(-1, 2):
-            for dc in range(-1, 2):
-                rr = r + dr
-                cc = c + dc
-                if (dr != 0 or dc != 0) and 0 <= rr < rows and 0 <= cc < cols:
-                    w2, m2 = tile_index(rr, cc, tcols)
-                    if searched[w2] & m2:
-                        return True
-        return False
-    for m in range(4):
-        rr = r + (1 if m == 0 else -1 if m == 1 else 0)
-        cc = c + (1 if m == 2 else -1 if m == 3 else 0)
-        if 0 <= rr < rows and 0 <= cc < cols:
-            w2, m2 = tile_index(rr, cc, tcols)
-            if (known[w2] & m2) == 0:
-                return True
-    return False
+@njit(cache=True, inline="always")
+def node_candidate(method, k, known, occ, searched, rows, cols, cand, node):
+    """The candidate cell of a settled node for ``method``, or -1."""
+    if k == 1:
+        r = node // cols
+        c = node - r * cols
+        return node if is_candidate(method, known, occ, searched, rows, cols, r, c) else -1
+    return cand[2 * node + method]
 
 
 @njit(cache=True)
-def choose(method, alpha, known, occ, searched, rows, cols, order, settled, dist, half_widths, disc_cells,
-           min_cost, blacklist, n_black, blacklist_radius, out_stats):
-    """Index (flat cell) of the chosen waypoint among the settled cells, or -1 when no
-    candidate is left. ``out_stats`` receives (candidates, chosen d, chosen u, cost)."""
-    n = settled
+def choose(method, alpha, k, known, occ, searched, rows, cols, cand, ucount, order, settled, dist, half_widths,
+           disc_cells, min_cost, blacklist, n_black, blacklist_radius, out_stats):
+    """(cell, node) of the chosen waypoint among the settled nodes, or (-1, -1) when no
+    candidate is left. ``out_stats`` receives (candidates, chosen d, chosen u)."""
+    per = 1 if k == 1 else MAX_COMPONENTS
+    bcols = (cols + k - 1) // k
+    brows = (rows + k - 1) // k
     rad = half_widths.shape[0] // 2
-    r0, r1, c0, c1 = rows, 0, cols, 0
-    for j in range(n):
-        r = order[j] // cols
-        c = order[j] - r * cols
-        r0, r1, c0, c1 = min(r0, r), max(r1, r), min(c0, c), max(c1, c)
-    r0, c0 = max(r0 - rad, 0), max(c0 - rad, 0)
-    r1, c1 = min(r1 + rad + 1, rows), min(c1 + rad + 1, cols)
-    pre = utility_prefix(method, known, occ, searched, cols, r0, r1, c0, c1)
-    cand = np.empty(n, np.int64)
-    util = np.empty(n, np.float64)
+    cand_cell = np.empty(settled, np.int64)
+    cand_node = np.empty(settled, np.int64)
     m = 0
-    dmax = 0.0
-    for j in range(n):
-        k = order[j]
-        if dist[k] < min_cost:
+    for j in range(settled):
+        x = order[j]
+        if dist[x] < min_cost:
             continue
-        r = k // cols
-        c = k - r * cols
-        if not is_candidate(method, known, occ, searched, rows, cols, r, c):
+        cell = node_candidate(method, k, known, occ, searched, rows, cols, cand, x)
+        if cell < 0:
             continue
+        r = cell // cols
+        c = cell - r * cols
         black = False
         for b in range(n_black):
             br = blacklist[b] // cols
@@ -137,22 +113,37 @@ def choose(method, alpha, known, occ, searched, rows, cols, order, settled, dist
                 break
         if black:
             continue
-        cand[m] = k
-        util[m] = disc_count(pre, r0, c0, r, c, half_widths) / disc_cells
-        dmax = max(dmax, dist[k])
+        cand_cell[m] = cell
+        cand_node[m] = x
         m += 1
     out_stats[0] = m
     if m == 0:
-        return -1
+        return -1, -1
+    r0, r1, c0, c1 = brows, 0, bcols, 0
+    for j in range(m):
+        b = cand_node[j] // per
+        br = b // bcols
+        bc = b - br * bcols
+        r0, r1, c0, c1 = min(r0, br), max(r1, br), min(c0, bc), max(c1, bc)
+    r0, c0 = max(r0 - rad, 0), max(c0 - rad, 0)
+    r1, c1 = min(r1 + rad + 1, brows), min(c1 + rad + 1, bcols)
+    pre = utility_prefix(method, k, known, occ, searched, cols, ucount, r0, r1, c0, c1)
+    dmax = 0.0
+    for j in range(m):
+        dmax = max(dmax, dist[cand_node[j]])
     best = -1
     best_f = np.inf
+    best_u = 0.0
     for j in range(m):
-        d = dist[cand[j]] / dmax if dmax > 0 else 0.0
-        f = alpha * d + (1.0 - alpha) * (1.0 - util[j])
+        b = cand_node[j] // per
+        br = b // bcols
+        u = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / disc_cells
+        d = dist[cand_node[j]] / dmax if dmax > 0 else 0.0
+        f = alpha * d + (1.0 - alpha) * (1.0 - u)
         if f < best_f:
             best_f = f
             best = j
-    out_stats[1] = dist[cand[best]] / dmax if dmax > 0 else 0.0
-    out_stats[2] = util[best]
-    out_stats[3] = dist[cand[best]] / ORTH
-    return cand[best]
+            best_u = u
+    out_stats[1] = dist[cand_node[best]] / dmax if dmax > 0 else 0.0
+    out_stats[2] = best_u
+    return cand_cell[best], cand_node[best]

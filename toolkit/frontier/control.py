@@ -1,46 +1,109 @@
-"""Path following within the simulator's speed limits.
+"""Path following within the simulator's speed limits, safe at every grid resolution.
 
-The target is the farthest path point within ``lookahead`` metres (past the closest
-one) whose straight segment from the robot crosses only traversable cells, so shortcuts
-never cut a wall corner; at least the next path point. With a heading error above
-``turn_threshold`` the robot turns in place; otherwise it drives at up to
-v_max * cos(error) while turning, never further in one step than the path's end.
-Angular speed e / dt (clipped) would null the error in one step.
+The target is the farthest path point within ``lookahead`` metres (up to the first one
+beyond it) whose straight segment from the robot is safe: every sample, a quarter cell
+apart, lies in a free cell (known free; the ground truth's for the oracles) with the
+robot disc plus a margin clear of every known obstacle (``costmap.point_clear``); at least
+the next path point. With a heading error above ``turn_threshold`` the robot turns in
+place; otherwise it drives at up to v_max * cos(error) while turning, never further in
+one step than the target or the path's end. Angular speed e / dt (clipped) would null
+the error in one step.
+
+Before it is returned, the step is checked: the simulator's own sub-steps of the arc
+(``toolkit.sim.motion.move``) must keep the disc clear of every obstacle the planner
+knows and of the unknown cells beside them (likely more of the same obstacle: a
+36-beam LiDAR leaves gaps in surfaces at fine resolutions); the speed is halved until
+they do (turning in place moves no part of the disc).
 """
 
 import math
 
 from numba import njit
 
-from toolkit.frontier.grid import traversable
+from toolkit.frontier.blocks import known_free
+from toolkit.frontier.costmap import point_clear
 
 
 @njit(cache=True)
-def segment_clear(mode, grids, off, rows, cols, known, occ, foot_dr, foot_dc, gx0, gy0, gx1, gy1):
-    """True when every point of the segment (cell units), sampled each quarter cell,
-    lies in a traversable cell, except within half a cell of its start (the robot may
-    stand in a cell next to a wall)."""
-    length = math.hypot(gx1 - gx0, gy1 - gy0)
-    n = int(math.ceil(length / 0.25))
+def segment_safe(px, py, tx, ty, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, searched, clear):
+    """True when every sample of the segment (world points (px, py) -> (tx, ty), a
+    quarter cell apart, the start excluded) lies in a free cell and keeps ``need``
+    metres from every obstacle square."""
+    length = math.hypot(tx - px, ty - py)
+    n = int(math.ceil(length / (0.25 * res)))
+    tcols = (cols + 7) >> 3
     for s in range(1, n + 1):
         f = s / n
-        if f * length < 0.5:
-            continue
-        r = int(math.floor(gy0 + f * (gy1 - gy0)))
-        c = int(math.floor(gx0 + f * (gx1 - gx0)))
-        if not traversable(mode, grids, off, rows, cols, known, occ, r, c, foot_dr, foot_dc):
+        x = px + f * (tx - px)
+        y = py + f * (ty - py)
+        r = int(math.floor((y - oy) / res))
+        c = int(math.floor((x - ox) / res))
+        if r < 0 or c < 0 or r >= rows or c >= cols:
+            return False
+        if mode_gt:
+            if grids[off + r * cols + c] != 0:
+                return False
+        elif not known_free(known, occ, searched, r, c, tcols):
+            return False
+        if not point_clear(x, y, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, False):
             return False
     return True
 
 
 @njit(cache=True)
-def follow(px, py, yaw, path, plen, pos, cols, res, ox, oy, lookahead, turn_threshold, v_max, w_max, dt,
-           mode, grids, off, rows, known, occ, foot_dr, foot_dc):
+def clearance_at(px, py, limit, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear):
+    """Metres from (px, py) to the nearest obstacle square, or ``limit`` if farther
+    (bisection on ``point_clear`` to a millimetre)."""
+    if point_clear(px, py, limit, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+        return limit
+    lo = 0.0
+    hi = limit
+    while hi - lo > 1e-3:
+        mid = 0.5 * (lo + hi)
+        if point_clear(px, py, mid, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def step_safe(px, py, yaw, v, w, dt, max_sub, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear):
+    """True when every sub-step pose of the simulator's unicycle arc at (v, w) for
+    ``dt`` (sub-steps of at most ``max_sub`` metres, as ``toolkit.sim.motion.move``)
+    keeps ``need`` metres from every obstacle square."""
+    n = max(1, int(math.ceil(abs(v) * dt / max_sub)))
+    h = dt / n
+    x = px
+    y = py
+    th = yaw
+    for _ in range(n):
+        if abs(w) > 1e-12:
+            th1 = th + w * h
+            nx = x + v / w * (math.sin(th1) - math.sin(th))
+            ny = y - v / w * (math.cos(th1) - math.cos(th))
+        else:
+            th1 = th
+            nx = x + v * h * math.cos(th)
+            ny = y + v * h * math.sin(th)
+        if not point_clear(nx, ny, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+            return False
+        x, y, th = nx, ny, th1
+    return True
+
+
+@njit(cache=True)
+def follow(px, py, yaw, path, plen, pos, rows, cols, res, ox, oy, lookahead, turn_threshold, v_max, w_max, dt,
+           max_sub, radius, margin, mode_gt, grids, off, known, occ, searched, clear):
     """(v, w, new position on the path) for a robot at (px, py, yaw) following the
-    flat cell indices ``path[:plen]``, currently near index ``pos``."""
+    flat cell indices ``path[:plen]``, currently near index ``pos``. Segments keep
+    ``radius + margin`` metres clear of known obstacles; the step keeps ``radius`` plus
+    a millimetre from them and from the unknown cells beside them (or the clearance
+    the robot already has, if less, so it can always back out)."""
     best = pos
     best_d = math.inf
-    for j in range(pos, min(pos + 8, plen)):
+    window = 8 + int(2.0 * v_max * dt / res)  # the robot may pass several cells per step
+    for j in range(pos, min(pos + window, plen)):
         r = path[j] // cols
         c = path[j] - r * cols
         d = math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py)
@@ -49,15 +112,20 @@ def follow(px, py, yaw, path, plen, pos, cols, res, ox, oy, lookahead, turn_thre
             best = j
     pos = best
     target = min(pos + 1, plen - 1)
-    gx = (px - ox) / res
-    gy = (py - oy) / res
-    for j in range(pos + 1, plen):
+    last = pos
+    while last + 1 < plen:
+        r = path[last + 1] // cols
+        c = path[last + 1] - r * cols
+        if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) > lookahead:
+            break
+        last += 1
+    for j in range(last, pos, -1):  # the farthest safe one
         r = path[j] // cols
         c = path[j] - r * cols
-        if math.hypot(c + 0.5 - gx, r + 0.5 - gy) * res > lookahead:
-            break
-        if segment_clear(mode, grids, off, rows, cols, known, occ, foot_dr, foot_dc, gx, gy, c + 0.5, r + 0.5):
+        if segment_safe(px, py, ox + (c + 0.5) * res, oy + (r + 0.5) * res, radius + margin, rows, cols, res, ox, oy,
+                        mode_gt, grids, off, known, occ, searched, clear):
             target = j
+            break
     r = path[target] // cols
     c = path[target] - r * cols
     tx = ox + (c + 0.5) * res
@@ -70,5 +138,17 @@ def follow(px, py, yaw, path, plen, pos, cols, res, ox, oy, lookahead, turn_thre
     r = path[plen - 1] // cols
     c = path[plen - 1] - r * cols
     remaining = math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py)
-    v = min(v_max * math.cos(err), remaining / dt)
-    return max(v, 0.0), w, pos
+    v = max(min(v_max * math.cos(err), remaining / dt, math.hypot(tx - px, ty - py) / dt), 0.0)
+    if v > 0.0:
+        need = radius + 1e-3
+        tries = 0
+        while not step_safe(px, py, yaw, v, w, dt, max_sub, need, rows, cols, res, ox, oy, mode_gt, grids, off, known,
+                            occ, clear):
+            if tries == 0:  # the robot may already be nearer than that: then keep what it has
+                need = max(min(need, clearance_at(px, py, need, rows, cols, res, ox, oy, mode_gt, grids, off, known,
+                                                  occ, clear)), radius)
+            tries += 1
+            v = 0.5 * v if tries < 6 else 0.0
+            if v == 0.0:
+                break
+    return v, w, pos

@@ -1,156 +1,213 @@
-"""The batched frontier planner kernel: per env, decide whether to replan, plan
-(Dijkstra, candidates, choice by alpha), and turn the path into an action.
+"""The batched frontier planner kernel: per env, keep the costmap up to date, decide
+whether to replan, plan (graph search, candidates, choice by alpha, fine path), and turn
+the path into an action.
 
 Replanning happens when there is no waypoint, when it is reached, when a new obstacle
 makes a cell of the path ahead untraversable, every ``replan_interval`` steps, and when
 the waypoint's deadline passes (the waypoint is then blacklisted; a replan that keeps
-the same waypoint keeps its deadline). When no candidate is left the env is
+the same waypoint keeps its deadline). When no candidate is reachable the env is
 *exhausted*: the robot stops and keeps its score.
+
+A plan: (1) bring the planning graph up to date (``blocks``: the dirty blocks of grids
+finer than the planning resolution; every cell's label at k = 1); (2) seed the graph
+search at the robot's node, or, when the robot stands in a lethal cell, at the nodes
+an escape search reaches through cells at least as clear as its own; (3) Dijkstra over
+the graph; (4) choose the waypoint; (5) A* on the fine grid along the corridor of
+blocks the graph path crosses, which always holds a path because the graph's joins
+are the fine grid's.
 """
 
 import math
-from typing import NamedTuple
 
 import numba
-import numpy as np
 from numba import njit, prange
 
-from toolkit.frontier.candidates import CAMERA, choose
+from toolkit.frontier.blocks import known_free, label_cells, mark_knowledge, rebuild_dirty
+from toolkit.frontier.candidates import choose
+from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAX_COMPONENTS, ORTH, ROBOT_MAP
 from toolkit.frontier.control import follow
-from toolkit.frontier.grid import ORTH, dijkstra, traversable, traversable_map
+from toolkit.frontier.costmap import reset_clearance, stamp_new_obstacles
+from toolkit.frontier.search import corridor_astar, escape, graph_dijkstra, node_of
 
 # Indices of the float64 parameter vector (resolution-free scalars; per-world ones
-# are in ``Footprints``).
-(Q_REPLAN, Q_REACH, Q_LOOKAHEAD, Q_TURN, Q_VMAX, Q_WMAX, Q_DT, Q_DEADLINE_SPEED, Q_DEADLINE_SLACK,
- Q_CHECK_AHEAD) = range(10)
-N_PARAMS = 10
+# are in ``state.Geometry``).
+(Q_REPLAN, Q_REACH, Q_LOOKAHEAD, Q_TURN, Q_VMAX, Q_WMAX, Q_DT, Q_DEADLINE_SPEED, Q_DEADLINE_SLACK, Q_RADIUS,
+ Q_SUBSTEP, Q_MARGIN) = range(12)
+N_PARAMS = 12
+
+#: Fine paths that fail (never expected: the corridor always holds one) are
+#: blacklisted and the choice repeated this many times.
+_PATH_TRIES = 3
 
 
 @njit(cache=True)
-def plan_env(i, mode, method, alpha, grids, off, rows, cols, res, known, occ, searched, sr, sc, foot_dr, foot_dc,
-             half_widths, disc_cells, min_cost, black_radius, black, n_black, path, stats, scratch):
+def blacklist(i, st, cell):
+    st.black[i, st.black_next[i]] = cell
+    st.black_next[i] = (st.black_next[i] + 1) % st.black.shape[1]
+    st.n_black[i] = min(st.n_black[i] + 1, st.black.shape[1])
+
+
+@njit(cache=True)
+def reset_env(i, mode, k, rows, cols, brows, bcols, cap, em):
+    """Start env i's maps afresh: nothing known, so no obstacle but the grid's edge,
+    no traversable cell, and every cell unsearched and unknown."""
+    words = ((rows + 7) >> 3) * ((cols + 7) >> 3)
+    if mode == ROBOT_MAP:
+        reset_clearance(em.clear[i], rows, cols, cap)
+        em.seen_occ[i, :words] = 0
+    if k > 1:
+        em.seen_known[i, :words] = 0
+        em.seen_searched[i, :words] = 0
+        nb = brows * bcols
+        if mode == ROBOT_MAP:
+            em.label[i, :rows * cols] = 0
+            em.ncomp[i, :nb] = 0
+            em.mask_e[i, :nb] = 0
+            em.mask_n[i, :nb] = 0
+        em.cand[i, :2 * MAX_COMPONENTS * nb] = -1
+        for b in range(nb):
+            br = b // bcols
+            bc = b - br * bcols
+            n = (min(br * k + k, rows) - br * k) * (min(bc * k + k, cols) - bc * k)
+            em.ucount[i, 2 * b] = n
+            em.ucount[i, 2 * b + 1] = n
+        em.dirty[i, :nb] = 0
+        em.dirty_n[i] = 0
+
+
+@njit(cache=True)
+def plan_env(i, mode, method, alpha, grids, off, rows, cols, w, geo, known, occ, searched, clear, label, mask_e,
+             mask_n, ncost, cand, ucount, sr, sc, st, scratch):
     """Plan for env i from cell (sr, sc) with the calling thread's scratch buffers:
-    write the path to the chosen waypoint into ``path[i]`` and return (waypoint, path
-    length, path cost in cells); waypoint -1 when no candidate is left."""
+    write the path to the chosen waypoint into ``st.path[i]`` and return (waypoint,
+    path length, path length in cells); waypoint -1 when no candidate is reachable."""
     tid = numba.get_thread_id()
-    scratch.stamps[tid] += 1
-    stamp = scratch.stamps[tid]
-    buf = scratch.bufs[tid]
-    trav = scratch.trav
-    dist = buf[0]
-    parent = buf[1]
-    order = buf[2]
-    traversable_map(mode, grids, off, rows, cols, known, occ, foot_dr, foot_dc, trav[tid])
-    settled = dijkstra(mode, grids, off, rows, cols, known, occ, sr, sc, trav[tid], dist, parent, order,
-                       buf[3], buf[4], buf[5], buf[6], stamp)
-    wp = -1
-    # Candidates under min_cost are a last resort (a pass with min_cost 0 keeps the
-    # robot from stopping beside an unsearched cell); a camera frontier with no
-    # candidate left falls back to map frontiers (unknown space its LiDAR has not
-    # mapped yet still holds unsearched cells) before it counts as exhausted.
-    for attempt in range(4):
-        m = method if attempt < 2 else 1 - method
-        if m == method or method == CAMERA:
-            wp = choose(m, alpha, known, occ, searched, rows, cols, order, settled, dist, half_widths,
-                        disc_cells, min_cost * ORTH if attempt % 2 == 0 else 1.0, black, n_black, black_radius, stats)
-        if wp >= 0:
-            break
-    if wp < 0:
+    k = geo.k[w]
+    brows = geo.brows[w]
+    bcols = geo.bcols[w]
+    lethal = geo.lethal[w]
+    table = geo.table[geo.tab_off[w]:geo.tab_off[w + 1]]
+    gbuf = scratch.graph[tid]
+    fbuf = scratch.fine[tid]
+    seeds = scratch.seeds[tid, 0]
+    seed_dist = scratch.seeds[tid, 1]
+    start = sr * cols + sc
+    reach = -1
+    need = lethal
+    if label[start] > 0:
+        seeds[0] = node_of(start, k, cols, bcols, label)
+        seed_dist[0] = 0
+        n_seeds = 1
+    else:
+        # The robot stands where the costmap is lethal (it has just seen a wall near
+        # it, or started there): leave through cells at least as clear as its own.
+        reach = geo.reach[w]
+        need = min(lethal, clear[start])
+        scratch.stamps[tid] += 1
+        n_seeds = escape(mode == GROUND_TRUTH, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, k,
+                         bcols, label, table, fbuf[0], fbuf[1], fbuf[2], fbuf[3], fbuf[4], fbuf[5],
+                         scratch.stamps[tid], seeds, seed_dist)
+    if n_seeds == 0:
+        st.stats[i, 0] = 0
         return -1, 0, 0.0
+    scratch.stamps[tid] += 1
+    settled = graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mask_n, ncost, seeds, seed_dist,
+                             n_seeds, gbuf[0], gbuf[1], gbuf[2], gbuf[3], gbuf[4], gbuf[5], gbuf[6],
+                             scratch.stamps[tid])
+    dist = gbuf[0]
+    parent = gbuf[1]
+    order = gbuf[2]
+    hw = geo.half_widths[geo.hw_off[w]:geo.hw_off[w + 1]]
+    per = 1 if k == 1 else MAX_COMPONENTS
+    found = False
+    wp = -1
+    for _ in range(_PATH_TRIES):
+        wp = -1
+        node = -1
+        # Candidates under min_cost are a last resort (a pass with min_cost 0 keeps the
+        # robot from stopping beside an unsearched cell); a camera frontier with no
+        # candidate left falls back to map frontiers (unknown space still holds
+        # unsearched cells) before it counts as exhausted.
+        for attempt in range(4):
+            m = method if attempt < 2 else 1 - method
+            if m == method or method == CAMERA:
+                wp, node = choose(m, alpha, k, known, occ, searched, rows, cols, cand, ucount, order, settled, dist,
+                                  hw, geo.disc_cells[w], geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0,
+                                  st.black[i], st.n_black[i], geo.black_radius[w], st.stats[i])
+            if wp >= 0:
+                break
+        if wp < 0:
+            return -1, 0, 0.0
+        # The corridor: every node of the blocks around each block of the graph path.
+        scratch.stamps[tid] += 1
+        mstamp = scratch.stamps[tid]
+        mark = scratch.mark[tid]
+        x = node
+        while x >= 0:
+            b = x // per
+            br = b // bcols
+            bc = b - br * bcols
+            for dr in range(-1, 2):
+                for dc in range(-1, 2):
+                    if 0 <= br + dr < brows and 0 <= bc + dc < bcols:
+                        for a in range(per):
+                            mark[((br + dr) * bcols + bc + dc) * per + a] = mstamp
+            x = parent[x]
+        scratch.stamps[tid] += 1
+        if corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode == GROUND_TRUTH, grids, off, known, occ,
+                          searched, need, reach, sr, sc, wp, fbuf[0], fbuf[1], fbuf[2], fbuf[3], fbuf[4], fbuf[5],
+                          scratch.stamps[tid]):
+            found = True
+            break
+        blacklist(i, st, wp)
+    if not found:
+        return -1, 0, 0.0
+    fparent = fbuf[1]
     length = 0
-    k = wp
-    while k >= 0:  # parent of the robot's cell is -1
+    x = wp
+    while x >= 0:
         length += 1
-        k = parent[k]
-    cap = path.shape[1]
-    # Walk back from the waypoint; keep the first ``cap`` cells from the robot.
-    k = wp
+        x = fparent[x]
+    cap = st.path.shape[1]
+    # Walk back from the waypoint; keep the first ``cap`` cells from the robot, and
+    # count the escape cells at the start and the path's length.
+    x = wp
+    cells = 0.0
+    n_escape = 0
     for j in range(length - 1, -1, -1):
         if j < cap:
-            path[i, j] = k
-        k = parent[k]
-    return wp, min(length, cap), dist[wp] / ORTH
-
-
-class PlannerState(NamedTuple):
-    """Per-env planner state (N envs), written in place by ``frontier_actions``."""
-
-    alpha: np.ndarray
-    """float64 (N,): this episode's alpha."""
-    waypoint: np.ndarray
-    """int64 (N,): flat cell of the current waypoint, -1 for none."""
-    path: np.ndarray
-    """int64 (N, path_cap): flat cells from the robot to the waypoint."""
-    path_len: np.ndarray
-    """int64 (N,)."""
-    path_pos: np.ndarray
-    """int64 (N,): index of the path cell the robot is near."""
-    since_plan: np.ndarray
-    """int64 (N,): steps since the last plan."""
-    deadline: np.ndarray
-    """int64 (N,): steps left to reach the waypoint before it is blacklisted."""
-    black: np.ndarray
-    """int64 (N, blacklist_size): blacklisted waypoints (a ring)."""
-    n_black: np.ndarray
-    """int64 (N,)."""
-    black_next: np.ndarray
-    """int64 (N,): next ring slot."""
-    exhausted: np.ndarray
-    """bool (N,): no candidate was left; the robot stops."""
-    decisions: np.ndarray
-    """int64 (N,): planning decisions this episode."""
-    stats: np.ndarray
-    """float64 (N, 4): last decision's candidates, d, u, cost (cells)."""
-
-
-class Footprints(NamedTuple):
-    """Per-world (W worlds, any resolutions) footprint and utility-disc tables."""
-
-    dr: np.ndarray
-    """int64: row offsets of the traversability footprints, world w's at [off[w], off[w+1])."""
-    dc: np.ndarray
-    """int64: column offsets, likewise."""
-    off: np.ndarray
-    """int64 (W + 1,)."""
-    half_widths: np.ndarray
-    """int64: utility-disc half widths (``disc_half_widths``), world w's at [hw_off[w], hw_off[w+1])."""
-    hw_off: np.ndarray
-    """int64 (W + 1,)."""
-    disc_cells: np.ndarray
-    """float64 (W,): cells in world w's utility disc."""
-    min_cost: np.ndarray
-    """float64 (W,): ``min_cost`` in cells."""
-    black_radius: np.ndarray
-    """int64 (W,): ``blacklist_radius`` in cells."""
-
-
-class Scratch(NamedTuple):
-    """Planning buffers per numba thread over the largest world (see ``grid.dijkstra``)."""
-
-    bufs: np.ndarray
-    """int64 (threads, 7, cells)."""
-    trav: np.ndarray
-    """bool (threads, cells)."""
-    stamps: np.ndarray
-    """int64 (threads,)."""
+            st.path[i, j] = x
+        px = fparent[x]
+        if px >= 0:
+            cells += math.sqrt(2.0) if (px // cols != x // cols and px % cols != x % cols) else 1.0
+        x = px
+    for j in range(min(length, cap)):
+        if label[st.path[i, j]] > 0:
+            break
+        n_escape += 1
+    st.n_escape[i] = n_escape
+    st.escape_need[i] = need
+    st.stats[i, 3] = cells
+    return wp, min(length, cap), cells
 
 
 @njit(parallel=True, cache=True)
-def frontier_actions(mode, method, params, env, ws, planes, foot, st, actions, scratch):
+def frontier_actions(mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch):
     """Fill ``actions`` (N, 2) with each active env's (v, w) and update its planner
-    state ``st`` (``PlannerState``); ``env``, ``ws`` and ``planes`` are the sim's
-    ``EnvState``, ``WorldArrays`` and ``Planes``, ``foot`` the ``Footprints``.
+    state ``st`` (``state.PlannerState``) and maps ``em`` (``state.EnvMaps``); ``env``,
+    ``ws`` and ``planes`` are the sim's ``EnvState``, ``WorldArrays`` and ``Planes``,
+    ``geo`` the ``state.Geometry``, ``tm`` the ``state.Templates``.
 
     The loop only calls ``act_env``: inside a parallel loop numba 0.68 drops writes
     made through a named tuple's fields, inside a called function it does not."""
     active = env.active
     for i in prange(active.shape[0]):
         if active[i]:
-            act_env(i, mode, method, params, env, ws, planes, foot, st, actions, scratch)
+            act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch)
 
 
 @njit(cache=True)
-def act_env(i, mode, method, params, env, ws, planes, foot, st, actions, scratch):
+def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch):
     """One env's step of ``frontier_actions``."""
     pose = env.pose
     if st.exhausted[i]:
@@ -164,10 +221,24 @@ def act_env(i, mode, method, params, env, ws, planes, foot, st, actions, scratch
     ox = ws.origin[w, 0]
     oy = ws.origin[w, 1]
     off = ws.offset[w]
-    foot_dr = foot.dr[foot.off[w]:foot.off[w + 1]]
-    foot_dc = foot.dc[foot.off[w]:foot.off[w + 1]]
+    k = geo.k[w]
     known = planes.known[i]
     occ = planes.occupied[i]
+    searched = planes.searched[i]
+    gt = mode == GROUND_TRUTH
+    if em.fresh[i]:
+        reset_env(i, mode, k, rows, cols, geo.brows[w], geo.bcols[w], geo.cap[w], em)
+        em.fresh[i] = False
+    if gt:
+        clear = tm.clear[tm.cell_off[w]:tm.cell_off[w + 1]]
+    else:
+        clear = em.clear[i]
+        # Every step, so that the follower and the path check see each new obstacle.
+        st_a = geo.st_off[w]
+        st_b = geo.st_off[w + 1]
+        stamp_new_obstacles(occ, em.seen_occ[i], rows, cols, clear, geo.st_dr[st_a:st_b], geo.st_dc[st_a:st_b],
+                            geo.st_d[st_a:st_b], em.dirty, em.dirty_list, em.dirty_n, i, k if k > 1 else 0,
+                            geo.bcols[w], geo.dirty_reach[w])
     px = pose[i, 0]
     py = pose[i, 1]
     sr = min(max(int(math.floor((py - oy) / res)), 0), rows - 1)
@@ -182,27 +253,52 @@ def act_env(i, mode, method, params, env, ws, planes, foot, st, actions, scratch
     if not replan:
         st.deadline[i] -= 1
         if st.deadline[i] <= 0:
-            st.black[i, st.black_next[i]] = wp[i]
-            st.black_next[i] = (st.black_next[i] + 1) % st.black.shape[1]
-            st.n_black[i] = min(st.n_black[i] + 1, st.black.shape[1])
+            blacklist(i, st, wp[i])
             replan = True
     if not replan:
-        stop = min(st.path_pos[i] + int(params[Q_CHECK_AHEAD]), st.path_len[i])
+        lethal = geo.lethal[w]
+        tcols = (cols + 7) >> 3
+        stop = min(st.path_pos[i] + geo.recheck[w], st.path_len[i])
         for j in range(st.path_pos[i] + 1, stop):
-            r = st.path[i, j] // cols
-            c = st.path[i, j] - r * cols
-            if not traversable(mode, ws.grids, off, rows, cols, known, occ, r, c, foot_dr, foot_dc):
+            cell = st.path[i, j]
+            need = st.escape_need[i] if j < st.n_escape[i] else lethal
+            if clear[cell] < need or not gt and not known_free(known, occ, searched, cell // cols, cell % cols, tcols):
                 replan = True
                 break
     if replan:
         st.decisions[i] += 1
         st.since_plan[i] = 0
         st.path_pos[i] = 0
-        got, length, cost = plan_env(i, mode, method, st.alpha[i], ws.grids, off, rows, cols, res, known, occ,
-                                     planes.searched[i], sr, sc, foot_dr, foot_dc,
-                                     foot.half_widths[foot.hw_off[w]:foot.hw_off[w + 1]], foot.disc_cells[w],
-                                     foot.min_cost[w], foot.black_radius[w], st.black[i], st.n_black[i],
-                                     st.path, st.stats[i], scratch)
+        tid = numba.get_thread_id()
+        if gt:
+            a = tm.cell_off[w]
+            label = tm.label[a:tm.cell_off[w + 1]]
+            b0 = tm.block_off[w]
+            b1 = tm.block_off[w + 1]
+            mask_e = tm.mask_e[b0:b1]
+            mask_n = tm.mask_n[b0:b1]
+            ncost = tm.ncost[MAX_COMPONENTS * b0:MAX_COMPONENTS * b1]
+        elif k > 1:
+            label = em.label[i]
+            mask_e = em.mask_e[i]
+            mask_n = em.mask_n[i]
+            ncost = em.ncost[i]
+        else:
+            label = scratch.label[tid]
+            label_cells(False, ws.grids, off, known, occ, searched, clear, geo.lethal[w], rows, cols, label)
+            mask_e = em.mask_e[i]
+            mask_n = em.mask_n[i]
+            ncost = em.ncost[i]
+        if k > 1:
+            mark_knowledge(known, searched, em.seen_known[i], em.seen_searched[i], rows, cols, k, geo.bcols[w],
+                           em.dirty, em.dirty_list, em.dirty_n, i)
+            rebuild_dirty(i, not gt, k, geo.bcols[w], geo.brows[w], rows, cols, gt, ws.grids, off, known, occ,
+                          searched, clear, geo.lethal[w], geo.table[geo.tab_off[w]:geo.tab_off[w + 1]], label,
+                          em.ncomp[i], ncost, mask_e, mask_n, em.cand[i], em.ucount[i], em.dirty, em.dirty_list,
+                          em.dirty_n, scratch.stack[tid], scratch.rowbuf[tid])
+        got, length, cells = plan_env(i, mode, method, st.alpha[i], ws.grids, off, rows, cols, w, geo, known, occ,
+                                      searched, clear, label, mask_e, mask_n, ncost, em.cand[i], em.ucount[i], sr, sc,
+                                      st, scratch)
         changed = got != wp[i]
         wp[i] = got
         st.path_len[i] = length
@@ -212,12 +308,14 @@ def act_env(i, mode, method, params, env, ws, planes, foot, st, actions, scratch
             actions[i, 1] = 0.0
             return
         if changed:  # a periodic replan to the same waypoint keeps its deadline
-            steps = cost * res / (params[Q_DEADLINE_SPEED] * params[Q_VMAX]) / params[Q_DT]
+            steps = cells * res / (params[Q_DEADLINE_SPEED] * params[Q_VMAX]) / params[Q_DT]
             st.deadline[i] = int(steps) + int(params[Q_DEADLINE_SLACK])
     st.since_plan[i] += 1
-    v, om, pos = follow(px, py, pose[i, 2], st.path[i], st.path_len[i], st.path_pos[i], cols, res, ox, oy,
+    v, om, pos = follow(px, py, pose[i, 2], st.path[i], st.path_len[i], st.path_pos[i], rows, cols, res, ox, oy,
                         params[Q_LOOKAHEAD], params[Q_TURN], params[Q_VMAX], params[Q_WMAX], params[Q_DT],
-                        mode, ws.grids, off, rows, known, occ, foot_dr, foot_dc)
+                        params[Q_SUBSTEP] * res, params[Q_RADIUS], params[Q_MARGIN], gt, ws.grids, off, known, occ,
+                        searched, clear)
     st.path_pos[i] = pos
     actions[i, 0] = v
     actions[i, 1] = om
+

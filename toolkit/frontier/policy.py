@@ -8,21 +8,20 @@ own alpha (drawn per episode from its stream), world and planner state.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 
 import numba
 import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier import planner
-from toolkit.frontier.candidates import CAMERA, MAP, disc_half_widths
-from toolkit.frontier.grid import GROUND_TRUTH, ROBOT_MAP
+from toolkit.frontier.config import FrontierConfig  # noqa: F401 (its home for callers)
+from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAP, ROBOT_MAP
+from toolkit.frontier.state import PlannerState, Templates
+from toolkit.frontier.tables import allocate, geometry, ground_truth_templates
 from toolkit.policy import BasePolicy
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.render import Overlay
 from toolkit.sim.rng import fill_uniform
-from toolkit.worldgen.world import disc_footprint
 
 METHODS = {
     "camera-frontier": (CAMERA, ROBOT_MAP),
@@ -30,45 +29,6 @@ METHODS = {
     "oracle-camera-frontier": (CAMERA, GROUND_TRUTH),
     "oracle-map-frontier": (MAP, GROUND_TRUTH),
 }
-
-
-@dataclasses.dataclass(frozen=True)
-class FrontierConfig:
-    """Planner parameters (SI units)."""
-
-    margin: float = 0.1
-    """Clearance beyond the robot radius that traversable cells keep from known walls, m."""
-    utility_radius: float = 5.0
-    """Radius of the utility disc around a candidate, m (the camera's range)."""
-    min_cost: float = 1.0
-    """Candidates nearer than this path length are skipped (the robot is there), m."""
-    replan_interval: int = 10
-    """Replan at least every this many steps."""
-    reach: float = 0.5
-    """A waypoint counts as reached within this distance, m."""
-    lookahead: float = 1.0
-    """Path-following lookahead, m."""
-    turn_threshold: float = 0.6
-    """Heading error above which the robot turns in place, rad."""
-    deadline_speed: float = 0.5
-    """A waypoint must be reached at this fraction of v_max over its path length ..."""
-    deadline_slack: int = 20
-    """... plus this many steps, or it is blacklisted."""
-    blacklist_radius: float = 1.0
-    """Candidates within this distance (Chebyshev) of a blacklisted waypoint are skipped, m."""
-    blacklist_size: int = 64
-    """Blacklisted waypoints remembered per env (oldest forgotten first)."""
-    check_ahead: int = 20
-    """Path cells ahead re-checked for new obstacles every step."""
-    path_cap: int = 4096
-    """Longest stored path, cells (longer paths are followed in pieces)."""
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if f.name == "margin" and v >= 0 or f.name != "margin" and v > 0:
-                continue
-            raise AutosearchError(f"FrontierConfig.{f.name} must be positive (margin non-negative), got {v!r}")
 
 
 #: The policy's alpha streams are those of ``seed + ALPHA_SEED_OFFSET``, apart from the
@@ -83,28 +43,6 @@ def check_alpha_range(lo: float, hi: float) -> tuple[float, float]:
     if lo > hi:
         raise AutosearchError(f"alpha range {lo} {hi}: LO must not exceed HI")
     return float(lo), float(hi)
-
-
-def footprints(sim: BatchSim, config: FrontierConfig) -> planner.Footprints:
-    """The per-world footprint and utility-disc tables of ``sim``'s worlds."""
-    drs, dcs, hws, cells, min_cost, black = [], [], [], [], [], []
-    for res in sim.store.res:
-        foot = disc_footprint(sim.config.robot_radius + config.margin, float(res))
-        k = foot.shape[0] // 2
-        dr, dc = np.nonzero(foot)
-        drs.append((dr - k).astype(np.int64))
-        dcs.append((dc - k).astype(np.int64))
-        hw = disc_half_widths(config.utility_radius / res)
-        hws.append(hw)
-        cells.append(float(2 * hw.sum() + len(hw)))
-        min_cost.append(config.min_cost / res)
-        black.append(math.ceil(config.blacklist_radius / res))
-
-    def offsets(parts):
-        return np.concatenate([[0], np.cumsum([len(p) for p in parts])]).astype(np.int64)
-
-    return planner.Footprints(np.concatenate(drs), np.concatenate(dcs), offsets(drs), np.concatenate(hws),
-                              offsets(hws), np.array(cells), np.array(min_cost), np.array(black, np.int64))
 
 
 class FrontierPolicy(BasePolicy):
@@ -128,7 +66,7 @@ class FrontierPolicy(BasePolicy):
         if sim.config.discrete_actions:
             raise AutosearchError("frontier planners drive continuous (v, w) actions: use discrete_actions=False")
         n = sim.num_envs
-        self._foot = footprints(sim, config)
+        self._geo = geo = geometry(sim, config)
         q = np.zeros(planner.N_PARAMS)
         q[planner.Q_REPLAN] = config.replan_interval
         q[planner.Q_REACH] = config.reach
@@ -139,19 +77,24 @@ class FrontierPolicy(BasePolicy):
         q[planner.Q_DT] = sim.config.dt
         q[planner.Q_DEADLINE_SPEED] = config.deadline_speed
         q[planner.Q_DEADLINE_SLACK] = config.deadline_slack
-        q[planner.Q_CHECK_AHEAD] = config.check_ahead
+        q[planner.Q_RADIUS] = sim.config.robot_radius
+        q[planner.Q_SUBSTEP] = sim.config.substep_fraction
+        q[planner.Q_MARGIN] = config.clearance / 2
         self._params = q
-        self.state = planner.PlannerState(
+        self.state = PlannerState(
             alpha=np.full(n, np.nan), waypoint=np.full(n, -1, np.int64), path=np.zeros((n, config.path_cap), np.int64),
-            path_len=np.zeros(n, np.int64), path_pos=np.zeros(n, np.int64), since_plan=np.zeros(n, np.int64),
-            deadline=np.zeros(n, np.int64), black=np.zeros((n, config.blacklist_size), np.int64),
-            n_black=np.zeros(n, np.int64), black_next=np.zeros(n, np.int64), exhausted=np.zeros(n, bool),
-            decisions=np.zeros(n, np.int64), stats=np.zeros((n, 4)),
+            path_len=np.zeros(n, np.int64), path_pos=np.zeros(n, np.int64), n_escape=np.zeros(n, np.int64),
+            escape_need=np.zeros(n), since_plan=np.zeros(n, np.int64), deadline=np.zeros(n, np.int64),
+            black=np.zeros((n, config.blacklist_size), np.int64), n_black=np.zeros(n, np.int64),
+            black_next=np.zeros(n, np.int64), exhausted=np.zeros(n, bool), decisions=np.zeros(n, np.int64),
+            stats=np.zeros((n, 4)),
         )
         self._actions = np.zeros((n, 2))
-        t, cells = numba.config.NUMBA_NUM_THREADS, int((sim.store.rows * sim.store.cols).max())
-        self._scratch = planner.Scratch(np.full((t, 7, cells), -1, np.int64), np.zeros((t, cells), bool),
-                                        np.zeros(t, np.int64))
+        self._maps, self._scratch = allocate(sim, geo, self._mode, numba.config.NUMBA_NUM_THREADS)
+        self._templates = (ground_truth_templates(sim, geo) if self._mode == GROUND_TRUTH else
+                           Templates(np.zeros(0, np.float32), np.zeros(0, np.uint8), np.zeros(1, np.int64),
+                                     np.zeros(0, np.uint16), np.zeros(0, np.uint16), np.zeros(0, np.uint8),
+                                     np.zeros(1, np.int64)))
 
     # Views of the state, for tests and tools.
     @property
@@ -176,13 +119,15 @@ class FrontierPolicy(BasePolicy):
         st = self.state
         st.alpha[env_ids] = lo + (hi - lo) * u[:, 0]
         st.waypoint[env_ids] = -1
-        for a in (st.path_len, st.path_pos, st.since_plan, st.deadline, st.n_black, st.black_next, st.decisions):
+        for a in (st.path_len, st.path_pos, st.n_escape, st.since_plan, st.deadline, st.n_black, st.black_next,
+                  st.decisions):
             a[env_ids] = 0
         st.exhausted[env_ids] = False
+        self._maps.fresh[env_ids] = True  # reset at the env's next step, in the kernel
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
         planner.frontier_actions(self._mode, self._kind, self._params, sim.env_state, sim.store.arrays, sim.planes,
-                                 self._foot, self.state, self._actions, self._scratch)
+                                 self._geo, self._templates, self._maps, self.state, self._actions, self._scratch)
         return self._actions
 
     def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,0 +1,220 @@
+"""``toolkit.frontier.blocks``: the planning graph's components and joins by hand, its
+reachability against the fine grid's, the bit-row candidate and utility counts against
+the per-cell tests, and incremental rebuilds against full ones."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from tests.frontier.maps import F, O, U, clear_of, robot_planes, set_bits
+from toolkit.frontier.blocks import (build_graph, is_candidate, mark_knowledge, popcount, rebuild_dirty,
+                                     rebuild_front, row_bits, utility_cell)
+from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
+from toolkit.frontier.costmap import cost_table, reset_clearance, stamp_new_obstacles, stamp_offsets
+from toolkit.sim.bits import unpack_plane
+
+NONE = np.zeros(1, np.uint8)  # ground truth: robot-map mode never reads it
+
+
+def test_row_bits_and_popcount_against_unpacked_planes():
+    rng = np.random.default_rng(0)
+    mask = rng.random((21, 75)) < 0.4
+    plane = set_bits(mask)
+    grid = unpack_plane(plane, 21, 75)
+    for r in range(-1, 22):
+        for c0 in (-3, -1, 0, 5, 13, 60, 70):
+            for n in (1, 7, 9, 20, 62):
+                x = int(row_bits(plane, r, c0, n, 21, 75, 10))
+                expect = sum(1 << j for j in range(n) if 0 <= r < 21 and 0 <= c0 + j < 75 and grid[r, c0 + j])
+                assert x == expect, (r, c0, n)
+                assert popcount(np.uint64(x)) == bin(expect).count("1")
+
+
+class Graph:
+    """The planning graph of a robot map (no obstacle stamping unless ``cap``)."""
+
+    def __init__(self, codes, k, searched=None, lethal=0.0, cap=None):
+        codes = np.asarray(codes, np.uint8)
+        self.rows, self.cols = rows, cols = codes.shape
+        self.k = k
+        self.bcols, self.brows = -(-cols // k), -(-rows // k)
+        nb = self.bcols * self.brows
+        self.known, self.occ = robot_planes(codes)
+        self.searched = set_bits(np.zeros(codes.shape, bool) if searched is None else np.asarray(searched, bool))
+        if cap is None:
+            self.clear = np.full(rows * cols, 50.0, np.float32)
+        else:
+            self.clear = clear_of(codes == O, cap)
+        self.lethal = lethal
+        self.table = np.zeros(1, np.int64)  # no inflation: every cost 0
+        self.label = np.zeros(rows * cols, np.uint8)
+        self.ncomp = np.zeros(nb, np.uint8)
+        self.ncost = np.zeros(MAX_COMPONENTS * nb, np.uint8)
+        self.mask_e = np.zeros(nb, np.uint16)
+        self.mask_n = np.zeros(nb, np.uint16)
+        self.cand = np.full(2 * MAX_COMPONENTS * nb, -1, np.int32)
+        self.ucount = np.zeros(2 * nb, np.uint16)
+        build_graph(k, self.bcols, self.brows, rows, cols, False, NONE, 0, self.known, self.occ, self.searched,
+                    self.clear, lethal, self.table, self.label, self.ncomp, self.ncost, self.mask_e, self.mask_n,
+                    np.zeros(k * k, np.int64))
+        rowbuf = np.zeros((3, k + 2), np.uint64)
+        for b in range(nb):
+            rebuild_front(b, k, self.bcols, rows, cols, self.known, self.occ, self.searched, self.clear, self.label,
+                          self.cand, self.ucount, rowbuf)
+
+    def labels(self):
+        return self.label.reshape(self.rows, self.cols)
+
+    def components(self):
+        """Union-find over the nodes through the join masks: node -> root."""
+        parent = {}
+
+        def find(x):
+            while parent.setdefault(x, x) != x:
+                x = parent[x]
+            return x
+
+        for b in range(self.brows * self.bcols):
+            for a in range(self.ncomp[b]):
+                find(b * MAX_COMPONENTS + a)
+            for mask, b2 in ((int(self.mask_e[b]), b + 1), (int(self.mask_n[b]), b + self.bcols)):
+                for bit in range(16):
+                    if mask >> bit & 1:
+                        x, y = b * MAX_COMPONENTS + bit // 4, b2 * MAX_COMPONENTS + bit % 4
+                        parent[find(x)] = find(y)
+        return {x: find(x) for x in list(parent)}
+
+
+# 6 x 6 robot map, row 0 first, blocks of k = 3: (0, 0) rows 0..2 cols 0..2, (0, 1)
+# cols 3..5, (1, 0) rows 3..5 cols 0..2, (1, 1). Point robot (nothing lethal).
+#          c: 0  1  2  3  4  5
+HAND = [[F, F, F, F, F, F],  # r0
+        [O, O, F, F, O, F],  # r1
+        [F, F, F, F, O, F],  # r2
+        [F, O, F, F, O, F],  # r3
+        [F, O, F, F, O, F],  # r4
+        [F, O, F, O, O, O]]  # r5
+
+
+def test_components_and_joins_by_hand():
+    g = Graph(HAND, 3)
+    lab = g.labels()
+    # block 0: one piece ((1, 2) joins row 0 to row 2); block 1: row 0 joins cols 3 and
+    # 5; block 2: col 1 walls off col 0 (component 1, met first) from col 2 (2);
+    # block 3: col 4 walls off (3..4, 3) (1) from (3..4, 5) (2).
+    assert g.ncomp.tolist() == [1, 1, 2, 2]
+    assert lab[3:6, 0].tolist() == [1, 1, 1] and lab[3:6, 2].tolist() == [2, 2, 2] and (lab[3:6, 1] == 0).all()
+    assert lab[3:5, 3].tolist() == [1, 1] and lab[3:5, 5].tolist() == [2, 2] and (lab[5, 3:6] == 0).all()
+    # joins, bit 4 a + a2 (component a here, a2 across the border):
+    # block 0 east: rows 0..2 cross from (r, 2) to (r, 3): 0 -> 0.
+    # block 0 north (row 2 -> row 3): (2, 0) -> block 2's component 0, (2, 2) -> its 1.
+    # block 1 north: (2, 3) -> block 3's 0, (2, 5) -> its 1; (2, 4) is a wall.
+    # block 2 east: (3, 2) and (4, 2) (component 1) -> (3, 3), (4, 3) (component 0).
+    assert g.mask_e.tolist() == [1, 0, 1 << 4, 0]
+    assert g.mask_n.tolist() == [0b11, 0b11, 0, 0]
+    roots = g.components()
+    assert len(set(roots.values())) == 1  # all one piece, as in the fine grid
+
+
+def test_more_pieces_than_kept_are_left_out():
+    # One 9 x 1 block row with k = 9: five free cells split by walls make five pieces;
+    # the fifth (met last) is left out (label 0).
+    g = Graph([[F, O, F, O, F, O, F, O, F]], 9)
+    assert g.ncomp[0] == MAX_COMPONENTS == 4
+    assert g.labels()[0].tolist() == [1, 0, 2, 0, 3, 0, 4, 0, 0]
+
+
+@pytest.mark.parametrize("k", [2, 3, 5, 8])
+def test_reachability_is_the_fine_grids(k):
+    rng = np.random.default_rng(k)
+    for case in range(12):
+        codes = rng.choice([U, F, O], size=(23, 29), p=[0.1, 0.8, 0.1]).astype(np.uint8)
+        g = Graph(codes, k, lethal=1.2, cap=3.0)  # lethal: cells nearer than 1.2 cells to a wall
+        lab = g.labels()
+        trav = lab > 0
+        fine, n = ndimage.label(trav)  # 4-connected, as the planner's moves join cells
+        roots = g.components()
+        node = np.full(trav.shape, -1)
+        for r, c in zip(*np.nonzero(trav)):
+            node[r, c] = roots[((r // k) * g.bcols + c // k) * MAX_COMPONENTS + lab[r, c] - 1]
+        # the same partition: each fine component maps to one graph component and back
+        pairs = {(int(fine[r, c]), int(node[r, c])) for r, c in zip(*np.nonzero(trav))}
+        assert len(pairs) == n == len({p[1] for p in pairs}), case
+
+
+def reference_front(g):
+    """Per-cell candidates (the most clear per node, first in row-major order on ties)
+    and utility counts, from ``is_candidate`` and ``utility_cell``."""
+    nb = g.brows * g.bcols
+    cand = np.full(2 * MAX_COMPONENTS * nb, -1, np.int64)
+    ucount = np.zeros(2 * nb, np.int64)
+    lab = g.labels()
+    tcols = (g.cols + 7) >> 3
+    for r in range(g.rows):
+        for c in range(g.cols):
+            b = (r // g.k) * g.bcols + c // g.k
+            for m in (CAMERA, MAP):
+                ucount[2 * b + m] += utility_cell(m, g.known, g.occ, g.searched, r, c, tcols)
+                if lab[r, c] and is_candidate(m, g.known, g.occ, g.searched, g.rows, g.cols, r, c):
+                    slot = 2 * (b * MAX_COMPONENTS + int(lab[r, c]) - 1) + m
+                    if cand[slot] < 0 or g.clear[r * g.cols + c] > g.clear[cand[slot]]:
+                        cand[slot] = r * g.cols + c
+    return cand, ucount
+
+
+@pytest.mark.parametrize("k", [1, 3, 4, 7, 16])
+def test_bit_row_candidates_match_the_per_cell_tests(k):
+    rng = np.random.default_rng(10 + k)
+    for _ in range(6):
+        codes = rng.choice([U, F, O], size=(37, 41), p=[0.3, 0.6, 0.1]).astype(np.uint8)
+        searched = (codes == F) & (rng.random(codes.shape) < 0.5)
+        g = Graph(codes, k, searched=searched, lethal=1.0, cap=4.0)
+        cand, ucount = reference_front(g)
+        assert np.array_equal(g.cand, cand) and np.array_equal(g.ucount, ucount)
+
+
+def test_incremental_rebuilds_equal_full_ones():
+    # A robot map revealed in rounds (rectangles becoming known, walls among them,
+    # searched patches), maintained as the planner does: new obstacles stamped, changed
+    # tiles' blocks rebuilt. After every round it must equal a graph built from scratch.
+    rng = np.random.default_rng(5)
+    rows, cols, k, cap, lethal = 45, 52, 6, 5.0, 2.0
+    truth = np.where(rng.random((rows, cols)) < 0.08, O, F).astype(np.uint8)
+    codes = np.full((rows, cols), U, np.uint8)
+    searched = np.zeros((rows, cols), bool)
+    bcols, brows = -(-cols // k), -(-rows // k)
+    nb = bcols * brows
+    clear = np.zeros(rows * cols, np.float32)
+    reset_clearance(clear, rows, cols, cap)
+    dr, dc, d = stamp_offsets(cap)
+    words = ((rows + 7) >> 3) * ((cols + 7) >> 3)
+    seen_occ, seen_known, seen_searched = (np.zeros(words, np.uint64) for _ in range(3))
+    label = np.zeros(rows * cols, np.uint8)
+    ncomp, mask_e, mask_n = np.zeros(nb, np.uint8), np.zeros(nb, np.uint16), np.zeros(nb, np.uint16)
+    ncost, cand = np.zeros(4 * nb, np.uint8), np.full(8 * nb, -1, np.int32)
+    ucount = np.zeros(2 * nb, np.uint16)
+    for b in range(nb):  # nothing known: every cell unsearched and unknown
+        br, bc = divmod(b, bcols)
+        ucount[2 * b] = ucount[2 * b + 1] = (min(br * k + k, rows) - br * k) * (min(bc * k + k, cols) - bc * k)
+    dirty, dirty_list, dirty_n = np.zeros((1, nb), np.uint8), np.zeros((1, nb), np.int32), np.zeros(1, np.int64)
+    table = cost_table(lethal, cap, 3.0, 0.1)
+    for _ in range(10):
+        r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
+        h, w = rng.integers(3, 15), rng.integers(3, 15)
+        codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
+        searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
+        known, occ = robot_planes(codes)
+        splane = set_bits(searched)
+        stamp_new_obstacles(occ, seen_occ, rows, cols, clear, dr, dc, d, dirty, dirty_list, dirty_n, 0, k, bcols,
+                            int(np.ceil(cap)))
+        mark_knowledge(known, splane, seen_known, seen_searched, rows, cols, k, bcols, dirty, dirty_list, dirty_n, 0)
+        rebuild_dirty(0, True, k, bcols, brows, rows, cols, False, NONE, 0, known, occ, splane, clear, lethal, table,
+                      label, ncomp, ncost, mask_e, mask_n, cand, ucount, dirty, dirty_list, dirty_n,
+                      np.zeros(k * k, np.int64), np.zeros((3, k + 2), np.uint64))
+        assert dirty_n[0] == 0 and not dirty.any()
+        full = Graph(codes, k, searched=searched, lethal=lethal, cap=cap)
+        full.table = table
+        assert np.array_equal(clear, full.clear)
+        assert np.array_equal(label, full.label) and np.array_equal(ncomp, full.ncomp)
+        assert np.array_equal(mask_e, full.mask_e) and np.array_equal(mask_n, full.mask_n)
+        assert np.array_equal(cand, full.cand) and np.array_equal(ucount, full.ucount)

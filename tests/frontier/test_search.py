@@ -1,0 +1,241 @@
+"""``toolkit.frontier.search``: Dial's Dijkstra over the planning graph against a slow
+heapq reference, the escape search by hand, and the corridor A*: optimal with the whole
+grid as corridor, and always successful along a graph path."""
+
+import heapq
+
+import numpy as np
+import pytest
+
+from tests.frontier.maps import F, O, U, clear_of, robot_planes
+from tests.frontier.test_blocks import NONE, Graph
+from toolkit.frontier.blocks import label_cells
+from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
+from toolkit.frontier.costmap import cell_cost, cost_table
+from toolkit.frontier.search import corridor_astar, escape, graph_dijkstra, node_of
+
+
+def buffers(n):
+    return [np.full(n, -1, np.int64) for _ in range(7)]
+
+
+def fine_labels(codes, lethal, cap):
+    codes = np.asarray(codes, np.uint8)
+    rows, cols = codes.shape
+    known, occ = robot_planes(codes)
+    searched = np.zeros_like(known)
+    clear = clear_of(codes == O, cap)
+    label = np.zeros(rows * cols, np.uint8)
+    label_cells(False, NONE, 0, known, occ, searched, clear, lethal, rows, cols, label)
+    return known, occ, searched, clear, label
+
+
+def run_k1(codes, start, lethal=0.0, cap=1.0, table=None, bufs=None, stamp=1):
+    """Distances {(r, c): cost} of a k = 1 graph search from ``start``."""
+    codes = np.asarray(codes, np.uint8)
+    rows, cols = codes.shape
+    _, _, _, clear, label = fine_labels(codes, lethal, cap)
+    table = np.zeros(1, np.int64) if table is None else table
+    bufs = buffers(rows * cols) if bufs is None else bufs
+    dist, parent, order, seen, done, nxt, prv = bufs
+    empty16, empty8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
+    n = graph_dijkstra(1, rows, cols, cols, rows, label, clear, table, empty16, empty16, empty8,
+                       np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64), 1, dist, parent, order, seen,
+                       done, nxt, prv, stamp)
+    settled = order[:n].copy()
+    got = {(int(x) // cols, int(x) % cols): int(dist[x]) for x in settled}
+    assert len(got) == n and (seen[settled] == stamp).all() and (done[settled] == stamp).all()
+    return got, settled, dist, parent, label.reshape(rows, cols), clear
+
+
+def slow_dijkstra(label, clear, table, start):
+    """heapq Dijkstra over traversable cells (label > 0), 8-connected, a diagonal only
+    between traversable side cells; a step costs base + base * q // 100 for the cost q
+    of the cell entered."""
+    rows, cols = label.shape
+    dist = {start: 0}
+    heap = [(0, start)]
+    done = set()
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if (r, c) in done:
+            continue
+        done.add((r, c))
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if (dr == dc == 0) or not (0 <= rr < rows and 0 <= cc < cols) or not label[rr, cc]:
+                    continue
+                diag = dr != 0 and dc != 0
+                if diag and not (label[r, cc] and label[rr, c]):
+                    continue
+                base = DIAG if diag else ORTH
+                nd = d + base + base * int(cell_cost(clear, rr * cols + cc, table)) // 100
+                if nd < dist.get((rr, cc), 1 << 60):
+                    dist[(rr, cc)] = nd
+                    heapq.heappush(heap, (nd, (rr, cc)))
+    return dist
+
+
+def test_edge_costs_are_hundredths_of_a_cell():
+    assert (ORTH, DIAG) == (100, 141)
+
+
+def test_open_space_uses_diagonals():
+    # 3 x 3 known free, no inflation, point robot at (0, 0): (1,1) 141, (1,2) 241, (2,2) 282
+    got, *_ = run_k1(np.full((3, 3), F), (0, 0))
+    assert got == {(0, 0): 0, (0, 1): 100, (1, 0): 100, (1, 1): 141, (0, 2): 200, (2, 0): 200,
+                   (1, 2): 241, (2, 1): 241, (2, 2): 282}
+
+
+def test_no_corner_cutting():
+    # A wall in the middle: every diagonal touches it as a side cell, so paths go round
+    # on axis steps: (2, 2) is 400, not 100 + 141 + 100.
+    codes = np.full((3, 3), F)
+    codes[1, 1] = O
+    got, *_ = run_k1(codes, (0, 0))
+    assert got == {(0, 0): 0, (0, 1): 100, (1, 0): 100, (0, 2): 200, (2, 0): 200,
+                   (1, 2): 300, (2, 1): 300, (2, 2): 400}
+
+
+def test_inflation_raises_the_cost_of_cells_near_walls_by_hand():
+    # A corridor 1 x 6 between walls (rows 0 and 2 occupied, row 1 free), cells of
+    # 0.1 m, lethal 0 (a point), inflation radius 2 cells, factor 10 / m. Every row-1
+    # cell is 0.5 cells from the walls above and below: q = 100 exp(-10 * 0.1 * 0.5)
+    # = 60.7 -> 61 (table bin 8 = 0.5 cells). A step costs 100 + 61 = 161.
+    codes = np.array([[O] * 6, [F] * 6, [O] * 6])
+    table = cost_table(0.0, 2.0, 10.0, 0.1)
+    assert table[8] == 61
+    got, *_ = run_k1(codes, (1, 0), cap=2.0, table=table)
+    # the row's ends are 0.5 cells from the grid's edge too: same cost
+    assert got == {(1, c): 161 * c for c in range(6)}
+
+
+@pytest.mark.parametrize("lethal", [0.0, 1.0])
+def test_dijkstra_matches_a_slow_reference_on_random_maps(lethal):
+    rng = np.random.default_rng(17 + int(lethal))
+    shape = (11, 13)
+    bufs = buffers(shape[0] * shape[1])  # reused, never cleared: the stamps must do it
+    table = cost_table(lethal, 3.0, 4.0, 0.1)
+    big = 0
+    for case in range(30):
+        codes = rng.choice([U, F, O], size=shape, p=[0.12, 0.8, 0.08]).astype(np.uint8)
+        _, _, _, clear, label = fine_labels(codes, lethal, 3.0)
+        cells = np.argwhere(label.reshape(shape) > 0)
+        if not len(cells):
+            continue
+        start = tuple(int(v) for v in cells[rng.integers(len(cells))])
+        got, settled, dist, parent, lab, clear = run_k1(codes, start, lethal, 3.0, table, bufs, case + 1)
+        assert got == slow_dijkstra(lab, clear, table, start), case
+        d = dist[settled]
+        assert settled[0] == start[0] * shape[1] + start[1] and d[0] == 0 and (np.diff(d) >= 0).all()
+        big += len(got) > 20
+    assert big >= 10
+
+
+@pytest.mark.parametrize("k", [2, 4, 6])
+def test_block_graph_search_settles_exactly_the_start_component(k):
+    # k > 1: the nodes settled are those joined to the start's (``Graph.components``);
+    # each one's parent is settled before it and costs at least a block step less.
+    rng = np.random.default_rng(40 + k)
+    for _ in range(8):
+        codes = rng.choice([U, F, O], size=(30, 34), p=[0.1, 0.8, 0.1]).astype(np.uint8)
+        g = Graph(codes, k, lethal=1.0, cap=3.0)
+        roots = g.components()
+        start = next(iter(roots))
+        bufs = buffers(MAX_COMPONENTS * g.brows * g.bcols)
+        n = graph_dijkstra(k, g.rows, g.cols, g.bcols, g.brows, g.label, g.clear, g.table, g.mask_e, g.mask_n,
+                           g.ncost, np.array([start]), np.zeros(1, np.int64), 1, *bufs, 1)
+        dist, parent, order = bufs[0], bufs[1], bufs[2]
+        settled = set(order[:n].tolist())
+        assert settled == {x for x, root in roots.items() if root == roots[start]}
+        rank = {x: j for j, x in enumerate(order[:n].tolist())}
+        for x in settled - {start}:
+            assert rank[parent[x]] < rank[x] and dist[x] - dist[parent[x]] >= ORTH * k
+
+
+def test_corridor_astar_with_the_whole_grid_is_optimal():
+    rng = np.random.default_rng(8)
+    table = cost_table(1.0, 3.0, 4.0, 0.1)
+    for case in range(20):
+        codes = rng.choice([U, F, O], size=(12, 15), p=[0.1, 0.82, 0.08]).astype(np.uint8)
+        known, occ, searched, clear, label = fine_labels(codes, 1.0, 3.0)
+        lab = label.reshape(codes.shape)
+        cells = [tuple(int(v) for v in x) for x in np.argwhere(lab > 0)]
+        if len(cells) < 2:
+            continue
+        start, goal = cells[0], cells[-1]
+        ref = slow_dijkstra(lab, clear, table, start)
+        mark = np.ones(label.size, np.int64)  # every node in the corridor
+        g, parent, seen, done, nxt, prv, _ = buffers(label.size)
+        ok = corridor_astar(1, 12, 15, 15, label, clear, table, mark, 1, False, NONE, 0, known, occ, searched, 0.0,
+                            -1, start[0], start[1], goal[0] * 15 + goal[1], g, parent, seen, done, nxt, prv, case + 1)
+        assert ok == (goal in ref)
+        if ok:
+            assert g[goal[0] * 15 + goal[1]] == ref[goal]
+
+
+@pytest.mark.parametrize("k", [3, 5])
+def test_corridor_along_a_graph_path_always_holds_a_fine_path(k):
+    # Mark the nodes of the blocks around each block of the graph path (as the planner
+    # does) and search the fine grid inside: the goal is always reached.
+    rng = np.random.default_rng(70 + k)
+    for case in range(15):
+        codes = rng.choice([U, F, O], size=(31, 37), p=[0.08, 0.8, 0.12]).astype(np.uint8)
+        g = Graph(codes, k, lethal=1.0, cap=3.0)
+        lab = g.labels()
+        cells = [tuple(int(v) for v in x) for x in np.argwhere(lab > 0)]
+        if len(cells) < 2:
+            continue
+        start = cells[rng.integers(len(cells))]
+        snode = node_of(start[0] * g.cols + start[1], k, g.cols, g.bcols, g.label)
+        bufs = buffers(MAX_COMPONENTS * g.brows * g.bcols)
+        n = graph_dijkstra(k, g.rows, g.cols, g.bcols, g.brows, g.label, g.clear, g.table, g.mask_e, g.mask_n,
+                           g.ncost, np.array([snode]), np.zeros(1, np.int64), 1, *bufs, 1)
+        reach = set(bufs[2][:n].tolist())
+        goals = [x for x in cells if node_of(x[0] * g.cols + x[1], k, g.cols, g.bcols, g.label) in reach]
+        goal = goals[rng.integers(len(goals))]
+        mark = np.zeros(MAX_COMPONENTS * g.brows * g.bcols, np.int64)
+        x = node_of(goal[0] * g.cols + goal[1], k, g.cols, g.bcols, g.label)
+        while x >= 0:
+            br, bc = divmod(x // MAX_COMPONENTS, g.bcols)
+            for rr in range(br - 1, br + 2):
+                for cc in range(bc - 1, bc + 2):
+                    if 0 <= rr < g.brows and 0 <= cc < g.bcols:
+                        mark[(rr * g.bcols + cc) * MAX_COMPONENTS:(rr * g.bcols + cc + 1) * MAX_COMPONENTS] = 7
+            x = bufs[1][x]
+        fb = buffers(g.rows * g.cols)
+        assert corridor_astar(k, g.rows, g.cols, g.bcols, g.label, g.clear, g.table, mark, 7, False, NONE, 0, g.known,
+                              g.occ, g.searched, 0.0, -1, start[0], start[1], goal[0] * g.cols + goal[1], *fb[:6],
+                              1), case
+
+
+def test_escape_from_a_lethal_cell_by_hand():
+    # 9 x 12 cells, a wall along row 0, lethal 3 cells, no inflation. Row r's cells are
+    # r - 1/2 cells from the wall's squares; the edges count as walls too. Traversable
+    # (clear >= 3): rows 4..5 (r - 1/2 >= 3, 8 - r + 1/2 >= 3), cols 3..8. The robot at
+    # (1, 5) is 1/2 cell from the wall: it may cross cells at least that clear (every
+    # free cell) within 4 cells (Chebyshev) of it, and stops at traversable cells:
+    # (4, 5) 3 steps up (300); (4, 4), (4, 6) two steps and a diagonal (341); (4, 3),
+    # (4, 7) one step and two diagonals (382).
+    rows, cols = 9, 12
+    codes = np.full((rows, cols), F, np.uint8)
+    codes[0, :] = O
+    known, occ, searched, clear, label = fine_labels(codes, 3.0, 4.0)
+    lab = label.reshape(rows, cols)
+    assert clear[1 * cols + 5] == 0.5
+    assert lab[4:6, 3:9].all() and lab.sum() == 12
+    g, parent, seen, done, nxt, prv, _ = buffers(rows * cols)
+    seeds, seed_dist = np.zeros(100, np.int64), np.zeros(100, np.int64)
+    n = escape(False, NONE, 0, known, occ, searched, clear, 0.5, rows, cols, 1, 5, 4, 1, cols, label,
+               np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 1, seeds, seed_dist)
+    got = {divmod(int(s), cols): int(d) for s, d in zip(seeds[:n], seed_dist[:n])}
+    assert got[(4, 5)] == 300 and got[(4, 4)] == got[(4, 6)] == 341 and got[(4, 3)] == got[(4, 7)] == 382
+    assert len(got) == n and all(lab[x] for x in got)  # each seed once, all traversable
+    # within 1 cell of the robot nothing is traversable: no seed
+    assert escape(False, NONE, 0, known, occ, searched, clear, 0.5, rows, cols, 1, 5, 1, 1, cols, label,
+                  np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 2, seeds, seed_dist) == 0
+    # nor when the cells it may cross must keep 1.6 cells: rows 1 and 2 (0.5, 1.5) do
+    # not, and row 3 is not next to it
+    assert escape(False, NONE, 0, known, occ, searched, clear, 1.6, rows, cols, 1, 5, 4, 1, cols, label,
+                  np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 3, seeds, seed_dist) == 0

@@ -1,0 +1,379 @@
+"""The planning graph: blocks of k x k grid cells, each split into the connected pieces
+of its traversable cells, so that planning cost does not grow with the grid's
+resolution.
+
+A cell is **traversable** when it is known free (the LiDAR crossed it or the camera
+searched it; free ground truth for the oracles) and not lethal (``costmap``). Block b
+(block row b // bcols, column b % bcols) holds cells rows ``br*k .. br*k+k-1``, cols
+``bc*k .. bc*k+k-1`` (clipped at the grid's edge). Its traversable cells, joined
+4-connected inside the block, form up to ``MAX_COMPONENTS`` *components*; node
+``b * MAX_COMPONENTS + a`` is component a of block b. (A fifth or later piece of one
+block, a sliver between several obstacles, is left out: planning stays on the safe
+side.)
+
+- ``label[cell]``: 0 (not traversable or left out) or 1 + its component.
+- ``mask_e[b]`` / ``mask_n[b]``: bit ``4 a + a2`` is set when a cell of component a of
+  block b is 4-adjacent to a cell of component a2 of the block east (north) of it.
+  The fine grid's moves join the same cells as its 4-adjacency (a diagonal step needs
+  both side cells), so two cells are joined in the fine grid exactly when their nodes
+  are joined here: reachability is exact, distances are block-sized.
+- ``ncost[node]``: the mean inflation cost of the component's cells.
+- ``cand[2 node + m]``: the component's candidate waypoint for method m (``CAMERA``,
+  ``MAP``; the most clear of its candidate cells), -1 if none.
+- ``ucount[2 b + m]``: cells of block b that count for method m's utility.
+
+With k = 1 (grids as coarse as the planning resolution) a block is a cell, and the
+planner reads labels only; candidates and utility are then taken per cell on the fly.
+
+Finer grids keep these arrays per env and rebuild only the blocks whose cells' inputs
+changed (the env's dirty list: cells the sensors changed and their neighbours, blocks
+within the inflation radius of new obstacles).
+"""
+
+import numpy as np
+from numba import njit
+
+from toolkit.frontier.constants import CAMERA, MAX_COMPONENTS
+from toolkit.frontier.costmap import DIRTY_FRONT, DIRTY_GRAPH, cell_cost, mark_blocks
+from toolkit.sim.bits import tile_index
+
+
+@njit(cache=True, inline="always")
+def known_free(known, occ, searched, r, c, tcols):
+    """Free to the robot: the LiDAR crossed the cell (known, not occupied) or the
+    camera searched it (the camera only ever searches free cells)."""
+    word, mask = tile_index(r, c, tcols)
+    return (((known[word] & ~occ[word]) | searched[word]) & mask) != 0
+
+
+@njit(cache=True, inline="always")
+def is_unknown(known, searched, r, c, tcols):
+    word, mask = tile_index(r, c, tcols)
+    return ((known[word] | searched[word]) & mask) == 0
+
+
+@njit(cache=True, inline="always")
+def traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c):
+    """See the module doc; (r, c) must lie inside the grid."""
+    k = r * cols + c
+    if clear[k] < lethal:
+        return False
+    if mode_gt:
+        return grids[off + k] == 0
+    return known_free(known, occ, searched, r, c, (cols + 7) >> 3)
+
+
+@njit(cache=True, inline="always")
+def utility_cell(method, known, occ, searched, r, c, tcols):
+    """Counts for the utility: camera, unsearched and not known-occupied; map, unknown
+    (neither crossed by the LiDAR nor searched)."""
+    word, mask = tile_index(r, c, tcols)
+    if method == CAMERA:
+        return ((searched[word] | (known[word] & occ[word])) & mask) == 0
+    return ((known[word] | searched[word]) & mask) == 0
+
+
+@njit(cache=True)
+def label_cells(mode_gt, grids, off, known, occ, searched, clear, lethal, rows, cols, label):
+    """k = 1: ``label`` = 1 on traversable cells, else 0 (every cell)."""
+    for r in range(rows):
+        for c in range(cols):
+            label[r * cols + c] = 1 if traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r,
+                                                   c) else 0
+
+
+@njit(cache=True)
+def is_candidate(method, known, occ, searched, rows, cols, r, c):
+    """The frontier test of a traversable cell.
+
+    Camera: the cell lies on the boundary of the searched region, on either side: it
+    and an 8-neighbour differ in searched, and the unsearched one of the two is not
+    known-occupied. Map: a 4-neighbour inside the grid is unknown.
+    """
+    tcols = (cols + 7) >> 3
+    if method == CAMERA:
+        w0, m0 = tile_index(r, c, tcols)
+        s = (searched[w0] & m0) != 0
+        for dr in range(-1, 2):
+            rr = r + dr
+            if rr < 0 or rr >= rows:
+                continue
+            for dc in range(-1, 2):
+                cc = c + dc
+                if cc < 0 or cc >= cols or (dr == 0 and dc == 0):
+                    continue
+                w2, m2 = tile_index(rr, cc, tcols)
+                sn = (searched[w2] & m2) != 0
+                if sn == s:
+                    continue
+                if not s:
+                    return True
+                if ((known[w2] & occ[w2]) & m2) == 0:  # the unsearched neighbour is not known-occupied
+                    return True
+        return False
+    for m in range(4):
+        rr = r + (1 if m == 0 else -1 if m == 1 else 0)
+        cc = c + (1 if m == 2 else -1 if m == 3 else 0)
+        if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+            continue
+        if is_unknown(known, searched, rr, cc, tcols):
+            return True
+    return False
+
+
+_U1 = np.uint64(1)
+_BYTE = np.uint64(0xFF)
+
+
+@njit(cache=True, inline="always")
+def popcount(x):
+    """Set bits of a uint64 (SWAR)."""
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return int((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@njit(cache=True)
+def row_bits(plane, r, c0, n, rows, cols, tcols):
+    """uint64 whose bit j is cell (r, c0 + j) of a tile plane, 0 <= j < n <= 64; cells
+    outside the grid read 0."""
+    out = np.uint64(0)
+    if r < 0 or r >= rows:
+        return out
+    lo = max(c0, 0)
+    hi = min(c0 + n, cols)
+    if hi <= lo:
+        return out
+    shift = np.uint64((r & 7) * 8)
+    base = (r >> 3) * tcols
+    for tc in range(lo >> 3, ((hi - 1) >> 3) + 1):
+        byte = (plane[base + tc] >> shift) & _BYTE
+        at = tc * 8 - c0
+        out |= byte << np.uint64(at) if at >= 0 else byte >> np.uint64(-at)
+    width = hi - lo
+    mask = (np.uint64(0xFFFFFFFFFFFFFFFF) if width == 64 else (_U1 << np.uint64(width)) - _U1) << np.uint64(lo - c0)
+    return out & mask
+
+
+@njit(cache=True, inline="always")
+def _spread(x):
+    """x and its two horizontal neighbours."""
+    return x | (x << _U1) | (x >> _U1)
+
+
+@njit(cache=True, inline="always")
+def block_bounds(b, k, bcols, rows, cols):
+    br = b // bcols
+    bc = b - br * bcols
+    return br * k, bc * k, min(br * k + k, rows), min(bc * k + k, cols)
+
+
+@njit(cache=True)
+def rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
+                  ncomp, ncost, stack):
+    """Labels, component count and node costs of block b (see the module doc);
+    ``stack`` is int64 scratch of at least k * k entries."""
+    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+    tcols = (cols + 7) >> 3
+    n = c1 - c0
+    for r in range(r0, r1):
+        if mode_gt:
+            for c in range(c0, c1):
+                ok = traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c)
+                label[r * cols + c] = 255 if ok else 0  # 255: traversable, not yet labelled
+            continue
+        kf = ((row_bits(known, r, c0, n, rows, cols, tcols) & ~row_bits(occ, r, c0, n, rows, cols, tcols))
+              | row_bits(searched, r, c0, n, rows, cols, tcols))
+        for c in range(c0, c1):
+            free = (kf >> np.uint64(c - c0)) & _U1
+            label[r * cols + c] = 255 if free != 0 and clear[r * cols + c] >= lethal else 0
+    comps = 0
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            if label[r * cols + c] != 255:
+                continue
+            comps += 1
+            lab = comps if comps <= MAX_COMPONENTS else 254  # 254: left out
+            label[r * cols + c] = lab
+            stack[0] = r * cols + c
+            top = 1
+            total = 0
+            n = 0
+            while top > 0:
+                top -= 1
+                kk = stack[top]
+                total += cell_cost(clear, kk, table)
+                n += 1
+                rr = kk // cols
+                cc = kk - rr * cols
+                for m in range(4):
+                    nr = rr + (1 if m == 0 else -1 if m == 1 else 0)
+                    nc = cc + (1 if m == 2 else -1 if m == 3 else 0)
+                    if r0 <= nr < r1 and c0 <= nc < c1 and label[nr * cols + nc] == 255:
+                        label[nr * cols + nc] = lab
+                        stack[top] = nr * cols + nc
+                        top += 1
+            if lab <= MAX_COMPONENTS:
+                ncost[b * MAX_COMPONENTS + lab - 1] = min(total // n, 255)
+    if comps > MAX_COMPONENTS:
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                if label[r * cols + c] == 254:
+                    label[r * cols + c] = 0
+    ncomp[b] = min(comps, MAX_COMPONENTS)
+
+
+@njit(cache=True)
+def rebuild_front(b, k, bcols, rows, cols, known, occ, searched, clear, label, cand, ucount, rowbuf):
+    """Candidate waypoints per component and utility counts of block b, the per-cell
+    tests of ``is_candidate`` and ``utility_cell`` done a block row at a time on bit
+    masks (bit j = column c0 - 1 + j; ``rowbuf`` uint64 (3, k + 2) scratch; k <= 60)."""
+    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+    tcols = (cols + 7) >> 3
+    n = c1 - c0
+    w = n + 2
+    inner = ((_U1 << np.uint64(n)) - _U1) << _U1
+    # rows r0 - 1 .. r1: searched, unsearched-and-not-known-occupied, unknown (in grid)
+    S = rowbuf[0]
+    U = rowbuf[1]
+    Z = rowbuf[2]
+    for i in range(r1 - r0 + 2):
+        r = r0 - 1 + i
+        kn = row_bits(known, r, c0 - 1, w, rows, cols, tcols)
+        oc = row_bits(occ, r, c0 - 1, w, rows, cols, tcols)
+        se = row_bits(searched, r, c0 - 1, w, rows, cols, tcols)
+        inside = np.uint64(0)
+        if 0 <= r < rows:
+            lo = max(c0 - 1, 0) - (c0 - 1)
+            hi = min(c0 - 1 + w, cols) - (c0 - 1)
+            inside = ((_U1 << np.uint64(hi - lo)) - _U1) << np.uint64(lo)
+        S[i] = se
+        U[i] = ~se & ~(kn & oc) & inside
+        Z[i] = ~kn & ~se & inside
+    base = b * MAX_COMPONENTS
+    for j in range(2 * MAX_COMPONENTS):
+        cand[2 * base + j] = -1
+    count_cam = 0
+    count_map = 0
+    for i in range(1, r1 - r0 + 1):
+        r = r0 + i - 1
+        count_cam += popcount(U[i] & inner)
+        count_map += popcount(Z[i] & inner)
+        t = np.uint64(0)
+        for c in range(c0, c1):
+            if label[r * cols + c] > 0:
+                t |= _U1 << np.uint64(c - c0 + 1)
+        if t == 0:
+            continue
+        ds = _spread(S[i - 1]) | _spread(S[i]) | _spread(S[i + 1])
+        du = _spread(U[i - 1]) | _spread(U[i]) | _spread(U[i + 1])
+        cam = t & ((~S[i] & ds) | (S[i] & du))
+        mp = t & ((Z[i] << _U1) | (Z[i] >> _U1) | Z[i - 1] | Z[i + 1])
+        for m in range(2):
+            bits = cam if m == 0 else mp
+            j = 1
+            while bits != 0 and j <= n:
+                if (bits >> np.uint64(j)) & _U1:
+                    kk = r * cols + c0 + j - 1
+                    slot = 2 * (base + int(label[kk]) - 1) + m
+                    if cand[slot] < 0 or clear[kk] > clear[cand[slot]]:
+                        cand[slot] = kk
+                j += 1
+    ucount[2 * b] = count_cam
+    ucount[2 * b + 1] = count_map
+
+
+@njit(cache=True)
+def edge_mask(b, b2, east, k, bcols, rows, cols, label):
+    """The 16-bit join mask between block b and its east (``east``) or north
+    neighbour b2 (see the module doc)."""
+    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+    mask = 0
+    if east:
+        if c1 >= cols:
+            return 0
+        for r in range(r0, r1):
+            la = label[r * cols + c1 - 1]
+            lb = label[r * cols + c1]
+            if la > 0 and lb > 0:
+                mask |= 1 << ((int(la) - 1) * MAX_COMPONENTS + int(lb) - 1)
+    else:
+        if r1 >= rows:
+            return 0
+        for c in range(c0, c1):
+            la = label[(r1 - 1) * cols + c]
+            lb = label[r1 * cols + c]
+            if la > 0 and lb > 0:
+                mask |= 1 << ((int(la) - 1) * MAX_COMPONENTS + int(lb) - 1)
+    return mask
+
+
+@njit(cache=True)
+def refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n):
+    """Recompute the four join masks that touch block b."""
+    br = b // bcols
+    bc = b - br * bcols
+    mask_e[b] = edge_mask(b, b + 1, True, k, bcols, rows, cols, label) if bc + 1 < bcols else 0
+    mask_n[b] = edge_mask(b, b + bcols, False, k, bcols, rows, cols, label) if br + 1 < brows else 0
+    if bc > 0:
+        mask_e[b - 1] = edge_mask(b - 1, b, True, k, bcols, rows, cols, label)
+    if br > 0:
+        mask_n[b - bcols] = edge_mask(b - bcols, b, False, k, bcols, rows, cols, label)
+
+
+@njit(cache=True)
+def mark_knowledge(known, searched, seen_known, seen_searched, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i):
+    """Add to env i's dirty list the blocks of every 8 x 8 tile whose known or searched
+    bits changed since they were last seen (their graph too), and the blocks within one
+    cell of it (a cell's candidate test reads its neighbours), and record the tiles as
+    seen."""
+    tcols = (cols + 7) >> 3
+    trows = (rows + 7) >> 3
+    for word in range(trows * tcols):
+        if known[word] == seen_known[word] and searched[word] == seen_searched[word]:
+            continue
+        seen_known[word] = known[word]
+        seen_searched[word] = searched[word]
+        tr = word // tcols
+        tc = word - tr * tcols
+        mark_blocks(tr * 8 - 1, tr * 8 + 8, tc * 8 - 1, tc * 8 + 8, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i,
+                    DIRTY_FRONT)
+        mark_blocks(tr * 8, tr * 8 + 7, tc * 8, tc * 8 + 7, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i,
+                    DIRTY_GRAPH)
+
+
+@njit(cache=True)
+def rebuild_dirty(i, graph, k, bcols, brows, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal,
+                  table, label, ncomp, ncost, mask_e, mask_n, cand, ucount, dirty, dirty_list, dirty_n, stack, rowbuf):
+    """Rebuild every block on env i's dirty list (its graph too where flagged, with
+    ``graph``: the oracles' graph is fixed) and empty the list. Returns the blocks
+    rebuilt."""
+    n = dirty_n[i]
+    if graph:
+        for j in range(n):
+            b = dirty_list[i, j]
+            if dirty[i, b] & DIRTY_GRAPH:
+                rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table,
+                              label, ncomp, ncost, stack)
+        for j in range(n):
+            b = dirty_list[i, j]
+            if dirty[i, b] & DIRTY_GRAPH:
+                refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n)
+    for j in range(n):
+        b = dirty_list[i, j]
+        rebuild_front(b, k, bcols, rows, cols, known, occ, searched, clear, label, cand, ucount, rowbuf)
+        dirty[i, b] = 0
+    dirty_n[i] = 0
+    return n
+
+
+@njit(cache=True)
+def build_graph(k, bcols, brows, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
+                ncomp, ncost, mask_e, mask_n, stack):
+    """The graph of every block (the oracles' fixed graph of a world; tests)."""
+    for b in range(brows * bcols):
+        rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
+                      ncomp, ncost, stack)
+    for b in range(brows * bcols):
+        refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n)

@@ -1,0 +1,385 @@
+"""Shortest paths for the planners: Dijkstra over the block graph (``blocks``), a
+small escape search for a robot that stands in a lethal cell, and A* on the fine grid
+inside the corridor of blocks that the block path crosses.
+
+Costs are integers in hundredths of a fine cell: a step along an axis is 100, a
+diagonal 141 (sqrt 2 to 0.03 %), each times (1 + q / 100) for the inflation cost q of
+the cell entered (``costmap``); a block step k times that, with the node's mean cost.
+Integer costs let a ring of buckets replace the heap (Dial's algorithm).
+
+Buffers (one thread's) are reused by every search without clearing: an entry counts
+only where ``seen[x] == stamp`` (else the distance is infinite), ``done[x] == stamp``
+marks settled entries; each search takes a new stamp. Ties settle last-in first.
+
+(The relaxation is written out in each loop: as a shared inlined helper it made the
+searches several times slower under numba 0.68.)
+"""
+
+import numpy as np
+from numba import njit
+
+from toolkit.frontier.blocks import known_free
+from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
+from toolkit.frontier.costmap import cell_cost
+
+_DR = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
+_DC = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def _unlink(head, nxt, prv, x, b):
+    if prv[x] >= 0:
+        nxt[prv[x]] = nxt[x]
+    else:
+        head[b] = nxt[x]
+    if nxt[x] >= 0:
+        prv[nxt[x]] = prv[x]
+
+
+@njit(cache=True, inline="always")
+def _push(head, nxt, prv, x, key, ring):
+    b = key % ring
+    prv[x] = -1
+    nxt[x] = head[b]
+    if head[b] >= 0:
+        prv[head[b]] = x
+    head[b] = x
+
+
+@njit(cache=True, inline="always")
+def row_set(mask, a):
+    """Components a2 with bit 4 a + a2 of a join mask (a 4-bit set)."""
+    return (mask >> (MAX_COMPONENTS * a)) & 15
+
+
+@njit(cache=True, inline="always")
+def col_set(mask, a2):
+    """Components a with bit 4 a + a2 of a join mask."""
+    s = 0
+    for a in range(MAX_COMPONENTS):
+        if (mask >> (MAX_COMPONENTS * a + a2)) & 1:
+            s |= 1 << a
+    return s
+
+
+@njit(cache=True, inline="always")
+def _through(sset, masks, idx, use_row):
+    """Union over components x in ``sset`` of row_set / col_set of masks[idx]."""
+    out = 0
+    for x in range(MAX_COMPONENTS):
+        if (sset >> x) & 1:
+            out |= row_set(masks[idx], x) if use_row else col_set(masks[idx], x)
+    return out
+
+
+@njit(cache=True)
+def block_neighbours(b, a, bcols, brows, mask_e, mask_n, out_blocks, out_sets):
+    """The 8 neighbour blocks of node (b, a) and the component sets it joins there:
+    4-adjacent ones from the masks; a diagonal one through either side block (only
+    a shortcut, the joins already exist through the side). Returns how many."""
+    br = b // bcols
+    bc = b - br * bcols
+    n = 0
+    e = bc + 1 < bcols
+    w = bc > 0
+    nn = br + 1 < brows
+    s = br > 0
+    se_ = row_set(mask_e[b], a) if e else 0
+    sw_ = col_set(mask_e[b - 1], a) if w else 0
+    sn_ = row_set(mask_n[b], a) if nn else 0
+    ss_ = col_set(mask_n[b - bcols], a) if s else 0
+    for blk, st in ((b + 1, se_), (b - 1, sw_), (b + bcols, sn_), (b - bcols, ss_)):
+        if st:
+            out_blocks[n] = blk
+            out_sets[n] = st
+            n += 1
+    if e and nn:
+        st = _through(se_, mask_n, b + 1, True) | _through(sn_, mask_e, b + bcols, True)
+        if st:
+            out_blocks[n] = b + bcols + 1
+            out_sets[n] = st
+            n += 1
+    if w and nn:
+        st = _through(sw_, mask_n, b - 1, True) | _through(sn_, mask_e, b + bcols - 1, False)
+        if st:
+            out_blocks[n] = b + bcols - 1
+            out_sets[n] = st
+            n += 1
+    if e and s:
+        st = _through(se_, mask_n, b + 1 - bcols, False) | _through(ss_, mask_e, b - bcols, True)
+        if st:
+            out_blocks[n] = b - bcols + 1
+            out_sets[n] = st
+            n += 1
+    if w and s:
+        st = _through(sw_, mask_n, b - 1 - bcols, False) | _through(ss_, mask_e, b - bcols - 1, False)
+        if st:
+            out_blocks[n] = b - bcols - 1
+            out_sets[n] = st
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mask_n, ncost, seeds, seed_dist, n_seeds,
+                   dist, parent, order, seen, done, nxt, prv, stamp):
+    """Distances from the seed nodes over the planning graph; returns the number of
+    nodes settled, listed by distance in ``order``; ``parent`` of a seed is -1.
+
+    k = 1: nodes are the traversable cells (``label`` > 0), 8-connected, a diagonal
+    only between two traversable side cells, costs per fine step. k > 1: node
+    ``b * MAX_COMPONENTS + a``, joins from the masks, diagonals as block shortcuts.
+    """
+    ring = DIAG * k * 2 + 1
+    for j in range(n_seeds):
+        ring = max(ring, seed_dist[j] + DIAG * k * 2 + 1)
+    head = np.full(ring, -1, np.int64)
+    for j in range(n_seeds):  # distinct seeds
+        x = seeds[j]
+        seen[x] = stamp
+        dist[x] = seed_dist[j]
+        parent[x] = -1
+        _push(head, nxt, prv, x, seed_dist[j], ring)
+    queued = n_seeds
+    cur = 0
+    settled = 0
+    nb_blocks = np.empty(8, np.int64)
+    nb_sets = np.empty(8, np.int64)
+    while queued > 0:
+        while head[cur % ring] < 0:
+            cur += 1
+        bk = cur % ring
+        x = head[bk]
+        _unlink(head, nxt, prv, x, bk)
+        queued -= 1
+        done[x] = stamp
+        order[settled] = x
+        settled += 1
+        d = dist[x]
+        if k == 1:
+            r = x // cols
+            c = x - r * cols
+            for m in range(8):
+                rr = r + _DR[m]
+                cc = c + _DC[m]
+                if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+                    continue
+                y = rr * cols + cc
+                if done[y] == stamp or label[y] == 0:
+                    continue
+                if m >= 4 and (label[r * cols + cc] == 0 or label[rr * cols + c] == 0):
+                    continue  # no corner cutting
+                step = DIAG if m >= 4 else ORTH
+                nd = d + step + step * cell_cost(clear, y, table) // 100
+                if seen[y] == stamp:
+                    if nd >= dist[y]:
+                        continue
+                    _unlink(head, nxt, prv, y, dist[y] % ring)
+                    queued -= 1
+                seen[y] = stamp
+                dist[y] = nd
+                parent[y] = x
+                _push(head, nxt, prv, y, nd, ring)
+                queued += 1
+        else:
+            b = x // MAX_COMPONENTS
+            a = x - b * MAX_COMPONENTS
+            nn = block_neighbours(b, a, bcols, brows, mask_e, mask_n, nb_blocks, nb_sets)
+            for j in range(nn):
+                b2 = nb_blocks[j]
+                diag = b2 != b + 1 and b2 != b - 1 and b2 != b + bcols and b2 != b - bcols
+                step = (DIAG if diag else ORTH) * k
+                for a2 in range(MAX_COMPONENTS):
+                    if (nb_sets[j] >> a2) & 1 == 0:
+                        continue
+                    y = b2 * MAX_COMPONENTS + a2
+                    if done[y] == stamp:
+                        continue
+                    nd = d + step + step * int(ncost[y]) // 100
+                    if seen[y] == stamp:
+                        if nd >= dist[y]:
+                            continue
+                        _unlink(head, nxt, prv, y, dist[y] % ring)
+                        queued -= 1
+                    seen[y] = stamp
+                    dist[y] = nd
+                    parent[y] = x
+                    _push(head, nxt, prv, y, nd, ring)
+                    queued += 1
+    return settled
+
+
+@njit(cache=True, inline="always")
+def node_of(cell, k, cols, bcols, label):
+    """The graph node of a traversable cell."""
+    if k == 1:
+        return cell
+    r = cell // cols
+    c = cell - r * cols
+    return ((r // k) * bcols + c // k) * MAX_COMPONENTS + int(label[cell]) - 1
+
+
+@njit(cache=True, inline="always")
+def escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, r, c):
+    """A cell the escape may cross: within ``reach`` cells (Chebyshev) of the start,
+    free (known free, or the ground truth's) and at least ``need`` cells clear."""
+    if abs(r - sr) > reach or abs(c - sc) > reach or r < 0 or c < 0 or r >= rows or c >= cols:
+        return False
+    if clear[r * cols + c] < need:
+        return False
+    if mode_gt:
+        return grids[off + r * cols + c] == 0
+    return known_free(known, occ, searched, r, c, (cols + 7) >> 3)
+
+
+@njit(cache=True)
+def escape(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, k, bcols, label, table,
+           g, parent, seen, done, nxt, prv, stamp, seeds, seed_dist):
+    """From a start cell that is not traversable: Dijkstra over the cells ``escape_ok``
+    lets it cross, stopping at traversable cells, which become the graph search's seeds
+    (their nodes, each once, at its least distance). Returns the number of seeds."""
+    ring = 2 * DIAG * 2 + 1
+    head = np.full(ring, -1, np.int64)
+    start = sr * cols + sc
+    seen[start] = stamp
+    g[start] = 0
+    parent[start] = -1
+    _push(head, nxt, prv, start, 0, ring)
+    queued = 1
+    cur = 0
+    n_seeds = 0
+    while queued > 0:
+        while head[cur % ring] < 0:
+            cur += 1
+        bk = cur % ring
+        x = head[bk]
+        _unlink(head, nxt, prv, x, bk)
+        queued -= 1
+        done[x] = stamp
+        if label[x] > 0:  # traversable: a seed, not crossed further
+            node = node_of(x, k, cols, bcols, label)
+            j = 0
+            while j < n_seeds and seeds[j] != node:
+                j += 1
+            if j == n_seeds:
+                seeds[j] = node
+                seed_dist[j] = g[x]
+                n_seeds += 1
+            elif g[x] < seed_dist[j]:
+                seed_dist[j] = g[x]
+            continue
+        r = x // cols
+        c = x - r * cols
+        for m in range(8):
+            rr = r + _DR[m]
+            cc = c + _DC[m]
+            if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+                continue
+            y = rr * cols + cc
+            if done[y] == stamp:
+                continue
+            if not (label[y] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols,
+                                              sr, sc, reach, rr, cc)):
+                continue
+            if m >= 4:
+                s1 = r * cols + cc
+                s2 = rr * cols + c
+                if not (label[s1] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows,
+                                                   cols, sr, sc, reach, r, cc)):
+                    continue
+                if not (label[s2] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows,
+                                                   cols, sr, sc, reach, rr, c)):
+                    continue
+            step = DIAG if m >= 4 else ORTH
+            nd = g[x] + step + step * cell_cost(clear, y, table) // 100
+            if seen[y] == stamp:
+                if nd >= g[y]:
+                    continue
+                _unlink(head, nxt, prv, y, g[y] % ring)
+                queued -= 1
+            seen[y] = stamp
+            g[y] = nd
+            parent[y] = x
+            _push(head, nxt, prv, y, nd, ring)
+            queued += 1
+    return n_seeds
+
+
+@njit(cache=True, inline="always")
+def _octile(r, c, gr, gc):
+    dy = abs(r - gr)
+    dx = abs(c - gc)
+    return DIAG * min(dx, dy) + ORTH * (max(dx, dy) - min(dx, dy))
+
+
+@njit(cache=True, inline="always")
+def corridor_ok(k, cols, bcols, label, mark, mstamp, cell):
+    return label[cell] > 0 and mark[node_of(cell, k, cols, bcols, label)] == mstamp
+
+
+@njit(cache=True)
+def corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode_gt, grids, off, known, occ, searched,
+                   need, reach, sr, sc, goal, g, parent, seen, done, nxt, prv, stamp):
+    """A* on the fine grid from (sr, sc) to cell ``goal`` through traversable cells
+    whose nodes carry ``mark == mstamp`` (the corridor) and, with ``reach`` >= 0, the
+    escape cells around the start (``escape_ok``). Same moves and costs as the graph
+    at k = 1; the octile distance is the (admissible, consistent) heuristic. True when
+    the goal was reached; ``parent`` then leads back to the start."""
+    gr = goal // cols
+    gc = goal - gr * cols
+    ring = 4 * DIAG + 1  # keys grow by at most a step's cost plus the heuristic's change
+    head = np.full(ring, -1, np.int64)
+    start = sr * cols + sc
+    h0 = _octile(sr, sc, gr, gc)
+    seen[start] = stamp
+    g[start] = 0
+    parent[start] = -1
+    _push(head, nxt, prv, start, h0, ring)
+    queued = 1
+    cur = h0
+    while queued > 0:
+        while head[cur % ring] < 0:
+            cur += 1
+        bk = cur % ring
+        x = head[bk]
+        _unlink(head, nxt, prv, x, bk)
+        queued -= 1
+        done[x] = stamp
+        if x == goal:
+            return True
+        r = x // cols
+        c = x - r * cols
+        for m in range(8):
+            rr = r + _DR[m]
+            cc = c + _DC[m]
+            if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+                continue
+            y = rr * cols + cc
+            if done[y] == stamp:
+                continue
+            if not (corridor_ok(k, cols, bcols, label, mark, mstamp, y) or reach >= 0 and escape_ok(
+                    mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, rr, cc)):
+                continue
+            if m >= 4:
+                s1 = r * cols + cc
+                s2 = rr * cols + c
+                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s1) or reach >= 0 and escape_ok(
+                        mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, r, cc)):
+                    continue
+                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s2) or reach >= 0 and escape_ok(
+                        mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, rr, c)):
+                    continue
+            step = DIAG if m >= 4 else ORTH
+            nd = g[x] + step + step * cell_cost(clear, y, table) // 100
+            hy = _octile(rr, cc, gr, gc)
+            if seen[y] == stamp:
+                if nd >= g[y]:
+                    continue
+                _unlink(head, nxt, prv, y, (g[y] + hy) % ring)
+                queued -= 1
+            seen[y] = stamp
+            g[y] = nd
+            parent[y] = x
+            _push(head, nxt, prv, y, nd + hy, ring)
+            queued += 1
+    return False
