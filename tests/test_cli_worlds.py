@@ -33,7 +33,10 @@ def test_import_yaml_then_list_and_preview(shared_dir, tmp_path):
     bank = tmp_path / "maps.h5"
     r = run("import-world", shared_dir / "maps/nav2_depot/depot.yaml", "--out", bank)
     assert r.exit_code == 0, r.output
-    assert "30.5 x 15.5 m" in r.stdout
+    assert "30.2 x 15.4 m at 0.05 m" in r.stdout  # its own 604 x 307 pixels of 0.05 m
+    assert "warning" not in r.stdout
+    r = run("import-world", shared_dir / "maps/nav2_depot/depot.yaml", "--out", bank, "--resolution", "0.5", "--force")
+    assert r.exit_code == 0 and "30.5 x 15.5 m at 0.5 m" in r.stdout, r.output
     r = run("import-world", shared_dir / "maps/explorebench/loop.yaml", "--out", bank, "--append", "--resolution", "0.1")
     assert r.exit_code == 0, r.output
     r = run("worlds", bank, "--preview", tmp_path / "prev")
@@ -114,3 +117,15 @@ def test_gen_worlds_same_arguments_same_bytes(tmp_path):
 def test_gen_worlds_bad_options(tmp_path, extra, message):
     one_line_error(run("gen-worlds", "--out", tmp_path / "x.h5", *extra), message)
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_import_warns_when_the_start_reaches_under_half_the_free_area(tmp_path):
+    from tests.worldgen.test_rosmap import pocket_and_hall, write_map
+
+    y = write_map(tmp_path, pocket_and_hall(), res=0.1)
+    r = run("import-world", y, "--out", tmp_path / "a.h5")
+    assert r.exit_code == 0 and "reachable 32.4 m²" in r.stdout and "warning" not in r.stdout, r.output
+    r = run("import-world", y, "--out", tmp_path / "b.h5", "--start", "1,1")  # the pocket: the user's choice
+    assert r.exit_code == 0, r.output
+    assert "reachable 2.3 m²" in r.stdout and "warning: the robot reaches 2.3 m² of 34.7 m² free (6 %)" in r.stdout
+    assert WorldBank.load(tmp_path / "b.h5")[0].start == (1.0, 1.0, 0.0)

@@ -23,8 +23,9 @@ def test_parse_pose():
 
 
 def test_dispatch_by_suffix(shared_dir, tmp_path):
-    depot = import_world(shared_dir / "maps/nav2_depot/depot.yaml")
-    assert depot.kind == "rosmap" and depot.resolution == 0.5 and depot.name == "depot"
+    depot = import_world(shared_dir / "maps/nav2_depot/depot.yaml")  # keeps its 0.05 m
+    assert depot.kind == "rosmap" and depot.resolution == 0.05 and depot.name == "depot"
+    assert import_world(shared_dir / "maps/nav2_depot/depot.yaml", 0.5).resolution == 0.5
     ucp = import_world(shared_dir / "subt/worlds/urban_circuit_practice_03.sdf")
     assert ucp.kind == "subt-urban" and ucp.name == "urban_circuit_practice_03"
     img = np.full((40, 60), 255, np.uint8)

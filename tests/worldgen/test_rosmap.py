@@ -207,3 +207,44 @@ def test_map_with_no_free_space(tmp_path):
     y = write_map(tmp_path, np.zeros((10, 10), np.uint8))
     with pytest.raises(AutosearchError, match="no free start"):
         import_ros_map(y, resolution=None)
+
+
+def pocket_and_hall():
+    """0.1 m pixels, image 40 x 120 (4 m x 12 m): a 1.5 x 1.5 m pocket at the map
+    origin (lower-left, x 0.2..1.7 m, y 0.2..1.7 m) walled off from a 9 x 3.6 m hall
+    (x 2.8..11.8 m, y 0.2..3.8 m)."""
+    px = np.zeros((40, 120), np.uint8)
+    px[40 - 17:40 - 2, 2:17] = 254  # image rows count from the top
+    px[2:38, 28:118] = 254
+    return px
+
+
+def test_default_start_is_in_the_largest_region_nearest_the_origin(tmp_path):
+    # Regression (SLAM maps): the default start, the map origin moved to the nearest
+    # cell with room for the robot, landed in the pocket; the robot could search 2 m².
+    # The largest region is the hall; its allowed cell nearest the origin (0, 0) is its
+    # lower-left one: x = 2.8 + 0.5 = 3.3 m (0.5 m clearance: robot radius plus start
+    # margin), y = 0.2 + 0.5 = 0.7 m, centres at 3.35, 0.75.
+    y = write_map(tmp_path, pocket_and_hall(), res=0.1)
+    world = import_ros_map(y)
+    assert world.start[:2] == pytest.approx((3.35, 0.75))
+    assert world.reachable_area_m2 == pytest.approx(9.0 * 3.6)
+    from toolkit.worldgen.world import reachable_warning
+
+    assert reachable_warning(world) is None
+    # --start wins: the pocket, and a warning that it holds under half of the free area
+    pocket = import_ros_map(y, start=(1.0, 1.0, 0.0))
+    assert pocket.start == (1.0, 1.0, 0.0)
+    assert pocket.reachable_area_m2 == pytest.approx(1.5 * 1.5)
+    warning = reachable_warning(pocket)
+    # 2.25 and 34.65 m² (sums of 0.01 m² cells, a hair over: printed 2.3 and 34.7)
+    assert warning.startswith("warning: the robot reaches 2.3 m² of 34.7 m² free (6 %)") and "--start" in warning
+
+
+def test_default_start_prefers_the_region_nearest_the_origin_among_equals(tmp_path):
+    # Two halls of the same size: the one nearer the preferred point wins.
+    px = np.zeros((40, 120), np.uint8)
+    px[2:38, 2:56] = 254  # x 0.2..5.6 m
+    px[2:38, 64:118] = 254  # x 6.4..11.8 m
+    world = import_ros_map(write_map(tmp_path, px, res=0.1, origin=(-9.0, 0.0)))
+    assert world.start[0] > -9.0 + 6.4  # the origin (0, 0) is at x = 9 m in the image: the east hall

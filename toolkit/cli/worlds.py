@@ -66,7 +66,8 @@ def import_world(
     out_file: Annotated[Path, typer.Option("--out", help="World bank to write (.h5).")],
     resolution: Annotated[
         Optional[float],
-        typer.Option(help="Target m per cell for .yaml/.sdf (default 0.5); m per pixel for a plain image (required)."),
+        typer.Option(help="Target m per cell: a .yaml map keeps its own unless given, a .sdf defaults to 0.5; "
+                          "m per pixel for a plain image (required)."),
     ] = None,
     name: Annotated[Optional[str], typer.Option(help="World name (default: the file stem).")] = None,
     start: Annotated[Optional[str], typer.Option(help="Preferred start X,Y[,YAW] for maps and images.")] = None,
@@ -82,9 +83,8 @@ def import_world(
     from toolkit.rundir import check_creatable, check_output
     from toolkit.worldgen.bank import WorldBank
     from toolkit.worldgen.importers import import_world as load_world
-    from toolkit.worldgen.importers import parse_pose
-
-    from toolkit.worldgen.importers import source_files
+    from toolkit.worldgen.importers import parse_pose, source_files
+    from toolkit.worldgen.world import reachable_warning
 
     check_output(out_file, force=force, folder=False, append=append, inputs=source_files(path, catalog),
                  what="world bank", hint=" (or --append to add to it)")
@@ -94,8 +94,11 @@ def import_world(
     # everything to print is worked out before the bank is written: a command that
     # wrote its output never fails afterwards
     w, h = world.size_m
-    lines = [f"{world.name}: {w:.1f} x {h:.1f} m, free {world.free_area_m2:,.1f} m², "
+    lines = [f"{world.name}: {w:.1f} x {h:.1f} m at {world.resolution:g} m, free {world.free_area_m2:,.1f} m², "
              f"reachable {world.reachable_area_m2:,.1f} m²"]
+    warning = reachable_warning(world)
+    if warning:
+        lines.append(warning)
     if world.provenance.get("importer") == "subt":
         dot = world.provenance.get("dot_check")
         check = (f".dot edges joined {dot.get('edges_joined')}/{dot.get('edges')}" if isinstance(dot, dict)

@@ -34,8 +34,9 @@ def import_world(path: str | os.PathLike, resolution: float | None = None, name:
     """The world in ``path``.
 
     Args:
-        resolution: target metres per cell for ``.yaml`` and ``.sdf`` (default 0.5);
-            metres per pixel of a plain image (required).
+        resolution: target metres per cell of a ``.yaml`` map (default: its own) or a
+            ``.sdf`` world (default 0.5, the paper's); metres per pixel of a plain image
+            (required).
         name: world name (default: the file stem).
         start: preferred start (x, y, yaw) for maps and images.
         catalog: SubT tile catalog (default: beside the worlds folder).
@@ -51,7 +52,7 @@ def import_world(path: str | os.PathLike, resolution: float | None = None, name:
     if suffix in (".yaml", ".yml"):
         from toolkit.worldgen.rosmap import import_ros_map
 
-        return import_ros_map(path, DEFAULT_RESOLUTION if resolution is None else resolution, name=name, start=start)
+        return import_ros_map(path, resolution, name=name, start=start)
     if suffix in (".png", ".pgm"):
         from toolkit.worldgen.rosmap import import_image
 

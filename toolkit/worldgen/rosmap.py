@@ -32,14 +32,13 @@ from PIL import Image
 from toolkit.errors import AutosearchError
 from toolkit.provenance import file_sha256
 from toolkit.worldgen.constants import (
-    DEFAULT_RESOLUTION,
     FREE,
     GRID_DTYPE,
     MAX_GRID_CELLS_PER_SIDE,
     MAX_IMAGE_PIXELS,
     OCCUPIED,
 )
-from toolkit.worldgen.world import World, check_point, check_resolution, nearest_start
+from toolkit.worldgen.world import World, check_point, check_resolution, default_start, nearest_start
 
 _REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
@@ -184,20 +183,23 @@ def _grid_world(
     resolution: float | None,
     origin: tuple[float, float],
     start: tuple[float, float, float] | None,
+    preferred: tuple[float, float, float],
     **fields: Any,
 ) -> World:
     occupied = np.flipud(~free_top_first)  # the one flip: image top row = highest y
     dst_res = src_res if resolution is None else resolution
     occupied = resample_conservative(occupied, src_res, dst_res)
     grid = np.where(occupied, OCCUPIED, FREE).astype(GRID_DTYPE)
-    x, y, yaw = start if start is not None else (0.0, 0.0, 0.0)
-    pose = nearest_start(grid, dst_res, origin, x, y, yaw)
+    if start is not None:  # the user's choice wins: only moved to room for the robot
+        pose = nearest_start(grid, dst_res, origin, *start)
+    else:
+        pose = default_start(grid, dst_res, origin, *preferred)
     return World(grid=grid, resolution=dst_res, origin=origin, start=pose, **fields)
 
 
 def import_ros_map(
     yaml_path: str | os.PathLike,
-    resolution: float | None = DEFAULT_RESOLUTION,
+    resolution: float | None = None,
     name: str | None = None,
     start: tuple[float, float, float] | None = None,
 ) -> World:
@@ -207,8 +209,9 @@ def import_ros_map(
         yaml_path: the map's YAML file; its ``image`` is read relative to it.
         resolution: target metres per cell, or None to keep the map's own.
         name: world name; default the YAML's stem.
-        start: preferred start pose; default the map frame's origin (0, 0, 0), where
-            SLAM maps begin. Moved to the nearest cell with room for the robot.
+        start: start pose, moved to the nearest cell with room for the robot; default:
+            in the largest region the robot can reach, nearest the map frame's origin
+            (0, 0), where SLAM maps begin (``world.default_start``).
     """
     yaml_path = Path(yaml_path)
     where = f"map {str(yaml_path)!r}"
@@ -266,6 +269,7 @@ def import_ros_map(
         resolution,
         (float(origin[0]), float(origin[1])),
         start,
+        (0.0, 0.0, 0.0),
         name=name or yaml_path.stem,
         kind="rosmap",
         provenance=provenance,
@@ -281,16 +285,16 @@ def import_image(
 ) -> World:
     """Import a plain PNG/PGM: light pixels free, dark occupied (map_server's default
     thresholds), ``resolution`` metres per pixel; the world keeps that resolution.
-    Default start: the free cell nearest the image centre."""
+    Default start: in the largest region the robot can reach, nearest the image
+    centre."""
     image_path = Path(image_path)
     if resolution is None:
         raise AutosearchError(f"image {str(image_path)!r}: a plain image needs --resolution (metres per pixel)")
     res = _positive(resolution, "resolution", f"image {str(image_path)!r}", "give its metres per pixel with --resolution")
     grey, alpha = read_image(image_path, res, None)
     free = classify(grey, alpha, negate=False, occupied_thresh=DEFAULT_OCCUPIED_THRESH, free_thresh=DEFAULT_FREE_THRESH)
-    if start is None:
-        h, w = grey.shape
-        start = (origin[0] + w * res / 2, origin[1] + h * res / 2, 0.0)
+    h, w = grey.shape
+    centre = (origin[0] + w * res / 2, origin[1] + h * res / 2, 0.0)
     provenance = {
         "importer": "image",
         "source": image_path.name,
@@ -299,5 +303,6 @@ def import_image(
         "source_shape": list(grey.shape),
         "approximate": ["pixels classified with map_server's default thresholds"],
     }
-    return _grid_world(free, res, None, origin, start, name=name or image_path.stem, kind="image", provenance=provenance)
+    return _grid_world(free, res, None, origin, start, centre, name=name or image_path.stem, kind="image",
+                       provenance=provenance)
 

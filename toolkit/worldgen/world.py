@@ -342,6 +342,59 @@ def nearest_start(
     )
 
 
+#: Regions within this fraction of the largest one's size count as "as large": the
+#: default start goes to the one of them nearest the preferred point.
+REGION_SIZE_TOLERANCE = 0.1
+
+
+def default_start(
+    grid: np.ndarray,
+    resolution: float,
+    origin: tuple[float, float],
+    x: float,
+    y: float,
+    yaw: float = 0.0,
+) -> tuple[float, float, float]:
+    """A start pose in the largest region a robot of ``ROBOT_RADIUS`` can reach, near
+    world point (x, y): a map's origin is often a corner or a pocket of a SLAM map.
+
+    Regions: cell centres where the robot disc fits, 4-connected (as ``World.reachable``),
+    sized in cells, holding at least one cell that leaves room for a start
+    (``ROBOT_RADIUS + START_MARGIN``). Among the regions at least (1 -
+    ``REGION_SIZE_TOLERANCE``) as large as the largest, the one with the allowed cell
+    nearest (x, y) wins, and the start is that cell (the point itself if its cell is
+    allowed and in the region). Raises ``AutosearchError`` when no cell is allowed.
+    """
+    fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, resolution)
+    if not fits.any():
+        return nearest_start(grid, resolution, origin, x, y, yaw)  # raises its error
+    labels, n = ndimage.label(disc_fits(grid, ROBOT_RADIUS, resolution), structure=_FOUR)
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    has_start = np.zeros(n + 1, bool)
+    has_start[labels[fits]] = True
+    sizes[~has_start] = 0
+    big = sizes >= (1.0 - REGION_SIZE_TOLERANCE) * sizes.max()
+    big[0] = False
+    rows, cols = np.nonzero(fits & big[labels])
+    r0 = math.floor((y - origin[1]) / resolution)
+    c0 = math.floor((x - origin[0]) / resolution)
+    if 0 <= r0 < grid.shape[0] and 0 <= c0 < grid.shape[1] and fits[r0, c0] and big[labels[r0, c0]]:
+        return (float(x), float(y), float(yaw))
+    i = int(np.argmin((rows - r0) ** 2 + (cols - c0) ** 2))
+    return (origin[0] + (cols[i] + 0.5) * resolution, origin[1] + (rows[i] + 0.5) * resolution, float(yaw))
+
+
+def reachable_warning(world: World) -> str | None:
+    """A warning when the robot can reach under half of the world's free area from its
+    start (a start in a pocket, or a map of disjoint parts), else None."""
+    free, reach = world.free_area_m2, world.reachable_area_m2
+    if free > 0 and reach < 0.5 * free:
+        return (f"warning: the robot reaches {reach:,.1f} m² of {free:,.1f} m² free ({100 * reach / free:.0f} %) "
+                "from its start: pass --start X,Y inside the region to search")
+    return None
+
+
 def keep_reachable(world: World) -> World:
     """A copy of ``world`` whose free cells outside ``reachable_free`` are occupied, so
     that all its free space is one region the robot can search."""
