@@ -139,7 +139,7 @@ def plan(codes, searched, start, method, alpha, min_cost=200, black=(), black_ra
     s = set_bits(np.asarray(searched, bool))
     clear = np.full(rows * cols, 9.0, np.float32)  # nothing lethal
     label = np.zeros(rows * cols, np.uint8)
-    label_cells(False, np.zeros(1, np.uint8), 0, known, occ, s, clear, 0.0, rows, cols, label)
+    label_cells(False, np.zeros(1, np.uint8), 0, known, occ, s, clear, 0.0, np.zeros(1, np.int64), rows, cols, label)
     dist, parent, order, seen, done, nxt, prv = buffers(rows * cols)
     e16, e8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
     n = graph_dijkstra(1, rows, cols, cols, rows, label, clear, np.zeros(1, np.int64), e16, e16, e8,

@@ -19,14 +19,16 @@ def buffers(n):
     return [np.full(n, -1, np.int64) for _ in range(7)]
 
 
-def fine_labels(codes, lethal, cap):
+def fine_labels(codes, lethal, cap, table=None):
+    """Robot planes, clearance and k = 1 labels (1 + inflation cost) of a known map."""
+    table = np.zeros(1, np.int64) if table is None else table
     codes = np.asarray(codes, np.uint8)
     rows, cols = codes.shape
     known, occ = robot_planes(codes)
     searched = np.zeros_like(known)
     clear = clear_of(codes == O, cap)
     label = np.zeros(rows * cols, np.uint8)
-    label_cells(False, NONE, 0, known, occ, searched, clear, lethal, rows, cols, label)
+    label_cells(False, NONE, 0, known, occ, searched, clear, lethal, table, rows, cols, label)
     return known, occ, searched, clear, label
 
 
@@ -34,8 +36,8 @@ def run_k1(codes, start, lethal=0.0, cap=1.0, table=None, bufs=None, stamp=1):
     """Distances {(r, c): cost} of a k = 1 graph search from ``start``."""
     codes = np.asarray(codes, np.uint8)
     rows, cols = codes.shape
-    _, _, _, clear, label = fine_labels(codes, lethal, cap)
     table = np.zeros(1, np.int64) if table is None else table
+    _, _, _, clear, label = fine_labels(codes, lethal, cap, table)
     bufs = buffers(rows * cols) if bufs is None else bufs
     dist, parent, order, seen, done, nxt, prv = bufs
     empty16, empty8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
@@ -120,7 +122,7 @@ def test_dijkstra_matches_a_slow_reference_on_random_maps(lethal):
     big = 0
     for case in range(30):
         codes = rng.choice([U, F, O], size=shape, p=[0.12, 0.8, 0.08]).astype(np.uint8)
-        _, _, _, clear, label = fine_labels(codes, lethal, 3.0)
+        _, _, _, clear, label = fine_labels(codes, lethal, 3.0, table)
         cells = np.argwhere(label.reshape(shape) > 0)
         if not len(cells):
             continue
@@ -159,7 +161,7 @@ def test_corridor_astar_with_the_whole_grid_is_optimal():
     table = cost_table(1.0, 3.0, 4.0, 0.1)
     for case in range(20):
         codes = rng.choice([U, F, O], size=(12, 15), p=[0.1, 0.82, 0.08]).astype(np.uint8)
-        known, occ, searched, clear, label = fine_labels(codes, 1.0, 3.0)
+        known, occ, searched, clear, label = fine_labels(codes, 1.0, 3.0, table)
         lab = label.reshape(codes.shape)
         cells = [tuple(int(v) for v in x) for x in np.argwhere(lab > 0)]
         if len(cells) < 2:

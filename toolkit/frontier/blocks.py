@@ -23,7 +23,8 @@ side.)
 - ``ucount[2 b + m]``: cells of block b that count for method m's utility.
 
 With k = 1 (grids as coarse as the planning resolution) a block is a cell, and the
-planner reads labels only; candidates and utility are then taken per cell on the fly.
+planner reads labels only (``label_cells``: 1 + the cell's inflation cost); candidates
+and utility are then taken per cell on the fly.
 
 Finer grids keep these arrays per env and rebuild only the blocks whose cells' inputs
 changed (the env's dirty list: cells the sensors changed and their neighbours, blocks
@@ -74,12 +75,15 @@ def utility_cell(method, known, occ, searched, r, c, tcols):
 
 
 @njit(cache=True)
-def label_cells(mode_gt, grids, off, known, occ, searched, clear, lethal, rows, cols, label):
-    """k = 1: ``label`` = 1 on traversable cells, else 0 (every cell)."""
+def label_cells(mode_gt, grids, off, known, occ, searched, clear, lethal, table, rows, cols, label):
+    """k = 1: ``label`` = 1 + the cell's inflation cost (``costmap.cell_cost``, at most
+    100) on traversable cells, else 0 (every cell): the graph search then reads one
+    byte per cell."""
     for r in range(rows):
         for c in range(cols):
-            label[r * cols + c] = 1 if traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r,
-                                                   c) else 0
+            k = r * cols + c
+            ok = traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c)
+            label[k] = 1 + cell_cost(clear, k, table) if ok else 0
 
 
 @njit(cache=True)

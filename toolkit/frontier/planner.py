@@ -285,7 +285,8 @@ def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, 
             ncost = em.ncost[i]
         else:
             label = scratch.label[tid]
-            label_cells(False, ws.grids, off, known, occ, searched, clear, geo.lethal[w], rows, cols, label)
+            label_cells(False, ws.grids, off, known, occ, searched, clear, geo.lethal[w],
+                        geo.table[geo.tab_off[w]:geo.tab_off[w + 1]], rows, cols, label)
             mask_e = em.mask_e[i]
             mask_n = em.mask_n[i]
             ncost = em.ncost[i]

@@ -126,8 +126,8 @@ def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mas
     """Distances from the seed nodes over the planning graph; returns the number of
     nodes settled, listed by distance in ``order``; ``parent`` of a seed is -1.
 
-    k = 1: nodes are the traversable cells (``label`` > 0), 8-connected, a diagonal
-    only between two traversable side cells, costs per fine step. k > 1: node
+    k = 1: nodes are the traversable cells (``label`` = 1 + inflation cost > 0),
+    8-connected, a diagonal only between two traversable side cells. k > 1: node
     ``b * MAX_COMPONENTS + a``, joins from the masks, diagonals as block shortcuts.
     """
     ring = DIAG * k * 2 + 1
@@ -165,12 +165,13 @@ def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mas
                 if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                     continue
                 y = rr * cols + cc
-                if done[y] == stamp or label[y] == 0:
+                lab = int(label[y])
+                if done[y] == stamp or lab == 0:
                     continue
                 if m >= 4 and (label[r * cols + cc] == 0 or label[rr * cols + c] == 0):
                     continue  # no corner cutting
                 step = DIAG if m >= 4 else ORTH
-                nd = d + step + step * cell_cost(clear, y, table) // 100
+                nd = d + step + step * (lab - 1) // 100  # label = 1 + cost at k = 1
                 if seen[y] == stamp:
                     if nd >= dist[y]:
                         continue

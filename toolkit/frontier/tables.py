@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from toolkit.frontier.blocks import build_graph
+from toolkit.frontier.blocks import build_graph, label_cells
 from toolkit.frontier.candidates import disc_half_widths
 from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.constants import MAX_COMPONENTS, ROBOT_MAP
@@ -82,6 +82,10 @@ def ground_truth_templates(sim: BatchSim, geo: Geometry) -> Templates:
         a, b = geo.st_off[w], geo.st_off[w + 1]
         stamp_grid(store.grids, off, rows, ncols, c, geo.cap[w], geo.st_dr[a:b], geo.st_dc[a:b], geo.st_d[a:b])
         table = geo.table[geo.tab_off[w]:geo.tab_off[w + 1]]
+        if k == 1:
+            label_cells(True, store.grids, off, none, none, none, c, geo.lethal[w], table, rows, ncols,
+                        label[cell_off[w]:cell_off[w + 1]])
+            continue
         build_graph(k, int(geo.bcols[w]), int(geo.brows[w]), rows, ncols, True, store.grids, off, none, none, none, c,
                     geo.lethal[w], table, label[cell_off[w]:cell_off[w + 1]], np.zeros(blocks[w], np.uint8),
                     ncost[MAX_COMPONENTS * block_off[w]:MAX_COMPONENTS * block_off[w + 1]],
