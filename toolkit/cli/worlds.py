@@ -120,14 +120,16 @@ def worlds(
 
     index = WorldBank.index(bank_file)
     table = Table(title=f"{bank_file} ({len(index)} worlds)")
-    for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "difficulty", "source"):
-        table.add_column(col, justify="right" if col in ("free (m²)", "reachable (m²)", "difficulty") else "left")
+    numbers = ("free (m²)", "reachable (m²)", "artifacts", "difficulty")
+    for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "artifacts", "difficulty", "source"):
+        table.add_column(col, justify="right" if col in numbers else "left")
     for e in index:
         rows, cols = e["shape"]
         res = e["resolution"]
         table.add_row(
             e["name"], e["kind"], e.get("split", ""), f"{cols * res:.1f} x {rows * res:.1f}",
-            f"{e['free_area_m2']:,.0f}", f"{e['reachable_area_m2']:,.0f}", f"{e['difficulty']:.2f}", _source(e),
+            f"{e['free_area_m2']:,.0f}", f"{e['reachable_area_m2']:,.0f}", str(len(e.get("artifacts", ()))),
+            f"{e['difficulty']:.2f}", _source(e),
         )
     out.print(table)
     if preview is not None:

@@ -1,10 +1,11 @@
 """``WorldBank``: many worlds in one versioned HDF5 file.
 
-Layout (format ``autosearch.worldbank``, version 1)::
+Layout (format ``autosearch.worldbank``, version 2)::
 
     /                      attrs: format, format_version, index (JSON list, one entry
-                           per world: its metadata plus free/reachable area and grid
-                           checksum, so that listing reads no grid)
+                           per world: its metadata (with its artifacts) plus
+                           free/reachable area and grid checksum, so that listing
+                           reads no grid)
     /worlds/000000/grid    uint8 (H, W), gzip-compressed, chunked
     /worlds/000000         attrs: meta (JSON, the same entry as in the index)
     ...
@@ -12,6 +13,9 @@ Layout (format ``autosearch.worldbank``, version 1)::
 Arrays and JSON strings only, nothing pickled. No timestamps are stored, so the same
 worlds give the same file bytes. Every write goes to a temporary file renamed over the
 target, so an interrupted write leaves no file or the old one.
+
+Version 2 added each world's ``artifacts`` (a JSON list of ``{"type", "x", "y"}`` in its
+entry); version 1 banks still load, as worlds without artifacts.
 """
 
 from __future__ import annotations
@@ -29,7 +33,9 @@ from toolkit.errors import AutosearchError
 from toolkit.worldgen.world import World, grid_checksum
 
 FORMAT = "autosearch.worldbank"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions this toolkit reads (1: before artifacts).
+READ_VERSIONS = (1, 2)
 _GZIP_LEVEL = 4
 _CHUNK = 256
 
@@ -61,11 +67,11 @@ def _open(path: str | os.PathLike) -> h5py.File:
     if fmt != FORMAT:
         fh.close()
         raise AutosearchError(f"{str(path)!r} is not an autosearch world bank (format {fmt!r}): give a file written by 'autosearch gen-worlds' or 'import-world'")
-    if version != FORMAT_VERSION:
+    if version not in READ_VERSIONS:
         fh.close()
         raise AutosearchError(
-            f"{str(path)!r} is a world bank of format version {version}, this toolkit reads version "
-            f"{FORMAT_VERSION}: regenerate it with this version of autosearch"
+            f"{str(path)!r} is a world bank of format version {version}, this toolkit reads versions "
+            f"{', '.join(map(str, READ_VERSIONS))}: regenerate it with this version of autosearch"
         )
     return fh
 
@@ -98,6 +104,7 @@ def _read_world(fh: h5py.File, key: str, path: str | os.PathLike) -> World:
         difficulty=meta["difficulty"],
         split=meta.get("split", ""),
         provenance=meta["provenance"],
+        artifacts=meta.get("artifacts", ()),  # version 1 banks have none
     )
 
 

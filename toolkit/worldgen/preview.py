@@ -1,5 +1,6 @@
-"""PNG previews of worlds: free space, walls, unreachable free space, start pose and a
-scale bar in metres; one image per world and a contact sheet of many."""
+"""PNG previews of worlds: free space, walls, unreachable free space, start pose,
+artifacts (a marker per type) and a scale bar in metres; one image per world and a
+contact sheet of many."""
 
 from __future__ import annotations
 
@@ -18,10 +19,14 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 
 from toolkit.rundir import atomic_path  # noqa: E402
 from toolkit.errors import AutosearchError  # noqa: E402
+from toolkit.worldgen.artifacts import ARTIFACT_TYPES, SHORT_NAMES  # noqa: E402
 from toolkit.worldgen.world import World  # noqa: E402
 
 # 0 wall, 1 free but unreachable, 2 reachable free.
 _CMAP = ListedColormap(["#2b2b2b", "#b0b0b0", "#ffffff"])
+# A marker and colour per artifact type (ARTIFACT_TYPES order), legible on white.
+_ARTIFACT_STYLE = dict(zip(ARTIFACT_TYPES, [("*", "#d62728"), ("s", "#9467bd"), ("D", "#2ca02c"), ("^", "#8c564b"),
+                                            ("v", "#ff7f0e"), ("P", "#17becf"), ("X", "#e377c2")]))
 
 
 def _scale_bar_length(width_m: float) -> float:
@@ -42,7 +47,21 @@ def scale_bar(ax: plt.Axes, world: World) -> None:
             bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
 
 
-def draw_world(ax: plt.Axes, world: World, title: str | None = None) -> None:
+def draw_artifacts(ax: plt.Axes, world: World, size: float = 6.0, legend: bool = True) -> None:
+    """A marker per artifact of ``world`` (shape and colour per type), with a legend."""
+    for t in ARTIFACT_TYPES:
+        xy = [(a.x, a.y) for a in world.artifacts if a.type == t]
+        if xy:
+            marker, col = _ARTIFACT_STYLE[t]
+            x, y = zip(*xy)
+            ax.plot(x, y, marker, color=col, markersize=size, markeredgecolor="k", markeredgewidth=0.4,
+                    label=f"{SHORT_NAMES[t]} ({len(xy)})")
+    if legend and world.artifacts:
+        ax.legend(fontsize=6, loc="best", framealpha=0.85, title=f"{len(world.artifacts)} artifacts",
+                  title_fontsize=6)
+
+
+def draw_world(ax: plt.Axes, world: World, title: str | None = None, legend: bool = True) -> None:
     """Draw ``world`` on ``ax`` in world coordinates (metres)."""
     layer = np.where(world.grid == 0, 1, 0).astype(np.uint8)
     layer[world.reachable_free] = 2
@@ -53,6 +72,7 @@ def draw_world(ax: plt.Axes, world: World, title: str | None = None) -> None:
     arrow = max(w, h) / 25
     ax.plot([sx], [sy], "o", color="#d62728", markersize=5)
     ax.arrow(sx, sy, arrow * math.cos(yaw), arrow * math.sin(yaw), color="#d62728", width=arrow / 8, length_includes_head=True)
+    draw_artifacts(ax, world, 6.0 if legend else 3.5, legend)
     scale_bar(ax, world)
     ax.set_title(title or world.name, fontsize=9)
     ax.set_xticks([])
@@ -90,7 +110,7 @@ def write_previews(worlds: Sequence[World], out_dir: str | os.PathLike, sheet: b
         rows = math.ceil(len(worlds) / cols)
         fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 3 * rows), squeeze=False)
         for ax, world in zip(axes.flat, worlds):
-            draw_world(ax, world)
+            draw_world(ax, world, legend=False)
         for ax in axes.flat[len(worlds) :]:
             ax.axis("off")
         path = out / "contact_sheet.png"

@@ -8,9 +8,11 @@ attempt loop, provenance). A generator is an object with ``generate(seed, name=.
 World`` and a ``from_difficulty(difficulty, size_m, resolution)`` classmethod
 (:class:`WorldGenerator`).
 
-Determinism: every random draw of a world comes from
+Determinism: every random draw of a world's layout comes from
 ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(attempt,)))``; no global RNG,
-no iteration over sets, nothing that depends on the number of threads.
+no iteration over sets, nothing that depends on the number of threads. Its artifacts
+are placed afterwards from a stream of their own (``artifact_sites.artifact_rng``), so
+they change no layout draw.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ import numpy as np
 from scipy import ndimage
 
 from toolkit.errors import AutosearchError
+from toolkit.worldgen.artifact_sites import ARTIFACT_STREAM, artifact_rng, place_artifacts
+from toolkit.worldgen.artifacts import TUNNEL_TYPES, URBAN_TYPES
 from toolkit.worldgen.constants import FREE, GRID_DTYPE, MAX_GRID_CELLS_PER_SIDE, OCCUPIED, ROBOT_RADIUS
 from toolkit.worldgen.world import World, disc_footprint, keep_reachable, nearest_start
 
@@ -38,6 +42,9 @@ MAX_RESOLUTION_M = 1.0
 
 #: Layout attempts per world before the one closest to the accepted area range is kept.
 MAX_ATTEMPTS = 8
+
+#: Artifact types per world kind: those of the SubT circuit of the same kind.
+ARTIFACT_TYPES_BY_KIND = {"tunnel": TUNNEL_TYPES, "urban": URBAN_TYPES}
 
 
 class WorldGenerator(Protocol):
@@ -265,12 +272,20 @@ class ProceduralGenerator:
         """The world of ``seed``: same seed and knobs, byte-identical grid.
 
         Its name defaults to ``f"{kind}-{seed}"``; its provenance is ``{"generator":
-        kind, "params": ..., "seed": ..., "difficulty": ..., "attempt": ...}``
-        (``attempt``: which layout stream passed the area check).
+        kind, "params": ..., "seed": ..., "difficulty": ..., "attempt": ...,
+        "artifacts": ...}`` (``attempt``: which layout stream passed the area check;
+        ``artifacts``: how many were placed, from which stream). The artifacts come
+        from ``artifact_sites.place_artifacts`` with the artifact stream of that attempt.
         """
         seed = check_seed(seed)
         name = name if name is not None else f"{self.kind}-{seed}"
-        return generate_in_range(lambda a: self._build(seed, a, name), self.REACHABLE_FRACTION_RANGE, self.size_m)
+        world = generate_in_range(lambda a: self._build(seed, a, name), self.REACHABLE_FRACTION_RANGE, self.size_m)
+        attempt = world.provenance["attempt"]
+        artifacts = place_artifacts(world, artifact_rng(seed, attempt), ARTIFACT_TYPES_BY_KIND[self.kind])
+        provenance = {**world.provenance, "artifacts": {
+            "count": len(artifacts), "placement": "toolkit.worldgen.artifact_sites",
+            "spawn_key": [ARTIFACT_STREAM, attempt]}}
+        return dataclasses.replace(world, artifacts=artifacts, provenance=provenance)
 
     @staticmethod
     def _layout_rng(seed: int, attempt: int) -> np.random.Generator:

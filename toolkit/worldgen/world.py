@@ -16,6 +16,7 @@ import numpy as np
 from scipy import ndimage
 
 from toolkit.errors import AutosearchError
+from toolkit.worldgen.artifacts import Artifact, to_artifacts
 from toolkit.worldgen.constants import (
     DEFAULT_RESOLUTION,
     FREE,
@@ -86,6 +87,8 @@ class World:
         split: ``train``, ``test`` or ``""`` (no split), for held-out evaluation.
         provenance: JSON-serialisable dict: generator, parameters and seed, or source
             file and its SHA-256, plus what is approximate.
+        artifacts: what a search is scored on besides area (``toolkit.worldgen.artifacts``):
+            each on a free cell of the grid; empty for worlds without any.
     """
 
     grid: np.ndarray
@@ -97,6 +100,7 @@ class World:
     difficulty: float = 0.0
     split: str = ""
     provenance: dict[str, Any] = dataclasses.field(default_factory=dict)
+    artifacts: tuple[Artifact, ...] = ()
 
     def __post_init__(self) -> None:
         grid = np.asarray(self.grid)
@@ -129,6 +133,15 @@ class World:
                 f"with {ROBOT_RADIUS + START_MARGIN:.2f} m clearance; choose another start "
                 f"(or a map with free space around it)"
             )
+        self.artifacts = to_artifacts(self.artifacts, self.name)
+        for a in self.artifacts:
+            r, c = self.cell_of(a.x, a.y)
+            if not (0 <= r < grid.shape[0] and 0 <= c < grid.shape[1]) or grid[r, c] != FREE:
+                # the camera only ever searches free cells: such an artifact could never be found
+                raise AutosearchError(
+                    f"world {self.name!r}: artifact {a.type!r} at ({a.x:.2f}, {a.y:.2f}) is not on a free cell "
+                    "of the grid; move it onto free space"
+                )
 
     # --- frame -------------------------------------------------------------------
     @property
@@ -238,6 +251,7 @@ class World:
             "difficulty": self.difficulty,
             "split": self.split,
             "provenance": self.provenance,
+            "artifacts": [a.as_dict() for a in self.artifacts],
         }
 
 
@@ -276,6 +290,7 @@ def nearest_start(
 
 def keep_reachable(world: World) -> World:
     """A copy of ``world`` whose free cells outside ``reachable_free`` are occupied, so
-    that all its free space is one region the robot can search."""
+    that all its free space is one region the robot can search (its artifacts must lie
+    in that region)."""
     grid = np.where(world.reachable_free, FREE, OCCUPIED).astype(GRID_DTYPE)
     return dataclasses.replace(world, grid=grid)

@@ -40,6 +40,9 @@ because every shape is a rectangle tested exactly against cell centres):
   ramps and shafts become flat floor).
 - ``Jersey Barrier`` includes (tunnel staging areas) are drawn as occupied boxes of
   ``JERSEY_BARRIER_SIZE_M``; artifacts, the base station and fiducials are not drawn.
+- Artifacts (``Rescue Randy Sitting``, ``Vent``, ...) become the world's ``artifacts``:
+  type and (x, y), storeys projected; one off the drawn free space moves to the nearest
+  free cell the camera could see, within ``ARTIFACT_SNAP_M`` (``subt.artifacts``).
 
 The start is the SubT robot spawn point in the staging area: the staging pose for the
 tunnel staging area, the launch file's spawn offset (6, 27) m for the urban starting area
@@ -62,6 +65,7 @@ Modules (each imports only from those above it):
 - ``raster``: painting rectangles onto cells; ``rasterise``.
 - ``joins``: per-tile cell masks and the robot-reachable joined test.
 - ``dot``: ``parse_dot``, ``check_dot`` and ``DotCheck`` (the ``.dot`` tile graph check).
+- ``artifacts``: ``place_artifacts``, the artifact includes on the imported map.
 - ``importer``: ``import_subt``, the start pose and provenance.
 """
 

@@ -5,6 +5,8 @@ The rules they set are described in the package docstring (``toolkit.worldgen.su
 
 from __future__ import annotations
 
+from toolkit.worldgen import artifacts
+
 # --- include types ------------------------------------------------------------------
 #: Suffix of tile variants that share the geometry of the plain tile.
 LIGHTS_SUFFIX = " Lights"
@@ -15,18 +17,8 @@ STAGING_NAME = "staging_area"
 #: Small obstacle around the tunnel staging area (the model name ends in a space, which is
 #: stripped here like every type name).
 JERSEY_BARRIER_TYPE = "Jersey Barrier"
-#: Objects that SubT teams searched for: not structure, their poses go to provenance.
-ARTIFACT_TYPES = frozenset(
-    {
-        "Rescue Randy Sitting",
-        "JanSport Backpack Red",
-        "Samsung J8 Black",
-        "Black and Decker Cordless Drill",
-        "Fire Extinguisher",
-        "Vent",
-        "Gas",
-    }
-)
+#: Objects that SubT teams searched for: not structure; they become the world's artifacts.
+ARTIFACT_TYPES = frozenset(artifacts.ARTIFACT_TYPES)
 #: Includes that are not drawn as walls.
 NON_STRUCTURAL_TYPES = frozenset({BLOCKER_TYPE, "Base Station", "Fiducial", JERSEY_BARRIER_TYPE}) | ARTIFACT_TYPES
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION, OCCUPIED, ROBOT_RADIUS, START_MARGIN
+from toolkit.worldgen.subt.artifacts import place_artifacts
 from toolkit.worldgen.subt.catalog import CATALOG_FIX, default_catalog, parse_catalog
 from toolkit.worldgen.subt.constants import (
     BAND_HALF_WIDTH_CAP_M,
@@ -115,6 +116,7 @@ def import_subt(
     free_before = drawn.free_area_m2
     kept = keep_reachable(drawn)
     reachable = kept.free_area_m2
+    artifacts, placement = place_artifacts(layout.artifacts, kept)
 
     openings = [o for t in layout.tiles for o in t.openings]
     approximate = [
@@ -136,6 +138,13 @@ def import_subt(
         approximate.append(f"{len(layout.barriers)} Jersey barriers drawn as occupied {length:g} x {width:g} m boxes")
     if layout.tilted:
         approximate.append("roll and pitch ignored for: " + ", ".join(layout.tilted))
+    if placement["moved"] or placement["dropped"]:
+        far = max(a["distance_m"] for a in placement["moved"] + placement["dropped"])
+        approximate.append(
+            f"{len(placement['moved'])} of {len(layout.artifacts)} artifacts moved onto the nearest free cell the "
+            f"camera could see and {len(placement['dropped'])} dropped (schematic interiors; farthest {far:g} m): "
+            "see artifact_placement"
+        )
     if layout.seams:
         approximate.append(f"{len(layout.seams)} walls drawn where two tiles' footprints overlap by at most {SEAM_SLOP_M:g} m")
     if dot is not None and dot["unlisted_joins"]:
@@ -160,10 +169,11 @@ def import_subt(
             "open_ends": sum(not o.blocked and not o.matched for o in openings),
         },
         "artifacts": [{"type": a.type, "x": a.x, "y": a.y, "z": a.z} for a in layout.artifacts],
+        "artifact_placement": placement,
         "dot_check": dot,
         "free_m2_drawn": free_before,
         "free_m2_dropped": free_before - reachable,
         "difficulty": f"reachable free area / {DIFFICULTY_AREA_M2:g} m2, clipped to [0, 1]",
     }
     difficulty = float(min(1.0, reachable / DIFFICULTY_AREA_M2))
-    return dataclasses.replace(kept, difficulty=round(difficulty, 4), provenance=provenance)
+    return dataclasses.replace(kept, difficulty=round(difficulty, 4), provenance=provenance, artifacts=artifacts)
