@@ -41,6 +41,8 @@ def test_bench_sim_prints_json_figures():
     result = json.loads(r.stdout)
     (row,) = result["rows"]
     assert row["num_envs"] == 8 and row["beams"] == 8 and row["env_steps_per_s"] > 0
+    assert row["artifact_ratio"] == row["env_steps_per_s_artifacts"] / row["env_steps_per_s"] > 0
+    assert result["artifacts_per_world"] == [20, 20, 20, 20]
     assert result["bytes_per_env_600x600"] > 135_000
 
 

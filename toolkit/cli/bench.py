@@ -38,8 +38,9 @@ def bench_sim(
     crop_size: Annotated[int, typer.Option(help="Map crop side in cells (0: no crops).")] = 32,
     as_json: Json = False,
     compile_time: Annotated[bool, typer.Option("--compile/--no-compile", help="Also time JIT compilation (fresh interpreters).")] = True,
+    artifacts: Annotated[int, typer.Option(help="Artifacts per world of the second timing of each setting.")] = 20,
 ) -> None:
-    """Env-steps/s of the simulator on 300 m worlds, memory per env, JIT compile time.
+    """Env-steps/s of the simulator on 300 m worlds, without and with artifacts, memory per env, JIT compile time.
 
     Example: autosearch bench sim --envs 1024 --beams 36,180 --threads 2
     """
@@ -47,8 +48,8 @@ def bench_sim(
 
     from toolkit.sim.bench import run_bench
 
-    if steps < 1 or repeats < 1 or crop_size < 0:
-        raise AutosearchError("--steps and --repeats must be at least 1, --crop-size at least 0")
+    if steps < 1 or repeats < 1 or crop_size < 0 or artifacts < 1:
+        raise AutosearchError("--steps, --repeats and --artifacts must be at least 1, --crop-size at least 0")
     ns, bs, ts = int_list(envs, "envs"), int_list(beams, "beams"), int_list(threads, "threads")
     limit = numba.config.NUMBA_NUM_THREADS
     if max(ts) > limit:
@@ -56,17 +57,23 @@ def bench_sim(
     with progress() as bar:
         task = bar.add_task("timing", total=len(ns) * len(bs) * len(ts), last="")
         result = run_bench(ns, bs, ts, steps, repeats, crop_size, compile_time,
-                           on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"))
+                           on_row=lambda r: bar.update(task, advance=1, last=f"N={r['num_envs']} beams={r['beams']}"),
+                           artifacts=artifacts)
     if as_json:
         out.print_json(json.dumps(result))
         return
     table = Table(title=f"BatchSim.step, random actions, 300 m worlds, crops {crop_size}x{crop_size} "
                         f"(median of {repeats} x {steps} steps)")
-    for col in ("N", "beams", "threads", "env-steps/s"):
+    per = result["artifacts_per_world"]
+    with_col = f"with {min(per)}-{max(per)} artifacts" if min(per) != max(per) else f"with {per[0]} artifacts"
+    for col in ("N", "beams", "threads", "env-steps/s", with_col, "ratio"):
         table.add_column(col, justify="right")
     for r in result["rows"]:
-        table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}")
+        table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}",
+                      f"{r['env_steps_per_s_artifacts']:,.0f}", f"{r['artifact_ratio']:.3f}")
     out.print(table)
+    out.print("env-steps/s: worlds without artifacts; the next column: the same worlds with artifacts per world "
+              "(runs interleaved); ratio: the second over the first")
     out.print(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
               f"(4096 envs: {4096 * result['bytes_per_env_600x600'] / 2**30:.2f} GiB)")
     out.print(f"numba threading layer: {result['threading_layer']}")

@@ -14,6 +14,11 @@ Observations (float32, batch axis first; no observation reads the ground truth):
 - ``last_action`` (N, 2): last (v / v_max, w / w_max);
 - ``time`` (N, 1): elapsed fraction of the episode.
 
+Artifacts (``toolkit.sim.artifacts``): an artifact of the env's world counts as found
+the first time the camera searches its cell; ``artifact_step`` holds the step of each
+first sighting, ``artifacts_found`` the count this episode, ``artifacts_new`` the count
+found by the last step.
+
 The returned arrays are the simulator's own buffers, overwritten by the next step:
 copy what you keep.
 """
@@ -27,6 +32,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.sim import kernels
+from toolkit.sim.artifacts import NOT_FOUND, STEP_DTYPE, detect
 from toolkit.sim.bits import unpack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
@@ -38,9 +44,11 @@ from toolkit.sim.worldstore import WorldStore
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
 
-#: Columns of ``episode`` statistics.
+#: Columns of ``episode`` statistics (the kernels write the first eight, ``BatchSim``
+#: the artifacts found).
 EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world",
-                  "start_step")
+                  "start_step", "artifacts_found")
+_ARTIFACTS_COLUMN = EPISODE_FIELDS.index("artifacts_found")
 
 ResetHook = Callable[[np.ndarray, "BatchSim"], None]
 
@@ -124,6 +132,17 @@ class BatchSim:
         self.episode = np.zeros((n, len(EPISODE_FIELDS)), np.float64)
         self._act = np.zeros((n, 2), np.float64)
         self._all = np.ones(n, bool)
+        arts = store.artifacts
+        self._has_artifacts = bool(arts.row.size)  # no artifacts: never call the detector
+        self.artifact_step = np.full((n, int(arts.counts.max())), NOT_FOUND, STEP_DTYPE)
+        """int32 (N, K): step at which the env first saw each artifact of its world
+        (column j: artifact j of the world's list), ``NOT_FOUND`` (-1) until then."""
+        self.artifacts_found = np.zeros(n, np.int64)
+        """int64 (N,): artifacts found this episode."""
+        self.artifacts_new = np.zeros(n, np.int64)
+        """int64 (N,): artifacts found by the last step. Those in view at a reset count
+        in ``artifacts_found`` only, as the area seen at a reset earns no reward."""
+        self._reset_new = np.zeros(n, np.int64)
         self._limits = np.array([[config.v_min, -config.w_max], [config.v_max, config.w_max]], np.float64)
 
     # --- kernel argument groups (built per call: callers may replace an array) -------
@@ -219,7 +238,16 @@ class BatchSim:
                                self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
                                self.obs["last_action"])
             self.next_start[mask] = np.nan
+            self.artifact_step[mask] = NOT_FOUND
+            self.artifacts_found[mask] = 0
+            self._detect(mask, self._reset_new)  # what the first view already shows
         return self._observe()
+
+    def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
+        if self._has_artifacts:
+            a = self.store.artifacts
+            detect(mask, self.world, self.t, self.searched, a.offset, a.row, a.col, self.store.cols,
+                   self.artifact_step, self.artifacts_found, new)
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every active env one step.
@@ -232,7 +260,7 @@ class BatchSim:
             (obs, reward float32 (N,), terminated bool (N,), truncated bool (N,), info)
             where info["done"] marks the envs whose episode ended this step (with
             autoreset they have already been reset: obs is their new episode's first)
-            and info["episode"] (N, 8) holds those episodes' ``EPISODE_FIELDS``.
+            and info["episode"] (N, 9) holds those episodes' ``EPISODE_FIELDS``.
         """
         self._load_actions(actions)
         kernels.step_envs(
@@ -240,6 +268,10 @@ class BatchSim:
             self.planes, self.obs["lidar"],
             StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode),
         )
+        if self._has_artifacts:
+            self._detect(self.active, self.artifacts_new)
+            if self.done.any():
+                self.episode[self.done, _ARTIFACTS_COLUMN] = self.artifacts_found[self.done]
         last = self.obs["last_action"]
         np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
         np.divide(self._act[:, 1], self.config.w_max, out=last[:, 1], casting="unsafe")
@@ -264,6 +296,8 @@ class BatchSim:
             raise AutosearchError("stagger() must come right after reset(), before any step")
         self.t[:] = s
         self.t_start[:] = s
+        # artifacts in view at the reset were seen at the episode's first step
+        self.artifact_step[:] = np.where(self.artifact_step != NOT_FOUND, s[:, None], NOT_FOUND)
         self._observe()
 
     # --- inspection (renderers, tests) ---------------------------------------------
@@ -287,4 +321,5 @@ class BatchSim:
         per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
         per += self.world.nbytes + self.t.nbytes + self.t_start.nbytes + self.searched_cells.nbytes
         per += self.path_m.nbytes + self.rng.nbytes
+        per += self.artifact_step.nbytes + self.artifacts_found.nbytes + self.artifacts_new.nbytes
         return math.ceil(per / self.num_envs)

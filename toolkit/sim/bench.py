@@ -1,9 +1,11 @@
 """Simulator speed benchmark: env-steps/s of ``BatchSim.step`` with random actions.
 
 For every (N, beams, threads): build the sim, warm it up, then time ``repeats`` runs of
-``steps`` steps and report the median. Also memory per env on a 600 x 600-cell world
-and the JIT compile time, cold (empty numba cache) and cached, each measured in a fresh
-interpreter.
+``steps`` steps and report the median. Each setting is timed twice, on the same worlds
+without artifacts and with ``artifacts`` per world, the runs of the two interleaved so
+that load from other jobs falls on both alike; the ratio is the artifact detector's
+cost. Also memory per env on a 600 x 600-cell world and the JIT compile time, cold
+(empty numba cache) and cached, each measured in a fresh interpreter.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
@@ -31,24 +34,40 @@ def bench_worlds(seed: int = 0) -> list[World]:
     return generate_worlds("mixed", 4, seed, (0.3, 0.7), 300.0)
 
 
-def time_steps(sim: BatchSim, steps: int, repeats: int, seed: int = 0) -> float:
-    """Median env-steps/s over ``repeats`` runs of ``steps`` random-action steps."""
+def with_artifacts(worlds: Sequence[World], count: int, seed: int = 0) -> list[World]:
+    """``worlds`` with ``count`` artifacts each (fewer where 10 m spacing leaves no room;
+    none for 0), placed as the generators place them."""
+    from toolkit.worldgen.artifact_sites import place_artifacts
+    from toolkit.worldgen.procedural import ARTIFACT_TYPES_BY_KIND
+
     rng = np.random.default_rng(seed)
-    n, c = sim.num_envs, sim.config
+    return [dataclasses.replace(w, artifacts=place_artifacts(w, rng, ARTIFACT_TYPES_BY_KIND.get(w.kind, ("Gas",)),
+                                                             count) if count else ()) for w in worlds]
+
+
+def time_steps(sim: BatchSim | Sequence[BatchSim], steps: int, repeats: int, seed: int = 0):
+    """Median env-steps/s over ``repeats`` runs of ``steps`` random-action steps; for a
+    list of sims (same N and config) a list of medians, their runs interleaved."""
+    sims = [sim] if isinstance(sim, BatchSim) else list(sim)
+    rng = np.random.default_rng(seed)
+    n, c = sims[0].num_envs, sims[0].config
     actions = [
         np.stack([rng.uniform(c.v_min, c.v_max, n), rng.uniform(-c.w_max, c.w_max, n)], axis=1)
         for _ in range(steps)
     ]
-    sim.reset()
-    for a in actions[: max(2, steps // 10)]:  # warm-up (JIT, caches, first resets)
-        sim.step(a)
-    rates = []
+    for s in sims:
+        s.reset()
+        for a in actions[: max(2, steps // 10)]:  # warm-up (JIT, caches, first resets)
+            s.step(a)
+    rates: list[list[float]] = [[] for _ in sims]
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for a in actions:
-            sim.step(a)
-        rates.append(n * steps / (time.perf_counter() - t0))
-    return float(np.median(rates))
+        for s, r in zip(sims, rates):
+            t0 = time.perf_counter()
+            for a in actions:
+                s.step(a)
+            r.append(n * steps / (time.perf_counter() - t0))
+    medians = [float(np.median(r)) for r in rates]
+    return medians[0] if isinstance(sim, BatchSim) else medians
 
 
 _COMPILE_SNIPPET = """
@@ -86,9 +105,14 @@ def run_bench(
     crop_size: int = SimConfig.crop_size,
     with_compile: bool = True,
     on_row: Callable[[dict], None] | None = None,
+    artifacts: int = 20,
 ) -> dict:
-    """Run the benchmark; returns {"rows": [...], "bytes_per_env": ..., "compile_s": ...}."""
-    worlds = bench_worlds()
+    """Run the benchmark; returns {"rows": [...], "bytes_per_env": ..., "compile_s": ...}.
+
+    A row's ``env_steps_per_s`` is on the worlds without artifacts, ``env_steps_per_s_artifacts``
+    with ``artifacts`` per world, ``artifact_ratio`` the second over the first."""
+    worlds = with_artifacts(bench_worlds(), 0)
+    armed = with_artifacts(worlds, artifacts)
     before = numba.get_num_threads()
     rows = []
     try:
@@ -98,13 +122,16 @@ def run_bench(
                 for k in threads:
                     if k > numba.config.NUMBA_NUM_THREADS:
                         continue
-                    sim = BatchSim(worlds, config, num_envs=n, seed=0, num_threads=k, world_ids=np.arange(n) % len(worlds))
+                    sims = [BatchSim(ws, config, num_envs=n, seed=0, num_threads=k, world_ids=np.arange(n) % len(ws))
+                            for ws in (worlds, armed)]
+                    plain, with_art = time_steps(sims, steps, repeats)
                     row = {"num_envs": n, "beams": b, "threads": k, "crop_size": crop_size,
-                           "env_steps_per_s": time_steps(sim, steps, repeats)}
+                           "env_steps_per_s": plain, "env_steps_per_s_artifacts": with_art,
+                           "artifact_ratio": with_art / plain}
                     rows.append(row)
                     if on_row is not None:
                         on_row(row)
-                    del sim
+                    del sims
     finally:
         numba.set_num_threads(before)
     big = World(np.pad(np.zeros((598, 598), np.uint8), 1, constant_values=1), 0.5, (0, 0), (10.0, 10.0, 0.0))
@@ -112,6 +139,7 @@ def run_bench(
         "rows": rows,
         "bytes_per_env_600x600": BatchSim([big], SimConfig(crop_size=crop_size), num_envs=1).bytes_per_env,
         "worlds": [w.name for w in worlds],
+        "artifacts_per_world": [len(w.artifacts) for w in armed],
         "steps": steps,
         "repeats": repeats,
         "threading_layer": numba.threading_layer() if rows else None,

@@ -79,4 +79,5 @@ class StepOut(NamedTuple):
     done: np.ndarray
     """bool (N,): either."""
     episode: np.ndarray
-    """float64 (N, 8): finished episodes' ``EPISODE_FIELDS``."""
+    """float64 (N, 9): finished episodes' ``EPISODE_FIELDS`` (the kernels write the
+    first eight; ``BatchSim`` adds the artifacts found)."""

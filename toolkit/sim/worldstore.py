@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 
 from toolkit.errors import AutosearchError
+from toolkit.sim.artifacts import ArtifactArrays, artifact_arrays
 from toolkit.sim.bits import plane_words
 from toolkit.sim.config import SimConfig
 from toolkit.sim.state import Starts, WorldArrays
@@ -26,12 +27,14 @@ class WorldStore:
         reachable_m2: float64 (W,) free area a robot of the config's radius could see
             (the coverage denominator).
         names: world names.
+        artifacts: the artifacts' cells and types (``toolkit.sim.artifacts``).
     """
 
     arrays: WorldArrays
     starts: Starts
     reachable_m2: np.ndarray
     names: list[str]
+    artifacts: ArtifactArrays
 
     # Shortcuts to the arrays most callers read.
     @property
@@ -97,4 +100,5 @@ class WorldStore:
             offset=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         )
         reach = np.array([w.reachable_area_for(radius) for w in worlds], dtype=np.float64)
-        return cls(arrays=arrays, starts=starts, reachable_m2=reach, names=[w.name for w in worlds])
+        return cls(arrays=arrays, starts=starts, reachable_m2=reach, names=[w.name for w in worlds],
+                   artifacts=artifact_arrays(worlds))
