@@ -17,7 +17,8 @@ else deleted), so nothing a user had is lost.
 A *run folder* (``autosearch eval``, ``autosearch train``) holds ``manifest.json``
 (format ``autosearch.run``: kind, resolved config, command, provenance),
 ``episodes.csv`` (one row per episode) and, for evaluations, ``curves.h5``
-(``searched_m2`` float32 (episodes, max_steps + 1), NaN after an episode's end);
+(``searched_m2`` and ``artifacts_found``, float32 (episodes, max_steps + 1), NaN after
+an episode's end; runs before artifacts have only ``searched_m2``);
 :func:`read_run` reads one back.
 """
 

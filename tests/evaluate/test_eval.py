@@ -193,3 +193,30 @@ def test_cli_random_start_and_max_steps(bank_file, tmp_path):
     assert run.kind == "eval" and run.method == "random" and run.manifest["config"]["sim"]["random_start"] is True
     assert run.curves["searched_m2"].shape == (3, 8) and run.dt == 0.5
     assert len(set(run.columns["start_x"].tolist())) == 3
+
+
+def test_artifact_columns_and_curves(tmp_path):
+    from toolkit.worldgen.artifacts import Artifact
+
+    # one artifact 2.25 m straight ahead of the start (in view at the reset), one in
+    # each room out of that first view
+    arts = (Artifact("Gas", 4.25, 2.25), Artifact("Vent", 8.25, 10.25), Artifact("Rescue Randy Sitting", 17.25, 9.25))
+    world = World(two_rooms().grid, 0.5, (0.0, 0.0), (2.0, 2.0, 0.0), name="rooms", artifacts=arts)
+    path = tmp_path / "a.h5"
+    WorldBank([world]).save(path)
+    cfg = EvalConfig(method="oracle-camera-frontier", alpha_range=(0.5, 0.5), worlds=str(path), episodes=2, envs=2,
+                     sim=SimConfig(max_steps=400, crop_size=0))
+    result = run_eval(cfg, WorldBank.load(path))
+    assert result.artifact_curves.shape == (2, 401)
+    for row, curve in zip(result.rows, result.artifact_curves):
+        steps = row["steps"]
+        assert row["artifacts_total"] == 3
+        assert curve[0] == 1  # the one in view from the start
+        assert not np.isnan(curve[: steps + 1]).any() and np.isnan(curve[steps + 1 :]).all()
+        assert np.all(np.diff(curve[: steps + 1]) >= 0) and curve[steps] == row["artifacts_found"]
+        # the oracle searches both rooms (almost) completely, so it finds all three
+        assert row["coverage"] > 0.95 and row["artifacts_found"] == 3
+    run = write_run(tmp_path / "run", cfg, result, argv=["autosearch", "eval"])
+    back = read_run(run)
+    assert back.columns["artifacts_found"].tolist() == [3, 3] and back.columns["artifacts_total"].tolist() == [3, 3]
+    assert np.array_equal(back.curves["artifacts_found"], result.artifact_curves, equal_nan=True)

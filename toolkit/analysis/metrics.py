@@ -135,8 +135,9 @@ class Summary:
 
 def per_world_summary(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per world (in order of first appearance) of an evaluation's rows: episodes, mean
-    and max search speed (the paper's A/T, m²/s), mean coverage, collisions and
-    exhausted episodes."""
+    and max search speed (the paper's A/T, m²/s), mean coverage, collisions, exhausted
+    episodes, and the mean artifacts found of the world's total (NaN and 0 for rows
+    without artifact columns)."""
     out = []
     for name in dict.fromkeys(r["world"] for r in rows):
         sel = [r for r in rows if r["world"] == name]
@@ -145,5 +146,7 @@ def per_world_summary(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             "world": name, "episodes": len(sel), "speed_mean": float(speed.mean()), "speed_max": float(speed.max()),
             "coverage_mean": float(np.mean([r["coverage"] for r in sel])),
             "collisions": int(sum(r["collisions"] for r in sel)), "exhausted": int(sum(r["exhausted"] for r in sel)),
+            "artifacts_mean": float(np.mean([r.get("artifacts_found", np.nan) for r in sel])),
+            "artifacts_total": int(sel[0].get("artifacts_total", 0)),
         })
     return out

@@ -19,11 +19,13 @@ def print_summary(rows: list[dict], title: str) -> None:
     from toolkit.analysis.metrics import per_world_summary
 
     table = Table(title=title)
-    for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted"):
+    for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted",
+                "artifacts mean"):
         table.add_column(col, justify="left" if col == "world" else "right")
     for s in per_world_summary(rows):
         table.add_row(s["world"], str(s["episodes"]), f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
-                      f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]))
+                      f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]),
+                      f"{s['artifacts_mean']:.1f} of {s['artifacts_total']}")
     out.print(table)
 
 

@@ -1,5 +1,5 @@
 """An evaluation's run folder: ``episodes.csv`` (``runner.COLUMNS``), ``curves.h5``
-(``searched_m2``) and ``manifest.json`` (kind ``eval``: the resolved config, command
+(``searched_m2`` and ``artifacts_found``) and ``manifest.json`` (kind ``eval``: the resolved config, command
 line, seed, provenance, world bank SHA-256, wall time, env-steps). Written complete
 under a temporary name and swapped in (``toolkit.rundir``)."""
 
@@ -44,6 +44,9 @@ def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, f
         manifest["checkpoint_sha256"] = file_sha256(config.checkpoint_file)
     with output_dir(path) as tmp:
         write_episodes(tmp / EPISODES, COLUMNS, result.rows)
-        write_curves(tmp / CURVES, config.sim.dt, {"searched_m2": result.curves})
+        curves = {"searched_m2": result.curves}
+        if result.artifact_curves is not None:
+            curves["artifacts_found"] = result.artifact_curves
+        write_curves(tmp / CURVES, config.sim.dt, curves)
         write_manifest(tmp, manifest)
     return path

@@ -1,5 +1,5 @@
 """Evaluate a method: every world's episodes through the rollout driver, with
-per-episode figures and searched-area-vs-time curves."""
+per-episode figures and searched-area-vs-time and artifacts-found-vs-time curves."""
 
 from __future__ import annotations
 
@@ -15,45 +15,56 @@ from toolkit.sim.batch import BatchSim
 from toolkit.worldgen.bank import WorldBank
 
 #: Columns of episodes.csv, in order. ``episode`` is the run's episode index j (world
-#: j mod W, random streams j); ``steps`` its length; ``start_*`` its start pose.
+#: j mod W, random streams j); ``steps`` its length; ``start_*`` its start pose;
+#: ``artifacts_found`` of the world's ``artifacts_total`` by the episode's end.
 COLUMNS = ("method", "alpha", "world", "seed", "episode", "steps", "searched_m2", "time_s", "search_speed",
-           "coverage", "path_m", "collisions", "decisions", "exhausted", "start_x", "start_y", "start_yaw")
+           "coverage", "path_m", "collisions", "decisions", "exhausted", "start_x", "start_y", "start_yaw",
+           "artifacts_found", "artifacts_total")
 
 
 @dataclasses.dataclass
 class EvalResult:
     """Per-episode rows (dicts keyed by ``COLUMNS``), sorted by world (bank order) and
-    episode, and curves: float32 (E, T + 1) searched m² after reset and after each
-    step, NaN after the episode's end; row i of each is episode i."""
+    episode, and curves: float32 (E, T + 1) searched m² (``curves``) and artifacts found
+    (``artifact_curves``) after reset and after each step, NaN after the episode's end;
+    row i of each is episode i."""
 
     rows: list[dict]
     curves: np.ndarray
     env_steps: int
     seconds: float
+    artifact_curves: np.ndarray | None = None
 
 
 class CurveRecorder(Observer):
-    """Searched m² of every slot after reset and after each step (a rollout observer)."""
+    """Searched m² and artifacts found of every slot after reset and after each step
+    (a rollout observer)."""
 
     def __init__(self, max_steps: int):
         self.max_steps = max_steps
         self.done: dict[int, np.ndarray] = {}
+        self.done_artifacts: dict[int, np.ndarray] = {}
 
     def bind(self, sim: BatchSim, policy) -> None:
         self.area = np.full((sim.num_envs, self.max_steps + 1), np.nan, np.float32)
+        self.found = np.full((sim.num_envs, self.max_steps + 1), np.nan, np.float32)
         self._cell_m2 = sim.store.res**2
 
     def started(self, slots, episodes, obs, sim: BatchSim) -> None:
         self.area[slots] = np.nan
+        self.found[slots] = np.nan
         self.area[slots, 0] = sim.searched_cells[slots] * self._cell_m2[sim.world[slots]]
+        self.found[slots, 0] = sim.artifacts_found[slots]
 
     def stepped(self, t_before, actions, obs, sim: BatchSim) -> None:
         live = np.flatnonzero(sim.active)
         self.area[live, sim.t[live]] = sim.searched_cells[live] * self._cell_m2[sim.world[live]]
+        self.found[live, sim.t[live]] = sim.artifacts_found[live]
 
     def finished(self, ends: list[EpisodeEnd], obs, sim: BatchSim) -> None:
         for e in ends:
             self.done[e.episode] = self.area[e.slot].copy()
+            self.done_artifacts[e.episode] = self.found[e.slot].copy()
 
 
 def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None,
@@ -73,6 +84,7 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
             "coverage": s["coverage"], "path_m": s["path_m"], "collisions": int(s["collisions"]),
             "decisions": int(e.info["decisions"]), "exhausted": bool(e.info["exhausted"]),
             "start_x": e.start[0], "start_y": e.start[1], "start_yaw": e.start[2],
+            "artifacts_found": int(s["artifacts_found"]), "artifacts_total": len(bank[e.world].artifacts),
         }
         if on_episode is not None:
             on_episode(r)
@@ -81,4 +93,4 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
                           make_policy=make_policy, observers=[curves], on_episode=row)
     order = sorted(rows, key=lambda j: (j % len(bank), j))
     return EvalResult([rows[j] for j in order], np.array([curves.done[j] for j in order]), result.env_steps,
-                      result.seconds)
+                      result.seconds, np.array([curves.done_artifacts[j] for j in order]))
