@@ -43,6 +43,7 @@ def fake_episode(n, rng, collided, index):
             "coverage": rng.random(n + 1).astype(np.float32),
             "world": np.zeros(n + 1, np.int32),
             "alpha": np.full(n + 1, 0.3, np.float32),
+            "artifacts_found": np.minimum(np.arange(n + 1) // 3, 2).astype(np.int32),
         },
         attrs={"seed": 7, "episode_index": index, "world": "rooms", "method": "camera-frontier", "alpha": 0.3,
                "searched_m2": 1.5, "search_speed": 0.25, "coverage": 0.01, "collision": collided},
@@ -102,7 +103,7 @@ def test_chunks_compression_and_no_pickles(tmp_path, metadata):
                 assert obj.dtype.kind in "fiub", name  # numbers only: nothing pickled
 
         fh.visititems(visit)
-        assert len(seen) == 14
+        assert len(seen) == 15  # 5 observations, actions, rewards, 2 flags, 6 infos
         for value in fh["episode_0"].attrs.values():
             assert isinstance(value, (str, np.generic, int, float)), value
 

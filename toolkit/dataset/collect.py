@@ -193,6 +193,7 @@ class EpisodeRecorder(Observer):
         self.searched_m2 = np.zeros((n, t + 1), np.float32)
         self.coverage = np.zeros((n, t + 1), np.float32)
         self.world = np.zeros((n, t + 1), np.int32)
+        self.artifacts_found = np.zeros((n, t + 1), np.int32)
         s = sim.store
         self._cell_m2 = s.res.astype(np.float64) ** 2
         self._reach = s.reachable_m2.astype(np.float64)
@@ -210,6 +211,7 @@ class EpisodeRecorder(Observer):
         self.searched_m2[rows] = area
         self.coverage[rows] = np.where(self._reach[w] > 0, area / np.maximum(self._reach[w], 1e-12), 0.0)
         self.world[rows] = w
+        self.artifacts_found[rows] = sim.artifacts_found[e]
 
     def started(self, slots, episodes, obs, sim: BatchSim) -> None:
         self._observe(obs, slots)
@@ -240,6 +242,7 @@ class EpisodeRecorder(Observer):
                 "coverage": self.coverage[i, : n + 1],
                 "world": self.world[i, : n + 1],
                 "alpha": np.full(n + 1, alpha, np.float32),
+                "artifacts_found": self.artifacts_found[i, : n + 1],
             },
             attrs=attrs,
         )

@@ -178,6 +178,9 @@ def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds
     if not same("seed"):
         base["seed"] = None
     base["worlds"], base["world_banks"] = worlds, banks
+    # only what every source recorded (a dataset from before an info field lacks it)
+    base["info_fields"] = {k: v for k, v in (base.get("info_fields") or {}).items()
+                           if all(k in (m.get("info_fields") or {}) for m in metas)}
     base["author"] = sorted({a for m in metas for a in (m.get("author") or [])})
     c0 = metas[0].get("collection") or {}
     if one_run:

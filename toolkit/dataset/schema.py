@@ -81,9 +81,13 @@ INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
     "coverage": ("float32", (), "searched area / reachable free area of the world"),
     "world": ("int32", (), "index of the world in metadata 'worlds'"),
     "alpha": ("float32", (), "frontier planner's alpha this episode (NaN: the method has none)"),
+    "artifacts_found": ("int32", (), "artifacts of the world found so far (their cells searched by the camera)"),
 }
 #: Info keys that may hold NaN (everything else must be finite).
 NAN_ALLOWED = frozenset({"alpha"})
+#: Info keys added after format version 1 was first written: a dataset has them when its
+#: metadata ``info_fields`` lists them (datasets collected before do not).
+LATER_INFO_FIELDS = frozenset({"artifacts_found"})
 
 #: Episode attributes besides Minari's ``id``, ``total_steps`` and ``seed``.
 EPISODE_ATTRS = {

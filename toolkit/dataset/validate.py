@@ -11,7 +11,8 @@ parse and equal those of the recorded simulator config; ``episode_0 .. episode_{
 present and readable, attributes ``id`` (= k), ``total_steps`` (= N) and ``seed``;
 observations for exactly the space's keys with N + 1 rows, actions, rewards,
 terminations and truncations with N rows, infos with N + 1 rows, each of the declared
-dtype and shape; values inside the spaces' bounds, no NaN or infinity (except the
+dtype and shape (infos added later, ``schema.LATER_INFO_FIELDS``, only where the
+metadata lists them), artifacts found never decreasing; values inside the spaces' bounds, no NaN or infinity (except the
 documented NaN alpha of methods without one); one flag (termination xor truncation) on
 the last step and none before; totals in the metadata equal to the file's.
 """
@@ -190,7 +191,7 @@ def _check_file(fh: h5py.File, meta, spaces, files, problems: _Problems, report:
         if not isinstance(group, h5py.Group):
             problems.add(f"{name} is not a group")
             continue
-        n = _check_episode(group, name, k, spaces, n_worlds, problems)
+        n = _check_episode(group, name, k, spaces, n_worlds, problems, _info_keys(meta))
         steps += n
         checked += n > 0
     report.episodes = total
@@ -274,7 +275,16 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems) -> int:
+def _info_keys(meta: dict[str, Any]) -> list[str]:
+    """The info keys every episode must hold: all of ``INFO_FIELDS``, less the later
+    ones that the metadata does not list (a dataset collected before they existed)."""
+    listed = meta.get("info_fields")
+    listed = listed if isinstance(listed, dict) else {}
+    return [k for k in schema.INFO_FIELDS if k not in schema.LATER_INFO_FIELDS or k in listed]
+
+
+def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems,
+                   info_keys: list[str]) -> int:
     attrs = group.attrs
     if "id" not in attrs or int(attrs["id"]) != k:
         problems.add(f"{where}: attribute id is {_plain(attrs.get('id'))!r}, must be {k}")
@@ -314,9 +324,12 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
     if not isinstance(infos, h5py.Group):
         problems.add(f"{where}/infos is missing (the group must exist, even empty)")
         return n
-    for key, (dtype, shape, _) in schema.INFO_FIELDS.items():
+    for key in info_keys:
+        dtype, shape, _ = schema.INFO_FIELDS[key]
         data = _check_array(group, f"infos/{key}", where, n + 1, shape, np.dtype(dtype), problems,
                             nan_ok=key in schema.NAN_ALLOWED)
         if key == "world" and data is not None and data.size and (data.min() < 0 or data.max() >= n_worlds):
             problems.add(f"{where}/infos/world has indices outside 0..{n_worlds - 1} (the metadata's worlds)")
+        if key == "artifacts_found" and data is not None and data.size and (data[0] < 0 or np.any(np.diff(data) < 0)):
+            problems.add(f"{where}/infos/artifacts_found must count up from 0 or more (an artifact stays found)")
     return n
