@@ -11,6 +11,7 @@ from toolkit.rl.config import rsl_rl_config
 from toolkit.rl.env import SearchVecEnv, policy_to_sim, sim_to_policy
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import SimConfig
+from toolkit.worldgen.world import World
 
 
 def test_action_scaling_by_hand():
@@ -103,3 +104,35 @@ def test_staggered_first_episodes_are_shorter_and_marked():
         env.step(still)
     assert [(r["env"], r["steps"], r["full"]) for r in env.finished] == [(0, 2, False)]
     assert env.finished[0]["search_rate"] == pytest.approx(env.finished[0]["searched_m2"] / 1.0)  # 2 steps of budget
+
+
+def test_artifact_bonus_is_added_once_per_artifact_found():
+    from toolkit.worldgen.artifacts import Artifact
+
+    # a 20 m corridor along x; the robot starts at x = 1.5 facing +x; an artifact at
+    # x = 8.25 enters the 5 m camera range when the robot passes x = 3.25
+    g = np.ones((12, 40), np.uint8)
+    g[1:-1, 1:-1] = 0
+    world = World(g, 0.5, (0.0, 0.0), (1.5, 3.0, 0.0), name="c", artifacts=(Artifact("Gas", 8.25, 3.25),))
+    cfg = SimConfig(**{**SIM.to_dict(), "max_steps": 20})
+    plain = SearchVecEnv(BatchSim([world], cfg, num_envs=1), reward_scale=0.5)
+    bonus = SearchVecEnv(BatchSim([world], cfg, num_envs=1), reward_scale=0.5, artifact_bonus=100.0)
+    forward = torch.tensor([[1.0, 0.0]])  # v_max straight ahead
+    diffs = []
+    for _ in range(19):
+        _, r0, _, _ = plain.step(forward)
+        _, r1, _, _ = bonus.step(forward)
+        diffs.append(float(r1[0] - r0[0]))
+    # 0.6 m/s for 0.5 s: x = 1.5 + 0.3 k; the cell centre (8.25, 3.25) is within 5 m of
+    # (x, 3.0) once 6.75 - 0.3 k <= 4.994, i.e. from step k = 6
+    assert diffs == [0.0] * 5 + [50.0] + [0.0] * 13  # 100 x reward_scale 0.5, once
+    _, _, _, extras = bonus.step(forward)  # step 20: the time limit
+    assert extras["log"]["artifacts_found"].tolist() == [1.0] and bonus.finished[-1]["artifacts_found"] == 1
+
+
+def test_train_config_refuses_a_negative_bonus(banks):
+    from toolkit.errors import AutosearchError
+
+    with pytest.raises(AutosearchError, match="artifact_bonus must be 0 or more"):
+        tiny_config(banks, artifact_bonus=-1.0)
+    assert tiny_config(banks).artifact_bonus == 0.0

@@ -130,6 +130,10 @@ class TrainConfig:
     reward_scale: float = 0.1
     """Factor on the reward (the paper's newly searched m² per second; -200 on collision)
     so values stay near 1 for PPO."""
+    artifact_bonus: float = 0.0
+    """Reward added per artifact found in a step (before ``reward_scale``, in the
+    reward's units: 100 weighs an artifact like 50 m² searched in one 0.5 s step);
+    0, the default, trains on area alone, as the paper did."""
     safety_stop: bool = False
     """Train behind the LiDAR safety stop (``toolkit.sim.safety``): the filter is part
     of the environment, and the policy keeps it when evaluated as ``ppo``."""
@@ -161,6 +165,8 @@ class TrainConfig:
             raise AutosearchError("sim.crop_size is 0: set model.crop_encoder to none, or give crops")
         if self.reward_scale <= 0 or self.time_limit_s < 0:
             raise AutosearchError("reward_scale must be positive and time_limit_s non-negative")
+        if not self.artifact_bonus >= 0:
+            raise AutosearchError(f"artifact_bonus must be 0 or more (reward per artifact found), got {self.artifact_bonus!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)

@@ -12,7 +12,8 @@ Observation groups (a TensorDict, batch first, float32; never the ground truth):
 Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are clipped),
 mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
 the index of one of RobLearn's 7 actions. Reward: the simulator's (newly searched m² /
-dt, or the collision penalty) times ``reward_scale``. With ``safety`` the actions pass
+dt, or the collision penalty) plus ``artifact_bonus`` per artifact found that step, times
+``reward_scale``. With ``safety`` the actions pass
 the LiDAR safety stop first (it sees the scan the policy saw). ``dones`` = collision or time
 limit; ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it);
 ``extras["log"]`` holds per-field tensors of the episodes that just finished.
@@ -87,10 +88,11 @@ class SearchVecEnv:
         reward_scale: factor on the simulator's reward.
         device: where observations and rewards go (the simulator stays on the CPU).
         cfg: what ``env.cfg`` reports to rsl-rl's logger (the resolved settings).
+        artifact_bonus: reward per artifact found in a step (0: area alone).
     """
 
     def __init__(self, sim: BatchSim, reward_scale: float = 1.0, device: str = "cpu", cfg: dict | None = None,
-                 safety: bool = False):
+                 safety: bool = False, artifact_bonus: float = 0.0):
         if not sim.autoreset:
             raise ValueError("SearchVecEnv needs a BatchSim with autoreset=True")
         self.sim = sim
@@ -101,6 +103,7 @@ class SearchVecEnv:
         self.device = device
         self.cfg = cfg or {}
         self.reward_scale = float(reward_scale)
+        self.artifact_bonus = float(artifact_bonus)
         n = sim.num_envs
         self._buffers = (observation_buffer(sim.config, n, device), observation_buffer(sim.config, n, device))
         self._next = 0
@@ -139,6 +142,8 @@ class SearchVecEnv:
         obs, reward, terminated, truncated, info = sim.step(act)
         self._obs = self._fill(obs)
         self._rewards.copy_(torch.from_numpy(reward))
+        if self.artifact_bonus:
+            self._rewards.add_(torch.from_numpy(sim.artifacts_new), alpha=self.artifact_bonus)
         self._rewards.mul_(self.reward_scale)
         done = info["done"]
         self._dones.copy_(torch.from_numpy(done))
@@ -156,7 +161,7 @@ class SearchVecEnv:
                     "env": int(i), "world": int(ep[j, _EP["world"]]), "searched_m2": float(ep[j, _EP["searched_m2"]]),
                     "coverage": float(ep[j, _EP["coverage"]]), "search_speed": float(ep[j, _EP["search_speed"]]),
                     "search_rate": float(rate[j]), "collision": bool(ep[j, _EP["collisions"]]), "steps": int(steps[j]),
-                    "full": ep[j, _EP["start_step"]] == 0,
+                    "full": ep[j, _EP["start_step"]] == 0, "artifacts_found": int(ep[j, _EP["artifacts_found"]]),
                 })
             extras["log"] = {
                 "search_speed": torch.from_numpy(ep[:, _EP["search_speed"]].astype(np.float32)),
@@ -165,5 +170,6 @@ class SearchVecEnv:
                 "coverage": torch.from_numpy(ep[:, _EP["coverage"]].astype(np.float32)),
                 "collision": torch.from_numpy(ep[:, _EP["collisions"]].astype(np.float32)),
                 "length_s": torch.from_numpy(ep[:, _EP["duration_s"]].astype(np.float32)),
+                "artifacts_found": torch.from_numpy(ep[:, _EP["artifacts_found"]].astype(np.float32)),
             }
         return self._obs, self._rewards, self._dones, extras

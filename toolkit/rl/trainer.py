@@ -109,7 +109,8 @@ class Trainer:
         if resume:
             self.curriculum.load_state(resume["curriculum"])
         self.sim = BatchSim(self.bank, cfg.sim, num_envs=cfg.envs, seed=seed, reset_hook=self.curriculum)
-        self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()}, safety=cfg.safety_stop)
+        self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()}, safety=cfg.safety_stop,
+                                artifact_bonus=cfg.artifact_bonus)
         if cfg.stagger:
             rng = np.random.default_rng(seed)
             self.sim.stagger(rng.integers(0, cfg.sim.max_steps, cfg.envs))
