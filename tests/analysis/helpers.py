@@ -18,13 +18,18 @@ TRAIN_COLUMNS = ("episode", "iteration", "env_steps", "wall_s", "world", "level"
                  "searched_m2", "coverage", "collision", "steps")
 
 
-def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None = None, seed: int = 0) -> Path:
+def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None = None, seed: int = 0,
+             artifacts: bool = True) -> Path:
     """An evaluation run: ``episodes`` give world, searched_m2, steps (time_s = steps
-    dt) and optionally alpha, collisions, coverage, start; curves rise linearly to the
-    final area and are NaN after the episode's end."""
+    dt) and optionally alpha, collisions, coverage, start, ``found_at`` (the steps at
+    which artifacts were found) and ``total`` (the world's artifacts); curves rise
+    linearly to the final area, count the artifacts found by each step, and are NaN
+    after the episode's end. ``artifacts=False`` writes a run as the toolkit did before
+    artifacts (no artifact columns or curves)."""
     sim = {**SIM, **(sim or {})}
     folder.mkdir(parents=True)
     rows, curves = [], np.full((len(episodes), sim["max_steps"] + 1), np.nan, np.float32)
+    found = curves.copy()
     for j, e in enumerate(episodes):
         steps = e.get("steps", sim["max_steps"])
         t = steps * sim["dt"]
@@ -33,10 +38,18 @@ def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None =
                      "search_speed": e["area"] / t, "coverage": e.get("coverage", e["area"] / 1000.0),
                      "path_m": 0.0, "collisions": e.get("collisions", 0), "decisions": 1, "exhausted": False,
                      "start_x": e.get("start", (1.0, 2.0, 0.0))[0], "start_y": e.get("start", (1.0, 2.0, 0.0))[1],
-                     "start_yaw": e.get("start", (1.0, 2.0, 0.0))[2]})
+                     "start_yaw": e.get("start", (1.0, 2.0, 0.0))[2],
+                     "artifacts_found": len(e.get("found_at", ())), "artifacts_total": e.get("total", 0)})
         curves[j, : steps + 1] = np.linspace(0.0, e["area"], steps + 1)
-    write_episodes(folder / EPISODES, COLUMNS, rows)
-    write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves})
+        found[j, : steps + 1] = [sum(k <= t for k in e.get("found_at", ())) for t in range(steps + 1)]
+    if not artifacts:
+        columns = tuple(c for c in COLUMNS if not c.startswith("artifacts_"))
+        rows = [{c: r[c] for c in columns} for r in rows]
+        write_episodes(folder / EPISODES, columns, rows)
+        write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves})
+    else:
+        write_episodes(folder / EPISODES, COLUMNS, rows)
+        write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves, "artifacts_found": found})
     write_manifest(folder, {"kind": "eval", "seed": seed, "git_commit": "abc123",
                             "config": {"method": method, "seed": seed, "sim": sim, "worlds": "no/such/bank.h5"}})
     return folder

@@ -84,15 +84,19 @@ def test_summary_of_one_and_none():
 
 def test_per_world_summary():
     rows = [
-        {"world": "b", "searched_m2": 10.0, "time_s": 10.0, "coverage": 0.1, "collisions": 0, "exhausted": False},
+        {"world": "b", "searched_m2": 10.0, "time_s": 10.0, "coverage": 0.1, "collisions": 0, "exhausted": False,
+         "artifacts_found": 3, "artifacts_total": 20},
         {"world": "a", "searched_m2": 3.0, "time_s": 1.0, "coverage": 0.5, "collisions": 1, "exhausted": False},
-        {"world": "b", "searched_m2": 40.0, "time_s": 20.0, "coverage": 0.3, "collisions": 1, "exhausted": True},
+        {"world": "b", "searched_m2": 40.0, "time_s": 20.0, "coverage": 0.3, "collisions": 1, "exhausted": True,
+         "artifacts_found": 6, "artifacts_total": 20},
     ]
     b, a = per_world_summary(rows)  # in order of first appearance
     # A/T: 10 / 10 = 1 and 40 / 20 = 2 on b; 3 / 1 on a
     assert b == {"world": "b", "episodes": 2, "speed_mean": 1.5, "speed_max": 2.0,
-                 "coverage_mean": pytest.approx(0.2), "collisions": 1, "exhausted": 1}
+                 "coverage_mean": pytest.approx(0.2), "collisions": 1, "exhausted": 1, "artifacts_mean": 4.5,
+                 "artifacts_total": 20}
     assert a["episodes"] == 1 and a["speed_mean"] == 3.0 and a["collisions"] == 1 and a["exhausted"] == 0
+    assert math.isnan(a["artifacts_mean"]) and a["artifacts_total"] == 0  # rows from before artifacts
 
 
 def test_setting_labels_name_what_differs():

@@ -8,6 +8,9 @@ figure and report of the toolkit.
   whole budget. Equal to the search speed for episodes that run to the time limit.
 - coverage: A / the reachable free area (written by the simulator).
 - collided: the episode ended in a collision.
+- artifacts found: artifacts of the world whose cells the camera searched by the
+  episode's end (the SubT Challenge's score), of the world's total; an episode that ends
+  early keeps what it found, like the search rate.
 - physical bound: a camera of range r on a robot of top speed v searches at most
   π r² + 2 r v T square metres in time T (a disc of radius r swept along a path of
   length v T); methods are reported as a fraction of it and of an oracle planner.
@@ -74,6 +77,11 @@ class EpisodeMetrics:
     start: np.ndarray
     """float (n, 3) start pose (NaN where the run did not record it): pairs episodes of
     two methods."""
+    artifacts: np.ndarray
+    """float (n,) artifacts found by the episode's end (NaN where the run did not record
+    them: training runs, runs from before artifacts)."""
+    artifacts_total: np.ndarray
+    """float (n,) artifacts of the episode's world (NaN where not recorded)."""
 
     def select(self, mask: np.ndarray) -> EpisodeMetrics:
         return EpisodeMetrics(**{f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)})
@@ -103,11 +111,14 @@ def episode_metrics(columns: Mapping[str, np.ndarray], sim: Mapping[str, Any], k
     alpha = np.asarray(columns["alpha"], np.float64) if "alpha" in columns else np.full(n, np.nan)
     start = (np.stack([np.asarray(columns[k], np.float64) for k in ("start_x", "start_y", "start_yaw")], axis=1)
              if all(k in columns for k in ("start_x", "start_y", "start_yaw")) else np.full((n, 3), np.nan))
+    found, total = (np.asarray(columns[k], np.float64) if k in columns else np.full(n, np.nan)
+                    for k in ("artifacts_found", "artifacts_total"))
     return EpisodeMetrics(
         world=np.asarray(columns["world"]).astype(str), episode=np.asarray(columns["episode"], np.int64),
         alpha=alpha, area=area, duration=duration, speed=search_speed(area, duration),
         rate=search_rate(area, budget), coverage=np.asarray(columns["coverage"], np.float64), collided=collided,
-        speed_bound=area / bound_m2(r, v, duration), rate_bound=area / bound_m2(r, v, budget), start=start)
+        speed_bound=area / bound_m2(r, v, duration), rate_bound=area / bound_m2(r, v, budget), start=start,
+        artifacts=found, artifacts_total=total)
 
 
 @dataclasses.dataclass(frozen=True)

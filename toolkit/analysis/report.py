@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from toolkit.analysis import artifacts as artifacts_mod
 from toolkit.analysis import compare as compare_mod
 from toolkit.analysis import fig7 as fig7_mod
 from toolkit.analysis import fig8 as fig8_mod
@@ -89,6 +90,9 @@ def plan(evals: Sequence[AnalysisRun], trains: Sequence[AnalysisRun]) -> dict[st
             p["sensitivity"] = [r for r in rs if lidar(r) in both]
             break
     p["compare"] = [rs for rs in _by_setting(evals).values() if len({r.method for r in rs}) >= 2]
+    # Artifacts found over time: every setting whose runs all scored artifacts on a world that has some.
+    p["artifacts"] = [rs for rs in _by_setting(evals).values()
+                      if all(_has_artifacts(r) for r in rs) and any(_artifact_total(r) > 0 for r in rs)]
     if trains:
         worlds = {w for t in trains for w in t.worlds}
         p["fig8"] = (list(trains), [r for r in frontier if worlds & set(r.worlds)])
@@ -109,6 +113,8 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
             figs[name] = out.with_name(f"{out.stem}_{name}.png")
     for k in range(len(p["compare"])):
         figs[f"compare{k}"] = out.with_name(f"{out.stem}_compare{k}.png")
+    for k in range(len(p["artifacts"])):
+        figs[f"artifacts{k}"] = out.with_name(f"{out.stem}_artifacts{k}.png")
     for f in figs.values():
         check_figure_out(f, force, inputs=paths)
 
@@ -140,6 +146,13 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
         written += save_figure(compare_mod.draw_compare(data), f, compare_mod.sidecar(data, rs))
         lines += ["", f"## Head to head: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
                   f"Runs: {', '.join(r.label for r in rs)}.", "", f"![Head to head]({f.name})"]
+    for k, rs in enumerate(p["artifacts"]):
+        data = artifacts_mod.artifact_data(rs)
+        f = figs[f"artifacts{k}"]
+        written += save_figure(artifacts_mod.draw_artifacts(data), f, artifacts_mod.sidecar(data, rs))
+        lines += ["", f"## Artifacts found over time: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
+                  "The SubT Challenge's score: artifacts whose cells the camera searched, median and interquartile "
+                  f"band per method. Runs: {', '.join(r.label for r in rs)}.", "", f"![Artifacts found]({f.name})"]
     if "fig8" in p:
         t, refs = p["fig8"]
         data = fig8_mod.fig8_data(t, refs, window=min(1000, max(len(r.run) for r in t)))
@@ -153,6 +166,14 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
         tmp.write_text("\n".join(lines) + "\n")
     written.append(out)
     return written
+
+
+def _has_artifacts(r: AnalysisRun) -> bool:
+    return "artifacts_found" in r.run.curves and "artifacts_total" in r.run.columns
+
+
+def _artifact_total(r: AnalysisRun) -> int:
+    return int(np.max(r.run.columns["artifacts_total"])) if len(r.run) else 0
 
 
 def _head(evals, trains) -> list[str]:
@@ -209,15 +230,23 @@ def _metrics_table(rows: list[dict[str, Any]]) -> list[str]:
         body.append([r["world"], r["kind"] or "–", r["name"], str(r["episodes"]), _ci(r["speed"]), _f(r["speed"].max),
                      _f(r["speed"].std), _ci(r["rate"]), _f(r["rate"].max), _f(r["rate"].std), _f(r["coverage"], 3),
                      str(r["collided"]), _f(r["rate_bound"]),
-                     "–" if o is None else f"{_f(o['ratio'])} [{_f(o['lo'])}, {_f(o['hi'])}]"])
+                     "–" if o is None else f"{_f(o['ratio'])} [{_f(o['lo'])}, {_f(o['hi'])}]",
+                     _artifacts(r)])
     out = ["", "## Every metric, per world and method", "",
            "A/T: the paper's search speed; rate: A(T_end)/T_budget; both m²/s, mean [95 % CI], max, standard "
            "deviation. Coverage: mean fraction of the reachable free area. Collided: episodes that ended in a "
            "collision. Bound: mean rate over the physical bound at T_budget. Oracle: mean rate over that of "
-           "oracle-camera-frontier on the same world and setting (LiDAR aside), [95 % CI].", ""]
+           "oracle-camera-frontier on the same world and setting (LiDAR aside), [95 % CI]. Artifacts: mean found "
+           "by the episode's end [95 % CI] of the world's total (the SubT Challenge's score; – for runs without "
+           "artifacts).", ""]
     out += _table(["world", "kind", "method", "episodes", "A/T mean", "A/T max", "A/T std", "rate mean", "rate max",
-                   "rate std", "coverage", "collided", "bound", "oracle"], body)
+                   "rate std", "coverage", "collided", "bound", "oracle", "artifacts"], body)
     return out
+
+
+def _artifacts(row: dict[str, Any]) -> str:
+    s, total = row["artifacts"], row["artifacts_total"]
+    return "–" if s.n == 0 or total == 0 else f"{_ci(s, 1)} of {total}"
 
 
 def sensitivity_table(cells: list[dict[str, Any]]) -> list[str]:

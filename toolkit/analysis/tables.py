@@ -139,7 +139,8 @@ def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
     ``Summary``, mean coverage, episodes with a collision, fraction of the physical
     bound (of the speed: mean of A / bound(T); of the rate: mean rate / bound speed at
     T_budget) and of the oracle (mean rate / the oracle's, with interval; None without
-    an oracle run of that world)."""
+    an oracle run of that world), and artifacts found by the end as ``Summary`` (n = 0
+    for runs without them) of ``artifacts_total`` (0 when unknown)."""
     rows = []
     for g in all_groups:
         m = g.metrics
@@ -152,5 +153,7 @@ def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
             "speed_bound": float(m.speed_bound.mean()), "rate_bound": float(m.rate_bound.mean()),
             "bound_speed_budget": float(bound_speed(g.sim["camera_range"], g.sim["v_max"], budget)),
             "oracle": None if o is None else ratio(m.rate, o.metrics.rate, paired(m, o.metrics)),
+            "artifacts": Summary.of(m.artifacts[np.isfinite(m.artifacts)]),
+            "artifacts_total": int(np.nanmax(m.artifacts_total)) if np.isfinite(m.artifacts_total).any() else 0,
         })
     return rows

@@ -1,5 +1,5 @@
-"""Figure and report commands: plot fig7, plot fig8, plot compare, plot sensitivity,
-report. They read run folders and run no simulation."""
+"""Figure and report commands: plot fig7, plot fig8, plot compare, plot artifacts,
+plot sensitivity, report. They read run folders and run no simulation."""
 
 from __future__ import annotations
 
@@ -77,6 +77,21 @@ def compare(runs: EvalRuns, out: FigureOut, force: Force = False) -> None:
     for world, items in data.items():
         say(f"{world}: " + ", ".join(f"{d['group'].name} {float(d['rate'].mean()):.2f}" for d in items)
             + " m²/s (mean search rate)")
+    _written(out)
+
+
+@command(plot)
+def artifacts(runs: EvalRuns, out: FigureOut, force: Force = False) -> None:
+    """Per world: artifacts found against time of every method (median and interquartile band).
+
+    Example: autosearch plot artifacts runs/cfe runs/mfe runs/oracle runs/random --out artifacts.png
+    """
+    from toolkit.analysis.artifacts import plot_artifacts
+
+    data = plot_artifacts(runs, out, force)
+    for world, items in data.items():
+        say(f"{world}: " + ", ".join(f"{d['group'].name} {float(d['final'].mean()):.1f}" for d in items)
+            + f" of {items[0]['total']} artifacts (mean found by the end)")
     _written(out)
 
 
