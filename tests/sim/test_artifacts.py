@@ -106,9 +106,14 @@ def test_a_batch_equals_single_envs_on_random_starts():
     big = BatchSim([world], cfg, num_envs=4, seed=3)
     big.reset()
     ends = []
+    cells = [world.cell_of(x.x, x.y) for x in arts]
     for a in actions:
         _, _, _, _, info = big.step(a)
         ends += [(i, info["episode"][i, FOUND]) for i in np.flatnonzero(info["done"])]
+        # found exactly when its cell is in the searched layer (the reference: the plane itself)
+        for i in range(4):
+            searched = big.layer(i, "searched")
+            assert (big.artifact_step[i] != NOT_FOUND).tolist() == [bool(searched[r, c]) for r, c in cells]
     for k in range(4):
         one = BatchSim([world], cfg, num_envs=1, seed=3, env_offset=k)
         one.reset()

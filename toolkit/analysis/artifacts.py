@@ -69,10 +69,14 @@ def draw_artifacts(data: dict[str, list[dict[str, Any]]]):
             ax.step(d["t"], d["median"], where="post", color=c, lw=1.4,
                     label=f"{d['group'].name}: {np.mean(d['final']):.1f} (n = {len(d['final'])})")
         total = items[0]["total"]
-        ax.axhline(total, color="k", ls=":", lw=1, label=f"all {total} artifacts")
-        ax.set_ylim(0, total * 1.08)
+        # the world's total can lie far above what a short budget finds: keep the methods legible
+        top = max(max(float(np.nanmax(d["q75"])) for d in items), max(float(np.nanmax(d["mean"])) for d in items))
+        top = min(total * 1.08, max(2.0, 1.3 * top))
+        if total <= top:
+            ax.axhline(total, color="k", ls=":", lw=1, label=f"all {total} artifacts")
+        ax.set_ylim(0, top)
         ax.set_xlabel("time (s)", fontsize=8)
-        ax.set_ylabel("artifacts found", fontsize=8)
+        ax.set_ylabel(f"artifacts found (of {total})", fontsize=8)
         ax.set_title(f"{world}: median and interquartile band", fontsize=8)
         ax.legend(fontsize=6, loc="upper left", title="mean found at the end", title_fontsize=6)
         ax.grid(alpha=0.3)

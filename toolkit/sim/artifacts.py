@@ -3,9 +3,13 @@
 An artifact counts as found the first time its cell is searched: within camera range,
 inside the field of view and in line of sight, exactly the camera's own test. So
 ``detect`` reads each artifact's bit in the env's searched plane after the camera has
-run (after every step and every reset) and leaves the camera kernel alone: the cost is
-one bit test per artifact not yet found, per env and step, and nothing at all for a
-bank without artifacts (``BatchSim`` then never calls it).
+run (after every step and every reset) and leaves the camera kernel alone. Only
+artifacts within camera range of the robot (plus ``RANGE_MARGIN_CELLS``) are tested:
+a cell can only become searched in view of the current pose, and the test reads the
+env's searched plane, which for thousands of envs lives in main memory (one cache miss
+per artifact would cost about 1 % of a step at 4096 envs; the distance test reads only
+the pose and the small artifact arrays). A bank without artifacts costs nothing at all
+(``BatchSim`` then never calls it).
 
 Per world, ``ArtifactArrays`` holds the cells of its artifacts; per env, the simulator
 holds the step of first sighting of each artifact of its current world (``NOT_FOUND``
@@ -26,6 +30,9 @@ from toolkit.worldgen.world import World
 
 #: ``first_step`` of an artifact not found yet in this episode.
 NOT_FOUND = -1
+#: Cells beyond the camera range still tested: more than a cell's half-diagonal, so a
+#: camera that counts a cell by any part of it, not its centre, is still covered.
+RANGE_MARGIN_CELLS = 1.5
 #: dtype of ``first_step``: steps of an episode fit in int32, and 4096 envs x 40
 #: artifacts then take 640 kB.
 STEP_DTYPE = np.int32
@@ -64,13 +71,17 @@ def artifact_arrays(worlds: Sequence[World]) -> ArtifactArrays:
 
 
 @njit(parallel=True, cache=True)
-def detect(mask, world, t, searched, offset, row, col, cols, first_step, found, new):
+def detect(mask, world, t, pose, origin, res, camera_range, searched, offset, row, col, cols, first_step, found,
+           new):
     """For every env with ``mask`` set: mark each artifact of its world whose cell is
     searched and was not found before with the env's step ``t[i]``; add them to
-    ``found[i]`` and set ``new[i]`` to their number (0 for envs not in ``mask``).
+    ``found[i]`` and set ``new[i]`` to their number (0 for envs not in ``mask``). Only
+    artifacts within ``camera_range`` (metres) plus ``RANGE_MARGIN_CELLS`` of the pose
+    are tested (the rest cannot have been searched since the last call).
 
     Args (N envs, W worlds, A artifacts, K = most artifacts of a world):
         mask: bool (N,). world: int64 (N,). t: int64 (N,) the episode's step.
+        pose: float64 (N, 3). origin: float64 (W, 2). res: float64 (W,).
         searched: uint64 (N, words) searched planes. offset: int64 (W + 1,).
         row, col: int64 (A,) cells. cols: int64 (W,) grid columns per world.
         first_step: int32 (N, K), written. found, new: int64 (N,), written.
@@ -82,9 +93,17 @@ def detect(mask, world, t, searched, offset, row, col, cols, first_step, found, 
         w = world[i]
         tcols = (cols[w] + 7) >> 3
         base = offset[w]
+        gx = (pose[i, 0] - origin[w, 0]) / res[w]
+        gy = (pose[i, 1] - origin[w, 1]) / res[w]
+        reach = camera_range / res[w] + RANGE_MARGIN_CELLS
+        reach2 = reach * reach
         k = 0
         for j in range(offset[w + 1] - base):
             if first_step[i, j] == NOT_FOUND:
+                dx = col[base + j] + 0.5 - gx
+                dy = row[base + j] + 0.5 - gy
+                if dx * dx + dy * dy > reach2:
+                    continue
                 word, bit = tile_index(row[base + j], col[base + j], tcols)
                 if searched[i, word] & bit:
                     first_step[i, j] = t[i]

@@ -246,8 +246,9 @@ class BatchSim:
     def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
         if self._has_artifacts:
             a = self.store.artifacts
-            detect(mask, self.world, self.t, self.searched, a.offset, a.row, a.col, self.store.cols,
-                   self.artifact_step, self.artifacts_found, new)
+            detect(mask, self.world, self.t, self.pose, self.store.origin, self.store.res, self.config.camera_range,
+                   self.searched, a.offset, a.row, a.col, self.store.cols, self.artifact_step, self.artifacts_found,
+                   new)
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every active env one step.

@@ -24,8 +24,9 @@ from toolkit.worldgen.world import World  # noqa: E402
 
 # 0 wall, 1 free but unreachable, 2 reachable free.
 _CMAP = ListedColormap(["#2b2b2b", "#b0b0b0", "#ffffff"])
-# A marker and colour per artifact type (ARTIFACT_TYPES order), legible on white.
-_ARTIFACT_STYLE = dict(zip(ARTIFACT_TYPES, [("*", "#d62728"), ("s", "#9467bd"), ("D", "#2ca02c"), ("^", "#8c564b"),
+# A marker and colour per artifact type (ARTIFACT_TYPES order), legible on white and
+# apart from the red start marker.
+_ARTIFACT_STYLE = dict(zip(ARTIFACT_TYPES, [("*", "#ffbf00"), ("s", "#9467bd"), ("D", "#2ca02c"), ("^", "#8c564b"),
                                             ("v", "#ff7f0e"), ("P", "#17becf"), ("X", "#e377c2")]))
 
 

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The runs behind the README's artifacts section: every frontier method, both oracles
+# and random actions on three SubT courses (urban_circuit_practice_03, urban_circuit_01,
+# tunnel_circuit_practice_01: 20 artifacts each), 16 episodes per world from random
+# starts (the same starts for every method), alpha as the paper (CFE 0.25-0.75, MFE
+# 0-1), 1000 steps (500 s); then the artifacts figure, the head to head and a report.
+#
+#   tools/artifact_runs.sh [RUNS]        # default runs/ (ignored by git)
+#
+# One eval at a time with one numba thread (the machine is shared); an existing run is
+# kept, so an interrupted study resumes where it stopped. 240,000 env-steps: about 6
+# minutes on 2 shared cores. PY=... picks the interpreter.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+RUNS=${1:-runs}
+A=$RUNS/artifacts
+mkdir -p "$A" "$RUNS/figures"
+export OMP_NUM_THREADS=1
+
+WORLDS=(--world urban_circuit_practice_03 --world urban_circuit_01 --world tunnel_circuit_practice_01)
+for m in camera-frontier map-frontier oracle-camera-frontier oracle-map-frontier random; do
+    if [[ -f $A/$m/manifest.json ]]; then echo "kept $A/$m"; continue; fi
+    $PY cli.py eval --config data/configs/paper.yaml --method "$m" "${WORLDS[@]}" --episodes 16 --envs 16 \
+        --random-start --threads 1 --out "$A/$m"
+done
+
+if [[ ${RUNS_ONLY:-0} == 1 ]]; then exit 0; fi
+$PY cli.py plot artifacts "$A"/camera-frontier "$A"/map-frontier "$A"/oracle-camera-frontier \
+    "$A"/oracle-map-frontier "$A"/random --out "$RUNS/figures/artifacts.png" --force
+$PY cli.py plot compare "$A"/camera-frontier "$A"/map-frontier "$A"/oracle-camera-frontier \
+    "$A"/oracle-map-frontier "$A"/random --out "$RUNS/figures/artifacts_compare.png" --force
+$PY cli.py report "$A"/camera-frontier "$A"/map-frontier "$A"/oracle-camera-frontier "$A"/oracle-map-frontier \
+    "$A"/random --out "$RUNS/artifacts_report/REPORT.md" --force
