@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -41,7 +43,8 @@ def test_bench_sim_prints_json_figures():
     result = json.loads(r.stdout)
     (row,) = result["rows"]
     assert row["num_envs"] == 8 and row["beams"] == 8 and row["env_steps_per_s"] > 0
-    assert row["artifact_ratio"] == row["env_steps_per_s_artifacts"] / row["env_steps_per_s"] > 0
+    assert row["artifact_ratio"] == pytest.approx(row["env_steps_per_s_artifacts"] / row["env_steps_per_s"])
+    assert row["artifact_cost_fraction"] == pytest.approx(row["artifact_us_per_step"] * 1e-6 * row["env_steps_per_s"] / 8)
     assert result["artifacts_per_world"] == [20, 20, 20, 20]
     assert result["bytes_per_env_600x600"] > 135_000
 

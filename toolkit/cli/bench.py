@@ -66,14 +66,16 @@ def bench_sim(
                         f"(median of {repeats} x {steps} steps)")
     per = result["artifacts_per_world"]
     with_col = f"with {min(per)}-{max(per)} artifacts" if min(per) != max(per) else f"with {per[0]} artifacts"
-    for col in ("N", "beams", "threads", "env-steps/s", with_col, "ratio"):
+    for col in ("N", "beams", "threads", "env-steps/s", with_col, "ratio", "artifact cost per step"):
         table.add_column(col, justify="right")
     for r in result["rows"]:
         table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}",
-                      f"{r['env_steps_per_s_artifacts']:,.0f}", f"{r['artifact_ratio']:.3f}")
+                      f"{r['env_steps_per_s_artifacts']:,.0f}", f"{r['artifact_ratio']:.3f}",
+                      f"{r['artifact_us_per_step']:,.0f} µs ({100 * r['artifact_cost_fraction']:.1f} %)")
     out.print(table)
-    out.print("env-steps/s: worlds without artifacts; the next column: the same worlds with artifacts per world "
-              "(runs interleaved); ratio: the second over the first")
+    out.print("env-steps/s: N over the median step time, on the worlds without artifacts and on the same worlds with "
+              "artifacts, the two sims stepped in turn; ratio: the second over the first; artifact cost: the median "
+              "of the paired step-time differences")
     out.print(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
               f"(4096 envs: {4096 * result['bytes_per_env_600x600'] / 2**30:.2f} GiB)")
     out.print(f"numba threading layer: {result['threading_layer']}")

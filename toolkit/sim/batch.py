@@ -238,17 +238,16 @@ class BatchSim:
                                self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
                                self.obs["last_action"])
             self.next_start[mask] = np.nan
-            self.artifact_step[mask] = NOT_FOUND
-            self.artifacts_found[mask] = 0
-            self._detect(mask, self._reset_new)  # what the first view already shows
+            if self._has_artifacts:
+                self.artifact_step[mask] = NOT_FOUND
+                self.artifacts_found[mask] = 0
+                self._detect(mask, self._reset_new)  # what the first view already shows
         return self._observe()
 
     def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
-        if self._has_artifacts:
-            a = self.store.artifacts
-            detect(mask, self.world, self.t, self.pose, self.store.origin, self.store.res, self.config.camera_range,
-                   self.searched, a.offset, a.row, a.col, self.store.cols, self.artifact_step, self.artifacts_found,
-                   new)
+        a = self.store.artifacts
+        detect(mask, self.world, self.t, self.pose, self.store.origin, self.store.res, self.config.camera_range,
+               self.searched, a.offset, a.row, a.col, self.store.cols, self.artifact_step, self.artifacts_found, new)
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every active env one step.

@@ -1,21 +1,22 @@
 """Simulator speed benchmark: env-steps/s of ``BatchSim.step`` with random actions.
 
-For every (N, beams, threads): build the sim, warm it up, then time ``repeats`` runs of
-``steps`` steps and report the median. Each setting is timed twice, on the same worlds
-without artifacts and with ``artifacts`` per world, the runs of the two interleaved so
-that load from other jobs falls on both alike; the ratio is the artifact detector's
-cost. Also memory per env on a 600 x 600-cell world and the JIT compile time, cold
-(empty numba cache) and cached, each measured in a fresh interpreter.
+For every (N, beams, threads): two sims on the same worlds, one without artifacts and
+one with ``artifacts`` per world, warmed up, then stepped in turn, step by step, for
+``repeats`` x ``steps`` steps; each gets N over its median step time, so that load
+from other jobs (a 1 ms step can take 5 when preempted) falls on both alike. Their
+ratio, and the median of the paired step-time differences, are the artifact
+detector's cost. Also memory per env on a 600 x 600-cell world and the JIT compile
+time, cold (empty numba cache) and cached, each measured in a fresh interpreter.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
 import sys
 import tempfile
-import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
@@ -45,29 +46,55 @@ def with_artifacts(worlds: Sequence[World], count: int, seed: int = 0) -> list[W
                                                              count) if count else ()) for w in worlds]
 
 
-def time_steps(sim: BatchSim | Sequence[BatchSim], steps: int, repeats: int, seed: int = 0):
-    """Median env-steps/s over ``repeats`` runs of ``steps`` random-action steps; for a
-    list of sims (same N and config) a list of medians, their runs interleaved."""
-    sims = [sim] if isinstance(sim, BatchSim) else list(sim)
+def random_actions(sim: BatchSim, steps: int, seed: int = 0) -> list[np.ndarray]:
+    """``steps`` uniform random (v, w) batches for ``sim``."""
     rng = np.random.default_rng(seed)
-    n, c = sims[0].num_envs, sims[0].config
-    actions = [
-        np.stack([rng.uniform(c.v_min, c.v_max, n), rng.uniform(-c.w_max, c.w_max, n)], axis=1)
-        for _ in range(steps)
-    ]
+    n, c = sim.num_envs, sim.config
+    return [np.stack([rng.uniform(c.v_min, c.v_max, n), rng.uniform(-c.w_max, c.w_max, n)], axis=1)
+            for _ in range(steps)]
+
+
+def warm_up(sims: Sequence[BatchSim], actions: Sequence[np.ndarray]) -> None:
+    """Reset, then a tenth of the steps (JIT, caches, first resets)."""
     for s in sims:
         s.reset()
-        for a in actions[: max(2, steps // 10)]:  # warm-up (JIT, caches, first resets)
+        for a in actions[: max(2, len(actions) // 10)]:
             s.step(a)
-    rates: list[list[float]] = [[] for _ in sims]
-    for _ in range(repeats):
-        for s, r in zip(sims, rates):
+
+
+def time_steps(sim: BatchSim | Sequence[BatchSim], steps: int, repeats: int, seed: int = 0):
+    """Median env-steps/s over ``repeats`` runs of ``steps`` random-action steps. For a
+    list of sims (same N and config) a list: the sims are stepped in turn, step by step,
+    and each one's env-steps/s is N over its median step time, so that the moments
+    another job takes the core (a step of 1 ms can take 5 when preempted) fall on all
+    alike and do not move the comparison."""
+    sims = [sim] if isinstance(sim, BatchSim) else list(sim)
+    n = sims[0].num_envs
+    actions = random_actions(sims[0], steps, seed)
+    warm_up(sims, actions)
+    if isinstance(sim, BatchSim):
+        rates = []
+        for _ in range(repeats):
             t0 = time.perf_counter()
             for a in actions:
-                s.step(a)
-            r.append(n * steps / (time.perf_counter() - t0))
-    medians = [float(np.median(r)) for r in rates]
-    return medians[0] if isinstance(sim, BatchSim) else medians
+                sim.step(a)
+            rates.append(n * steps / (time.perf_counter() - t0))
+        return float(np.median(rates))
+    return [n / float(np.median(t)) for t in step_times(sims, actions, repeats)]
+
+
+def step_times(sims: Sequence[BatchSim], actions: Sequence[np.ndarray], repeats: int) -> np.ndarray:
+    """float (len(sims), repeats * len(actions)) seconds of every step of every sim,
+    the sims stepped in turn (who goes first alternates), after their warm-up."""
+    times = np.zeros((len(sims), repeats * len(actions)))
+    order = list(range(len(sims)))
+    for k in range(repeats):
+        for j, a in enumerate(actions):
+            for i in order if j % 2 == 0 else order[::-1]:
+                t0 = time.perf_counter()
+                sims[i].step(a)
+                times[i, k * len(actions) + j] = time.perf_counter() - t0
+    return times
 
 
 _COMPILE_SNIPPET = """
@@ -110,7 +137,10 @@ def run_bench(
     """Run the benchmark; returns {"rows": [...], "bytes_per_env": ..., "compile_s": ...}.
 
     A row's ``env_steps_per_s`` is on the worlds without artifacts, ``env_steps_per_s_artifacts``
-    with ``artifacts`` per world, ``artifact_ratio`` the second over the first."""
+    with ``artifacts`` per world (each N over the median step time), ``artifact_ratio``
+    the second over the first; ``artifact_us_per_step`` is the median of the paired
+    step-time differences (the same actions and trajectories: artifacts change no
+    motion), ``artifact_cost_fraction`` that over the median step without artifacts."""
     worlds = with_artifacts(bench_worlds(), 0)
     armed = with_artifacts(worlds, artifacts)
     before = numba.get_num_threads()
@@ -124,10 +154,16 @@ def run_bench(
                         continue
                     sims = [BatchSim(ws, config, num_envs=n, seed=0, num_threads=k, world_ids=np.arange(n) % len(ws))
                             for ws in (worlds, armed)]
-                    plain, with_art = time_steps(sims, steps, repeats)
+                    actions = random_actions(sims[0], steps)
+                    warm_up(sims, actions)
+                    t = step_times(sims, actions, repeats)
+                    plain, with_art = n / np.median(t, axis=1)
+                    # the robust figure: the median of the paired per-step differences
+                    cost = float(np.median(t[1] - t[0]))
                     row = {"num_envs": n, "beams": b, "threads": k, "crop_size": crop_size,
-                           "env_steps_per_s": plain, "env_steps_per_s_artifacts": with_art,
-                           "artifact_ratio": with_art / plain}
+                           "env_steps_per_s": float(plain), "env_steps_per_s_artifacts": float(with_art),
+                           "artifact_ratio": float(with_art / plain), "artifact_us_per_step": cost * 1e6,
+                           "artifact_cost_fraction": cost / float(np.median(t[0]))}
                     rows.append(row)
                     if on_row is not None:
                         on_row(row)
