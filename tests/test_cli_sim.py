@@ -20,7 +20,7 @@ def test_view_png_and_gif_of_a_shipped_subt_world(tmp_path):
         r = runner.invoke(app, ["view", str(SUBT), "--world", "urban_circuit_practice_03", "--steps", "12",
                                 "--every", "3", "--out", str(tmp_path / name)])
         assert r.exit_code == 0, r.output
-        assert "m² searched" in r.stdout
+        assert "m² searched, 0 of 20 artifacts in 6 s" in r.stdout  # 12 steps from the staging area: none yet
     with Image.open(tmp_path / "v.gif") as gif:
         assert gif.n_frames >= 2  # the reset frame and at least one more
     with Image.open(tmp_path / "v.png") as png:

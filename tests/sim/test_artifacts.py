@@ -135,3 +135,15 @@ def test_worlds_without_artifacts_never_call_the_detector(monkeypatch):
     sim.reset()
     drive(sim, 5)
     assert sim.artifact_step.shape == (2, 0) and sim.episode[:, FOUND].tolist() == [0.0, 0.0]
+
+
+def test_frames_mark_found_and_missed_artifacts():
+    from toolkit.sim.render import FOUND, MISSED, compose_frame, found_artifacts
+
+    world = corridor_world((AHEAD, AT_START))
+    searched = np.zeros(world.shape, bool)
+    searched[13, 8] = True  # AT_START's cell
+    assert found_artifacts(world, searched) == [False, True]
+    img = np.flipud(compose_frame(world, searched, (20.0, 3.0, 0.0)))  # back to row 0 = lowest y
+    assert tuple(img[13, 8]) == FOUND and tuple(img[12, 30]) == MISSED
+    assert tuple(img[11, 8]) == MISSED  # the found one's dark rim, 1 m off its cell

@@ -52,6 +52,8 @@ def view(
     w = WorldBank.load(bank_file, names=[world])[0]
     rec = record_episode(w, cfg, episode=episode, steps=steps, every=every)
     t = (len(rec.poses) - 1) * cfg.sim.dt
-    title = f"{w.name}, {policy}: {rec.searched_m2:,.0f} m² searched in {t:.0f} s" + (" (collision)" if rec.terminated else "")
+    found = f", {rec.artifacts_found} of {len(w.artifacts)} artifacts" if w.artifacts else ""
+    title = (f"{w.name}, {policy}: {rec.searched_m2:,.0f} m² searched{found} in {t:.0f} s"
+             + (" (collision)" if rec.terminated else ""))
     save_recording(out_file, rec, title)
     say(f"wrote {out_file}: {title}")

@@ -1,5 +1,7 @@
 """Pictures of episodes in the style of the paper's Figure 6: the world, the searched
-area (magenta), the last LiDAR scan (green), the path (blue) and the robot (red).
+area (magenta), the last LiDAR scan (green), the path (blue) and the robot (red), and
+the world's artifacts (amber discs with a dark rim once found, i.e. once their cell is
+searched; dark discs before).
 
 Frames are composed as RGB rasters on the world grid (one pixel per cell, upscaled), so
 a GIF of hundreds of frames takes seconds; PNGs add a title and a scale bar with
@@ -29,6 +31,8 @@ SEARCHED = (230, 80, 230)
 SCAN = (40, 180, 60)
 PATH = (31, 119, 180)
 ROBOT = (214, 39, 40)
+FOUND = (255, 191, 0)
+MISSED = (90, 50, 0)
 
 
 @dataclasses.dataclass
@@ -71,6 +75,11 @@ class Recording:
         return 2 * np.pi * np.arange(b) / b
 
     @property
+    def artifacts_found(self) -> int:
+        """Artifacts of the world whose cells the last snapshot holds as searched."""
+        return found_artifacts(self.world, self.searched[-1]).count(True)
+
+    @property
     def searched_m2(self) -> float:
         return float(self.searched[-1].sum()) * self.world.resolution**2
 
@@ -79,6 +88,12 @@ def _to_cells(world: World, xy: np.ndarray) -> np.ndarray:
     """(N, 2) metres -> (N, 2) float (row, col) cell coordinates."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     return np.stack([(xy[:, 1] - world.origin[1]) / world.resolution, (xy[:, 0] - world.origin[0]) / world.resolution], 1)
+
+
+def found_artifacts(world: World, searched: np.ndarray) -> list[bool]:
+    """Per artifact of ``world``: is its cell searched in the bool (H, W) layer (the
+    simulator's rule for found)?"""
+    return [bool(searched[world.cell_of(a.x, a.y)]) for a in world.artifacts]
 
 
 def _polyline(img: np.ndarray, rc: np.ndarray, colour) -> None:
@@ -112,6 +127,13 @@ def compose_frame(
             _polyline(img, np.stack([rc0, end]), SCAN)
     if path_xy is not None and len(path_xy) > 1:
         _polyline(img, _to_cells(world, path_xy), PATH)
+    for a, found in zip(world.artifacts, found_artifacts(world, searched)):
+        r, c = world.cell_of(a.x, a.y)
+        rr, cc = disk((r, c), 2.5, shape=world.shape)  # pixel (r, c) is cell (r, c)
+        img[rr, cc] = MISSED
+        if found:
+            rr, cc = disk((r, c), 1.8, shape=world.shape)
+            img[rr, cc] = FOUND
     rr, cc = disk(tuple(rc0), max(robot_radius / world.resolution, 1.0), shape=world.shape)
     img[rr, cc] = ROBOT
     head = rc0 + 2.5 * max(robot_radius / world.resolution, 1.0) * np.array([math.sin(yaw), math.cos(yaw)])
