@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -18,7 +20,7 @@ def test_view_png_and_gif_of_a_shipped_subt_world(tmp_path):
         r = runner.invoke(app, ["view", str(SUBT), "--world", "urban_circuit_practice_03", "--steps", "12",
                                 "--every", "3", "--out", str(tmp_path / name)])
         assert r.exit_code == 0, r.output
-        assert "m² searched" in r.stdout
+        assert "m² searched, 0 of 20 artifacts in 6 s" in r.stdout  # 12 steps from the staging area: none yet
     with Image.open(tmp_path / "v.gif") as gif:
         assert gif.n_frames >= 2  # the reset frame and at least one more
     with Image.open(tmp_path / "v.png") as png:
@@ -41,6 +43,9 @@ def test_bench_sim_prints_json_figures():
     result = json.loads(r.stdout)
     (row,) = result["rows"]
     assert row["num_envs"] == 8 and row["beams"] == 8 and row["env_steps_per_s"] > 0
+    assert row["artifact_ratio"] == pytest.approx(row["env_steps_per_s_artifacts"] / row["env_steps_per_s"])
+    assert row["artifact_cost_fraction"] == pytest.approx(row["artifact_us_per_step"] * 1e-6 * row["env_steps_per_s"] / 8)
+    assert result["artifacts_per_world"] == [20, 20, 20, 20]
     assert result["bytes_per_env_600x600"] > 135_000
 
 

@@ -32,7 +32,7 @@ def test_digest_changes_with_any_numba_source_file(tmp_path):
     with open(copy / "rl" / "config.py", "a") as fh:  # no numba in it: the compiled code is the same
         fh.write("\n# changed\n")
     assert digest() == before
-    with open(copy / "frontier" / "grid.py", "a") as fh:
+    with open(copy / "frontier" / "costmap.py", "a") as fh:  # numba kernels
         fh.write("\n# changed\n")
     assert digest() != before
 

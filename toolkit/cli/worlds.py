@@ -139,8 +139,9 @@ def worlds(
         check_creatable(preview, "--preview")
     index = WorldBank.index(bank_file)
     table = Table(title=literal(f"{bank_file} ({len(index)} worlds)"))
-    for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "difficulty", "source"):
-        table.add_column(col, justify="right" if col in ("free (m²)", "reachable (m²)", "difficulty") else "left")
+    numbers = ("free (m²)", "reachable (m²)", "artifacts", "difficulty")
+    for col in ("name", "kind", "split", "size (m)", "free (m²)", "reachable (m²)", "artifacts", "difficulty", "source"):
+        table.add_column(col, justify="right" if col in numbers else "left")
 
     def area(e: dict, key: str) -> str:
         return f"{e[key]:,.0f}" if isinstance(e.get(key), (int, float)) else "?"
@@ -150,7 +151,8 @@ def worlds(
         res = e["resolution"]
         table.add_row(*map(literal, (
             e["name"], e["kind"], e.get("split", ""), f"{cols * res:.1f} x {rows * res:.1f}",
-            area(e, "free_area_m2"), area(e, "reachable_area_m2"), f"{e['difficulty']:.2f}", _source(e),
+            area(e, "free_area_m2"), area(e, "reachable_area_m2"), str(len(e.get("artifacts", ()))),
+            f"{e['difficulty']:.2f}", _source(e),
         )))
     out.print(table)
     if preview is not None:

@@ -121,7 +121,7 @@ def _check_source(r: RolloutReader, k: int) -> None:
     """Refuse to copy an episode that breaks a rule of the format (lengths, dtypes,
     bounds, a chunk whose checksum fails): a merge must not pass damage on."""
     problems = check_episode(r.group(k), k, r.observation_space, r.action_space, len(r.metadata.get("worlds") or []),
-                             max_problems=3)
+                             r.metadata, max_problems=3)
     if problems:
         raise AutosearchError(f"cannot merge {str(r.files.root)!r}: {problems[0]}"
                               + (f" (and {len(problems) - 1} more problem(s))" if len(problems) > 1 else "")
@@ -192,6 +192,9 @@ def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds
     if not same("seed"):
         base["seed"] = None
     base["worlds"], base["world_banks"] = worlds, banks
+    # only what every source recorded (a dataset from before an info field lacks it)
+    base["info_fields"] = {k: v for k, v in (base.get("info_fields") or {}).items()
+                           if all(k in (m.get("info_fields") or {}) for m in metas)}
     base["author"] = sorted({a for m in metas for a in (m.get("author") or [])})
     c0 = metas[0].get("collection") or {}
     if one_run:
