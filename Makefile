@@ -17,19 +17,16 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-# The main job on the shipped default worlds: rebuild them from their sources (the same
-# bytes as data/worlds), list them, write previews, run the paper's frontier protocol,
-# draw its Fig. 7 and report, and draw a camera-frontier episode.
+# The main job on the shipped default worlds: the whole study at the smoke budget
+# (worlds rebuilt from their sources, Fig. 7 runs, frontier rollouts, BC warm start and
+# PPO, held-out evaluations of every method, figures, REPORT.md) in $(OUT)/smoke; a
+# rerun continues it. Then the rebuilt banks are checked against data/worlds and one
+# camera-frontier episode is drawn.
 run: $(STAMP)
-	mkdir -p $(OUT) $(OUT)/report
-	$(BIN)/autosearch default-worlds --out $(OUT)/worlds --preview $(OUT)/previews --force
-	cmp $(OUT)/worlds/subt.h5 data/worlds/subt.h5 && cmp $(OUT)/worlds/procedural.h5 data/worlds/procedural.h5
+	mkdir -p $(OUT)
+	$(BIN)/autosearch reproduce --budget smoke --out $(OUT)/smoke
+	cmp $(OUT)/smoke/worlds/subt.h5 data/worlds/subt.h5 && cmp $(OUT)/smoke/worlds/procedural.h5 data/worlds/procedural.h5
 	$(BIN)/autosearch worlds data/worlds/subt.h5
-	$(BIN)/autosearch worlds data/worlds/procedural.h5
-	$(BIN)/autosearch eval --config data/configs/paper.yaml --method camera-frontier --out $(OUT)/paper_cfe --force
-	$(BIN)/autosearch eval --config data/configs/paper.yaml --method map-frontier --out $(OUT)/paper_mfe --force
-	$(BIN)/autosearch plot fig7 $(OUT)/paper_cfe $(OUT)/paper_mfe --out $(OUT)/fig7.png --force
-	$(BIN)/autosearch report $(OUT)/paper_cfe $(OUT)/paper_mfe --out $(OUT)/report/REPORT.md --force
 	$(BIN)/autosearch view data/worlds/subt.h5 --world urban_circuit_practice_03 --policy camera-frontier --every 5 --out $(OUT)/urban_circuit_practice_03.gif --force
 
 test: $(STAMP)

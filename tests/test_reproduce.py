@@ -34,6 +34,10 @@ def test_smoke_study_end_to_end_and_continue(shared_dir, tmp_path):
     record = json.loads((out / "reproduce.json").read_text())
     assert record["budget"] == "smoke" and "held-out evaluations" in record["steps"]
     assert (out / "report" / "REPORT.md").exists() and (out / "fig8.png").exists()
+    # Fig. 8's frontier references ran on the worlds trained on (the train split)
+    refs = json.loads((out / "fig8.json").read_text())["references"]
+    assert [r["method"] for r in refs] == ["camera-frontier", "map-frontier"]
+    assert all("_train_" in w for w in read_run(out / "eval" / "train_cfe").columns["world"])
     assert read_run(out / "train_warm").manifest["status"] == "finished"
     bc = read_run(out / "eval" / "test_bc_only")
     assert bc.manifest["label"] == "BC only" and len(bc) == 18

@@ -13,7 +13,8 @@ checkpoint):
    ``train_scratch/`` (PPO alone);
 5. ``eval/``: PPO, PPO behind the safety stop, BC only, CFE, MFE, both oracles and
    random on the held-out procedural test split and three SubT layouts, the same
-   episodes (seed, starts) for every method;
+   episodes (seed, starts) for every method; ``eval/train_cfe``, ``eval/train_mfe``:
+   CFE and MFE on the train split, Fig. 8's references on the worlds trained on;
 6. ``fig7.png``, ``fig8.png``, ``compare_*.png`` and ``REPORT.md``.
 
 Training runs for a fixed number of iterations (no time limit), so the same budget and
@@ -126,6 +127,7 @@ def reproduce(budget: str, out: str | os.PathLike, subt_dir: str | os.PathLike, 
         train, warm_start=dataclasses.replace(train.warm_start, dataset=str(dataset)))))
     step("train from scratch", lambda: _train(out / "train_scratch", train))
     step("held-out evaluations", lambda: _evals(out, procedural, subt, b, train, seed, say))
+    step("training-world references", lambda: _references(out, procedural, b, train, seed))
     step("figures and report", lambda: _figures(out))
     record["wall_s"] = round(time.perf_counter() - t0, 1)
     _write_record(out, record)
@@ -230,6 +232,17 @@ def _evals(out: Path, procedural: Path, subt: Path, b: Budget, train, seed: int,
             _eval(folder / f"{set_name}_{name}", cfg, label)
 
 
+def _references(out: Path, procedural: Path, b: Budget, train, seed: int) -> None:
+    """CFE and MFE on the procedural train split with the training episode length: the
+    horizontal references of Fig. 8 must be on the worlds the policy trained on."""
+    from toolkit.evaluate.config import eval_config
+
+    for name, method in (("cfe", "camera-frontier"), ("mfe", "map-frontier")):
+        overrides = {"worlds": str(procedural), "split": "train", "episodes": b.test_episodes, "seed": seed + 200}
+        cfg = eval_config(method, CONFIGS / "heldout_procedural.yaml", overrides, {"max_steps": train.sim.max_steps})
+        _eval(out / "eval" / f"train_{name}", cfg)
+
+
 def _figures(out: Path) -> None:
     from toolkit.analysis.compare import plot_compare
     from toolkit.analysis.fig7 import plot_fig7
@@ -237,7 +250,7 @@ def _figures(out: Path) -> None:
     from toolkit.analysis.report import write_report
 
     plot_fig7([out / "fig7_cfe", out / "fig7_mfe"], out / "fig7.png", force=True)
-    refs = [out / "eval" / "test_cfe", out / "eval" / "test_mfe"]
+    refs = [out / "eval" / "train_cfe", out / "eval" / "train_mfe"]
     plot_fig8([out / "train_warm", out / "train_scratch"], out / "fig8.png", window=_window(out), references=refs,
               force=True)
     for set_name in ("test", "subt"):
