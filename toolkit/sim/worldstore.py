@@ -13,7 +13,19 @@ from toolkit.sim.bits import plane_words
 from toolkit.sim.config import SimConfig
 from toolkit.sim.state import Starts, WorldArrays
 from toolkit.worldgen.bank import WorldBank
+from toolkit.worldgen.constants import START_MARGIN
 from toolkit.worldgen.world import World, disc_fits
+
+
+def random_start_cells(world: World, radius: float) -> np.ndarray:
+    """Bool (H, W): cells reachable from the world's start by a robot of ``radius`` that
+    also leave it ``START_MARGIN`` of room, as a world's own start must (all reachable
+    cells if none does). A reachable cell may only just fit (the disc touching a wall,
+    as at 0.35 m from one on 0.05 or 0.1 m cells), and rounding can make the simulator
+    count that pose as a collision before the robot moves."""
+    reach = world.reachable_for(radius)
+    roomy = reach & disc_fits(world.grid, radius + START_MARGIN, world.resolution)
+    return roomy if roomy.any() else reach
 
 
 @dataclasses.dataclass
@@ -22,8 +34,8 @@ class WorldStore:
 
     Attributes:
         arrays: the grids and frames (``WorldArrays``).
-        starts: start poses and the cells where random starts may go (``Starts``):
-            reachable from the world's start by a robot of the config's radius.
+        starts: start poses and the cells where random starts may go (``Starts``,
+            see ``random_start_cells``).
         reachable_m2: float64 (W,) free area a robot of the config's radius could see
             (the coverage denominator).
         names: world names.
@@ -83,7 +95,7 @@ class WorldStore:
                 raise AutosearchError(
                     f"world {w.name!r}: its start pose leaves no room for a robot of radius {radius} m"
                 )
-            flat = np.flatnonzero(w.reachable_for(radius)).astype(np.int64)
+            flat = np.flatnonzero(random_start_cells(w, radius)).astype(np.int64)
             cells.append(flat)
             counts.append(flat.size)
         arrays = WorldArrays(
