@@ -67,24 +67,6 @@ def disc_fits(grid: np.ndarray, radius: float, resolution: float) -> np.ndarray:
     return ~hit[k : k + grid.shape[0], k : k + grid.shape[1]]
 
 
-def nearest_region(free: np.ndarray, fits: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Bool (H, W): the ``free`` cells whose nearest region of ``fits`` (4-connected),
-    counting 8-connected steps through free cells, is the one holding cell ``start``;
-    empty when ``fits`` does not hold it. Grown one step at a time from every region at
-    once, the start's region ranked highest so that it wins ties."""
-    labels, n = ndimage.label(fits, structure=_FOUR)
-    own = labels[start]
-    if own == 0:
-        return np.zeros_like(free)
-    owner = np.where(labels == own, n + 1, labels)
-    while True:
-        grown = ndimage.grey_dilation(owner, footprint=_EIGHT, mode="constant", cval=0)
-        new = free & (owner == 0) & (grown > 0)
-        if not new.any():
-            return free & (owner == n + 1)
-        owner[new] = grown[new]
-
-
 #: Characters that reorder the text printed after them (a name must not disguise itself).
 _BIDI_CONTROLS = frozenset("\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
 
@@ -279,15 +261,14 @@ class World:
         return cache[radius]
 
     def reachable_free_for(self, radius: float) -> np.ndarray:
-        """Bool (H, W): free cells nearer (in 8-connected steps through free cells) to
-        the region a disc of ``radius`` reaches from the start than to any other region
-        where it fits: the denominator of coverage. A passage too narrow for the disc
-        does not join the space beyond it, which a robot that cannot pass would never
-        search (ties go to the start's region). Cached per radius."""
+        """Bool (H, W): free cells joined (8-connected through free cells) to a cell a
+        disc of ``radius`` can reach: what a camera on such a robot could possibly see,
+        the denominator of coverage. Cached per radius."""
         cache = self.__dict__.setdefault("_reachable_free_by_radius", {})
         if radius not in cache:
-            cache[radius] = nearest_region(self.grid == FREE, disc_fits(self.grid, radius, self.resolution),
-                                           self.cell_of(self.start[0], self.start[1]))
+            labels, _ = ndimage.label(self.grid == FREE, structure=_EIGHT)
+            ids = np.unique(labels[self.reachable_for(radius)])
+            cache[radius] = np.isin(labels, ids[ids > 0])
         return cache[radius]
 
     @property
