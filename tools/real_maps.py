@@ -27,6 +27,7 @@ from toolkit.errors import AutosearchError
 from toolkit.evaluate.config import EvalConfig
 from toolkit.evaluate.runner import run_eval
 from toolkit.sim.config import SimConfig
+from toolkit.sim.searchable import searchable_area_m2
 from toolkit.threads import set_threads
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.importers import import_world
@@ -52,6 +53,12 @@ def worlds(maps_dir: Path, subt_bank: Path, only: set[str] | None):
         label = f"subt/{w.name} 0.5 m"
         if not only or label in only or w.name in only:
             yield label, w, ""
+
+
+def coverage_area(world) -> float:
+    """The coverage denominator the simulator uses, m² (``toolkit.sim.searchable``)."""
+    sim = SimConfig()
+    return searchable_area_m2(world, sim.robot_radius, sim.camera_range)
 
 
 def evaluate(world, method: str, episodes: int, seed: int, envs: int) -> dict:
@@ -114,7 +121,7 @@ def main() -> None:
             key = (label, method)
             if key not in done:
                 r = {"world": label, "method": method, "cells": int(world.grid.size),
-                     "resolution": world.resolution, "reachable_m2": world.reachable_area_m2,
+                     "resolution": world.resolution, "reachable_m2": coverage_area(world),
                      **evaluate(world, method, args.episodes, args.seed, args.envs)}
                 with args.results.open("a") as fh:
                     fh.write(json.dumps(r) + "\n")

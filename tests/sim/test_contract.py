@@ -207,9 +207,9 @@ def test_a_bad_next_start_is_refused_naming_the_env(start, message):
 def test_random_starts_use_the_configured_robot_radius():
     # Two 4 x 4 m rooms joined by a one-cell (0.5 m) door: a 0.2 m robot passes it, the
     # paper's 0.35 m robot does not. Random starts are drawn from the cells the
-    # configured robot reaches: both rooms for the small robot, the first for the big
-    # one. The coverage denominator is the free region the camera could see, the same
-    # for both (the camera sees through the door).
+    # configured robot reaches that leave it START_MARGIN (0.15 m) more: both rooms for
+    # the small robot, the first for the big one. The coverage denominator is what the
+    # camera could search from where the robot goes (``toolkit.sim.searchable``).
     g = np.ones((10, 20), np.uint8)
     g[1:9, 1:9] = 0
     g[1:9, 11:19] = 0
@@ -218,8 +218,11 @@ def test_random_starts_use_the_configured_robot_radius():
     small = BatchSim([world], SimConfig(crop_size=0, robot_radius=0.2), num_envs=1)
     big = BatchSim([world], SimConfig(crop_size=0), num_envs=1)
     east = lambda sim: (sim.store.starts.cells % 20 >= 11).sum()  # noqa: E731
-    assert east(small) == 64 and east(big) == 0
-    # the big robot's footprint at 0.5 m is a plus of 5 cells: the inner 6 x 6 of its
-    # room and the cell in front of the door
-    assert small.store.starts.cells.size == 64 + 64 + 2 and big.store.starts.cells.size == 6 * 6 + 1
-    assert small.store.reachable_m2[0] == big.store.reachable_m2[0] == pytest.approx((64 + 64 + 2) * 0.25)
+    # 0.2 + 0.15 m at 0.5 m cells is a plus of 5 cells: the inner 6 x 6 of each room and
+    # the cells in front of the door; 0.35 + 0.15 m is the 3 x 3: the first inner 6 x 6
+    assert east(small) == 36 + 1 and east(big) == 0
+    assert small.store.starts.cells.size == 36 + 36 + 2 and big.store.starts.cells.size == 6 * 6
+    # The small robot can search both rooms and the door; the big one its room, the door
+    # and the 26 cells of the second room its camera (5 m) sees through the door.
+    assert small.store.reachable_m2[0] == pytest.approx((64 + 64 + 2) * 0.25)
+    assert big.store.reachable_m2[0] == pytest.approx((64 + 2 + 26) * 0.25)

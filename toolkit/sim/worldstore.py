@@ -11,6 +11,7 @@ from toolkit.errors import AutosearchError
 from toolkit.sim.artifacts import ArtifactArrays, artifact_arrays
 from toolkit.sim.bits import plane_words
 from toolkit.sim.config import SimConfig
+from toolkit.sim.searchable import searchable_area_m2
 from toolkit.sim.state import Starts, WorldArrays
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.constants import START_MARGIN
@@ -36,8 +37,8 @@ class WorldStore:
         arrays: the grids and frames (``WorldArrays``).
         starts: start poses and the cells where random starts may go (``Starts``,
             see ``random_start_cells``).
-        reachable_m2: float64 (W,) free area a robot of the config's radius could see
-            (the coverage denominator).
+        reachable_m2: float64 (W,) free area a robot of the config's radius and camera
+            could search (the coverage denominator, ``toolkit.sim.searchable``).
         names: world names.
         artifacts: the artifacts' cells and types (``toolkit.sim.artifacts``).
     """
@@ -111,6 +112,6 @@ class WorldStore:
             cells=np.concatenate(cells),
             offset=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         )
-        reach = np.array([w.reachable_area_for(radius) for w in worlds], dtype=np.float64)
+        reach = np.array([searchable_area_m2(w, radius, config.camera_range) for w in worlds], dtype=np.float64)
         return cls(arrays=arrays, starts=starts, reachable_m2=reach, names=[w.name for w in worlds],
                    artifacts=artifact_arrays(worlds))
