@@ -209,3 +209,42 @@ def test_no_collision_on_a_fine_urban_floor_plan(method):
         obs, _, term, _, info = sim.step(pol.act(obs, sim).copy())
         assert not term.any()
     assert (info["episode"][:, EPISODE_FIELDS.index("searched_m2")] > 20).all()
+
+
+def test_map_frontier_is_exhausted_only_with_no_map_frontier_left():
+    # nav2_depot at 0.5 m: map frontier exhausted at coverage 0.60 (camera frontier 0.93).
+    # Not an early stop: at 0.5 m cells the 100 m LiDAR maps the depot in about 200
+    # steps, and no traversable cell the robot can reach then has an unknown
+    # 4-neighbour (the paper's MFE stops when its map is complete). Pinned on the L
+    # world: at the exhausting step, check that by hand on the robot's map (lethal:
+    # within 0.37 m of a known-occupied square or the grid's edge).
+    from scipy import ndimage
+
+    from tests.frontier.test_policy import L_WORLD
+
+    sim = BatchSim([L_WORLD], SimConfig(crop_size=0, max_steps=300), num_envs=1)
+    obs = sim.reset()
+    pol = FrontierPolicy(sim, "map-frontier", (0.5, 0.5))
+    begin(pol)
+    for _ in range(300):
+        a = pol.act(obs, sim)
+        if pol.exhausted[0]:
+            break
+        obs, *_ = sim.step(a)
+    assert pol.exhausted[0]
+    m = sim.layer(0, "map")
+    rows, cols = m.shape
+    occ = np.pad(m == O, 1, constant_values=True)
+    lethal = np.zeros_like(m, bool)
+    for dr in range(-1, 2):  # at 0.5 m the squares within 0.37 m: the 3 x 3
+        for dc in range(-1, 2):
+            lethal |= occ[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+    trav = (m == F) & ~lethal
+    labels, _ = ndimage.label(trav)
+    r, c = L_WORLD.cell_of(*sim.pose[0, :2])
+    region = labels == labels[r, c]
+    assert labels[r, c] > 0 and np.count_nonzero(region) > 50
+    unknown_side = ndimage.binary_dilation(m == U, structure=ndimage.generate_binary_structure(2, 1))
+    assert not (region & unknown_side).any()
+    # ... while the camera has left cells unsearched: MFE's known weakness
+    assert sim.layer(0, "searched").sum() < np.count_nonzero(L_WORLD.reachable_free)
