@@ -11,9 +11,22 @@ from toolkit.errors import AutosearchError
 from toolkit.sim.artifacts import ArtifactArrays, artifact_arrays
 from toolkit.sim.bits import plane_words
 from toolkit.sim.config import SimConfig
+from toolkit.sim.searchable import searchable_area_m2
 from toolkit.sim.state import Starts, WorldArrays
 from toolkit.worldgen.bank import WorldBank
+from toolkit.worldgen.constants import START_MARGIN
 from toolkit.worldgen.world import World, disc_fits
+
+
+def random_start_cells(world: World, radius: float) -> np.ndarray:
+    """Bool (H, W): cells reachable from the world's start by a robot of ``radius`` that
+    also leave it ``START_MARGIN`` of room, as a world's own start must (all reachable
+    cells if none does). A reachable cell may only just fit (the disc touching a wall,
+    as at 0.35 m from one on 0.05 or 0.1 m cells), and rounding can make the simulator
+    count that pose as a collision before the robot moves."""
+    reach = world.reachable_for(radius)
+    roomy = reach & disc_fits(world.grid, radius + START_MARGIN, world.resolution)
+    return roomy if roomy.any() else reach
 
 
 @dataclasses.dataclass
@@ -22,10 +35,10 @@ class WorldStore:
 
     Attributes:
         arrays: the grids and frames (``WorldArrays``).
-        starts: start poses and the cells where random starts may go (``Starts``):
-            reachable from the world's start by a robot of the config's radius.
-        reachable_m2: float64 (W,) free area a robot of the config's radius could see
-            (the coverage denominator).
+        starts: start poses and the cells where random starts may go (``Starts``,
+            see ``random_start_cells``).
+        reachable_m2: float64 (W,) free area a robot of the config's radius and camera
+            could search (the coverage denominator, ``toolkit.sim.searchable``).
         names: world names.
         artifacts: the artifacts' cells and types (``toolkit.sim.artifacts``).
     """
@@ -83,7 +96,7 @@ class WorldStore:
                 raise AutosearchError(
                     f"world {w.name!r}: its start pose leaves no room for a robot of radius {radius} m"
                 )
-            flat = np.flatnonzero(w.reachable_for(radius)).astype(np.int64)
+            flat = np.flatnonzero(random_start_cells(w, radius)).astype(np.int64)
             cells.append(flat)
             counts.append(flat.size)
         arrays = WorldArrays(
@@ -99,6 +112,6 @@ class WorldStore:
             cells=np.concatenate(cells),
             offset=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         )
-        reach = np.array([w.reachable_area_for(radius) for w in worlds], dtype=np.float64)
+        reach = np.array([searchable_area_m2(w, radius, config.camera_range) for w in worlds], dtype=np.float64)
         return cls(arrays=arrays, starts=starts, reachable_m2=reach, names=[w.name for w in worlds],
                    artifacts=artifact_arrays(worlds))
