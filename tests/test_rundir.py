@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from toolkit.errors import AutosearchError
-from toolkit.rundir import (RUN_FORMAT, check_output, is_run, output_dir, read_run, recover_swap, write_curves,
-                            write_episodes, write_manifest)
+from toolkit.evaluate.rundir import write_curves
+from toolkit.rundir import (RUN_FORMAT, check_output, is_run, output_dir, read_run, recover_swap, write_episodes,
+                            write_manifest)
 
 
 def test_refusals(tmp_path):

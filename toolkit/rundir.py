@@ -305,19 +305,6 @@ def write_episodes(path: Path, columns: Sequence[str], rows: Sequence[dict[str, 
         writer.writerows(rows)
 
 
-def write_curves(path: Path, dt: float, arrays: dict[str, np.ndarray]) -> None:
-    """``curves.h5``: float32 arrays (episodes, steps + 1), row i = CSV row i."""
-    from toolkit.h5file import new_hdf5
-
-    size = sum(np.asarray(a).size * 4 for a in arrays.values()) + (1 << 20)
-    with new_hdf5(path, size, "writing curves.h5") as fh:
-        fh.attrs["format"] = CURVES_FORMAT
-        fh.attrs["format_version"] = CURVES_VERSION
-        fh.attrs["dt"] = dt
-        for name, arr in arrays.items():
-            fh.create_dataset(name, data=np.asarray(arr, np.float32), compression="gzip", compression_opts=4)
-
-
 @dataclasses.dataclass
 class Run:
     """A run folder read back.

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from toolkit.evaluate.runner import COLUMNS
-from toolkit.rundir import CURVES, EPISODES, write_curves, write_episodes, write_manifest
+from toolkit.evaluate.rundir import write_curves
+from toolkit.rundir import CURVES, EPISODES, write_episodes, write_manifest
 from toolkit.sim.config import SimConfig
 
 #: max_steps 100 x dt 0.5 s: T_budget = 50 s; camera 5 m, v_max 0.6 m/s.

@@ -10,11 +10,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from toolkit.evaluate.config import EvalConfig
 from toolkit.evaluate.runner import COLUMNS, EvalResult
+from toolkit.h5file import new_hdf5
 from toolkit.provenance import file_sha256, provenance
-from toolkit.rundir import (CURVES, EPISODES, check_output, is_run, output_dir, write_curves, write_episodes,
-                            write_manifest)
+from toolkit.rundir import (CURVES, CURVES_FORMAT, CURVES_VERSION, EPISODES, check_output, is_run, output_dir,
+                            write_episodes, write_manifest)
 
 
 def check_eval_out(path: str | os.PathLike, force: bool, config: EvalConfig) -> Path:
@@ -50,3 +53,14 @@ def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, f
         write_curves(tmp / CURVES, config.sim.dt, curves)
         write_manifest(tmp, manifest)
     return path
+
+
+def write_curves(path: Path, dt: float, arrays: dict[str, np.ndarray]) -> None:
+    """``curves.h5``: float32 arrays (episodes, steps + 1), row i = CSV row i."""
+    size = sum(np.asarray(a).size * 4 for a in arrays.values()) + (1 << 20)
+    with new_hdf5(path, size, "writing curves.h5") as fh:
+        fh.attrs["format"] = CURVES_FORMAT
+        fh.attrs["format_version"] = CURVES_VERSION
+        fh.attrs["dt"] = dt
+        for name, arr in arrays.items():
+            fh.create_dataset(name, data=np.asarray(arr, np.float32), compression="gzip", compression_opts=4)
