@@ -47,6 +47,24 @@ def _push(head, nxt, prv, x, key, ring):
 
 
 @njit(cache=True, inline="always")
+def _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, ring):
+    """Offer distance ``nd`` to ``y`` from ``x`` (queue key ``nd + h``, ``h`` the
+    heuristic of ``y``, 0 for Dijkstra); returns how many entries the queue gained."""
+    if seen[y] == stamp:
+        if nd >= dist[y]:
+            return 0
+        _unlink(head, nxt, prv, y, (dist[y] + h) % ring)
+        grown = 0
+    else:
+        grown = 1
+    seen[y] = stamp
+    dist[y] = nd
+    parent[y] = x
+    _push(head, nxt, prv, y, nd + h, ring)
+    return grown
+
+
+@njit(cache=True, inline="always")
 def row_set(mask, a):
     """Components a2 with bit 4 a + a2 of a join mask (a 4-bit set)."""
     return (mask >> (MAX_COMPONENTS * a)) & 15
@@ -172,16 +190,7 @@ def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mas
                     continue  # no corner cutting
                 step = DIAG if m >= 4 else ORTH
                 nd = d + step + step * (lab - 1) // 100  # label = 1 + cost at k = 1
-                if seen[y] == stamp:
-                    if nd >= dist[y]:
-                        continue
-                    _unlink(head, nxt, prv, y, dist[y] % ring)
-                    queued -= 1
-                seen[y] = stamp
-                dist[y] = nd
-                parent[y] = x
-                _push(head, nxt, prv, y, nd, ring)
-                queued += 1
+                queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
         else:
             b = x // MAX_COMPONENTS
             a = x - b * MAX_COMPONENTS
@@ -197,16 +206,7 @@ def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mas
                     if done[y] == stamp:
                         continue
                     nd = d + step + step * int(ncost[y]) // 100
-                    if seen[y] == stamp:
-                        if nd >= dist[y]:
-                            continue
-                        _unlink(head, nxt, prv, y, dist[y] % ring)
-                        queued -= 1
-                    seen[y] = stamp
-                    dist[y] = nd
-                    parent[y] = x
-                    _push(head, nxt, prv, y, nd, ring)
-                    queued += 1
+                    queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
     return settled
 
 
@@ -293,16 +293,7 @@ def escape(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, s
                     continue
             step = DIAG if m >= 4 else ORTH
             nd = g[x] + step + step * cell_cost(clear, y, table) // 100
-            if seen[y] == stamp:
-                if nd >= g[y]:
-                    continue
-                _unlink(head, nxt, prv, y, g[y] % ring)
-                queued -= 1
-            seen[y] = stamp
-            g[y] = nd
-            parent[y] = x
-            _push(head, nxt, prv, y, nd, ring)
-            queued += 1
+            queued += _relax(head, nxt, prv, g, seen, parent, stamp, y, x, nd, 0, ring)
     return n_seeds
 
 
@@ -372,15 +363,5 @@ def corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode
                     continue
             step = DIAG if m >= 4 else ORTH
             nd = g[x] + step + step * cell_cost(clear, y, table) // 100
-            hy = _octile(rr, cc, gr, gc)
-            if seen[y] == stamp:
-                if nd >= g[y]:
-                    continue
-                _unlink(head, nxt, prv, y, (g[y] + hy) % ring)
-                queued -= 1
-            seen[y] = stamp
-            g[y] = nd
-            parent[y] = x
-            _push(head, nxt, prv, y, nd + hy, ring)
-            queued += 1
+            queued += _relax(head, nxt, prv, g, seen, parent, stamp, y, x, nd, _octile(rr, cc, gr, gc), ring)
     return False
