@@ -131,3 +131,19 @@ def test_fig8_panels_per_curriculum_level(tmp_path):
     # the reference covers w0 (1 m^2/s) and w3 (2 m^2/s): level 0 -> 1, level 1 -> 2, all -> 1.5
     assert mfe["panel"] == {ALL: 1.5, "level 0": 1.0, "level 1": 2.0}
     assert mfe["coverage"][ALL] == (2, 8) and mfe["coverage"]["level 1"] == (1, 2)
+
+
+def test_fig8_single_panel_keeps_title_and_legend_inside(tmp_path):
+    # --panels all: one axes; the legend of two runs and the title were cut off at 5.2 in wide
+    from toolkit.analysis.fig8 import draw_fig8
+
+    t = train_run(tmp_path / "a_long_training_run_name", [{"world": "w0", "area": 50.0}] * 4)
+    t2 = train_run(tmp_path / "another_long_training_run_name", [{"world": "w0", "area": 80.0}] * 4)
+    data = plot_fig8([t, t2], tmp_path / "f.png", window=2, panels="all")
+    fig = draw_fig8(data)
+    renderer = fig.canvas.get_renderer()
+    fig.canvas.draw()
+    box = fig.bbox
+    for artist in (fig.legends[0], fig._suptitle):
+        ext = artist.get_window_extent(renderer)
+        assert ext.x0 >= box.x0 - 1 and ext.x1 <= box.x1 + 1, type(artist).__name__

@@ -126,7 +126,7 @@ def draw_fig8(data: dict[str, Any]):
     panels = [ALL] + data["panels"]
     cols = 1 if len(panels) == 1 else 2
     rows = math.ceil(len(panels) / cols)
-    fig = new_figure(5.2 * cols, 3.3 * rows)
+    fig = new_figure(max(5.2 * cols, 8.0), 3.3 * rows + (0.8 if cols == 1 else 0))  # room for title and legend
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     for ax, panel in zip(axes, panels):
         for k, (label, per) in enumerate(data["series"].items()):
@@ -154,7 +154,10 @@ def draw_fig8(data: dict[str, Any]):
     for ax in axes[len(panels):]:
         ax.set_visible(False)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=min(3, len(labels)))
+    # as many legend columns as the longest label leaves room for (labels are the paths given)
+    entry_pt = 3.9 * max(map(len, labels), default=1) + 30  # about 3.9 pt a character at size 7
+    ncols = max(1, min(3, len(labels), int(fig.get_figwidth() * 72 // entry_pt)))
+    fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=ncols)
     fig.suptitle(f"Fig. 8: {ylabel.split(' (')[0]} during training (trailing window of {data['window']} episodes)",
                  fontsize=10)
     return fig
