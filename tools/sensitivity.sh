@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 RUNS=${1:-runs}
 S=$RUNS/sensitivity
-mkdir -p "$S"
+mkdir -p "$S" "$RUNS/figures" "$RUNS/report"
 export OMP_NUM_THREADS=1
 
 SUBT=(--worlds data/worlds/subt.h5 --world urban_circuit_practice_03 --world urban_circuit_01
