@@ -8,7 +8,6 @@ from typing import Annotated
 import typer
 
 from toolkit.cli.app import command, err, say
-from toolkit.cli.options import Threads, TorchThreads
 from toolkit.cli.worlds import DEFAULT_SUBT_DIR
 
 
@@ -19,8 +18,10 @@ def reproduce(
                                              "about 2 hours).")] = "smoke",
     seed: Annotated[int, typer.Option(help="Seed of every step.")] = 0,
     subt_dir: Annotated[Path, typer.Option(help="Folder with the SubT worlds/ and tile_catalog.json.")] = DEFAULT_SUBT_DIR,
-    threads: Threads = None,
-    torch_threads: TorchThreads = None,
+    # One thread each by default: the smoke study took 127 s so and 1063 s with the
+    # libraries' defaults (2 threads each) beside another job on a 2-core machine.
+    threads: Annotated[int, typer.Option(help="numba threads.")] = 1,
+    torch_threads: Annotated[int, typer.Option(help="torch threads.")] = 1,
 ) -> None:
     """Run the whole study: worlds, Fig. 7 runs, frontier rollouts, BC warm start and PPO
     (Fig. 8), held-out evaluations of every method, figures and REPORT.md.
