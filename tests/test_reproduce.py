@@ -47,3 +47,17 @@ def test_smoke_study_end_to_end_and_continue(shared_dir, tmp_path):
     assert r.exit_code == 0, r.output  # finished steps are kept
     assert (out / "eval" / "test_cfe" / "episodes.csv").read_text() == before
     assert json.loads((out / "reproduce.json").read_text())["wall_s"] < record["wall_s"]
+
+
+def test_one_thread_each_by_default(tmp_path, monkeypatch):
+    # with the libraries' defaults (2 threads each) the smoke study ran 8 times longer
+    # beside another job on a 2-core machine
+    import toolkit.reproduce
+    import toolkit.threads
+
+    seen = {}
+    monkeypatch.setattr(toolkit.threads, "set_threads", lambda n, t: seen.update(numba=n, torch=t))
+    monkeypatch.setattr(toolkit.reproduce, "reproduce", lambda *a, **k: {"wall_s": 0.0})
+    r = runner.invoke(app, ["reproduce", "--out", str(tmp_path / "study")])
+    assert r.exit_code == 0, r.output
+    assert seen == {"numba": 1, "torch": 1}
