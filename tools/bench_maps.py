@@ -9,8 +9,8 @@
 
 Deterministic: the same command writes the same bank.
 
-    python tools/bench_maps.py --out /tmp/fine.h5
-    python cli.py bench frontier --worlds /tmp/fine.h5
+    python tools/bench_maps.py --out runs/fine.h5
+    python cli.py bench frontier --worlds runs/fine.h5
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ paper's A / T), mean coverage (searched over reachable), collisions, exhausted
 episodes and their mean coverage. Results go to a JSON-lines file as they finish, so
 an interrupted run resumes where it stopped; nothing is written into the repository.
 
-    python tools/real_maps.py --results /tmp/real_maps.jsonl --threads 1
+    python tools/real_maps.py --results runs/real_maps.jsonl --threads 1
 """
 
 from __future__ import annotations
