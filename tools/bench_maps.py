@@ -47,6 +47,7 @@ def main() -> None:
     yaml = args.maps / "nav2_warehouse" / "warehouse.yaml"
     worlds = [urban_crop(), import_ros_map(yaml, None, name="warehouse"),
               import_ros_map(yaml, 0.05, name="warehouse_0.05")]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     WorldBank(worlds).save(args.out)
     for w in worlds:
         print(f"{w.name}: {w.shape[1]} x {w.shape[0]} cells at {w.resolution} m, reachable {w.reachable_area_m2:,.0f} m²")

@@ -107,6 +107,7 @@ def main() -> None:
     args = ap.parse_args()
     set_threads(args.threads)
     done = {}
+    args.results.parent.mkdir(parents=True, exist_ok=True)
     if args.results.exists():
         for line in args.results.read_text().splitlines():
             r = json.loads(line)
