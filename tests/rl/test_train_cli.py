@@ -134,4 +134,11 @@ def test_bad_options(trained, banks, tmp_path):
                                        "--max-steps", "99", "--out", str(tmp_path / "e")]),
                    "max_steps=99 (here) vs 20 (checkpoint)")
     one_line_error(runner.invoke(app, ["train", "--resume", str(tmp_path)]), "is not a run folder")
+    # a config whose world bank is missing (a relative path run from another folder) left
+    # an empty run folder behind
+    (tmp_path / "nobank.yaml").write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()),
+                                                          "worlds": str(tmp_path / "missing.h5")}))
+    one_line_error(runner.invoke(app, ["train", "--config", str(tmp_path / "nobank.yaml"), "--out",
+                                       str(tmp_path / "nb")]), "not found")
     assert not (tmp_path / "x").exists() and not (tmp_path / "e").exists() and not (tmp_path / "g").exists()
+    assert not (tmp_path / "nb").exists()

@@ -102,7 +102,7 @@ def command(group: typer.Typer = app, name: str | None = None):
     return register
 
 
-class _Progress(Progress):
+class VanishingProgress(Progress):
     """A progress bar that vanishes when its block fails, so that the error is the one
     line the command prints."""
 
@@ -115,7 +115,7 @@ class _Progress(Progress):
 def progress() -> Progress:
     """A progress bar on stderr: description, bar, count, time, and a last-item field
     (world names and other user text, printed literally). It vanishes on an error."""
-    return _Progress(
+    return VanishingProgress(
         TextColumn("{task.description}", markup=False),
         BarColumn(),
         MofNCompleteColumn(),

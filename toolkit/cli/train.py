@@ -9,14 +9,14 @@ from typing import Annotated, Optional
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from toolkit.cli.app import command, err, say
+from toolkit.cli.app import VanishingProgress, command, err, say
 from toolkit.cli.options import Force, Seed, Threads, TorchThreads
 from toolkit.errors import AutosearchError
 
 
 def train_progress() -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TextColumn("{task.fields[info]}"), console=err, transient=False)
+    return VanishingProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                             TextColumn("{task.fields[info]}"), console=err, transient=False)
 
 
 def check_device(device: str) -> None:

@@ -104,10 +104,11 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
             return TrainOutcome(Path(out), trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s,
                                 "finished")
     out = Path(out)
-    swap = False
+    swap = created = False
     if resume is None:
         check_train_out(cfg, out, force)
         swap = out.exists() and any(out.iterdir())
+        created = not out.exists()
         folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".new", dir=out.parent)) if swap else out
         folder.mkdir(exist_ok=True)
     else:
@@ -132,8 +133,10 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
             if swap:
                 replace_dir(folder, out)
     except BaseException:
-        if swap and folder.exists() and not (folder / "checkpoints" / LATEST).exists():
-            shutil.rmtree(folder, ignore_errors=True)  # nothing worth keeping: the old run stays
+        # nothing worth keeping (e.g. a world bank that is missing): the old run stays,
+        # and a folder made here goes
+        if (swap or created) and folder.exists() and not (folder / "checkpoints" / LATEST).exists():
+            shutil.rmtree(folder, ignore_errors=True)
         raise
     return TrainOutcome(out, trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s, status, bc)
 
