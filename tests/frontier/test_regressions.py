@@ -10,6 +10,7 @@ from tests.frontier.test_policy import begin
 from toolkit.frontier.control import follow, segment_safe
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
+from toolkit.sim.bits import pack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.motion import move
@@ -37,7 +38,7 @@ def collides(codes, res, pose, v, w):
     """Does the simulator's motion at (v, w) from ``pose`` hit a wall of ``codes``?"""
     grid = (np.asarray(codes) == O).astype(np.uint8)
     p = np.array([list(pose)], np.float64)
-    hit, _ = move(p, 0, v, w, 0.5, 0.25 * res, grid.ravel(), 0, grid.shape[0], grid.shape[1], res, 0.0, 0.0, 0.35)
+    hit, _ = move(p, 0, v, w, 0.5, 0.25 * res, pack_plane(grid), 0, grid.shape[0], grid.shape[1], res, 0.0, 0.0, 0.35)
     return hit
 
 
@@ -95,10 +96,10 @@ def test_no_step_of_the_follower_hits_a_known_wall(res):
             x0, y0 = rng.uniform(0, 6, 2)
             w_, h_ = rng.uniform(0.1, 1.0, 2)
             codes[int(y0 / res):int((y0 + h_) / res) + 1, int(x0 / res):int((x0 + w_) / res) + 1] = O
-        grid = (codes == O).astype(np.uint8).ravel()
+        walls = pack_plane(codes == O)
         while True:
             x, y = rng.uniform(0.4, 5.6, 2)
-            if not disc_collides(grid, 0, rows, cols, x / res, y / res, 0.35 / res):
+            if not disc_collides(walls, 0, rows, cols, x / res, y / res, 0.35 / res):
                 break
         r, c = int(y / res), int(x / res)
         path = [(r, c)]

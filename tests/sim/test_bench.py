@@ -26,4 +26,7 @@ def test_run_bench_reports_resolution_and_memory_per_env():
     # bytes of state and observations
     planes = 3 * 38 * 38 * 8
     assert planes <= row["bytes_per_env"] < planes + 2_000
-    assert np.isclose(result["bytes_per_env_600x600"], 135_000, rtol=0.01)
+    # 600 x 600 cells: three planes of 75 * 75 tiles, the two 8 x 8 float32 crops, the
+    # camera's scratch (2 x 2 x 16 float64), then under 1,000 bytes of the rest
+    fixed = 3 * 75 * 75 * 8 + 2 * 8 * 8 * 4 + 2 * 2 * 16 * 8
+    assert fixed <= result["bytes_per_env_600x600"] < fixed + 1_000

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from toolkit.sim.bits import EMPTY_BOX, clear_box, empty_box, plane_words, unpack_plane, widen_box
+from toolkit.sim.bits import EMPTY_BOX, box_mask, clear_box, empty_box, pack_plane, plane_words, unpack_plane, widen_box
 
 
 def test_clear_box_clears_exactly_the_tiles_it_touches():
@@ -38,3 +38,26 @@ def test_empty_box_clears_nothing_and_widens_to_the_first_cells():
     clear_box(plane, box, 16, 16)
     cells = unpack_plane(plane, 16, 16)
     assert not cells[8:16, 0:8].any() and cells[:8].all() and cells[8:, 8:].all()  # one tile: rows 8..15, cols 0..7
+
+
+def test_pack_plane_is_the_inverse_of_unpack_plane():
+    # 13 x 19 cells: partial tiles on both edges, whose bits beyond the grid stay clear
+    grid = (np.random.default_rng(3).random((13, 19)) < 0.4).astype(np.uint8)
+    plane = pack_plane(grid)
+    assert plane.dtype == np.uint64 and plane.shape == (plane_words(13, 19),)
+    assert np.array_equal(unpack_plane(plane, 13, 19), grid.astype(bool))
+    assert np.array_equal(unpack_plane(plane, 16, 24)[13:], np.zeros((3, 24), bool))
+    # cell (r, c) is bit (r % 8) * 8 + c % 8 of word (r // 8) * tcols + c // 8
+    one = np.zeros((13, 19), np.uint8)
+    one[9, 17] = 1
+    expected = np.zeros(plane_words(13, 19), np.uint64)
+    expected[1 * 3 + 2] = np.uint64(1) << np.uint64(1 * 8 + 1)
+    assert np.array_equal(pack_plane(one), expected)
+
+
+def test_box_mask_by_hand():
+    # rows 1..2, columns 3..5 of a tile: bits 8 * r + c
+    expected = sum(1 << (8 * r + c) for r in (1, 2) for c in (3, 4, 5))
+    assert int(box_mask(1, 2, 3, 5)) == expected
+    assert int(box_mask(0, 7, 0, 7)) == 2**64 - 1
+    assert int(box_mask(7, 7, 7, 7)) == 1 << 63

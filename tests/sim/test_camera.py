@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tests.sim.reference import visible_cells
-from toolkit.sim.bits import plane_words, unpack_plane
+from toolkit.sim.bits import pack_plane, plane_words, unpack_plane
 from toolkit.sim.sensors import camera_sweep
 
 
@@ -16,8 +16,10 @@ def sweep(grid, px, py, yaw, range_cells, fov, searched=None):
     """(newly searched count, searched plane as a bool (rows, cols) array)."""
     rows, cols = grid.shape
     plane = np.zeros(plane_words(rows, cols), np.uint64) if searched is None else searched
-    new = camera_sweep(grid.ravel(), 0, rows, cols, (cols + 7) // 8, px, py, yaw, range_cells, math.cos(fov / 2),
-                       plane)
+    # room for the two intervals of the view's first column: a sweep with more takes
+    # the growing path
+    new = camera_sweep(pack_plane(grid), 0, rows, cols, (cols + 7) // 8, px, py, yaw, range_cells, math.cos(fov / 2),
+                       plane, np.empty((2, 2, 2)))
     return new, unpack_plane(plane, rows, cols)
 
 

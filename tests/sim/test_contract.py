@@ -123,6 +123,7 @@ def test_fixed_start_is_the_worlds():
         (np.zeros((3, 3)), "shape \\(2, 2\\)"),
         (np.zeros((2, 2), np.int64), "float array"),
         (np.array([[0.1, np.nan], [0.0, 0.0]]), "NaN"),
+        (np.array([[0.1, 0.0], [-np.inf, 0.0]], np.float32), "NaN or infinity"),
     ],
 )
 def test_bad_actions(actions, message):
@@ -130,6 +131,19 @@ def test_bad_actions(actions, message):
     sim.reset()
     with pytest.raises(AutosearchError, match=message):
         sim.step(actions)
+
+
+@pytest.mark.parametrize("dtype", [np.float16, np.float32, np.float64])
+def test_actions_are_clipped_to_the_limits_and_observed_over_them(dtype):
+    config = SimConfig(crop_size=0)
+    sim = BatchSim(WORLDS, config, num_envs=3)
+    sim.reset()
+    sim.active[2] = False  # an idle slot keeps its last action
+    sim.obs["last_action"][2] = (0.25, -0.5)
+    actions = np.array([[5.0, -9.0], [-1.0, 0.625], [1.0, 1.0]], dtype)
+    obs = sim.step(actions)[0]
+    assert sim._act[:2].tolist() == [[config.v_max, -config.w_max], [config.v_min, 0.625]]
+    assert obs["last_action"].tolist() == [[1.0, -1.0], [0.0, 0.5], [0.25, -0.5]]
 
 
 def test_bad_discrete_actions():

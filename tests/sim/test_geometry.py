@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from toolkit.sim.bits import EMPTY_BOX, plane_words, unpack_plane
+from toolkit.sim.bits import EMPTY_BOX, pack_plane, plane_words, unpack_plane
 from toolkit.sim.geometry import cast_ray, disc_collides
-from toolkit.sim.sensors import camera_sweep, lidar_scan
+from toolkit.sim.sensors import CAMERA_SLOPES, camera_sweep, lidar_scan
 from tests.sim.reference import disc_hits, ray_cells, ray_hit, visible_cells
 
 
@@ -27,7 +27,7 @@ def kernel_ray(grid, px, py, dx, dy, max_t):
     rows, cols = grid.shape
     known = np.zeros(plane_words(rows, cols), np.uint64)
     occ = np.zeros_like(known)
-    d = cast_ray(grid.ravel(), 0, rows, cols, (cols + 7) // 8, px, py, dx, dy, max_t, known, occ, True)
+    d = cast_ray(pack_plane(grid), 0, rows, cols, (cols + 7) // 8, px, py, dx, dy, max_t, known, occ)
     return d, unpack_plane(known, rows, cols), unpack_plane(occ, rows, cols)
 
 
@@ -60,9 +60,10 @@ def test_lidar_box_covers_every_cell_it_marks():
         occ = np.zeros_like(known)
         box = np.array(EMPTY_BOX, np.int64)
         beams = np.sort(rng.uniform(0, 2 * math.pi, 12))
+        dirs = np.stack([np.cos(beams), np.sin(beams)], axis=1)
         for _ in range(3):
             px, py = free_point(grid, rng)
-            lidar_scan(grid.ravel(), 0, rows, cols, (cols + 7) // 8, px, py, rng.uniform(-3, 3), beams,
+            lidar_scan(pack_plane(grid), 0, rows, cols, (cols + 7) // 8, px, py, rng.uniform(-3, 3), dirs,
                        rng.choice([4.0, 100.0]), known, occ, np.zeros((1, 12), np.float32), 0, 0.5, 50.0, box)
         r, c = np.nonzero(unpack_plane(known, rows, cols))
         assert box[0] <= r.min() and r.max() <= box[1] and box[2] <= c.min() and c.max() <= box[3]
@@ -101,7 +102,8 @@ def test_ray_through_a_corner_passes_between_diagonal_cells():
 def sweep(grid, px, py, yaw, range_cells, fov=math.pi / 2):
     rows, cols = grid.shape
     searched = np.zeros(plane_words(rows, cols), np.uint64)
-    new = camera_sweep(grid.ravel(), 0, rows, cols, (cols + 7) // 8, px, py, yaw, range_cells, math.cos(fov / 2), searched)
+    new = camera_sweep(pack_plane(grid), 0, rows, cols, (cols + 7) // 8, px, py, yaw, range_cells, math.cos(fov / 2), searched,
+                       np.empty((2, 2, CAMERA_SLOPES)))
     cells = unpack_plane(searched, rows, cols)
     assert new == cells.sum()
     return set(zip(*np.nonzero(cells)))
@@ -154,11 +156,27 @@ def test_disc_collision_matches_reference(seed):
     for _ in range(300):
         px, py = rng.uniform(-0.5, 12.5), rng.uniform(-0.5, 10.5)
         radius = rng.choice([0.7, 1.3])
-        assert disc_collides(grid.ravel(), 0, 10, 12, px, py, radius) == disc_hits(grid, px, py, radius)
+        assert disc_collides(pack_plane(grid), 0, 10, 12, px, py, radius) == disc_hits(grid, px, py, radius)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_disc_collision_at_fine_cells_matches_reference(seed):
+    # the robot at 0.1 m cells: a 3.5-cell radius, boxes of up to 8 x 8 cells over four
+    # tiles, the grid's edges inside and outside tiles (37 x 45 cells)
+    grid = random_grid(seed, 37, 45, 0.01)
+    rng = np.random.default_rng(500 + seed)
+    walls = pack_plane(grid)
+    hits = 0
+    for _ in range(600):
+        px, py = rng.uniform(-1.0, 46.0), rng.uniform(-1.0, 38.0)
+        expected = disc_hits(grid, px, py, 3.5)
+        assert disc_collides(walls, 0, 37, 45, px, py, 3.5) == expected
+        hits += expected
+    assert 100 < hits < 500  # both outcomes, many times
 
 
 def test_disc_touching_a_wall_does_not_collide():
     grid = np.zeros((4, 4), np.uint8)
     grid[:, 3] = 1
-    assert not disc_collides(grid.ravel(), 0, 4, 4, 2.3, 2.0, 0.7)  # edge at x = 3.0 exactly
-    assert disc_collides(grid.ravel(), 0, 4, 4, 2.31, 2.0, 0.7)
+    assert not disc_collides(pack_plane(grid), 0, 4, 4, 2.3, 2.0, 0.7)  # edge at x = 3.0 exactly
+    assert disc_collides(pack_plane(grid), 0, 4, 4, 2.31, 2.0, 0.7)

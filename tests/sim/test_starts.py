@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from toolkit.sim.bits import pack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.worldstore import WorldStore
@@ -13,12 +14,12 @@ def _colliding_centres(world: World, cells: np.ndarray, radius: float) -> list[i
     rows, cols = world.shape
     res = world.resolution
     ox, oy = world.origin
-    grid = world.grid.ravel().astype(np.uint8)
+    walls = pack_plane(world.grid)
     bad = []
     for k in cells:
         r, c = divmod(int(k), cols)
         x, y = ox + (c + 0.5) * res, oy + (r + 0.5) * res  # as reset_envs places the robot
-        if disc_collides(grid, 0, rows, cols, (x - ox) / res, (y - oy) / res, radius / res):
+        if disc_collides(walls, 0, rows, cols, (x - ox) / res, (y - oy) / res, radius / res):
             bad.append(int(k))
     return bad
 

@@ -38,6 +38,7 @@ from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.rng import env_states
+from toolkit.sim.sensors import CAMERA_SLOPES
 from toolkit.sim.state import EnvState, Planes, StepOut
 from toolkit.threads import set_numba_threads
 from toolkit.sim.worldstore import WorldStore
@@ -98,7 +99,8 @@ class BatchSim:
         self.reset_hook = reset_hook
         self.autoreset = autoreset
         self._params = kernels.params_vector(config)
-        self._beams = (2 * np.pi * np.arange(config.lidar_beams) / config.lidar_beams).astype(np.float64)
+        beams = 2 * np.pi * np.arange(config.lidar_beams) / config.lidar_beams
+        self._beams = np.stack([np.cos(beams), np.sin(beams)], axis=1)  # float64 (beams, 2)
         self._scales = np.array(config.crop_scales, dtype=np.int64)
 
         b = store.max_words
@@ -135,6 +137,7 @@ class BatchSim:
         self.done = np.zeros(n, bool)
         self.episode = np.zeros((n, len(EPISODE_FIELDS)), np.float64)
         self._act = np.zeros((n, 2), np.float64)
+        self._slopes = np.empty((n, 2, 2, CAMERA_SLOPES))  # each env's camera scratch
         self._all = np.ones(n, bool)
         arts = store.artifacts
         self._has_artifacts = bool(arts.row.size)  # no artifacts: never call the detector
@@ -185,7 +188,7 @@ class BatchSim:
             if not (0 <= gx < s.cols[w] and 0 <= gy < s.rows[w]):
                 raise AutosearchError(f"next_start of env {i} ({x:.2f}, {y:.2f}) lies outside world {name!r}: "
                                       "give a point inside its grid")
-            if disc_collides(s.grids, s.offset[w], s.rows[w], s.cols[w], gx, gy, radius / res):
+            if disc_collides(s.walls, s.walls_offset[w], s.rows[w], s.cols[w], gx, gy, radius / res):
                 raise AutosearchError(f"next_start of env {i} ({x:.2f}, {y:.2f}) on world {name!r} puts the robot "
                                       f"(radius {radius} m) inside or against a wall: give a free point")
 
@@ -199,20 +202,21 @@ class BatchSim:
             if a.min() < 0 or a.max() >= len(DISCRETE_ACTIONS):
                 raise AutosearchError(f"discrete actions must lie in 0..{len(DISCRETE_ACTIONS) - 1}")
             np.take(DISCRETE_ACTIONS, a, axis=0, out=self._act)
-        else:
-            if a.shape != (n, 2) or not np.issubdtype(a.dtype, np.floating):
-                raise AutosearchError(f"actions must be a float array of shape ({n}, 2) = (v, w), got shape {a.shape} of {a.dtype}")
-            if not np.isfinite(a).all():
-                raise AutosearchError("actions contain NaN or infinity")
-            np.copyto(self._act, a)
-        np.clip(self._act, self._limits[0], self._limits[1], out=self._act)
+            np.clip(self._act, self._limits[0], self._limits[1], out=self._act)
+            return
+        if a.shape != (n, 2) or not np.issubdtype(a.dtype, np.floating):
+            raise AutosearchError(f"actions must be a float array of shape ({n}, 2) = (v, w), got shape {a.shape} of {a.dtype}")
+        if a.dtype not in (np.float32, np.float64):
+            a = a.astype(np.float64)  # float16 or long double: numba takes neither
+        if not kernels.clip_actions(a, self._act, self._limits):
+            raise AutosearchError("actions contain NaN or infinity")
 
     # --- stepping -----------------------------------------------------------------
     def _observe(self) -> dict[str, np.ndarray]:
         c = self.config
         if c.crop_size > 0:
             kernels.observe(
-                self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
+                np.flatnonzero(self.active), self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
                 MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
             )
         else:
@@ -238,9 +242,9 @@ class BatchSim:
                 self.next_world = self._check_world_ids(self.next_world)
             mask = mask & self.active
             self._check_starts(mask)
-            kernels.reset_envs(mask, self.next_world, self.next_start, self.env_state, self.store.arrays,
+            kernels.reset_envs(np.flatnonzero(mask), self.next_world, self.next_start, self.env_state, self.store.arrays,
                                self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
-                               self.obs["last_action"])
+                               self.obs["last_action"], self._slopes)
             self.next_start[mask] = np.nan
             if self._has_artifacts:
                 self.artifact_step[mask] = NOT_FOUND
@@ -268,17 +272,14 @@ class BatchSim:
         """
         self._load_actions(actions)
         kernels.step_envs(
-            self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
-            self.planes, self.obs["lidar"],
+            np.flatnonzero(self.active), self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
+            self.planes, self.obs["lidar"], self.obs["last_action"], self._slopes,
             StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode),
         )
         if self._has_artifacts:
             self._detect(self.active, self.artifacts_new)
             if self.done.any():
                 self.episode[self.done, _ARTIFACTS_COLUMN] = self.artifacts_found[self.done]
-        last = self.obs["last_action"]
-        np.divide(self._act[:, 0], self.config.v_max, out=last[:, 0], casting="unsafe")
-        np.divide(self._act[:, 1], self.config.w_max, out=last[:, 1], casting="unsafe")
         if self.autoreset and self.done.any():
             return self.reset_envs(self.done), self.reward, self.terminated, self.truncated, {
                 "done": self.done, "episode": self.episode}
@@ -324,6 +325,6 @@ class BatchSim:
         per = self.known.nbytes + self.occupied.nbytes + self.searched.nbytes + self.touched.nbytes
         per += sum(a.nbytes for a in self.obs.values()) + self.pose.nbytes + self.episode.nbytes
         per += self.world.nbytes + self.t.nbytes + self.t_start.nbytes + self.searched_cells.nbytes
-        per += self.path_m.nbytes + self.rng.nbytes
+        per += self.path_m.nbytes + self.rng.nbytes + self._slopes.nbytes + self._act.nbytes
         per += self.artifact_step.nbytes + self.artifacts_found.nbytes + self.artifacts_new.nbytes
         return math.ceil(per / self.num_envs)

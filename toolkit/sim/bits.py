@@ -37,6 +37,14 @@ def set_bit(plane, r, c, tcols):
     return (old & mask) == 0
 
 
+@njit(cache=True, inline="always")
+def box_mask(r0, r1, c0, c1):
+    """The bits of one tile's cells in rows r0..r1 and columns c0..c1 (0..7 each)."""
+    cols = (np.uint64(0xFF) >> np.uint64(7 - (c1 - c0))) << np.uint64(c0)
+    rows = (np.uint64(0xFFFFFFFFFFFFFFFF) >> np.uint64(8 * (7 - (r1 - r0)))) << np.uint64(8 * r0)
+    return cols * np.uint64(0x0101010101010101) & rows
+
+
 def tiles(rows: int, cols: int) -> tuple[int, int]:
     """(tile rows, tile cols) of a rows x cols grid."""
     return (rows + TILE - 1) // TILE, (cols + TILE - 1) // TILE
@@ -46,6 +54,18 @@ def plane_words(rows: int, cols: int) -> int:
     """uint64 words of one plane of a rows x cols grid."""
     tr, tc = tiles(rows, cols)
     return tr * tc
+
+
+def pack_plane(cells: np.ndarray) -> np.ndarray:
+    """uint64 tile plane of a (rows, cols) array (nonzero cells set): the inverse of
+    ``unpack_plane``; bits beyond the grid's edge are clear."""
+    rows, cols = cells.shape
+    tr, tc = tiles(rows, cols)
+    g = np.zeros((tr * TILE, tc * TILE), bool)
+    g[:rows, :cols] = cells != 0
+    # tile-major, then the tile's rows; a row's 8 cells are one byte, little bit order
+    b = np.packbits(g.reshape(tr, TILE, tc, TILE).transpose(0, 2, 1, 3).reshape(-1, TILE), axis=1, bitorder="little")
+    return b.reshape(-1).view("<u8").astype(np.uint64)
 
 
 def unpack_plane(plane: np.ndarray, rows: int, cols: int) -> np.ndarray:

@@ -2,7 +2,9 @@
 
 Every env reads only its own rows of the state and the shared read-only world arrays,
 and draws from its own random stream, so results do not depend on the thread count.
-Inactive envs (``env.active`` False: idle slots of a rollout) are skipped.
+The parallel loops run over a list of env indices (``ids``: the active envs, or those
+to reset): a test of ``active`` inside the loop stopped LLVM from vectorising the crop
+loop, which then cost twice as much.
 
 The argument groups (``toolkit.sim.state``) are unpacked into local names, one
 statement each, before every ``prange`` loop: numba 0.68 silently drops writes made
@@ -21,36 +23,39 @@ from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
 
 # Indices of the float64 ``params`` vector (scalars of SimConfig the kernels need).
-P_DT, P_RADIUS, P_SUBSTEP, P_LIDAR_RANGE, P_CAM_RANGE, P_COS_HALF_FOV, P_PENALTY, P_MAX_STEPS, P_RANDOM_START = range(9)
-N_PARAMS = 9
+(P_DT, P_RADIUS, P_SUBSTEP, P_LIDAR_RANGE, P_CAM_RANGE, P_COS_HALF_FOV, P_PENALTY, P_MAX_STEPS, P_RANDOM_START,
+ P_V_MAX, P_W_MAX) = range(11)
+N_PARAMS = 11
 
 
 @njit(cache=True, inline="always")
-def _sense(i, w, pose, ws, params, beam_angles, planes, lidar):
-    """Camera then LiDAR at env i's pose on world w; widens ``planes.touched[i]`` over
-    the cells they may mark; returns newly searched cells."""
+def _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes):
+    """Camera then LiDAR at env i's pose on world w (``slopes[i]``: the camera's scratch);
+    widens ``planes.touched[i]`` over the cells they may mark; returns newly searched
+    cells."""
     rs = ws.res[w]
     gx = (pose[i, 0] - ws.origin[w, 0]) / rs
     gy = (pose[i, 1] - ws.origin[w, 1]) / rs
     rows = ws.rows[w]
     cols = ws.cols[w]
-    off = ws.offset[w]
+    woff = ws.walls_offset[w]
     tcols = (cols + 7) >> 3
     cam = params[P_CAM_RANGE] / rs
     box = planes.touched[i]
-    new = camera_sweep(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], cam,
-                       params[P_COS_HALF_FOV], planes.searched[i])
+    new = camera_sweep(ws.walls, woff, rows, cols, tcols, gx, gy, pose[i, 2], cam,
+                       params[P_COS_HALF_FOV], planes.searched[i], slopes[i])
     widen_box(box, int(math.floor(gy - cam)) - 1, int(math.floor(gy + cam)) + 1,
               int(math.floor(gx - cam)) - 1, int(math.floor(gx + cam)) + 1)
-    lidar_scan(ws.grids, off, rows, cols, tcols, gx, gy, pose[i, 2], beam_angles,
+    lidar_scan(ws.walls, woff, rows, cols, tcols, gx, gy, pose[i, 2], beam_dirs,
                params[P_LIDAR_RANGE] / rs, planes.known[i], planes.occupied[i], lidar, i, rs, params[P_LIDAR_RANGE],
                box)
     return new
 
 
 @njit(parallel=True, cache=True)
-def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angles, planes, lidar, last_action):
-    """Start a new episode in every env with ``mask`` set: world ``next_world[i]``, pose
+def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
+               slopes):
+    """Start a new episode in every env of ``ids``: world ``next_world[i]``, pose
     ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
     cell and heading drawn from the env's stream when random starts are on); clear its
     layers (the tiles of ``planes.touched[i]`` on its last world) and sense once."""
@@ -72,9 +77,8 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
     cells = starts.cells
     cell_off = starts.offset
     start = starts.pose
-    for i in prange(mask.shape[0]):
-        if not mask[i]:
-            continue
+    for j in prange(ids.shape[0]):
+        i = ids[j]
         last = world[i]
         clear_box(known[i], touched[i], rows[last], cols[last])
         clear_box(occ[i], touched[i], rows[last], cols[last])
@@ -101,12 +105,35 @@ def reset_envs(mask, next_world, next_start, env, ws, starts, params, beam_angle
         path_m[i] = 0.0
         last_action[i, 0] = 0.0
         last_action[i, 1] = 0.0
-        searched_cells[i] = _sense(i, w, pose, ws, params, beam_angles, planes, lidar)
+        searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+
+
+@njit(cache=True, inline="always")
+def _prefetch_env(i, env, ws, planes, reach):
+    """Start loading env i's plane words within ``reach`` cells of it: while one env is
+    worked on, the next one's tiles come from memory (at 1024 envs and more, the other
+    envs' steps have evicted them)."""
+    w = env.world[i]
+    rs = ws.res[w]
+    gx = int((env.pose[i, 0] - ws.origin[w, 0]) / rs)
+    gy = int((env.pose[i, 1] - ws.origin[w, 1]) / rs)
+    nr = ws.rows[w]
+    nc = ws.cols[w]
+    prefetch_box(planes.known, i, gy - reach, gy + reach, gx - reach, gx + reach, nr, nc)
+    prefetch_box(planes.occupied, i, gy - reach, gy + reach, gx - reach, gx + reach, nr, nc)
+    prefetch_box(planes.searched, i, gy - reach, gy + reach, gx - reach, gx + reach, nr, nc)
+
+
+# Cells around the next env whose plane words a step prefetches: most LiDAR rays and the
+# camera's cells (10 cells at 0.5 m) lie within it.
+_STEP_REACH = 16
 
 
 @njit(parallel=True, cache=True)
-def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar, out):
-    """Advance every active env one step with ``actions`` (N, 2) = clipped (v, w).
+def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out):
+    """Advance the envs ``ids`` (the active ones) one step with ``actions`` (N, 2) =
+    clipped (v, w), and write them over the speed limits into ``last_action``; the
+    others get reward 0 and no flags.
 
     Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
     penalty), terminated (collision), truncated (step limit), done = either, and for
@@ -127,28 +154,33 @@ def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar
     truncated = out.truncated
     done = out.done
     ep = out.episode
-    grids = ws.grids
-    offset = ws.offset
+    walls = ws.walls
+    walls_offset = ws.walls_offset
     rows = ws.rows
     cols = ws.cols
     res = ws.res
     origin = ws.origin
-    for i in prange(actions.shape[0]):
+    for i in range(actions.shape[0]):
         if not active[i]:
             reward[i] = 0.0
             terminated[i] = False
             truncated[i] = False
             done[i] = False
-            continue
+    for j in prange(ids.shape[0]):
+        i = ids[j]
+        if j + 1 < ids.shape[0]:
+            _prefetch_env(ids[j + 1], env, ws, planes, _STEP_REACH)
         w = world[i]
         rs = res[w]
-        hit, dist = move(pose, i, actions[i, 0], actions[i, 1], dt, params[P_SUBSTEP] * rs, grids, offset[w],
+        hit, dist = move(pose, i, actions[i, 0], actions[i, 1], dt, params[P_SUBSTEP] * rs, walls, walls_offset[w],
                          rows[w], cols[w], rs, origin[w, 0], origin[w, 1], params[P_RADIUS])
         path_m[i] += dist
         t[i] += 1
+        last_action[i, 0] = actions[i, 0] / params[P_V_MAX]
+        last_action[i, 1] = actions[i, 1] / params[P_W_MAX]
         # Sense even after a collision: the final observation then matches the final
         # pose, and what the camera saw before the crash counts as searched.
-        new = _sense(i, w, pose, ws, params, beam_angles, planes, lidar)
+        new = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
         searched_cells[i] += new
         reward[i] = params[P_PENALTY] if hit else new * rs * rs / dt
         terminated[i] = hit
@@ -168,8 +200,9 @@ def step_envs(actions, env, ws, reachable_m2, params, beam_angles, planes, lidar
 
 
 @njit(parallel=True, cache=True)
-def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop, time_frac):
-    """Egocentric crops of the robot map and the searched layer, rotated so that crop
+def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop,
+            time_frac):
+    """For the envs ``ids``: egocentric crops of the robot map and the searched layer, rotated so that crop
     row 0 lies ahead of the robot and column 0 to its left, one channel per scale; and
     the elapsed-time fraction. Cells outside the grid read as occupied / unsearched."""
     half = crop_size / 2.0 - 0.5
@@ -179,14 +212,17 @@ def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, 
     world = env.world
     pose = env.pose
     t = env.t
-    active = env.active
     res = ws.res
     origin = ws.origin
     rows = ws.rows
     cols = ws.cols
-    for i in prange(world.shape[0]):
-        if not active[i]:
-            continue
+    # half the crop's diagonal at the finest scale, in cells of the coarsest world
+    reach = int(crop_size * crop_res * scales[0] / ws.res.min() * 0.71) + 2 if crop_size > 0 else 0
+    for j in prange(ids.shape[0]):
+        i = ids[j]
+        # The samples wait on the plane words in turn: load the next env's ahead.
+        if j + 1 < ids.shape[0] and crop_res * scales[0] <= 8 * ws.res.min():
+            _prefetch_env(ids[j + 1], env, ws, planes, reach)
         w = world[i]
         rs = res[w]
         ox = origin[w, 0]
@@ -208,16 +244,6 @@ def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, 
             day = -cs * st / rs
             dbx = cs * st / rs
             dby = -cs * ct / rs
-            # The sample loop waits on each plane word in turn, and at fine cells most
-            # miss the cache (the other envs' steps evicted them): load the crop's tiles
-            # ahead, unless the samples are sparser than tiles.
-            if cs <= 8 * rs:
-                e = int(crop_size * cs / rs * 0.71) + 2  # half the crop's diagonal, cells
-                gx = int((px - ox) / rs)
-                gy = int((py - oy) / rs)
-                prefetch_box(known, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
-                prefetch_box(occ, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
-                prefetch_box(searched, i, gy - e, gy + e, gx - e, gx + e, nr, nc)
             for a in range(crop_size):
                 for b in range(crop_size):
                     c = int(math.floor(x0 + a * dax + b * dbx))
@@ -234,6 +260,20 @@ def observe(env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, 
                     searched_crop[i, s, a, b] = 1.0 if searched[i, word] & mask else 0.0
 
 
+@njit(cache=True)
+def clip_actions(actions, out, limits):
+    """Copy (v, w) ``actions`` (N, 2) into ``out`` clipped to ``limits`` ((2, 2): lows,
+    highs); False as soon as one is not finite (``out`` then half written). One pass
+    in place of numpy's three, which after a step find nothing in the cache."""
+    for i in range(actions.shape[0]):
+        for k in range(2):
+            a = actions[i, k]
+            if not math.isfinite(a):
+                return False
+            out[i, k] = min(max(a, limits[0, k]), limits[1, k])
+    return True
+
+
 def params_vector(config) -> np.ndarray:
     """The float64 ``params`` vector of a SimConfig."""
     p = np.zeros(N_PARAMS, dtype=np.float64)
@@ -246,4 +286,6 @@ def params_vector(config) -> np.ndarray:
     p[P_PENALTY] = config.collision_penalty
     p[P_MAX_STEPS] = config.max_steps
     p[P_RANDOM_START] = 1.0 if config.random_start else 0.0
+    p[P_V_MAX] = config.v_max
+    p[P_W_MAX] = config.w_max
     return p

@@ -8,7 +8,7 @@ from toolkit.sim.geometry import disc_collides
 
 
 @njit(cache=True)
-def move(pose, i, v, w, dt, max_sub, grids, off, rows, cols, res, ox, oy, radius):
+def move(pose, i, v, w, dt, max_sub, walls, woff, rows, cols, res, ox, oy, radius):
     """Drive env ``i``'s pose (x, y, yaw) at (v, w) for ``dt`` in equal sub-steps no
     longer than ``max_sub`` metres, integrating the unicycle exactly on each.
 
@@ -39,7 +39,7 @@ def move(pose, i, v, w, dt, max_sub, grids, off, rows, cols, res, ox, oy, radius
             c1 = c0
             nx = x + v * h * c0
             ny = y + v * h * s0
-        hit = disc_collides(grids, off, rows, cols, (nx - ox) / res, (ny - oy) / res, rc)
+        hit = disc_collides(walls, woff, rows, cols, (nx - ox) / res, (ny - oy) / res, rc)
         if hit:
             break
         x, y, th = nx, ny, th1

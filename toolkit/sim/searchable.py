@@ -14,8 +14,8 @@ the part of the space beyond a narrow door that can be seen through it.
 import numpy as np
 from scipy import ndimage
 
-from toolkit.sim.bits import plane_words, unpack_plane
-from toolkit.sim.sensors import camera_sweep
+from toolkit.sim.bits import pack_plane, plane_words, unpack_plane
+from toolkit.sim.sensors import CAMERA_SLOPES, camera_sweep
 from toolkit.worldgen.world import World, disc_fits
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -54,11 +54,13 @@ def searchable_free(world: World, radius: float, camera_range: float) -> np.ndar
     k = camera_range / world.resolution
     near = ndimage.distance_transform_edt(~beyond) <= k  # edge cells in range of a cell beyond
     edge = reach & ~ndimage.binary_erosion(reach, structure=_FOUR, border_value=0) & near
-    grid = np.ascontiguousarray(world.grid, np.uint8).ravel()
+    walls = pack_plane(world.grid)
     seen = np.zeros(plane_words(rows, cols), np.uint64)
     tcols = (cols + 7) >> 3
+    slopes = np.empty((2, 2, CAMERA_SLOPES))
     for r, c in zip(*np.nonzero(edge)):
-        camera_sweep(grid, 0, rows, cols, tcols, c + 0.5, r + 0.5, 0.0, camera_range / world.resolution, -1.0, seen)
+        camera_sweep(walls, 0, rows, cols, tcols, c + 0.5, r + 0.5, 0.0, camera_range / world.resolution, -1.0, seen,
+                     slopes)
     return own | (beyond & unpack_plane(seen, rows, cols))
 
 

@@ -6,21 +6,25 @@ import numpy as np
 from numba import njit
 
 from toolkit.sim.bits import get_bit, set_bit, widen_box
-from toolkit.sim.geometry import cast_ray, occupied
+from toolkit.sim.geometry import cast_ray, wall
 
 
 @njit(cache=True)
-def lidar_scan(grids, off, rows, cols, tcols, gx, gy, yaw, beam_angles, range_cells, known, occ, out, out_row, res,
+def lidar_scan(walls, woff, rows, cols, tcols, gx, gy, yaw, beam_dirs, range_cells, known, occ, out, out_row, res,
                lidar_range, box):
-    """Cast every beam (float64 (beams,) angles from ``yaw``) from (gx, gy), write
+    """Cast every beam (float64 (beams, 2): cos and sin of its angle from ``yaw``) from
+    (gx, gy) through the ground truth (tile plane ``walls`` from word ``woff``), write
     distances / ``lidar_range`` (in [0, 1]) into ``out[out_row]`` (float32 (N, beams)),
-    mark the robot map (uint64 tile planes ``known``, ``occ``) and widen ``box``
-    (int64 (4,), see ``bits``) over the cells marked."""
-    for b in range(beam_angles.shape[0]):
-        a = yaw + beam_angles[b]
-        dx = math.cos(a)
-        dy = math.sin(a)
-        d = cast_ray(grids, off, rows, cols, tcols, gx, gy, dx, dy, range_cells, known, occ, True)
+    mark the robot map (uint64 tile planes ``known``, ``occ``) and widen ``box`` (int64
+    (4,), see ``bits``) over the cells marked."""
+    # each beam's direction is the heading's rotated by the beam's angle: two trig calls
+    # per scan instead of two per beam
+    cy = math.cos(yaw)
+    sy = math.sin(yaw)
+    for b in range(beam_dirs.shape[0]):
+        dx = cy * beam_dirs[b, 0] - sy * beam_dirs[b, 1]
+        dy = sy * beam_dirs[b, 0] + cy * beam_dirs[b, 1]
+        d = cast_ray(walls, woff, rows, cols, tcols, gx, gy, dx, dy, range_cells, known, occ)
         out[out_row, b] = d * res / lidar_range
         # The ray's cells lie between its ends; 2 cells of margin for rounding.
         ex = gx + d * dx
@@ -130,6 +134,11 @@ def _fov_window(q, heading, half):
     return n, lo0, hi0, lo1, hi1
 
 
+CAMERA_SLOPES = 16
+"""Slope intervals a camera scratch array holds (``camera_sweep``): more than a column
+of a cluttered world leaves open at 0.5 m cells."""
+
+
 @njit(cache=True)
 def _grown(iv, cap):
     """``iv`` (float64 (2, 2, k)) copied into a (2, 2, ``cap``) array, cap >= k."""
@@ -139,7 +148,7 @@ def _grown(iv, cap):
 
 
 @njit(cache=True)
-def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_half_fov, searched):
+def camera_sweep(walls, woff, rows, cols, tcols, gx, gy, yaw, range_cells, cos_half_fov, searched, scratch):
     """Mark as searched every ground-truth-free cell whose centre is within
     ``range_cells`` of (gx, gy) (d² <= range²), inside the field of view (angle to the
     heading ``yaw`` at most half the FOV, i.e. cos >= ``cos_half_fov``) and in line of
@@ -147,8 +156,11 @@ def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_ha
     cell outside the grid's) open interior, so a ray through a corner between two cells
     passes. Returns how many cells were newly searched.
 
-    ``grids`` is uint8 ground truth (world at ``off``, ``rows`` x ``cols``, row-major);
-    ``searched`` the env's uint64 tile plane (``tcols`` tiles per row); positions in cells.
+    ``walls`` is the ground truth as a tile plane (world at word ``woff``, ``rows`` x
+    ``cols``), ``searched`` the env's tile plane (``tcols`` tiles per row); positions in
+    cells. ``scratch`` (float64 (2, 2, k), k >= 2) holds the slope intervals: an
+    allocation per call cost more than the sweep of a few columns (a larger set is
+    allocated when ``k`` does not suffice).
 
     Shadowcasting, so the cost follows the cells in view: each quadrant is swept column
     by column outward from the robot, keeping the closed intervals of slopes v / u that
@@ -164,14 +176,14 @@ def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_ha
     # the robot exactly on a cell centre: that cell is in no quadrant, and in view
     r = int(math.floor(gy))
     c = int(math.floor(gx))
-    if c + 0.5 - gx == 0.0 and r + 0.5 - gy == 0.0 and not occupied(grids, off, rows, cols, r, c):
+    if c + 0.5 - gx == 0.0 and r + 0.5 - gy == 0.0 and not wall(walls, woff, rows, cols, tcols, r, c):
         if set_bit(searched, r, c, tcols):
             new += 1
     # Slope intervals of the column being swept (iv[cur]) and of the next (iv[1 - cur]):
     # iv[k, 0, i] lo and iv[k, 1, i] hi of interval i. Each is swept on its own, so
     # their order does not matter.
-    cap = 16
-    iv = np.empty((2, 2, cap))
+    iv = scratch
+    cap = iv.shape[2]
     heading = math.atan2(hy, hx)
     for q in range(4):
         along_y = q == 1 or q == 3  # u runs along rows (N, S) or columns (E, W)
@@ -222,7 +234,7 @@ def camera_sweep(grids, off, rows, cols, tcols, gx, gy, yaw, range_cells, cos_ha
                 for n in range(n0, n1 + 1):
                     r = m if along_y else n
                     c = n if along_y else m
-                    if occupied(grids, off, rows, cols, r, c):
+                    if wall(walls, woff, rows, cols, tcols, r, c):
                         if run:
                             continue
                         run = True

@@ -24,6 +24,13 @@ class WorldArrays(NamedTuple):
     """float64 (W,): metres per cell."""
     origin: np.ndarray
     """float64 (W, 2): lower-left corner (x, y)."""
+    walls: np.ndarray
+    """uint64: the ground truth again as tile planes (``bits``), world w's from
+    ``walls_offset[w]``: a LiDAR ray finds the wall bit in the word whose known bit it
+    sets, and 8 x 8 cells share a word where a row-major grid gives each row its own
+    cache line."""
+    walls_offset: np.ndarray
+    """int64 (W,)."""
 
 
 class Starts(NamedTuple):

@@ -9,7 +9,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.sim.artifacts import ArtifactArrays, artifact_arrays
-from toolkit.sim.bits import plane_words
+from toolkit.sim.bits import pack_plane, plane_words
 from toolkit.sim.config import SimConfig
 from toolkit.sim.searchable import searchable_area_m2
 from toolkit.sim.state import Starts, WorldArrays
@@ -106,6 +106,8 @@ class WorldStore:
             cols=np.array([w.shape[1] for w in worlds], dtype=np.int64),
             res=np.array([w.resolution for w in worlds], dtype=np.float64),
             origin=np.array([w.origin for w in worlds], dtype=np.float64).reshape(-1, 2),
+            walls=np.concatenate([pack_plane(w.grid) for w in worlds]),
+            walls_offset=np.concatenate([[0], np.cumsum([plane_words(*w.shape) for w in worlds])[:-1]]).astype(np.int64),
         )
         starts = Starts(
             pose=np.array([w.start for w in worlds], dtype=np.float64).reshape(-1, 3),
