@@ -137,6 +137,33 @@ def test_camera_counts_only_newly_searched_cells():
     assert new == 0 and np.array_equal(again, cells)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_camera_after_earlier_views_matches_reference(seed):
+    # A robot's second view mostly overlaps its first: the sweep skips whole tiles of
+    # cells searched before (and free), so the union of both reference views must come
+    # out, and the count only the second view's new cells.
+    rng = np.random.default_rng(2000 + seed)
+    compared = skipped = 0
+    while compared < 40:
+        case = random_case(rng)
+        if case is None:
+            continue
+        grid, px, py, yaw, range_cells, fov = case
+        qx = min(max(px + rng.uniform(-0.6, 0.6), 0.0), grid.shape[1] - 1e-6)
+        qy = min(max(py + rng.uniform(-0.6, 0.6), 0.0), grid.shape[0] - 1e-6)
+        qyaw = yaw + rng.uniform(-0.6, 0.6)
+        first = visible_cells(grid, px, py, yaw, range_cells, fov)
+        second = visible_cells(grid, qx, qy, qyaw, range_cells, fov)
+        _, cells = sweep(grid, px, py, yaw, range_cells, fov)
+        plane = pack_plane(cells)
+        new, cells = sweep(grid, qx, qy, qyaw, range_cells, fov, searched=plane)
+        assert as_set(cells) == first | second, case
+        assert new == len(second - first)
+        compared += 1
+        skipped += len(second & first) >= 8
+    assert skipped >= 5  # views that overlap by a tile's worth or more (5 to 13 of 40 per seed)
+
+
 def test_camera_from_inside_an_occupied_cell_sees_nothing():
     grid = np.zeros((6, 6), np.uint8)
     grid[2, 2] = 1

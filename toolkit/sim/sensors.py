@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.sim.bits import get_bit, set_bit, widen_box
+from toolkit.sim.bits import box_mask, get_bit, set_bit, widen_box
 from toolkit.sim.geometry import cast_ray, wall
 
 
@@ -147,6 +147,24 @@ def _grown(iv, cap):
     return out
 
 
+@njit(cache=True, inline="always")
+def _nothing_to_do(walls, woff, searched, tcols, along_y, m, n, e, lo, hi):
+    """Cells n..e (one tile's, inside the grid) of column ``m`` hold no wall, and those of
+    lo..hi are all searched already."""
+    if along_y:  # the column is grid row m
+        word = (m >> 3) * tcols + (n >> 3)
+        cells = box_mask(m & 7, m & 7, n & 7, e & 7)
+    else:  # grid column m
+        word = (n >> 3) * tcols + (m >> 3)
+        cells = box_mask(n & 7, e & 7, m & 7, m & 7)
+    if walls[woff + word] & cells:
+        return False
+    if lo > hi:
+        return True
+    todo = box_mask(m & 7, m & 7, lo & 7, hi & 7) if along_y else box_mask(lo & 7, hi & 7, m & 7, m & 7)
+    return (todo & ~searched[word]) == 0
+
+
 @njit(cache=True)
 def camera_sweep(walls, woff, rows, cols, tcols, gx, gy, yaw, range_cells, cos_half_fov, searched, scratch):
     """Mark as searched every ground-truth-free cell whose centre is within
@@ -191,6 +209,7 @@ def camera_sweep(walls, woff, rows, cols, tcols, gx, gy, yaw, range_cells, cos_h
         pm = gy if along_y else gx
         pn = gx if along_y else gy
         n_major = rows if along_y else cols
+        n_minor = cols if along_y else rows
         cur = 0
         if half + _PAD >= math.pi:
             count = 1
@@ -231,33 +250,40 @@ def camera_sweep(walls, woff, rows, cols, tcols, gx, gy, yaw, range_cells, cos_h
                 # whose shared edge lies at v = 0 slope 0 stays open, but then pn is a
                 # whole number and no centre has v = 0.)
                 run = False
-                for n in range(n0, n1 + 1):
+                n = n0
+                while n <= n1:
+                    # Cells n.. to the end of their tile that hold no wall and no centre
+                    # left to test change nothing: skip them in one step (after the first
+                    # views most of the cone is searched already).
+                    if not run and 0 <= n and (n | 7) < n_minor:
+                        e = min(n1, n | 7)
+                        if _nothing_to_do(walls, woff, searched, tcols, along_y, m, n, e, max(n, na), min(e, nb)):
+                            n = e + 1
+                            continue
                     r = m if along_y else n
                     c = n if along_y else m
                     if wall(walls, woff, rows, cols, tcols, r, c):
+                        if not run:
+                            run = True
+                            blo = _lowest_slope(n - pn, uc, ub)
+                            if blo >= start:
+                                iv[nxt, 0, nn] = start
+                                iv[nxt, 1, nn] = min(blo, b)
+                                nn += 1
+                    else:
                         if run:
-                            continue
-                        run = True
-                        blo = _lowest_slope(n - pn, uc, ub)
-                        if blo >= start:
-                            iv[nxt, 0, nn] = start
-                            iv[nxt, 1, nn] = min(blo, b)
-                            nn += 1
-                        continue
-                    if run:
-                        run = False
-                        start = max(start, _highest_slope(n - pn, uc, ub))
-                        if start > b:
-                            break
-                    if n < na or n > nb or get_bit(searched, r, c, tcols):
-                        continue
-                    dx = c + 0.5 - gx
-                    dy = r + 0.5 - gy
-                    d2 = dx * dx + dy * dy
-                    if d2 > r2 or dx * hx + dy * hy < cos_half_fov * math.sqrt(d2):
-                        continue
-                    set_bit(searched, r, c, tcols)
-                    new += 1
+                            run = False
+                            start = max(start, _highest_slope(n - pn, uc, ub))
+                            if start > b:
+                                break
+                        if na <= n <= nb and not get_bit(searched, r, c, tcols):
+                            dx = c + 0.5 - gx
+                            dy = r + 0.5 - gy
+                            d2 = dx * dx + dy * dy
+                            if not (d2 > r2 or dx * hx + dy * hy < cos_half_fov * math.sqrt(d2)):
+                                set_bit(searched, r, c, tcols)
+                                new += 1
+                    n += 1
                 if run:
                     start = max(start, _highest_slope((n1 + 1) - pn, uc, ub))
                 if start <= b:
