@@ -5,13 +5,15 @@ benchmark worlds of ``autosearch bench sim`` (without artifacts), with random ac
 The interpreters take turns, ``--batch`` steps each (who goes first alternates), so
 that load from other jobs falls on all alike; each gets N over its median step time,
 and the ratio to the first checkout. A checkout is a folder holding ``toolkit/``, e.g.
-a worktree of an older commit:
+a worktree of an older commit; ``PATH@RES`` runs it at another cell size than
+``--resolution``:
 
     git worktree add ../autosearch-old 1e9e2e6
     python tools/ab_sim.py ../autosearch-old . --envs 1024 --beams 36
+    python tools/ab_sim.py .@0.5 .@0.1 --envs 256     # what 0.1 m cells cost
 
 The checkouts run the same worlds and actions (the generators are deterministic);
-commits older than ``bench sim --resolution`` are compared at 0.5 m only.
+commits older than ``bench sim --resolution`` run at 0.5 m only.
 """
 
 from __future__ import annotations
@@ -60,7 +62,8 @@ for line in sys.stdin:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("checkouts", nargs="+", type=Path, help="folders holding toolkit/ (the first is the reference)")
+    p.add_argument("checkouts", nargs="+", help="folders holding toolkit/, each PATH or PATH@RES (the first is "
+                                               "the reference)")
     p.add_argument("--envs", type=int, default=1024)
     p.add_argument("--beams", type=int, default=36)
     p.add_argument("--crop-size", type=int, default=32)
@@ -69,21 +72,32 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=60, help="turns per checkout")
     p.add_argument("--batch", type=int, default=10, help="steps per turn")
     args = p.parse_args(argv)
-    for c in args.checkouts:
-        if not (c / "toolkit" / "sim" / "batch.py").is_file():
-            print(f"error: {c} holds no toolkit/sim/batch.py: give the root of a checkout", file=sys.stderr)
+    runs = []  # (label, folder, resolution)
+    for spec in args.checkouts:
+        path, _, res = spec.rpartition("@") if "@" in spec else (spec, "", "")
+        folder = Path(path)
+        if not (folder / "toolkit" / "sim" / "batch.py").is_file():
+            print(f"error: {folder} holds no toolkit/sim/batch.py: give the root of a checkout", file=sys.stderr)
             return 2
+        try:
+            cell = float(res) if res else args.resolution
+        except ValueError:
+            cell = 0.0
+        if not 0.05 <= cell <= 1.0:
+            print(f"error: {spec}: give a cell size between 0.05 and 1 m after @", file=sys.stderr)
+            return 2
+        runs.append((spec, folder, cell))
     env = dict(os.environ, OMP_NUM_THREADS=str(args.threads))
     procs = []
     try:
-        for c in args.checkouts:
+        for spec, folder, cell in runs:
             proc = subprocess.Popen(
                 [sys.executable, "-c", _WORKER, str(args.envs), str(args.beams), str(args.crop_size), str(args.threads),
-                 str(args.resolution)],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=c.resolve(),
-                env=dict(env, PYTHONPATH=str(c.resolve())))
+                 str(cell)],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=folder.resolve(),
+                env=dict(env, PYTHONPATH=str(folder.resolve())))
             if proc.stdout.readline().strip() != "ready":
-                print(f"error: the simulator of {c} did not start (run it alone to see why)", file=sys.stderr)
+                print(f"error: the simulator of {spec} did not start (run it alone to see why)", file=sys.stderr)
                 return 1
             procs.append(proc)
         times: list[list[float]] = [[] for _ in procs]
@@ -98,11 +112,10 @@ def main(argv: list[str] | None = None) -> int:
             proc.stdin.close()
             proc.wait()
     medians = [float(np.median(t)) for t in times]
-    print(f"N={args.envs}, {args.beams} beams, crops {args.crop_size}, {args.resolution:g} m cells, "
-          f"{args.threads} numba thread(s), "
+    print(f"N={args.envs}, {args.beams} beams, crops {args.crop_size}, {args.threads} numba thread(s), "
           f"{args.rounds} x {args.batch} steps each")
-    for c, m in zip(args.checkouts, medians):
-        print(f"{str(c):40s} median step {1e3 * m:7.2f} ms  {args.envs / m:9,.0f} env-steps/s  "
+    for (spec, _, cell), m in zip(runs, medians):
+        print(f"{spec:40s} {cell:g} m  median step {1e3 * m:7.2f} ms  {args.envs / m:9,.0f} env-steps/s  "
               f"x{medians[0] / m:.2f} of the first")
     return 0
 

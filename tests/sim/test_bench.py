@@ -30,3 +30,12 @@ def test_run_bench_reports_resolution_and_memory_per_env():
     # camera's scratch (2 x 2 x 16 float64), then under 1,000 bytes of the rest
     fixed = 3 * 75 * 75 * 8 + 2 * 8 * 8 * 4 + 2 * 2 * 16 * 8
     assert fixed <= result["bytes_per_env_600x600"] < fixed + 1_000
+
+
+def test_run_bench_without_artifacts_times_one_sim():
+    result = run_bench(num_envs=[4], beams=[8], threads=[1], steps=2, repeats=1, crop_size=8, with_compile=False,
+                       resolution=1.0, artifacts=0)
+    (row,) = result["rows"]
+    assert row["env_steps_per_s"] > 0
+    assert row["env_steps_per_s_artifacts"] is None and row["artifact_ratio"] is None
+    assert result["artifacts_per_world"] == [0, 0, 0, 0]

@@ -63,20 +63,26 @@ def random_case(rng):
     return grid, float(px), float(py), float(yaw), float(range_cells), float(fov)
 
 
+def random_cases(rng, count):
+    """``count`` cases of ``random_case`` (grids with a free cell)."""
+    done = 0
+    while done < count:
+        case = random_case(rng)
+        if case is not None:
+            done += 1
+            yield case
+
+
 @pytest.mark.parametrize("seed", range(10))
 def test_camera_matches_reference_on_random_grids(seed):
     rng = np.random.default_rng(1000 + seed)
-    compared = occluded = 0
-    while compared < 50:
-        case = random_case(rng)
-        if case is None:
-            continue
+    occluded = 0
+    for case in random_cases(rng, 50):
         grid, px, py, yaw, range_cells, fov = case
         new, cells = sweep(grid, px, py, yaw, range_cells, fov)
         expected = visible_cells(grid, px, py, yaw, range_cells, fov)
         assert as_set(cells) == expected, case
         assert new == len(expected)
-        compared += 1
         in_view = visible_cells(np.zeros_like(grid), px, py, yaw, range_cells, fov)
         occluded += len(expected) < len({rc for rc in in_view if not grid[rc]})
     assert occluded >= 5  # the cases test line of sight (8 to 22 of 50 per seed hide cells)
@@ -143,11 +149,8 @@ def test_camera_after_earlier_views_matches_reference(seed):
     # cells searched before (and free), so the union of both reference views must come
     # out, and the count only the second view's new cells.
     rng = np.random.default_rng(2000 + seed)
-    compared = skipped = 0
-    while compared < 40:
-        case = random_case(rng)
-        if case is None:
-            continue
+    skipped = 0
+    for case in random_cases(rng, 40):
         grid, px, py, yaw, range_cells, fov = case
         qx = min(max(px + rng.uniform(-0.6, 0.6), 0.0), grid.shape[1] - 1e-6)
         qy = min(max(py + rng.uniform(-0.6, 0.6), 0.0), grid.shape[0] - 1e-6)
@@ -159,7 +162,6 @@ def test_camera_after_earlier_views_matches_reference(seed):
         new, cells = sweep(grid, qx, qy, qyaw, range_cells, fov, searched=plane)
         assert as_set(cells) == first | second, case
         assert new == len(second - first)
-        compared += 1
         skipped += len(second & first) >= 8
     assert skipped >= 5  # views that overlap by a tile's worth or more (5 to 13 of 40 per seed)
 

@@ -38,7 +38,8 @@ def bench_sim(
     resolution: Annotated[float, typer.Option(help="Cell size of the benchmark worlds, m (same layouts).")] = 0.5,
     as_json: Json = False,
     compile_time: Annotated[bool, typer.Option("--compile/--no-compile", help="Also time JIT compilation (fresh interpreters).")] = True,
-    artifacts: Annotated[int, typer.Option(help="Artifacts per world of the second timing of each setting.")] = 20,
+    artifacts: Annotated[int, typer.Option(help="Artifacts per world of the second timing of each setting (0: time "
+                                                "the sim without artifacts alone).")] = 20,
 ) -> None:
     """Env-steps/s of the simulator on 300 m worlds, without and with artifacts, memory per env, JIT compile time.
 
@@ -48,8 +49,8 @@ def bench_sim(
 
     from toolkit.sim.bench import run_bench
 
-    if steps < 1 or repeats < 1 or crop_size < 0 or artifacts < 1:
-        raise AutosearchError("--steps, --repeats and --artifacts must be at least 1, --crop-size at least 0")
+    if steps < 1 or repeats < 1 or crop_size < 0 or artifacts < 0:
+        raise AutosearchError("--steps and --repeats must be at least 1, --crop-size and --artifacts at least 0")
     if not 0.05 <= resolution <= 1.0:
         raise AutosearchError(f"--resolution {resolution}: give a cell size between 0.05 and 1 m")
     ns, bs, ts = int_list(envs, "envs"), int_list(beams, "beams"), int_list(threads, "threads")
@@ -68,16 +69,22 @@ def bench_sim(
                         f"{crop_size}x{crop_size} (median of {repeats} x {steps} steps)")
     per = result["artifacts_per_world"]
     with_col = f"with {min(per)}-{max(per)} artifacts" if min(per) != max(per) else f"with {per[0]} artifacts"
-    for col in ("N", "beams", "threads", "env-steps/s", with_col, "ratio", "artifact cost per step"):
+    columns = ("N", "beams", "threads", "env-steps/s") + ((with_col, "ratio", "artifact cost per step") if artifacts else ())
+    for col in columns:
         table.add_column(col, justify="right")
     for r in result["rows"]:
-        table.add_row(str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}",
-                      f"{r['env_steps_per_s_artifacts']:,.0f}", f"{r['artifact_ratio']:.3f}",
-                      f"{r['artifact_us_per_step']:,.0f} µs ({100 * r['artifact_cost_fraction']:.1f} %)")
+        cells = [str(r["num_envs"]), str(r["beams"]), str(r["threads"]), f"{r['env_steps_per_s']:,.0f}"]
+        if artifacts:
+            cells += [f"{r['env_steps_per_s_artifacts']:,.0f}", f"{r['artifact_ratio']:.3f}",
+                      f"{r['artifact_us_per_step']:,.0f} µs ({100 * r['artifact_cost_fraction']:.1f} %)"]
+        table.add_row(*cells)
     out.print(table)
-    say("env-steps/s: N over the median step time, on the worlds without artifacts and on the same worlds with "
-        "artifacts, the two sims stepped in turn; ratio: the second over the first; artifact cost: the median "
-        "of the paired step-time differences")
+    if artifacts:
+        say("env-steps/s: N over the median step time, on the worlds without artifacts and on the same worlds with "
+            "artifacts, the two sims stepped in turn; ratio: the second over the first; artifact cost: the median "
+            "of the paired step-time differences")
+    else:
+        say("env-steps/s: N over the median step time of the sim on the worlds without artifacts, timed alone")
     say(f"memory per env on a 600 x 600-cell world: {result['bytes_per_env_600x600']:,} bytes "
               f"(4096 envs: {4096 * result['bytes_per_env_600x600'] / 2**30:.2f} GiB)")
     say(f"numba threading layer: {result['threading_layer']}")

@@ -1,7 +1,7 @@
 """Simulator speed benchmark: env-steps/s of ``BatchSim.step`` with random actions.
 
 For every (N, beams, threads): two sims on the same worlds, one without artifacts and
-one with ``artifacts`` per world, warmed up, then stepped in turn, step by step, for
+one with ``artifacts`` per world (or the first alone), warmed up, then stepped in turn, step by step, for
 ``repeats`` x ``steps`` steps; each gets N over its median step time, so that load
 from other jobs (a 1 ms step can take 5 when preempted) falls on both alike. Their
 ratio, and the median of the paired step-time differences, are the artifact
@@ -148,9 +148,12 @@ def run_bench(
     with ``artifacts`` per world (each N over the median step time), ``artifact_ratio``
     the second over the first; ``artifact_us_per_step`` is the median of the paired
     step-time differences (the same actions and trajectories: artifacts change no
-    motion), ``artifact_cost_fraction`` that over the median step without artifacts."""
+    motion), ``artifact_cost_fraction`` that over the median step without artifacts.
+    With ``artifacts`` 0 the sim without artifacts is timed alone (the four artifact
+    figures None): at fine cells a second sim stepped in turn evicts the first one's
+    planes from the cache, which a training run, with one sim, does not see."""
     worlds = with_artifacts(bench_worlds(resolution=resolution), 0)
-    armed = with_artifacts(worlds, artifacts)
+    armed = with_artifacts(worlds, artifacts) if artifacts else None
     before = numba.get_num_threads()
     rows = []
     try:
@@ -161,18 +164,20 @@ def run_bench(
                     if k > numba.config.NUMBA_NUM_THREADS:
                         continue
                     sims = [BatchSim(ws, config, num_envs=n, seed=0, num_threads=k, world_ids=np.arange(n) % len(ws))
-                            for ws in (worlds, armed)]
+                            for ws in ((worlds, armed) if armed else (worlds,))]
                     actions = random_actions(sims[0], steps)
                     warm_up(sims, actions)
                     t = step_times(sims, actions, repeats)
-                    plain, with_art = n / np.median(t, axis=1)
-                    # the robust figure: the median of the paired per-step differences
-                    cost = float(np.median(t[1] - t[0]))
+                    rates = n / np.median(t, axis=1)
                     row = {"num_envs": n, "beams": b, "threads": k, "crop_size": crop_size,
                            "resolution": resolution, "bytes_per_env": sims[0].bytes_per_env,
-                           "env_steps_per_s": float(plain), "env_steps_per_s_artifacts": float(with_art),
-                           "artifact_ratio": float(with_art / plain), "artifact_us_per_step": cost * 1e6,
-                           "artifact_cost_fraction": cost / float(np.median(t[0]))}
+                           "env_steps_per_s": float(rates[0]), "env_steps_per_s_artifacts": None,
+                           "artifact_ratio": None, "artifact_us_per_step": None, "artifact_cost_fraction": None}
+                    if armed:
+                        # the robust figure: the median of the paired per-step differences
+                        cost = float(np.median(t[1] - t[0]))
+                        row.update(env_steps_per_s_artifacts=float(rates[1]), artifact_ratio=float(rates[1] / rates[0]),
+                                   artifact_us_per_step=cost * 1e6, artifact_cost_fraction=cost / float(np.median(t[0])))
                     rows.append(row)
                     if on_row is not None:
                         on_row(row)
@@ -184,7 +189,7 @@ def run_bench(
         "rows": rows,
         "bytes_per_env_600x600": BatchSim([big], SimConfig(crop_size=crop_size), num_envs=1).bytes_per_env,
         "worlds": [w.name for w in worlds],
-        "artifacts_per_world": [len(w.artifacts) for w in armed],
+        "artifacts_per_world": [len(w.artifacts) for w in armed] if armed else [0] * len(worlds),
         "steps": steps,
         "repeats": repeats,
         "threading_layer": numba.threading_layer() if rows else None,
