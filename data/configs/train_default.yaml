@@ -1,8 +1,9 @@
 # The default training run: a behaviour-cloning warm start on camera-frontier rollouts
 # of the procedural train split, then PPO under the curriculum (100 -> 200 -> 300 m,
-# easy -> hard, SubT layouts on top), behind the LiDAR safety stop, for at most 30
-# minutes of this 2-core machine (1000 iterations of 512 envs x 32 steps, 16.4M
-# env-steps, when it is quiet). First collect the dataset:
+# easy -> hard, SubT layouts on top), behind the LiDAR safety stop, for 30 minutes of
+# this 2-core machine, the warm start included (time_limit_s; on the quiet machine with
+# the default threads that was 3,102 iterations of 512 envs x 32 steps, 50.8M
+# env-steps, well under the iteration cap). First collect the dataset:
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_default.yaml --out runs/ppo
 # Choices measured on 150-iteration runs, evaluated on the held-out procedural test
@@ -11,7 +12,7 @@
 # collision penalty 636, gamma 0.995 553, a third crop scale (128 m) 654; camera
 # frontier at alpha 0.5: 907.
 envs: 512
-iterations: 1000
+iterations: 4000
 time_limit_s: 1800
 seed: 0
 checkpoint_every: 50
