@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from toolkit.sim.bits import EMPTY_BOX, box_mask, clear_box, empty_box, pack_plane, plane_words, unpack_plane, widen_box
+from toolkit.sim.bits import (EMPTY_BOX, box_mask, clear_box, empty_box, pack_plane, plane_words, unpack_plane,
+                              unsigned, widen_box)
 
 
 def test_clear_box_clears_exactly_the_tiles_it_touches():
@@ -61,3 +62,11 @@ def test_box_mask_by_hand():
     assert int(box_mask(1, 2, 3, 5)) == expected
     assert int(box_mask(0, 7, 0, 7)) == 2**64 - 1
     assert int(box_mask(7, 7, 7, 7)) == 1 << 63
+
+
+def test_unsigned_wraps_negatives_with_and_without_jit():
+    from numba import njit
+
+    compiled = njit(lambda x: unsigned(x))
+    for f in (unsigned, compiled):
+        assert f(5) == 5 and f(-1) == 2**64 - 1 and f(-8) == 2**64 - 8

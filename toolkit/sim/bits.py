@@ -114,6 +114,17 @@ def clear_box(plane, box, rows, cols):
             plane[word] = 0
 
 
+def unsigned(x):
+    """``x`` as an unsigned 64-bit integer, a negative one wrapping to a huge one (so
+    ``unsigned(r) >= rows`` tests both ends at once), in compiled and plain Python."""
+    return np.uint64(int(x) & 0xFFFFFFFFFFFFFFFF)
+
+
+@overload(unsigned)
+def _unsigned_jit(x):
+    return lambda x: np.uint64(x)
+
+
 def prefetch(planes, i, word):
     """Ask the CPU to start loading ``planes[i, word]`` (a uint64 (N, words) array) into
     its cache; no effect on results (without JIT, nothing)."""

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.sim.bits import box_mask, tile_index
+from toolkit.sim.bits import box_mask, tile_index, unsigned
 
 
 @njit(cache=True, inline="always")
@@ -93,7 +93,7 @@ def cast_ray(walls, woff, rows, cols, tcols, gx, gy, dx, dy, max_t, known, occ):
         # One unsigned test per axis (a negative index wraps to a huge one), and
         # unsigned word indices, which numba does not test for wrap-around: a cell
         # visit is a few instructions, and a scan makes thousands.
-        if np.uint64(r) >= urows or np.uint64(c) >= ucols:
+        if unsigned(r) >= urows or unsigned(c) >= ucols:
             return min(t, max_t)
         word, mask = tile_index(r, c, tcols)
         uword = np.uint64(word)
