@@ -202,9 +202,10 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
 @njit(parallel=True, cache=True)
 def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop,
             time_frac):
-    """For the envs ``ids``: egocentric crops of the robot map and the searched layer, rotated so that crop
-    row 0 lies ahead of the robot and column 0 to its left, one channel per scale; and
-    the elapsed-time fraction. Cells outside the grid read as occupied / unsearched."""
+    """For the envs ``ids``: egocentric crops of the robot map and the searched layer,
+    rotated so that crop row 0 lies ahead of the robot and column 0 to its left, one
+    channel per scale; and the elapsed-time fraction. Cells outside the grid read as
+    occupied / unsearched."""
     half = crop_size / 2.0 - 0.5
     known = planes.known
     occ = planes.occupied
@@ -216,12 +217,15 @@ def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_st
     origin = ws.origin
     rows = ws.rows
     cols = ws.cols
-    # half the crop's diagonal at the finest scale, in cells of the coarsest world
-    reach = int(crop_size * crop_res * scales[0] / ws.res.min() * 0.71) + 2 if crop_size > 0 else 0
+    # The samples wait on the plane words in turn: load the next env's ahead, over half
+    # the finest crop's diagonal in cells of the finest-celled world, unless its samples
+    # are sparser than tiles.
+    finest = ws.res.min()
+    reach = int(crop_size * crop_res * scales[0] / finest * 0.71) + 2 if crop_size > 0 else 0
+    ahead = crop_res * scales[0] <= 8 * finest
     for j in prange(ids.shape[0]):
         i = ids[j]
-        # The samples wait on the plane words in turn: load the next env's ahead.
-        if j + 1 < ids.shape[0] and crop_res * scales[0] <= 8 * ws.res.min():
+        if ahead and j + 1 < ids.shape[0]:
             _prefetch_env(ids[j + 1], env, ws, planes, reach)
         w = world[i]
         rs = res[w]
