@@ -2,8 +2,8 @@
 
 Both runs must have evaluated the same worlds, seed and starts (e.g. two methods under
 one ``heldout_*.yaml``); their ``episodes.csv`` rows are paired by world and episode
-index. Per group of worlds (the name up to its first digit: ``tunnel``, ``urban``,
-``urban_circuit_``), it prints the mean searched m² of each, the number of episodes in
+index. Per kind of world (from the run's world bank; without it, the name up to its
+first digit), it prints the mean searched m² of each, the number of episodes in
 which A searched less than ``--below`` times what B searched from the same start
 ("lost"), and A / B over the other episodes. A mean can hide that a policy matches a
 planner on most starts and fails on a few:
@@ -14,37 +14,38 @@ planner on most starts and fails on a few:
 from __future__ import annotations
 
 import argparse
-import csv
 import re
 import sys
 from collections import defaultdict
-from pathlib import Path
+
+from toolkit.analysis.runs import AnalysisRun, load_run, world_kinds
+from toolkit.errors import AutosearchError
+
+COMMAND = "tools/paired_episodes.py"
 
 
-def load(folder: str) -> dict[tuple[str, int], dict[str, str]]:
-    path = Path(folder) / "episodes.csv"
-    if not path.is_file():
-        sys.exit(f"error: {path} not found: give the folder of an `autosearch eval` run")
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows or not {"world", "episode", "seed", "searched_m2"} <= rows[0].keys():
-        sys.exit(f"error: {path} is not an evaluation's episodes.csv (needs world, episode, seed, searched_m2)")
-    return {(r["world"], int(r["episode"])): r for r in rows}
+def load(folder: str) -> AnalysisRun:
+    """An evaluation run, checked by the analysis' reader (one-line refusals)."""
+    return load_run(folder, "eval", COMMAND)
 
 
-def group_of(world: str) -> str:
-    return re.match(r"\D*", world).group(0) or world
+def group_of(world: str, kinds: dict[str, str]) -> str:
+    """The world's kind from its bank, else its name up to the first digit."""
+    return kinds.get(world) or re.match(r"\D*", world).group(0) or world
 
 
-def compare(a: dict, b: dict, below: float) -> list[tuple]:
+def compare(a: AnalysisRun, b: AnalysisRun, below: float) -> list[tuple]:
     """Per group: (group, episodes, mean A, mean B, lost, A / B over the rest)."""
-    if a.keys() != b.keys():
-        sys.exit("error: the runs evaluated different worlds or episodes: pair runs of one evaluation config")
-    if any(a[k]["seed"] != b[k]["seed"] for k in a):
-        sys.exit("error: the runs used different seeds, so their starts differ: evaluate both with one seed")
+    ra = {(r["world"], r["episode"]): r for r in a.run.rows()}
+    rb = {(r["world"], r["episode"]): r for r in b.run.rows()}
+    if ra.keys() != rb.keys():
+        raise AutosearchError("the runs evaluated different worlds or episodes: pair runs of one evaluation config")
+    if any(ra[k].get("seed") != rb[k].get("seed") for k in ra):
+        raise AutosearchError("the runs used different seeds, so their starts differ: evaluate both with one seed")
+    kinds = world_kinds(a)
     pairs = defaultdict(list)
-    for k in sorted(a):
-        pairs[group_of(k[0])].append((float(a[k]["searched_m2"]), float(b[k]["searched_m2"])))
+    for k in sorted(ra):
+        pairs[group_of(k[0], kinds)].append((float(ra[k]["searched_m2"]), float(rb[k]["searched_m2"])))
     rows = []
     for g, ab in sorted(pairs.items()):
         lost = [x < below * y for x, y in ab]
@@ -60,9 +61,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("run_b", help="evaluation run folder of method B (same config, seed and starts)")
     p.add_argument("--below", type=float, default=0.5, help="A lost a start when it searched under this times B")
     args = p.parse_args(argv)
-    if not 0 < args.below <= 1:
-        sys.exit("error: --below must be in (0, 1]")
-    rows = compare(load(args.run_a), load(args.run_b), args.below)
+    try:
+        if not 0 < args.below <= 1:
+            raise AutosearchError("--below must be in (0, 1]")
+        rows = compare(load(args.run_a), load(args.run_b), args.below)
+    except AutosearchError as e:
+        sys.exit(f"error: {e}")
     width = max(len("worlds"), *(len(r[0]) for r in rows))
     print(f"{'worlds':{width}} {'episodes':>8} {'A m²':>7} {'B m²':>7} {'lost':>5} {'A/B rest':>8}")
     for g, n, ma, mb, lost, ratio in rows:
