@@ -61,6 +61,11 @@ def test_sequences(random_dataset):
     k, t = b["index"][0]
     assert np.array_equal(b["actions"][0], eps[k].actions[t: t + 4])
     assert np.array_equal(b["observations"]["lidar"][0], eps[k].observations["lidar"][t: t + 4])
+    # stride 4: windows that do not overlap, begun at steps 0, 4, 8, ... of each episode
+    with RolloutReader(random_dataset) as r:
+        idx = np.concatenate([b["index"] for b in r.iter_batches(batch_size=5, seq_len=4, stride=4,
+                                                                   fields=("index",), shuffle=False)])
+    assert idx.tolist() == [[k, t] for k, e in enumerate(eps) for t in range(0, len(e) - 3, 4)]
 
 
 def test_episode_subset_and_bad_arguments(random_dataset):

@@ -190,7 +190,7 @@ class RolloutReader:
                      buffer_transitions: int = 65536, fields: Sequence[str] = DEFAULT_FIELDS,
                      obs_keys: Sequence[str] | None = None, decode: bool = True, seq_len: int = 1,
                      episodes: Sequence[int] | None = None, drop_last: bool = False,
-                     prefetch: bool = True) -> Iterator[dict[str, Any]]:
+                     prefetch: bool = True, stride: int = 1) -> Iterator[dict[str, Any]]:
         """Mini-batches of transitions (``seq_len`` 1) or sequences.
 
         Args:
@@ -208,6 +208,8 @@ class RolloutReader:
                 (uint8 crop codes: 4x less to copy, e.g. to a GPU that decodes them).
             seq_len: L > 1 yields windows of L consecutive steps inside one episode
                 (episodes shorter than L are skipped).
+            stride: windows begin at every ``stride``-th step of an episode (1: every
+                step; L: windows that do not overlap).
             episodes: episode indices to draw from (default all), e.g. a train split.
             drop_last: drop the last, smaller batch.
             prefetch: read the next buffer in a background thread while this one is
@@ -218,8 +220,8 @@ class RolloutReader:
             dicts of (B, ...) arrays (B, L, ... for sequences), ``actions`` (B, 2),
             ``rewards`` (B,), ``terminations`` and ``truncations`` (B,) bool, ``index``.
         """
-        if batch_size < 1 or buffer_transitions < 1 or seq_len < 1:
-            raise AutosearchError("batch_size, buffer_transitions and seq_len must be at least 1")
+        if batch_size < 1 or buffer_transitions < 1 or seq_len < 1 or stride < 1:
+            raise AutosearchError("batch_size, buffer_transitions, seq_len and stride must be at least 1")
         unknown = sorted(set(fields) - set(FIELDS))
         if unknown:
             raise AutosearchError(f"unknown batch field(s) {', '.join(unknown)}: use {', '.join(FIELDS)}")
@@ -266,7 +268,7 @@ class RolloutReader:
                     self._read(k, f"observations/{key}", obs_buf[key], off_obs, t + 1, group)
                 for f in step_fields:
                     self._read(k, f, step_buf[f], off_act, t, group)
-                span = np.arange(t - seq_len + 1, dtype=np.int64)
+                span = np.arange(0, t - seq_len + 1, stride, dtype=np.int64)
                 blocks.append(np.stack([off_obs + span, off_act + span, np.full_like(span, k), span], axis=1))
                 off_obs += t + 1
                 off_act += t
