@@ -13,8 +13,8 @@ from toolkit.dataset.collect import CollectConfig, collect
 from toolkit.dataset.reader import RolloutReader
 from toolkit.methods import Method, method_names, register
 from toolkit.policy import BasePolicy
-from toolkit.rl.bc import behaviour_clone, discounted_returns, discrete_targets, to_groups
-from toolkit.rl.config import WarmStartConfig
+from toolkit.rl.bc import behaviour_clone, discounted_returns, discrete_targets, forward, time_major, to_groups
+from toolkit.rl.config import ModelConfig, WarmStartConfig
 from toolkit.rl.env import sim_to_policy
 from toolkit.rl.trainer import Trainer
 from toolkit.sim.config import SimConfig
@@ -77,6 +77,32 @@ def test_bc_recovers_the_scripted_policy(banks, scripted_dataset):
     # dataset's 240 transitions)
     assert result.actor_loss[-1] < result.actor_loss[0] and result.transitions == 60 * len(target)
     assert before > 0.2 and after < 0.08
+
+
+def test_bc_of_a_recurrent_actor_on_windows(banks, scripted_dataset):
+    """Windows of 10 steps that do not overlap, each from an empty memory."""
+    cfg = tiny_config(banks, model=ModelConfig(rnn="gru", rnn_hidden_dim=32))
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    actor, critic = t.alg.actor, t.alg.critic
+    with RolloutReader(scripted_dataset) as r:
+        batch = next(r.iter_batches(batch_size=100000, shuffle=False, seq_len=10, stride=10,
+                                    fields=("observations", "actions")))
+    obs = time_major(batch["observations"])  # [10, windows]
+    target = sim_to_policy(np.swapaxes(batch["actions"], 0, 1).reshape(-1, 2), cfg.sim).reshape(10, -1, 2)
+
+    def error() -> float:
+        with torch.no_grad():
+            return float(np.abs(forward(actor, obs).numpy() - target).mean())
+
+    before = error()
+    result = behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, epochs=60, batch_size=40,
+                             learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=10)
+    after = error()
+    # 21 windows (an episode cut short by a collision has one or none); measured: mean
+    # |error| 0.35 -> 0.04
+    assert target.shape == (10, 21, 2) and result.transitions == 60 * 210
+    assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.2 and after < 0.08
 
 
 def test_discrete_targets_and_returns_by_hand():

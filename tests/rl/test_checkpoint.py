@@ -23,8 +23,10 @@ def params(trainer):
                       + list(trainer.alg.critic.parameters())])
 
 
-def test_round_trip_and_resume_twice_gives_identical_parameters(banks, tmp_path):
-    cfg = tiny_config(banks, iterations=3)
+@pytest.mark.parametrize("model", [ModelConfig(), ModelConfig(rnn="gru", rnn_hidden_dim=16)],
+                         ids=["feed-forward", "recurrent"])
+def test_round_trip_and_resume_twice_gives_identical_parameters(banks, tmp_path, model):
+    cfg = tiny_config(banks, iterations=3, model=model)
     run = tmp_path / "run"
     run.mkdir()
     t = quiet_trainer(cfg, run)

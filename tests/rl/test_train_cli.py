@@ -142,3 +142,48 @@ def test_bad_options(trained, banks, tmp_path):
                                        str(tmp_path / "nb")]), "not found")
     assert not (tmp_path / "x").exists() and not (tmp_path / "e").exists() and not (tmp_path / "g").exists()
     assert not (tmp_path / "nb").exists()
+
+
+def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
+    config, _ = trained
+    proc, _ = banks
+    (tmp_path / "gru.yaml").write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()), "iterations": 1,
+                                                       "model": {"rnn": "gru", "rnn_hidden_dim": 8}}))
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["train", "--config", str(tmp_path / "gru.yaml"), "--out", str(run), "--threads", "1",
+                            "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["eval", "--method", "ppo", "--checkpoint", str(run), "--worlds", str(proc), "--world",
+                            "easy_a", "--episodes", "3", "--envs", "2", "--out", str(tmp_path / "ev")])
+    assert r.exit_code == 0, r.output
+    assert len(read_run(tmp_path / "ev")) == 3
+    # a new episode begins with an empty memory: env 1, begun again, acts as at its first step
+    from toolkit.rl.method import PPOPolicy
+    from toolkit.sim.batch import BatchSim
+    from toolkit.worldgen.bank import WorldBank
+
+    sim = BatchSim(WorldBank.load(proc), SIM, num_envs=2, seed=0)
+    obs = sim.reset()
+    policy = PPOPolicy(sim, str(run))
+    first = policy.act(obs, sim).copy()
+    for _ in range(3):
+        later = policy.act(obs, sim).copy()
+    policy.begin_episodes(np.array([1]), np.zeros(1, np.uint64))
+    again = policy.act(obs, sim)
+    assert not np.allclose(later[0], first[0], atol=1e-4)  # the memory changed the action
+    assert np.allclose(again[1], first[1], atol=1e-6)
+    # export: memory in, memory out
+    r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
+    assert r.exit_code == 0, r.output
+    info = json.loads((tmp_path / "p.pt.json").read_text())
+    assert info["memory"] == [1, "batch", 8]
+    module = torch.jit.load(str(tmp_path / "p.pt"))
+    action, memory = module(torch.rand(2, 16), torch.rand(2, 4, 8, 8), torch.rand(2, 3), torch.zeros(1, 2, 8))
+    assert action.shape == (2, 2) and memory.shape == (1, 2, 8) and memory.abs().sum() > 0
+    r = runner.invoke(app, ["export-policy", str(run), "--out", str(tmp_path / "p.onnx")])
+    assert r.exit_code == 0, r.output
+    import onnx
+
+    graph = onnx.load(str(tmp_path / "p.onnx")).graph
+    assert [i.name for i in graph.input] == ["lidar", "crops", "state", "memory"]
+    assert [o.name for o in graph.output] == ["action", "memory_out"]

@@ -10,6 +10,9 @@
   (rewards times the training reward scale, gamma of PPO; truncated episodes are not
   bootstrapped).
 - With observation normalisation, the statistics are set from the dataset first.
+- Recurrent models learn on windows of ``seq_len`` consecutive steps of one episode
+  that do not overlap (an epoch sees each step about once), each begun from an empty
+  memory (as an episode is); a batch holds ``batch_size // seq_len`` windows.
 
 The dataset's observation spec (beams, crops, ranges, episode length) must match the
 training simulator's; a mismatch is refused naming the fields.
@@ -88,9 +91,31 @@ def dataset_returns(reader: RolloutReader, gamma: float, reward_scale: float) ->
     return np.concatenate(parts).astype(np.float32), offset
 
 
+def time_major(obs: dict[str, np.ndarray]) -> TensorDict:
+    """Windows of observations (B, L, ...) as observation groups [L, B] (rsl-rl's layout)."""
+    b, length = obs["lidar"].shape[:2]
+    flat = {k: np.swapaxes(v, 0, 1).reshape(length * b, *v.shape[2:]) for k, v in obs.items()}
+    return to_groups(flat).reshape(length, b)
+
+
+def empty_memory(model, b: int):
+    """Zero hidden state of ``model``'s RNN for ``b`` sequences (a pair for an LSTM)."""
+    rnn = model.rnn.rnn
+    h = torch.zeros(rnn.num_layers, b, rnn.hidden_size)
+    return (h, h.clone()) if isinstance(rnn, torch.nn.LSTM) else h
+
+
+def forward(model, obs: TensorDict, **kwargs) -> torch.Tensor:
+    """``model`` on observations [B] (feed-forward) or windows [L, B] (recurrent)."""
+    if not model.is_recurrent:
+        return model(obs, **kwargs)
+    masks = torch.ones(obs.batch_size, dtype=torch.bool)
+    return model(obs, masks=masks, hidden_state=empty_memory(model, obs.batch_size[1]), **kwargs)
+
+
 def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: int, batch_size: int,
                     learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float, seed: int = 0,
-                    buffer_transitions: int = 65536, normalize: bool = False,
+                    buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
                     on_batch: Callable[[int, int, float], None] | None = None) -> BCResult:
     """Train ``actor`` (and ``critic``) on ``dataset``; see the module doc."""
     t0 = time.perf_counter()
@@ -114,24 +139,32 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
         seen = 0
         actor.train()
         critic.train()
+        seq = seq_len if actor.is_recurrent else 1
+        window = np.arange(seq)
         for epoch in range(epochs):
             la, lc, nb = 0.0, 0.0, 0
-            for batch in reader.iter_batches(batch_size=batch_size, seed=seed + epoch, fields=fields,
-                                             buffer_transitions=buffer_transitions):
-                obs = to_groups(batch["observations"])
-                actions = batch["actions"]
-                actor(obs, stochastic_output=True)  # sets the distribution
+            for batch in reader.iter_batches(batch_size=max(1, batch_size // seq), seed=seed + epoch, fields=fields,
+                                             buffer_transitions=buffer_transitions, seq_len=seq, stride=seq):
+                if seq > 1:  # windows: [L, B] like rsl-rl's trajectories
+                    obs = time_major(batch["observations"])
+                    actions = np.swapaxes(batch["actions"], 0, 1).reshape(-1, 2)
+                else:
+                    obs = to_groups(batch["observations"])
+                    actions = batch["actions"]
+                forward(actor, obs, stochastic_output=True)  # sets the distribution
                 if discrete:
                     target = torch.as_tensor(discrete_targets(actions, sim_config), dtype=torch.float32)[:, None]
                 else:
                     a = np.clip(sim_to_policy(actions, sim_config), -1 + BOUNDARY_MARGIN, 1 - BOUNDARY_MARGIN)
                     target = torch.as_tensor(a, dtype=torch.float32)
+                target = target.reshape(*obs.batch_size, -1)
                 loss_a = -actor.get_output_log_prob(target).mean()
                 loss = loss_a
                 if fit_critic:
                     idx = batch["index"]
-                    target_v = torch.as_tensor(returns[offset[idx[:, 0]] + idx[:, 1]])
-                    loss_c = (critic(obs).squeeze(-1) - target_v).pow(2).mean()
+                    rows = offset[idx[:, 0]] + idx[:, 1]
+                    target_v = torch.as_tensor(returns[rows[None, :] + window[:, None]] if seq > 1 else returns[rows])
+                    loss_c = (forward(critic, obs).squeeze(-1) - target_v).pow(2).mean()
                     loss = loss + loss_c
                     lc += float(loss_c.detach())
                 opt.zero_grad()

@@ -81,6 +81,11 @@ class ModelConfig:
     """Activation of every layer."""
     obs_normalization: bool = False
     """Normalise the scan and state by running statistics (from the dataset with a warm start)."""
+    rnn: str = "none"
+    """``gru`` or ``lstm``: a recurrent layer before the head (actor and critic), a memory
+    of the episode beyond the crops; ``none``: feed-forward."""
+    rnn_hidden_dim: int = 128
+    """Width of the recurrent layer's state."""
 
     def __post_init__(self) -> None:
         if self.actions not in ("continuous", "discrete"):
@@ -89,6 +94,10 @@ class ModelConfig:
             raise AutosearchError(f"model.distribution {self.distribution!r}: use beta or gaussian")
         if self.crop_encoder not in ("mlp", "cnn", "none"):
             raise AutosearchError(f"model.crop_encoder {self.crop_encoder!r}: use mlp, cnn or none")
+        if self.rnn not in ("none", "gru", "lstm"):
+            raise AutosearchError(f"model.rnn {self.rnn!r}: use none, gru or lstm")
+        if self.rnn_hidden_dim < 1:
+            raise AutosearchError("model.rnn_hidden_dim must be at least 1")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,10 +116,12 @@ class WarmStartConfig:
     """Also fit the critic to the dataset's discounted returns."""
     buffer_transitions: int = 65536
     """Shuffle buffer of the dataset reader."""
+    seq_len: int = 64
+    """Recurrent models: steps per training window (each begun from an empty memory)."""
 
     def __post_init__(self) -> None:
-        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0:
-            raise AutosearchError("warm_start needs epochs and batch_size >= 1 and a positive learning_rate")
+        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0 or self.seq_len < 1:
+            raise AutosearchError("warm_start needs epochs, batch_size and seq_len >= 1 and a positive learning_rate")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -201,6 +212,9 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
              "activation": m.activation, "obs_normalization": m.obs_normalization,
              "lidar_channels": list(m.lidar_channels), "lidar_dense": m.lidar_dense,
              "crop_encoder": m.crop_encoder, "crop_dense": m.crop_dense}
+    if m.rnn != "none":
+        model.update(class_name="toolkit.rl.models:RecurrentSearchModel", rnn_type=m.rnn,
+                     rnn_hidden_dim=m.rnn_hidden_dim)
     p = cfg.ppo
     groups = ["lidar", "crops", "state"] if cfg.sim.crop_size > 0 else ["lidar", "state"]
     return {

@@ -4,7 +4,9 @@ The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
 [N, 2K, S, S] (map codes 0 / 0.5 / 1 and searched 0 / 1, K scales) and ``state`` [N, 3]
 (last action (v / v_max, w / w_max), elapsed fraction) and returns the deterministic
 action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
-[N, 1] the index of a discrete action. The file's metadata (ONNX) or a JSON sidecar
+[N, 1] the index of a discrete action. A recurrent policy also takes and returns its
+``memory`` (float32 [layers, N, hidden] for a GRU, [2 * layers, N, hidden] for an LSTM;
+zeros at an episode's start); the caller keeps it between steps. The file's metadata (ONNX) or a JSON sidecar
 (TorchScript) repeats this with the simulator settings.
 """
 
@@ -19,9 +21,13 @@ import torch
 from toolkit.rl.checkpoint import load_checkpoint
 from toolkit.rl.env import observation_buffer
 from toolkit.rl.method import build_actor
-from toolkit.rl.models import CROPS, LIDAR, STATE, ExportModel
+from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.rundir import atomic_path
 from toolkit.sim.config import SimConfig
+
+
+#: Name of a recurrent policy's memory input (its output: ``memory_out``).
+MEMORY = "memory"
 
 
 def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str) -> dict:
@@ -29,17 +35,25 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
     sim = SimConfig.from_dict(ckpt["config"]["sim"])
     obs = observation_buffer(sim, 1)
     actor = build_actor(ckpt, obs, 1 if sim.discrete_actions else 2)
-    module = ExportModel(actor).eval()
+    module = actor.as_onnx().eval()
     example = (obs[LIDAR], obs[CROPS], obs[STATE])
+    inputs, outputs = [LIDAR, CROPS, STATE], ["action"]
     info = {"inputs": {k: list(obs[k].shape[1:]) for k in (LIDAR, CROPS, STATE)},
             "output": [1] if sim.discrete_actions else [2], "sim_config": sim.to_dict(),
             "checkpoint_iteration": int(ckpt.get("iteration", 0))}
+    if actor.is_recurrent:
+        shape = module.memory_shape(1)
+        example += (torch.zeros(shape),)
+        inputs.append(MEMORY)
+        outputs.append(MEMORY + "_out")
+        info["memory"] = [shape[0], "batch", shape[2]]
     out = Path(out)
     with atomic_path(out) as tmp:
         if fmt == "onnx":
-            torch.onnx.export(module, example, str(tmp), input_names=[LIDAR, CROPS, STATE], output_names=["action"],
-                              dynamic_axes={k: {0: "batch"} for k in (LIDAR, CROPS, STATE, "action")},
-                              opset_version=18, dynamo=False)
+            axes = {k: {0: "batch"} for k in (LIDAR, CROPS, STATE, "action")}
+            axes.update({k: {1: "batch"} for k in (MEMORY, MEMORY + "_out") if k in inputs + outputs})
+            torch.onnx.export(module, example, str(tmp), input_names=inputs, output_names=outputs,
+                              dynamic_axes=axes, opset_version=18, dynamo=False)
             import onnx
 
             model = onnx.load(str(tmp))

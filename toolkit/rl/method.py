@@ -5,7 +5,7 @@ The checkpoint's simulator settings become the run's defaults (the registry's
 ``sim_defaults``); settings that change the observations or actions (beams, ranges,
 crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
 naming them. Actions are the distribution's mode (deterministic) unless
-``stochastic``. ``ppo-safe`` puts the policy behind the LiDAR safety stop
+``stochastic``. A recurrent policy's memory is emptied when its env begins an episode. ``ppo-safe`` puts the policy behind the LiDAR safety stop
 (``toolkit.sim.safety``); a policy trained behind it keeps it under ``ppo`` too.
 """
 
@@ -55,6 +55,15 @@ class PPOPolicy(BasePolicy):
         self._obs = observation_buffer(sim.config, sim.num_envs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
         self._out = np.zeros((sim.num_envs, 2))
+        self._begun = torch.zeros(sim.num_envs, dtype=torch.bool)
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        """A recurrent policy starts those envs' episodes with an empty memory."""
+        if self.actor.is_recurrent:
+            self._begun[:] = False
+            self._begun[torch.as_tensor(env_ids, dtype=torch.long)] = True
+            with torch.inference_mode():  # the state was made under it by act
+                self.actor.reset(self._begun)
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
         write_observations(self._obs, obs)

@@ -12,6 +12,12 @@
 Observation groups (``toolkit.rl.env``): ``lidar`` [N, beams], ``crops`` [N, C, S, S],
 ``state`` [N, 3]. With ``obs_normalization`` the 1-D inputs (scan and state) are
 normalised by running statistics before the encoders.
+
+``RecurrentSearchModel`` puts a GRU or LSTM between the joined latents and the head, so
+the policy can remember where it has been (rooms it searched, doors it went through)
+beyond what its crops show. rsl-rl drives its hidden state: reset per env on episode
+ends, saved per step for the update, which replays each rollout's trajectories from
+the saved states.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import copy
 import torch
 import torch.nn as nn
 from rsl_rl.models import MLPModel
+from rsl_rl.modules import RNN
 from rsl_rl.utils import resolve_nn_activation
 from tensordict import TensorDict
 
@@ -138,7 +145,7 @@ class SearchModel(MLPModel):
         if self.use_crops:
             c, s = int(obs[CROPS].shape[1]), int(obs[CROPS].shape[2])
             crops = CropEncoder(c, s, crop_encoder, crop_dense, activation)
-        self._latent_dim = lidar.output_dim + (crops.output_dim if crops is not None else 0) + int(obs[STATE].shape[-1])
+        self._features_dim = lidar.output_dim + (crops.output_dim if crops is not None else 0) + int(obs[STATE].shape[-1])
         super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization,
                          distribution_cfg)
         self.lidar = lidar
@@ -150,9 +157,13 @@ class SearchModel(MLPModel):
         return [LIDAR, STATE], int(obs[LIDAR].shape[-1] + obs[STATE].shape[-1])
 
     def _get_latent_dim(self) -> int:
-        return self._latent_dim
+        return self._features_dim
 
     def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
+        return self.features(obs)
+
+    def features(self, obs: TensorDict) -> torch.Tensor:
+        """[N, features]: the LiDAR trunk's, the crop encoder's and the state, joined."""
         flat = self.obs_normalizer(torch.cat([obs[LIDAR], obs[STATE]], dim=-1))
         parts = [self.lidar(flat[:, : self._beams])]
         if self.use_crops:
@@ -165,6 +176,55 @@ class SearchModel(MLPModel):
 
     def as_onnx(self) -> nn.Module:
         return ExportModel(self)
+
+
+class RecurrentSearchModel(SearchModel):
+    """``SearchModel`` with a recurrent layer (GRU or LSTM) between the joined latents
+    and the head.
+
+    Args (beyond ``SearchModel``'s): ``rnn_type`` ("gru" or "lstm"), ``rnn_hidden_dim``,
+    ``rnn_num_layers``.
+
+    Acting (``masks`` None): ``obs`` is [N] and the hidden state of the last call is
+    used and replaced. Updating: ``obs`` is [T, B] padded trajectories, ``masks`` [T, B]
+    their valid steps and ``hidden_state`` the saved states at their starts; the result
+    is unpadded to [T, envs, ...] (rsl-rl's recurrent storage layout).
+    """
+
+    is_recurrent: bool = True
+
+    def __init__(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str, output_dim: int,
+                 rnn_type: str = "gru", rnn_hidden_dim: int = 128, rnn_num_layers: int = 1, **kwargs) -> None:
+        if rnn_type not in ("gru", "lstm"):
+            raise ValueError(f"unknown rnn_type {rnn_type!r}: use gru or lstm")
+        self._rnn_dim = int(rnn_hidden_dim)  # the head's input (MLPModel asks before the RNN exists)
+        super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
+        self.rnn = RNN(self._features_dim, rnn_hidden_dim, rnn_num_layers, rnn_type)
+
+    def _get_latent_dim(self) -> int:
+        return self._rnn_dim
+
+    def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
+        if masks is None:
+            return self.rnn(self.features(obs)).squeeze(0)
+        t, b = obs.batch_size
+        feats = self.features(obs.reshape(t * b)).reshape(t, b, -1)
+        return self.rnn(feats, masks, hidden_state)
+
+    def reset(self, dones: torch.Tensor | None = None, hidden_state=None) -> None:
+        self.rnn.reset(dones, hidden_state)
+
+    def get_hidden_state(self):
+        return self.rnn.hidden_state
+
+    def detach_hidden_state(self, dones: torch.Tensor | None = None) -> None:
+        self.rnn.detach_hidden_state(dones)
+
+    def as_jit(self) -> nn.Module:
+        return RecurrentExportModel(self)
+
+    def as_onnx(self) -> nn.Module:
+        return RecurrentExportModel(self)
 
 
 class ExportModel(nn.Module):
@@ -182,10 +242,39 @@ class ExportModel(nn.Module):
         self.head = model.distribution.as_deterministic_output_module() if model.distribution is not None \
             else nn.Identity()
 
-    def forward(self, lidar: torch.Tensor, crops: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+    def features(self, lidar: torch.Tensor, crops: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         flat = self.obs_normalizer(torch.cat([lidar, state], dim=-1))
         parts = [self.lidar(flat[:, : self.beams])]
         if self.use_crops:
             parts.append(self.crops(crops))
         parts.append(flat[:, self.beams:])
-        return self.head(self.mlp(torch.cat(parts, dim=-1)))
+        return torch.cat(parts, dim=-1)
+
+    def forward(self, lidar: torch.Tensor, crops: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return self.head(self.mlp(self.features(lidar, crops, state)))
+
+
+class RecurrentExportModel(ExportModel):
+    """The deterministic recurrent policy as a plain module with its memory made
+    explicit: ``(lidar, crops, state, memory) -> (action, memory)``, ``memory`` float32
+    [layers, N, hidden] for a GRU and [2 * layers, N, hidden] (h over c) for an LSTM;
+    zeros at an episode's start (``memory_shape``)."""
+
+    def __init__(self, model: RecurrentSearchModel):
+        super().__init__(model)
+        self.rnn = copy.deepcopy(model.rnn.rnn)
+        self.lstm = isinstance(self.rnn, nn.LSTM)
+
+    def memory_shape(self, n: int) -> tuple[int, int, int]:
+        return ((2 if self.lstm else 1) * self.rnn.num_layers, n, self.rnn.hidden_size)
+
+    def forward(self, lidar: torch.Tensor, crops: torch.Tensor, state: torch.Tensor,
+                memory: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        x = self.features(lidar, crops, state).unsqueeze(0)
+        if self.lstm:
+            h, c = memory.chunk(2, dim=0)
+            x, (h, c) = self.rnn(x, (h.contiguous(), c.contiguous()))
+            memory = torch.cat([h, c], dim=0)
+        else:
+            x, memory = self.rnn(x, memory)
+        return self.head(self.mlp(x.squeeze(0))), memory
