@@ -9,15 +9,19 @@ from tensordict import TensorDict
 from tests.rl.conftest import SIM
 from toolkit.rl.config import ModelConfig, TrainConfig, rsl_rl_config
 from toolkit.rl.env import observation_buffer
+from toolkit.sim.config import SimConfig
 
 N, T = 3, 6
 
 
-def recurrent_model(rnn: str):
+def recurrent_model(rnn: str, actions: str = "continuous"):
     torch.manual_seed(0)
-    rl = rsl_rl_config(TrainConfig(sim=SIM, model=ModelConfig(rnn=rnn, rnn_hidden_dim=8, distribution="gaussian")))
+    discrete = actions == "discrete"
+    sim = SimConfig(**{**SIM.to_dict(), "discrete_actions": discrete})
+    model = ModelConfig(rnn=rnn, rnn_hidden_dim=8, distribution="gaussian", actions=actions)
+    rl = rsl_rl_config(TrainConfig(sim=sim, model=model))
     cls, kwargs = resolve_class(dict(rl["actor"]))
-    return cls(observation_buffer(SIM, N), rl["obs_groups"], "actor", 2, **kwargs).eval()
+    return cls(observation_buffer(SIM, N), rl["obs_groups"], "actor", 1 if discrete else 2, **kwargs).eval()
 
 
 def random_steps(steps: int) -> TensorDict:
@@ -36,12 +40,12 @@ def cat_states(parts):
     return torch.cat(parts, dim=1)
 
 
-@pytest.mark.parametrize("rnn", ["gru", "lstm"])
-def test_the_update_replays_the_rollout(rnn):
+@pytest.mark.parametrize("rnn, actions", [("gru", "continuous"), ("lstm", "continuous"), ("gru", "discrete")])
+def test_the_update_replays_the_rollout(rnn, actions):
     """Step by step with env 1's episode ending after step 2 (its memory emptied, as
     rsl-rl does), then the update's path: trajectories split at the end and padded
     (rsl-rl's storage), begun from the states saved at their first steps."""
-    model = recurrent_model(rnn)
+    model = recurrent_model(rnn, actions)
     with torch.no_grad():
         for obs in random_steps(4):  # a warm-up: the rollout begins with a non-empty memory
             model(obs)
@@ -60,7 +64,7 @@ def test_the_update_replays_the_rollout(rnn):
         # trajectories env by env: env 0, env 1 up to its end, env 1 after it, env 2
         saved = cat_states([pick(start, [0, 1]), restart, pick(start, [2])])
         replayed = model(padded, masks=masks, hidden_state=saved)
-    assert replayed.shape == (T, N, 2)
+    assert replayed.shape == (T, N, 1 if actions == "discrete" else 2)
     assert torch.allclose(replayed, acted, atol=1e-5)
     # the memory matters: replaying env 1's second trajectory from its old state differs
     stale = cat_states([pick(start, [0, 1]), pick(start, [1]), pick(start, [2])])
