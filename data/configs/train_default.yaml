@@ -13,8 +13,8 @@
 # frontier at alpha 0.5: 907. Tried on 30-minute runs, each worse on the procedural test
 # split (144 episodes) than this config's 867: curriculum.review 0.6 (835), sim.
 # random_start true (708), sim.crop_size 24 (743), sim.crop_scales [1, 4, 16] (747),
-# ppo.entropy_coef 0.02 (the std diverged), model.rnn gru (733, half the env-steps/s);
-# see the README's results.
+# ppo.entropy_coef 0.02 (the std diverged), model.rnn gru (733, half the env-steps/s),
+# sim.crop_scales [1, 2, 4] (779); see the README's results.
 envs: 512
 iterations: 4000
 time_limit_s: 1800
