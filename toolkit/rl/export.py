@@ -6,8 +6,8 @@ The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
 action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
 [N, 1] the index of a discrete action. A recurrent policy also takes and returns its
 ``memory`` (float32 [layers, N, hidden] for a GRU, [2 * layers, N, hidden] for an LSTM;
-zeros at an episode's start); the caller keeps it between steps. The file's metadata (ONNX) or a JSON sidecar
-(TorchScript) repeats this with the simulator settings.
+zeros at an episode's start); the caller keeps it between steps. The file's metadata
+(ONNX) or a JSON sidecar (TorchScript) repeats this with the simulator settings.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@ The checkpoint's simulator settings become the run's defaults (the registry's
 ``sim_defaults``); settings that change the observations or actions (beams, ranges,
 crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
 naming them. Actions are the distribution's mode (deterministic) unless
-``stochastic``. A recurrent policy's memory is emptied when its env begins an episode. ``ppo-safe`` puts the policy behind the LiDAR safety stop
-(``toolkit.sim.safety``); a policy trained behind it keeps it under ``ppo`` too.
+``stochastic``. A recurrent policy's memory is emptied when its env begins an episode.
+``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``); a
+policy trained behind it keeps it under ``ppo`` too.
 """
 
 from __future__ import annotations

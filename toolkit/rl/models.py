@@ -145,7 +145,8 @@ class SearchModel(MLPModel):
         if self.use_crops:
             c, s = int(obs[CROPS].shape[1]), int(obs[CROPS].shape[2])
             crops = CropEncoder(c, s, crop_encoder, crop_dense, activation)
-        self._features_dim = lidar.output_dim + (crops.output_dim if crops is not None else 0) + int(obs[STATE].shape[-1])
+        crop_dim = crops.output_dim if crops is not None else 0
+        self._features_dim = lidar.output_dim + crop_dim + int(obs[STATE].shape[-1])
         super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization,
                          distribution_cfg)
         self.lidar = lidar
