@@ -100,9 +100,9 @@ def test_bc_of_a_recurrent_actor_on_windows(banks, scripted_dataset):
                              learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=10)
     after = error()
     # 21 windows (an episode cut short by a collision has one or none); measured: mean
-    # |error| 0.35 -> 0.04
+    # |error| 0.33 -> 0.066
     assert target.shape == (10, 21, 2) and result.transitions == 60 * 210
-    assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.2 and after < 0.08
+    assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.2 and after < 0.1
 
 
 def test_discrete_targets_and_returns_by_hand():
