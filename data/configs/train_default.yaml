@@ -10,11 +10,12 @@
 # split (mean searched m² in 500 s, 72 episodes): Beta/ELU 702 (22 collisions), Gaussian/
 # ReLU 685 (28), Gaussian/ReLU behind the safety stop 703 (0 collisions), a -1000
 # collision penalty 636, gamma 0.995 553, a third crop scale (128 m) 654; camera
-# frontier at alpha 0.5: 907. Tried on 30-minute runs, each worse on the procedural test
-# split (144 episodes) than this config's 867: curriculum.review 0.6 (835), sim.
+# frontier at alpha 0.5: 907. Tried on 30-minute runs, each below this config's 867
+# (seed 0) on the procedural test split (144 episodes): curriculum.review 0.6 (835), sim.
 # random_start true (708), sim.crop_size 24 (743), sim.crop_scales [1, 4, 16] (747),
 # ppo.entropy_coef 0.02 (the std diverged), model.rnn gru (733, half the env-steps/s),
-# sim.crop_scales [1, 2, 4] (779); see the README's results.
+# sim.crop_scales [1, 2, 4] (779). The same config with seed 1 gave 776: most of
+# these differences are within the spread of seeds; see the README's results.
 envs: 512
 iterations: 4000
 time_limit_s: 1800
