@@ -66,6 +66,13 @@ def test_sequences(random_dataset):
         idx = np.concatenate([b["index"] for b in r.iter_batches(batch_size=5, seq_len=4, stride=4,
                                                                    fields=("index",), shuffle=False)])
     assert idx.tolist() == [[k, t] for k, e in enumerate(eps) for t in range(0, len(e) - 3, 4)]
+    # first 2: windows begun at steps 2, 6, 10, ...
+    with RolloutReader(random_dataset) as r:
+        idx = np.concatenate([b["index"] for b in r.iter_batches(batch_size=5, seq_len=4, stride=4, first=2,
+                                                                   fields=("index",), shuffle=False)])
+        with pytest.raises(AutosearchError, match="first must be in \\[0, stride\\)"):
+            next(r.iter_batches(seq_len=4, stride=4, first=4))
+    assert idx.tolist() == [[k, t] for k, e in enumerate(eps) for t in range(2, len(e) - 3, 4)]
 
 
 def test_episode_subset_and_bad_arguments(random_dataset):

@@ -11,6 +11,7 @@ import torch
 from tests.rl.conftest import SIM, room, tiny_config
 from toolkit.dataset.collect import CollectConfig, collect
 from toolkit.dataset.reader import RolloutReader
+from toolkit.errors import AutosearchError
 from toolkit.methods import Method, method_names, register
 from toolkit.policy import BasePolicy
 from toolkit.rl.bc import behaviour_clone, discounted_returns, discrete_targets, forward, time_major, to_groups
@@ -99,10 +100,19 @@ def test_bc_of_a_recurrent_actor_on_windows(banks, scripted_dataset):
     result = behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, epochs=60, batch_size=40,
                              learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=10)
     after = error()
-    # 21 windows (an episode cut short by a collision has one or none); measured: mean
-    # |error| 0.33 -> 0.066
-    assert target.shape == (10, 21, 2) and result.transitions == 60 * 210
-    assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.2 and after < 0.1
+    # 21 windows from step 0 (an episode cut short by a collision has one or none);
+    # each epoch begins its windows at a random step f < 10: windows f, f + 10 while
+    # they fit, so most epochs see one window of a 20-step episode. Measured on the
+    # windows from step 0: mean |error| 0.33 -> 0.165 (with f = 0 every epoch, 0.066)
+    assert target.shape == (10, 21, 2)
+    with RolloutReader(scripted_dataset) as r:
+        lengths = r.lengths
+    starts = [int(np.random.default_rng([0, e]).integers(10)) for e in range(60)]
+    assert len(set(starts)) > 1
+    assert result.transitions == sum(10 * len(range(f, n - 9, 10)) for f in starts for n in lengths)
+    assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.25 and after < 0.6 * before
+    with pytest.raises(AutosearchError, match="at most the dataset's longest episode \\(20 steps\\)"):
+        behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, 1, 40, 1e-3, False, 0.99, 0.1, seq_len=64)
 
 
 def test_discrete_targets_and_returns_by_hand():
@@ -115,8 +125,6 @@ def test_discrete_targets_and_returns_by_hand():
 
 
 def test_a_dataset_of_other_sensors_is_refused(banks, scripted_dataset):
-    from toolkit.errors import AutosearchError
-
     other = SimConfig(**{**SIM.to_dict(), "lidar_beams": 24})
     cfg = tiny_config(banks, sim=other)
     with contextlib.redirect_stdout(io.StringIO()):

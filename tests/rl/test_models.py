@@ -34,6 +34,10 @@ def pick(state, columns: list[int]):
     return tuple(x[:, columns].clone() for x in state) if isinstance(state, tuple) else state[:, columns].clone()
 
 
+def zeros_like(state):
+    return tuple(torch.zeros_like(x) for x in state) if isinstance(state, tuple) else torch.zeros_like(state)
+
+
 def cat_states(parts):
     if isinstance(parts[0], tuple):
         return tuple(torch.cat([p[i] for p in parts], dim=1) for i in range(len(parts[0])))
@@ -92,3 +96,47 @@ def test_a_feed_forward_model_has_no_memory():
 
     with pytest.raises(AutosearchError, match="model.rnn 'rnn1': use none, gru or lstm"):
         ModelConfig(rnn="rnn1")
+    from toolkit.rl.config import PPOConfig, WarmStartConfig
+
+    gru = ModelConfig(rnn="gru")
+    with pytest.raises(AutosearchError, match="num_mini_batches \\(4\\) must not exceed envs \\(2\\)"):
+        TrainConfig(sim=SIM, model=gru, envs=2, ppo=PPOConfig(num_mini_batches=4))
+    with pytest.raises(AutosearchError, match="seq_len must be at least 2 with a recurrent model"):
+        TrainConfig(sim=SIM, model=gru, warm_start=WarmStartConfig(seq_len=1))
+    TrainConfig(sim=SIM, envs=2, ppo=PPOConfig(num_mini_batches=4))  # feed-forward: mini-batches of transitions
+
+
+@pytest.mark.parametrize("rnn", ["gru", "lstm"])
+def test_the_first_update_sees_the_rollouts_log_probabilities(banks, rnn):
+    """Through rsl-rl's own storage: before any step of the optimiser, the update's
+    replay of a rollout (8 steps, episodes of 20, so some end inside it; a memory
+    carried over from the rollout before) gives the log-probabilities of the actions
+    as they were sampled."""
+    import contextlib
+    import io
+
+    from tests.rl.conftest import tiny_config
+    from toolkit.rl.trainer import Trainer
+
+    cfg = tiny_config(banks, model=ModelConfig(rnn=rnn, rnn_hidden_dim=8), stagger=True)
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    t.run_iteration()  # a first rollout and update: the next one begins with a memory
+    t.collect()
+    assert t.alg.storage.dones.any()  # episodes end inside this rollout
+    actor = t.alg.actor
+    batches = 0
+    for batch in t.alg.storage.recurrent_mini_batch_generator(cfg.ppo.num_mini_batches, 1):
+        with torch.no_grad():
+            actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0], stochastic_output=True)
+            logp = actor.get_output_log_prob(batch.actions)
+        old = batch.old_actions_log_prob.squeeze(-1)
+        assert logp.shape == old.shape == (cfg.ppo.num_steps_per_env, cfg.envs // cfg.ppo.num_mini_batches)
+        assert torch.allclose(logp, old, atol=1e-4)
+        # without the saved states (an empty memory at each trajectory's start) they differ
+        with torch.no_grad():
+            actor(batch.observations, masks=batch.masks, hidden_state=zeros_like(batch.hidden_states[0]),
+                  stochastic_output=True)
+            assert not torch.allclose(actor.get_output_log_prob(batch.actions), old, atol=1e-3)
+        batches += 1
+    assert batches == cfg.ppo.num_mini_batches

@@ -172,6 +172,7 @@ def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_pat
     again = policy.act(obs, sim)
     assert not np.allclose(later[0], first[0], atol=1e-4)  # the memory changed the action
     assert np.allclose(again[1], first[1], atol=1e-6)
+    assert not np.allclose(again[0], first[0], atol=1e-4)  # env 0 keeps its memory
     # export: memory in, memory out
     r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
     assert r.exit_code == 0, r.output

@@ -190,7 +190,7 @@ class RolloutReader:
                      buffer_transitions: int = 65536, fields: Sequence[str] = DEFAULT_FIELDS,
                      obs_keys: Sequence[str] | None = None, decode: bool = True, seq_len: int = 1,
                      episodes: Sequence[int] | None = None, drop_last: bool = False,
-                     prefetch: bool = True, stride: int = 1) -> Iterator[dict[str, Any]]:
+                     prefetch: bool = True, stride: int = 1, first: int = 0) -> Iterator[dict[str, Any]]:
         """Mini-batches of transitions (``seq_len`` 1) or sequences.
 
         Args:
@@ -210,6 +210,8 @@ class RolloutReader:
                 (episodes shorter than L are skipped).
             stride: windows begin at every ``stride``-th step of an episode (1: every
                 step; L: windows that do not overlap).
+            first: the step of an episode where the first window begins (then
+                ``first + stride``, ...); 0 <= first < stride.
             episodes: episode indices to draw from (default all), e.g. a train split.
             drop_last: drop the last, smaller batch.
             prefetch: read the next buffer in a background thread while this one is
@@ -222,6 +224,8 @@ class RolloutReader:
         """
         if batch_size < 1 or buffer_transitions < 1 or seq_len < 1 or stride < 1:
             raise AutosearchError("batch_size, buffer_transitions, seq_len and stride must be at least 1")
+        if not 0 <= first < stride:
+            raise AutosearchError(f"first must be in [0, stride): got first={first}, stride={stride}")
         unknown = sorted(set(fields) - set(FIELDS))
         if unknown:
             raise AutosearchError(f"unknown batch field(s) {', '.join(unknown)}: use {', '.join(FIELDS)}")
@@ -232,7 +236,7 @@ class RolloutReader:
         rng = np.random.default_rng(seed)
         order = np.arange(len(self)) if episodes is None else np.asarray(episodes, np.int64)
         lengths = self.lengths[order] if len(order) else np.zeros(0, np.int64)
-        keep = lengths >= seq_len
+        keep = lengths >= seq_len + first
         order, lengths = order[keep], lengths[keep]
         if shuffle:
             perm = rng.permutation(len(order))
@@ -268,7 +272,7 @@ class RolloutReader:
                     self._read(k, f"observations/{key}", obs_buf[key], off_obs, t + 1, group)
                 for f in step_fields:
                     self._read(k, f, step_buf[f], off_act, t, group)
-                span = np.arange(0, t - seq_len + 1, stride, dtype=np.int64)
+                span = np.arange(first, t - seq_len + 1, stride, dtype=np.int64)
                 blocks.append(np.stack([off_obs + span, off_act + span, np.full_like(span, k), span], axis=1))
                 off_obs += t + 1
                 off_act += t

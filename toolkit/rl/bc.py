@@ -11,8 +11,10 @@
   bootstrapped).
 - With observation normalisation, the statistics are set from the dataset first.
 - Recurrent models learn on windows of ``seq_len`` consecutive steps of one episode
-  that do not overlap (an epoch sees each step about once), each begun from an empty
-  memory (as an episode is); a batch holds ``batch_size // seq_len`` windows.
+  that do not overlap, begun at a random offset each epoch (so the steps an epoch leaves
+  out at the episodes' ends change); a batch holds ``batch_size // seq_len`` windows.
+  Each window begins from an empty memory: exact for a window at an episode's start,
+  truncated for the others (what came before is not remembered).
 
 The dataset's observation spec (beams, crops, ranges, episode length) must match the
 training simulator's; a mismatch is refused naming the fields.
@@ -123,6 +125,11 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
     try:
         if len(reader) == 0:
             raise AutosearchError(f"dataset {dataset!r} has no episodes: collect some first")
+        recurrent = actor.is_recurrent
+        seq = seq_len if recurrent else 1
+        if recurrent and (seq < 2 or reader.lengths.max() < seq):
+            raise AutosearchError(f"warm_start.seq_len {seq} for a recurrent model must be at least 2 and at most the "
+                                  f"dataset's longest episode ({int(reader.lengths.max())} steps)")
         fields = ("observations", "actions", "index")
         if normalize:
             for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
@@ -139,13 +146,15 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
         seen = 0
         actor.train()
         critic.train()
-        seq = seq_len if actor.is_recurrent else 1
         window = np.arange(seq)
         for epoch in range(epochs):
             la, lc, nb = 0.0, 0.0, 0
+            # the offset leaves the longest episode at least one window
+            first = int(np.random.default_rng([seed, epoch]).integers(min(seq, int(reader.lengths.max()) - seq + 1)))
             for batch in reader.iter_batches(batch_size=max(1, batch_size // seq), seed=seed + epoch, fields=fields,
-                                             buffer_transitions=buffer_transitions, seq_len=seq, stride=seq):
-                if seq > 1:  # windows: [L, B] like rsl-rl's trajectories
+                                             buffer_transitions=buffer_transitions, seq_len=seq, stride=seq,
+                                             first=first):
+                if recurrent:  # windows: [L, B] like rsl-rl's trajectories
                     obs = time_major(batch["observations"])
                     actions = np.swapaxes(batch["actions"], 0, 1).reshape(-1, 2)
                 else:
@@ -163,7 +172,7 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
                 if fit_critic:
                     idx = batch["index"]
                     rows = offset[idx[:, 0]] + idx[:, 1]
-                    target_v = torch.as_tensor(returns[rows[None, :] + window[:, None]] if seq > 1 else returns[rows])
+                    target_v = torch.as_tensor(returns[rows[None, :] + window[:, None]] if recurrent else returns[rows])
                     loss_c = (forward(critic, obs).squeeze(-1) - target_v).pow(2).mean()
                     loss = loss + loss_c
                     lc += float(loss_c.detach())

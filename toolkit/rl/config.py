@@ -176,6 +176,11 @@ class TrainConfig:
             raise AutosearchError("sim.crop_size is 0: set model.crop_encoder to none, or give crops")
         if self.reward_scale <= 0 or self.time_limit_s < 0:
             raise AutosearchError("reward_scale must be positive and time_limit_s non-negative")
+        if self.model.rnn != "none" and self.ppo.num_mini_batches > self.envs:
+            raise AutosearchError(f"ppo.num_mini_batches ({self.ppo.num_mini_batches}) must not exceed envs "
+                                  f"({self.envs}) with a recurrent model: its update splits the envs into mini-batches")
+        if self.model.rnn != "none" and self.warm_start.seq_len < 2:
+            raise AutosearchError("warm_start.seq_len must be at least 2 with a recurrent model (steps per window)")
         if not self.artifact_bonus >= 0:
             raise AutosearchError(f"artifact_bonus must be 0 or more (reward per artifact found), got {self.artifact_bonus!r}")
 

@@ -176,9 +176,10 @@ class Trainer:
             })
             self.episodes += 1
 
-    def run_iteration(self) -> IterationStats:
+    def collect(self) -> tuple[float, list[dict]]:
+        """One rollout into PPO's storage, returns computed: (simulator seconds,
+        records of the episodes that finished)."""
         env, alg = self.env, self.alg
-        t0 = time.perf_counter()
         sim_s = 0.0
         done_records: list[dict] = []
         obs = env.get_observations()
@@ -195,6 +196,12 @@ class Trainer:
                     self._record(env.finished)
                     env.finished = []
             alg.compute_returns(obs)
+        return sim_s, done_records
+
+    def run_iteration(self) -> IterationStats:
+        env, alg = self.env, self.alg
+        t0 = time.perf_counter()
+        sim_s, done_records = self.collect()
         t1 = time.perf_counter()
         losses = alg.update()
         t2 = time.perf_counter()
