@@ -140,3 +140,18 @@ def test_the_first_update_sees_the_rollouts_log_probabilities(banks, rnn):
             assert not torch.allclose(actor.get_output_log_prob(batch.actions), old, atol=1e-3)
         batches += 1
     assert batches == cfg.ppo.num_mini_batches
+
+
+def test_the_shipped_training_configs_load():
+    from pathlib import Path
+
+    from toolkit.rl.config import load_train_config
+
+    configs = Path(__file__).resolve().parents[2] / "data" / "configs"
+    default = load_train_config(configs / "train_default.yaml")
+    recurrent = load_train_config(configs / "train_recurrent.yaml")
+    assert default.model.rnn == "none" and default.ppo.num_steps_per_env == 32
+    assert (recurrent.model.rnn, recurrent.ppo.num_steps_per_env, recurrent.ppo.num_mini_batches) == ("gru", 128, 16)
+    assert recurrent.warm_start.dataset == default.warm_start.dataset and recurrent.sim == default.sim
+    for name in ("train_smoke.yaml", "train_paper.yaml"):
+        assert load_train_config(configs / name).model.rnn == "none"
