@@ -176,6 +176,7 @@ def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_pat
     # export: memory in, memory out
     r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
     assert r.exit_code == 0, r.output
+    assert "memory in and out [1, 'batch', 8]" in r.output
     info = json.loads((tmp_path / "p.pt.json").read_text())
     assert info["memory"] == [1, "batch", 8]
     module = torch.jit.load(str(tmp_path / "p.pt"))

@@ -106,7 +106,8 @@ def export_policy(
     force: Force = False,
 ) -> None:
     """Export the deterministic policy to run outside this toolkit (e.g. on a ROS robot):
-    inputs lidar [N, beams], crops [N, C, S, S], state [N, 3]; output the action.
+    inputs lidar [N, beams], crops [N, C, S, S], state [N, 3]; output the action. A
+    recurrent policy also takes its memory and returns the next (zeros at an episode's start).
 
     Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
     """
@@ -117,4 +118,5 @@ def export_policy(
         raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
     check_output(out_file, force=force, folder=False, inputs=[checkpoint])
     info = run_export(checkpoint, out_file, fmt)
-    say(f"wrote {out_file} ({fmt}): inputs {info['inputs']}, output {info['output']}")
+    memory = f"; memory in and out {info['memory']} (zeros at an episode's start)" if "memory" in info else ""
+    say(f"wrote {out_file} ({fmt}): inputs {info['inputs']}, output {info['output']}{memory}")
