@@ -14,7 +14,8 @@ from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.methods import Method, method_names, register
 from toolkit.policy import BasePolicy
-from toolkit.rl.bc import behaviour_clone, discounted_returns, discrete_targets, forward, time_major, to_groups
+from toolkit.rl.bc import (behaviour_clone, dataset_returns, discounted_returns, discrete_targets, forward, time_major,
+                          to_groups)
 from toolkit.rl.config import ModelConfig, WarmStartConfig
 from toolkit.rl.env import sim_to_policy
 from toolkit.rl.trainer import Trainer
@@ -131,3 +132,31 @@ def test_a_dataset_of_other_sensors_is_refused(banks, scripted_dataset):
         t = Trainer(cfg, None, log=False)
     with pytest.raises(AutosearchError, match="lidar_beams=16 \\(dataset\\) vs 24"):
         behaviour_clone(t.alg.actor, t.alg.critic, str(scripted_dataset), other, 1, 64, 1e-3, False, 0.99, 0.1)
+
+
+def test_bc_fits_a_feed_forward_critic_beside_a_recurrent_actor(banks, scripted_dataset):
+    """``critic_rnn: false``: the critic regresses the windows' returns [L, B] without a
+    memory (its features take any batch shape); its error on every window from step 0
+    falls."""
+    cfg = tiny_config(banks, model=ModelConfig(rnn="gru", rnn_hidden_dim=16, critic_rnn=False))
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    critic = t.alg.critic
+    assert t.alg.actor.is_recurrent and not critic.is_recurrent
+    with RolloutReader(scripted_dataset) as r:
+        batch = next(r.iter_batches(batch_size=100000, shuffle=False, seq_len=10, stride=10,
+                                    fields=("observations", "index")))
+        returns, offset = dataset_returns(r, 0.99, 0.1)
+    obs = time_major(batch["observations"])  # [10, windows]
+    rows = offset[batch["index"][:, 0]] + batch["index"][:, 1]
+    target = torch.as_tensor(returns[rows[None, :] + np.arange(10)[:, None]])
+
+    def error() -> float:
+        with torch.no_grad():
+            return float((critic(obs).squeeze(-1) - target).pow(2).mean())
+
+    before = error()
+    behaviour_clone(t.alg.actor, critic, str(scripted_dataset), cfg.sim, epochs=60, batch_size=40,
+                    learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=10)
+    after = error()
+    assert target.shape == (10, 21) and after < 0.5 * before

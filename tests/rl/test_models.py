@@ -142,6 +142,38 @@ def test_the_first_update_sees_the_rollouts_log_probabilities(banks, rnn):
     assert batches == cfg.ppo.num_mini_batches
 
 
+def test_a_feed_forward_critic_beside_a_recurrent_actor_values_the_stored_steps(banks):
+    """``critic_rnn: false``: the critic has no memory, and in the update (trajectories
+    padded for the actor's replay, unpadded by rsl-rl for the critic) it gives the values
+    stored while acting, step for step; the actor still replays its log-probabilities."""
+    import contextlib
+    import io
+
+    from tests.rl.conftest import tiny_config
+    from toolkit.rl.models import RecurrentSearchModel, SearchModel
+    from toolkit.rl.trainer import Trainer
+
+    cfg = tiny_config(banks, model=ModelConfig(rnn="gru", rnn_hidden_dim=8, critic_rnn=False), stagger=True)
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    assert isinstance(t.alg.actor, RecurrentSearchModel) and type(t.alg.critic) is SearchModel
+    t.run_iteration()
+    t.collect()
+    assert t.alg.storage.dones.any()
+    batches = 0
+    for batch in t.alg.storage.recurrent_mini_batch_generator(cfg.ppo.num_mini_batches, 1):
+        with torch.no_grad():
+            values = t.alg.critic(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[1])
+            t.alg.actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0],
+                        stochastic_output=True)
+            logp = t.alg.actor.get_output_log_prob(batch.actions)
+        assert values.shape == batch.values.shape == (cfg.ppo.num_steps_per_env, cfg.envs // cfg.ppo.num_mini_batches, 1)
+        assert torch.allclose(values, batch.values, atol=1e-5)
+        assert torch.allclose(logp, batch.old_actions_log_prob.squeeze(-1), atol=1e-4)
+        batches += 1
+    assert batches == cfg.ppo.num_mini_batches
+
+
 def test_the_shipped_training_configs_load():
     from pathlib import Path
 

@@ -86,6 +86,10 @@ class ModelConfig:
     of the episode beyond the crops; ``none``: feed-forward."""
     rnn_hidden_dim: int = 128
     """Width of the recurrent layer's state."""
+    critic_rnn: bool = True
+    """With ``rnn``: the critic has the recurrent layer too; false: a feed-forward
+    critic beside the recurrent actor (the value needs less memory than the choice of
+    where to go, and the update then runs one recurrent pass instead of two)."""
 
     def __post_init__(self) -> None:
         if self.actions not in ("continuous", "discrete"):
@@ -217,6 +221,7 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
              "activation": m.activation, "obs_normalization": m.obs_normalization,
              "lidar_channels": list(m.lidar_channels), "lidar_dense": m.lidar_dense,
              "crop_encoder": m.crop_encoder, "crop_dense": m.crop_dense}
+    feed_forward = dict(model)
     if m.rnn != "none":
         model.update(class_name="toolkit.rl.models:RecurrentSearchModel", rnn_type=m.rnn,
                      rnn_hidden_dim=m.rnn_hidden_dim)
@@ -231,5 +236,5 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
                       "clip_param": p.clip_param, "gamma": p.gamma, "lam": p.lam, "entropy_coef": p.entropy_coef,
                       "value_loss_coef": p.value_loss_coef, "max_grad_norm": p.max_grad_norm},
         "actor": {**model, "distribution_cfg": dist},
-        "critic": dict(model),
+        "critic": dict(model) if m.critic_rnn else feed_forward,
     }

@@ -164,7 +164,12 @@ class SearchModel(MLPModel):
         return self.features(obs)
 
     def features(self, obs: TensorDict) -> torch.Tensor:
-        """[N, features]: the LiDAR trunk's, the crop encoder's and the state, joined."""
+        """[*B, features]: the LiDAR trunk's, the crop encoder's and the state, joined.
+        ``obs`` has any batch shape: [N] when acting, [T, envs] when a feed-forward
+        critic is updated beside a recurrent actor (rsl-rl unpads the trajectories)."""
+        lead = obs.batch_size
+        if len(lead) != 1:
+            return self.features(obs.reshape(-1)).reshape(*lead, -1)
         flat = self.obs_normalizer(torch.cat([obs[LIDAR], obs[STATE]], dim=-1))
         parts = [self.lidar(flat[:, : self._beams])]
         if self.use_crops:
@@ -208,9 +213,7 @@ class RecurrentSearchModel(SearchModel):
     def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
         if masks is None:
             return self.rnn(self.features(obs)).squeeze(0)
-        t, b = obs.batch_size
-        feats = self.features(obs.reshape(t * b)).reshape(t, b, -1)
-        return self.rnn(feats, masks, hidden_state)
+        return self.rnn(self.features(obs), masks, hidden_state)
 
     def reset(self, dones: torch.Tensor | None = None, hidden_state=None) -> None:
         self.rnn.reset(dones, hidden_state)
