@@ -5,9 +5,11 @@
 # 30 minutes on the quiet 2-core machine, the warm start included: 286 iterations,
 # 18.7M env-steps (10.4k env-steps/s; small tests ran beside it). Held-out procedural
 # test split: 877 m² (train_default: 867 and 776 for seeds 0 and 1; CFE's best 918),
-# 16 urban starts lost; SubT held-out: 2,481 (CFE 2,007). One seed.
+# 16 urban starts lost; SubT held-out: 2,481 (CFE 2,007). Seed 1: 806 (24 lost), 2,507;
+# so the two seeds span 806-877, as the default's span 776-867.
 # With model.critic_rnn: false (no GRU in the critic) the same 30 minutes gave 25.2M
 # env-steps and 771 m² (25 urban starts lost): the critic keeps its memory here.
+# Rollouts of 256 steps gave 128 iterations and 656 m² (39 lost).
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_recurrent.yaml --out runs/ppo_gru
 envs: 512
