@@ -8,8 +8,9 @@
 # 16 urban starts lost; SubT held-out: 2,481 (CFE 2,007). Seed 1: 806 (24 lost), 2,507;
 # so the two seeds span 806-877, as the default's span 776-867.
 # With model.critic_rnn: false (no GRU in the critic) the same 30 minutes gave 25.2M
-# env-steps and 771 m² (25 urban starts lost): the critic keeps its memory here.
-# Rollouts of 256 steps gave 128 iterations and 656 m² (39 lost).
+# env-steps and 771 m² (25 urban and 7 tunnel starts lost): the critic keeps its
+# memory here. Rollouts of 256 steps gave 128 iterations and 656 m² (39 urban and 12
+# tunnel starts lost), ppo.gamma 0.995 773 m² (28 and 9).
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_recurrent.yaml --out runs/ppo_gru
 envs: 512

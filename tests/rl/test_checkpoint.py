@@ -23,8 +23,9 @@ def params(trainer):
                       + list(trainer.alg.critic.parameters())])
 
 
-@pytest.mark.parametrize("model", [ModelConfig(), ModelConfig(rnn="gru", rnn_hidden_dim=16)],
-                         ids=["feed-forward", "recurrent"])
+@pytest.mark.parametrize("model", [ModelConfig(), ModelConfig(rnn="gru", rnn_hidden_dim=16),
+                                   ModelConfig(rnn="gru", rnn_hidden_dim=16, critic_rnn=False)],
+                         ids=["feed-forward", "recurrent", "recurrent-actor"])
 def test_round_trip_and_resume_twice_gives_identical_parameters(banks, tmp_path, model):
     cfg = tiny_config(banks, iterations=3, model=model)
     run = tmp_path / "run"

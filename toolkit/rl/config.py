@@ -82,14 +82,16 @@ class ModelConfig:
     obs_normalization: bool = False
     """Normalise the scan and state by running statistics (from the dataset with a warm start)."""
     rnn: str = "none"
-    """``gru`` or ``lstm``: a recurrent layer before the head (actor and critic), a memory
-    of the episode beyond the crops; ``none``: feed-forward."""
+    """``gru`` or ``lstm``: a recurrent layer before the head (of the actor, and of the
+    critic unless ``critic_rnn`` is false), a memory of the episode beyond the crops;
+    ``none``: feed-forward."""
     rnn_hidden_dim: int = 128
     """Width of the recurrent layer's state."""
     critic_rnn: bool = True
     """With ``rnn``: the critic has the recurrent layer too; false: a feed-forward
-    critic beside the recurrent actor (the value needs less memory than the choice of
-    where to go, and the update then runs one recurrent pass instead of two)."""
+    critic beside the recurrent actor, so the update runs one recurrent pass instead of
+    two (1.6 times the loop's speed with 128-step rollouts; in one 30-minute run its
+    policy searched less). Ignored without ``rnn``."""
 
     def __post_init__(self) -> None:
         if self.actions not in ("continuous", "discrete"):
