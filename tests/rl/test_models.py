@@ -7,7 +7,8 @@ from rsl_rl.utils import resolve_class, split_and_pad_trajectories
 from tensordict import TensorDict
 
 from tests.rl.conftest import SIM
-from toolkit.rl.config import ModelConfig, TrainConfig, rsl_rl_config
+from toolkit.errors import AutosearchError
+from toolkit.rl.config import ModelConfig, PPOConfig, TrainConfig, WarmStartConfig, rsl_rl_config
 from toolkit.rl.env import observation_buffer
 from toolkit.sim.config import SimConfig
 
@@ -92,12 +93,11 @@ def test_the_exported_module_carries_the_memory(rnn):
 def test_a_feed_forward_model_has_no_memory():
     rl = rsl_rl_config(TrainConfig(sim=SIM))
     assert rl["actor"]["class_name"] == "toolkit.rl.models:SearchModel" and "rnn_type" not in rl["actor"]
-    from toolkit.errors import AutosearchError
-
     with pytest.raises(AutosearchError, match="model.rnn 'rnn1': use none, gru or lstm"):
         ModelConfig(rnn="rnn1")
-    from toolkit.rl.config import PPOConfig, WarmStartConfig
 
+
+def test_recurrent_settings_its_update_cannot_run_are_refused():
     gru = ModelConfig(rnn="gru")
     with pytest.raises(AutosearchError, match="num_mini_batches \\(4\\) must not exceed envs \\(2\\)"):
         TrainConfig(sim=SIM, model=gru, envs=2, ppo=PPOConfig(num_mini_batches=4))
