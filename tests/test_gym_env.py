@@ -38,3 +38,18 @@ def test_discrete_actions():
     env.reset(seed=3)
     obs, *_ = env.step(np.array([6, 0]))
     assert np.allclose(obs["last_action"], [[1.0, 0.0], [0.5, 1.0]])  # (0.6, 0) and (0.3, 1.25) scaled
+
+
+def test_pooled_crops_are_codes_of_shares_inside_the_space():
+    # crop_pooling: the 1 m crop (scale 2 of 0.5 m cells) holds shares x 200, declared
+    # by the space (high 200) and equal to the simulator's values x 200.
+    cfg = SimConfig(**{**SIM.to_dict(), "crop_pooling": True})
+    env = SearchVectorEnv([room("a")], cfg, num_envs=2, seed=1)
+    assert env.single_observation_space == gym_space(schema.observation_space(cfg))
+    assert env.single_observation_space["searched"].high.max() == 200
+    obs, _ = env.reset()
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+        assert env.observation_space.contains(obs)
+        assert np.array_equal(obs["searched"], np.rint(env.sim.obs["searched"] * 200).astype(np.uint8))
+    assert np.isin(obs["searched"][:, 1], (50, 100, 150)).any()

@@ -3,7 +3,8 @@
 ``SearchVectorEnv(worlds, config, num_envs, seed)`` is a ``gymnasium.vector.VectorEnv``
 whose spaces equal the rollout datasets' (``toolkit.dataset.schema``): a Dict of
 ``lidar`` (float32, [0, 1]), ``map`` (uint8 codes 0 unknown / 1 free / 2 occupied),
-``searched`` (uint8 0 / 1), ``last_action`` and ``time`` (float32); actions (v m/s,
+``searched`` (uint8 0 / 1; with ``crop_pooling`` both the simulator's value x 200),
+``last_action`` and ``time`` (float32); actions (v m/s,
 w rad/s) float32, or a Discrete(7) index. So a policy trained here on these
 observations reads datasets collected by ``autosearch collect`` unchanged.
 
@@ -53,7 +54,7 @@ class SearchVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
 
     def _encode(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return schema.encode_observations(obs)
+        return schema.encode_observations(obs, levels=schema.crop_levels(self.config.crop_pooling))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

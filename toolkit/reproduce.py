@@ -183,7 +183,8 @@ def _dataset(folder: Path, procedural: Path, b: Budget, seed: int, sim) -> None:
     folder.parent.mkdir(exist_ok=True)
     cfg = build_collect_config("camera-frontier", CONFIGS / "bc_cfe.yaml",
                                {"worlds": str(procedural), "seed": seed, "episodes": b.bc_episodes_per_world * 36},
-                               {k: getattr(sim, k) for k in ("max_steps", "lidar_beams", "crop_size", "crop_resolution")}
+                               {k: getattr(sim, k) for k in ("max_steps", "lidar_beams", "crop_size", "crop_resolution",
+                                                             "crop_pooling")}
                                | {"crop_scales": list(sim.crop_scales)})
     # an interrupted collection continues from its committed episodes
     collect(cfg, cfg.load_worlds(), folder, resume=started, argv=["autosearch reproduce"])

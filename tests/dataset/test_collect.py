@@ -2,6 +2,7 @@
 with the final one kept, the episodes do not depend on --envs, the CLI command, and a
 collecting process killed mid-run keeps every finished episode."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -9,6 +10,7 @@ import subprocess
 import sys
 import time
 
+import h5py
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -20,6 +22,7 @@ from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
 from toolkit.dataset import schema
 from toolkit.dataset.collect import CollectConfig, build_collect_config, parse_shard
+from toolkit.dataset.export import export_d4rl
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
@@ -32,15 +35,16 @@ from toolkit.worldgen.bank import WorldBank
 runner = CliRunner()
 
 
-def reference_episode(bank, j, method, seed, alpha_range):
+def reference_episode(bank, j, method, seed, alpha_range, sim_config=SIM):
     """Episode j by hand: one env on world j mod W with the sim and policy streams j of
     ``seed``, until done."""
-    sim = BatchSim(bank, SIM, num_envs=1, world_ids=[j % len(bank)], autoreset=False)
+    sim = BatchSim(bank, sim_config, num_envs=1, world_ids=[j % len(bank)], autoreset=False)
+    levels = schema.crop_levels(sim_config.crop_pooling)
     sim.rng[0] = episode_states(seed, [j], SIM_STREAM)[0]
     policy = build_policy(sim, RolloutConfig(method=method, alpha_range=alpha_range))
     obs = sim.reset()
     policy.begin_episodes(np.array([0]), episode_states(seed, [j], POLICY_STREAM))
-    rows = [schema.encode_observations(obs)]
+    rows = [schema.encode_observations(obs, levels=levels)]
     poses, actions, rewards, term, trunc = [sim.pose[0].astype(np.float32)], [], [], [], []
     done = False
     while not done:
@@ -50,7 +54,7 @@ def reference_episode(bank, j, method, seed, alpha_range):
         rewards.append(r[0])
         term.append(te[0])
         trunc.append(tr[0])
-        rows.append(schema.encode_observations(obs))
+        rows.append(schema.encode_observations(obs, levels=levels))
         poses.append(sim.pose[0].astype(np.float32))
         done = bool(info["done"][0])
     alpha = float(policy.episode_info(np.array([0]))["alpha"][0])
@@ -87,6 +91,37 @@ def test_episodes_equal_reference_runs(cfe_dataset, bank_file):
             assert np.all(np.diff(ep.infos["searched_m2"]) >= 0)
             assert ep.attrs["search_speed"] == pytest.approx(ep.attrs["searched_m2"] / (n * SIM.dt))
             assert ep.attrs["seed"] == 3 and ep.attrs["method"] == "camera-frontier"
+
+
+def test_pooled_crops_are_stored_as_shares(tmp_path, bank_file):
+    # With crop_pooling the 1 m searched crop (scale 2 of 0.5 m cells) holds shares of
+    # 2 x 2 blocks, stored as share x 200: the codes equal the hand-run episode's, the
+    # space declares high 200 (the map's codes stay 0..2), and the dataset validates.
+    cfg = dataclasses.replace(SIM, crop_pooling=True)
+    collect_to(tmp_path / "pooled-v0", bank_file, sim=cfg, episodes=2, envs=2)
+    bank = WorldBank.load(bank_file)
+    with RolloutReader(tmp_path / "pooled-v0") as r:
+        assert np.max(r.observation_space["subspaces"]["searched"]["high"]) == 200
+        assert np.max(r.observation_space["subspaces"]["map"]["high"]) == 2
+        for k in range(2):
+            ep = r.episode(k)
+            obs = reference_episode(bank, ep.attrs["episode_index"], "camera-frontier", 3, (0.25, 0.75), cfg)[0]
+            for key in obs:
+                assert np.array_equal(ep.observations[key], obs[key]), key
+            coarse = ep.observations["searched"][:, 1]
+            assert np.isin(coarse, (50, 100, 150)).any()  # 1, 2 or 3 of a block's 4 cells searched
+            assert set(np.unique(ep.observations["searched"][:, 0])) <= {0, 200}  # fine crop: single cells
+    assert validate(tmp_path / "pooled-v0").ok
+    # Read back as the simulator's values: code / 200, through the batches and the flat
+    # export (episode 0 first: 20 steps, observations of 2 + 16 + 288 columns before
+    # the searched crops).
+    with RolloutReader(tmp_path / "pooled-v0") as r:
+        want = r.episode(0).observations["searched"][:20] / np.float32(200)
+        batch = next(r.iter_batches(batch_size=20, shuffle=False, fields=("observations",)))
+    assert np.array_equal(batch["observations"]["searched"], want)
+    export_d4rl(tmp_path / "pooled-v0", tmp_path / "flat.h5")
+    with h5py.File(tmp_path / "flat.h5") as fh:
+        assert np.array_equal(fh["observations"][:20, 306:594].reshape(want.shape), want)
 
 
 def test_envs_do_not_change_the_episodes(cfe_dataset, bank_file, tmp_path):

@@ -3,6 +3,7 @@ world indices remapped; incompatible or overlapping sources are refused. export:
 flat arrays, episode ends at terminals | timeouts."""
 
 import json
+import shutil
 
 import h5py
 import numpy as np
@@ -45,6 +46,21 @@ def test_merged_shards_equal_one_run(shards, cfe_dataset, tmp_path):
     assert meta["dataset_id"] == "autosearch/m-v0" and meta["total_steps"] == 120
     assert meta["collection"]["complete"] is True and meta["collection"]["shards_of_one_run"] is True
     assert [s["shard"] for s in meta["collection"]["merged_from"]] == [[1, 2], [0, 2]]
+
+
+def test_a_shard_from_before_pooled_crops_merges_with_a_new_one(shards, cfe_dataset, tmp_path):
+    # A shard collected before SimConfig.crop_pooling existed has no such key in its
+    # metadata; it is the same run as a shard that says crop_pooling false.
+    old = tmp_path / "old-v0"
+    shutil.copytree(shards[0], old)
+    meta_file = old / "data" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    del meta["sim_config"]["crop_pooling"], meta["collection"]["config"]["sim"]["crop_pooling"]
+    meta_file.write_text(json.dumps(meta))
+    merge_datasets([old, shards[1]], tmp_path / "m-v0")
+    assert json.loads((tmp_path / "m-v0/data/metadata.json").read_text())["collection"]["shards_of_one_run"]
+    for a, b in zip(read_all(tmp_path / "m-v0"), read_all(cfe_dataset), strict=True):
+        assert_episode_equal(a, b)
 
 
 def test_merge_refuses_overlap_mismatch_and_existing(shards, bank_file, tmp_path):

@@ -1,11 +1,14 @@
 """Shuffled mini-batches: every transition once per pass, the right rows gathered,
 reproducible per seed, sequences; the PyTorch dataset and its spec check."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from tests.dataset.conftest import SIM
 from tests.dataset.helpers import read_all
+from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 
@@ -126,3 +129,14 @@ def test_torch_epochs_and_workers(random_dataset):
     loader = torch.utils.data.DataLoader(ds, batch_size=None, num_workers=2)
     got = torch.cat([b["index"] for b in loader])
     assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, a.tolist()))  # two workers, every transition once
+
+
+def test_a_dataset_from_before_pooled_crops_counts_as_point_sampled():
+    # Metadata written before SimConfig.crop_pooling existed lacks the key: its crops
+    # are point-sampled codes (map 0..2, searched 0..1).
+    saved = {k: v for k, v in SIM.to_dict().items() if k != "crop_pooling"}
+    assert schema.spec_mismatch(saved, SIM) == []
+    assert schema.spec_mismatch(saved, dataclasses.replace(SIM, crop_pooling=True)) == [
+        "crop_pooling=False (dataset) vs True (config)"]
+    assert schema.stored_levels(saved) == {"map": 2, "searched": 1}
+    assert schema.stored_levels({**saved, "crop_pooling": True}) == {"map": 2, "searched": 200}

@@ -1,6 +1,7 @@
 """Checkpoints: round trip, resume determinism, and one-line refusals of bad files."""
 
 import contextlib
+import dataclasses
 import io
 
 import pytest
@@ -9,7 +10,8 @@ import torch
 from tests.rl.conftest import tiny_config
 from toolkit.errors import AutosearchError
 from toolkit.rl.checkpoint import load_checkpoint, save_checkpoint
-from toolkit.rl.config import ModelConfig
+from toolkit.rl.config import POLICY_SIM, ModelConfig
+from toolkit.rl.method import check_spec
 from toolkit.rl.trainer import Trainer
 
 
@@ -85,3 +87,13 @@ def test_a_checkpoint_of_another_shape_names_what_differs(banks, tmp_path):
         other.load_weights(load_checkpoint(tmp_path / "a.pt"))
     with pytest.raises(AutosearchError, match="without checkpoints/latest.pt"):
         load_checkpoint(tmp_path)
+
+
+def test_a_checkpoint_from_before_pooled_crops_counts_as_point_sampled():
+    # Checkpoints saved before SimConfig.crop_pooling existed lack the key: they were
+    # trained on point-sampled crops, so they match crop_pooling false and no other.
+    saved = {k: v for k, v in POLICY_SIM.to_dict().items() if k != "crop_pooling"}
+    ckpt = {"config": {"sim": saved}, "path": "old.pt"}
+    check_spec(ckpt, POLICY_SIM)
+    with pytest.raises(AutosearchError, match=r"crop_pooling=True \(here\) vs False \(checkpoint\)"):
+        check_spec(ckpt, dataclasses.replace(POLICY_SIM, crop_pooling=True))

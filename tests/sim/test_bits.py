@@ -2,8 +2,10 @@
 
 import numpy as np
 
-from toolkit.sim.bits import (EMPTY_BOX, box_mask, clear_box, empty_box, pack_plane, plane_words, unpack_plane,
-                              unsigned, widen_box)
+from numba import njit
+
+from toolkit.sim.bits import (EMPTY_BOX, box_counts, box_mask, clear_box, empty_box, pack_plane, plane_words,
+                              popcount, unpack_plane, unsigned, widen_box)
 
 
 def test_clear_box_clears_exactly_the_tiles_it_touches():
@@ -70,3 +72,32 @@ def test_unsigned_wraps_negatives_with_and_without_jit():
     compiled = njit(lambda x: unsigned(x))
     for f in (unsigned, compiled):
         assert f(5) == 5 and f(-1) == 2**64 - 1 and f(-8) == 2**64 - 8
+
+
+@njit(cache=True)
+def _popcount_compiled(x):
+    return popcount(x)
+
+
+def test_popcount_with_and_without_jit():
+    for x in (0, 1, 0xFF, 2**63, 2**64 - 1, 0x0101010101010101):
+        assert popcount(np.uint64(x)) == _popcount_compiled(np.uint64(x)) == bin(x).count("1")
+
+
+def test_box_counts_equal_numpy_counts():
+    # Random layers of one env among three; boxes from a single cell to many tiles.
+    rng = np.random.default_rng(1)
+    rows, cols = 45, 70
+    layers = [rng.random((rows, cols)) < share for share in (0.6, 0.3, 0.5)]
+    n = plane_words(rows, cols)
+    planes = [np.zeros((3, n), np.uint64) for _ in layers]
+    for plane, cells in zip(planes, layers):
+        plane[1] = pack_plane(cells)
+        plane[0] = plane[2] = ~np.uint64(0)  # the other envs' words must not count
+    known, occ, searched = layers
+    for _ in range(300):
+        r0, c0 = int(rng.integers(0, rows)), int(rng.integers(0, cols))
+        r1, c1 = int(rng.integers(r0, rows)), int(rng.integers(c0, cols))
+        box = (slice(r0, r1 + 1), slice(c0, c1 + 1))
+        want = (known[box].sum(), (known & occ)[box].sum(), searched[box].sum())
+        assert box_counts(*planes, 1, r0, r1, c0, c1, (cols + 7) // 8) == want

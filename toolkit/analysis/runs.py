@@ -15,6 +15,7 @@ from typing import Any
 from toolkit.errors import AutosearchError
 from toolkit.provenance import file_sha256
 from toolkit.rundir import CURVES, EPISODES, MANIFEST, Run, read_run
+from toolkit.sim.config import with_added
 
 #: Columns of an evaluation's episodes.csv that the analysis reads (toolkit.evaluate.runner.COLUMNS).
 EVAL_COLUMNS = ("method", "alpha", "world", "episode", "searched_m2", "time_s", "coverage", "collisions")
@@ -92,7 +93,7 @@ def load_run(path: str | os.PathLike, kind: str, command: str, methods: Collecti
     if not isinstance(sim, dict) or any(k not in sim for k in SIM_KEYS):
         raise AutosearchError(f"{label!r}: {MANIFEST} lacks config.sim with {', '.join(SIM_KEYS)}: rerun the command "
                               "that made it")
-    return AnalysisRun(run, label, sim)
+    return AnalysisRun(run, label, with_added(sim))  # a run from before a setting existed had its old value
 
 
 def load_runs(paths: Sequence[str | os.PathLike], kind: str, command: str,

@@ -22,7 +22,7 @@ from toolkit.analysis.runs import AnalysisRun, short, world_kinds
 #: Simulator fields an oracle planner does not use (it plans on the ground truth and
 #: searches with the camera; crops are observations): an oracle run matches runs that
 #: differ from it only in these.
-ORACLE_FREE = ("lidar_range", "lidar_beams", "crop_size", "crop_resolution", "crop_scales")
+ORACLE_FREE = ("lidar_range", "lidar_beams", "crop_size", "crop_resolution", "crop_scales", "crop_pooling")
 ORACLE = "oracle-camera-frontier"
 
 
@@ -45,7 +45,7 @@ def sim_key(sim: dict[str, Any], drop: Sequence[str] = ()) -> str:
 
 #: Observation-crop fields: named in a setting's label only when nothing else differs
 #: (frontier methods do not read the crops).
-CROPS = ("crop_size", "crop_resolution", "crop_scales")
+CROPS = ("crop_size", "crop_resolution", "crop_scales", "crop_pooling")
 
 
 def varying_keys(sims: Sequence[dict[str, Any]]) -> list[str]:

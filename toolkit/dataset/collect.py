@@ -37,6 +37,7 @@ from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
 from toolkit.settings import convert, to_plain
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
 from toolkit.sim.batch import BatchSim
+from toolkit.sim.config import with_added
 from toolkit.worldgen.bank import WorldBank
 
 #: A flush waits until this many times the previous flush's duration has passed since
@@ -198,7 +199,8 @@ class EpisodeRecorder(Observer):
     def bind(self, sim: BatchSim, policy) -> None:
         n, t = sim.num_envs, sim.config.max_steps
         self.sim = sim
-        stored = schema.encode_observations({k: v[:1] for k, v in sim.obs.items()})
+        self._levels = schema.crop_levels(sim.config.crop_pooling)
+        stored = schema.encode_observations({k: v[:1] for k, v in sim.obs.items()}, levels=self._levels)
         self.obs = {k: np.zeros((n, t + 1, *v.shape[1:]), v.dtype) for k, v in stored.items()}
         act_shape = () if sim.config.discrete_actions else (2,)
         self.actions = np.zeros((n, t, *act_shape), np.int64 if sim.config.discrete_actions else np.float32)
@@ -220,7 +222,7 @@ class EpisodeRecorder(Observer):
         """Record row ``sim.t`` (the observation and state) of slots ``e``."""
         sim = self.sim
         rows = (e, sim.t[e])
-        schema.encode_observations({k: v[e] for k, v in obs.items()}, self.obs, rows)
+        schema.encode_observations({k: v[e] for k, v in obs.items()}, self.obs, rows, self._levels)
         w = sim.world[e]
         self.pose[rows] = sim.pose[e]
         area = sim.searched_cells[e] * self._cell_m2[w]
@@ -273,6 +275,8 @@ def copy_episode(e: Episode) -> Episode:
 def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
     """Why the dataset of ``meta`` cannot be continued with ``cfg`` (None: it can)."""
     old = dict((meta.get("collection") or {}).get("config") or {})
+    if isinstance(old.get("sim"), dict):  # collected before a setting existed: its old value
+        old["sim"] = with_added(old["sim"])
     new = cfg.to_dict()
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]

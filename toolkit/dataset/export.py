@@ -89,6 +89,7 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
             layout.append({"key": key, "start": start, "stop": start + size, "shape": subspaces[key]["shape"]})
             start += size
         act_dtype, act_shape, _, _ = schema.space_arrays(reader.action_space)
+        levels = schema.stored_levels(reader.metadata["sim_config"])
         # measured: about 3.6x (flat, with next_observations) and 2x (dict) the dataset's bytes
         source = sum(p.stat().st_size for p in reader.files.data.rglob("*") if p.is_file())
         hint = int(source * (4 if obs_layout == "flat" else 2.5)) + (1 << 20)
@@ -122,7 +123,7 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
                         continue
                     part = {key: v[rows] for key, v in ep.observations.items()}
                     if obs_layout == "flat":
-                        dec = schema.decode_observations(part)
+                        dec = schema.decode_observations(part, levels)
                         obs_ds[name][sl] = np.concatenate([dec[key].reshape(t, -1) for key in keys], axis=1)
                     else:
                         for key in keys:

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from toolkit.dataset.reader import RolloutReader
+from toolkit.sim.config import saved_value
 
 
 def dataset_info(path: str | os.PathLike) -> dict[str, Any]:
@@ -45,7 +46,8 @@ def dataset_info(path: str | os.PathLike) -> dict[str, Any]:
         "policy": policy.get("method"),
         "alpha_range": policy.get("alpha_range"),
         "seed": meta.get("seed"),
-        "sim": {k: sim.get(k) for k in ("max_steps", "dt", "lidar_beams", "crop_size", "crop_scales")},
+        "sim": {k: saved_value(sim, k) for k in ("max_steps", "dt", "lidar_beams", "crop_size", "crop_scales",
+                                                 "crop_pooling")},
         "collection": {k: c.get(k) for k in ("episodes_planned", "shard", "complete")},
         "speed_mean": float(np.mean(speeds)) if len(speeds) else float("nan"),
         "speed_max": float(np.max(speeds)) if len(speeds) else float("nan"),

@@ -29,6 +29,7 @@ from toolkit.errors import AutosearchError
 from toolkit.h5file import new_hdf5
 from toolkit.provenance import git_commit, package_versions
 from toolkit.rundir import output_dir
+from toolkit.sim.config import with_added
 
 _RUN_KEYS = ("seed", "policy", "sim_config", "worlds", "world_banks")
 
@@ -44,6 +45,7 @@ class MergeResult:
 
 def _run_key(meta: dict[str, Any]) -> tuple:
     c = meta.get("collection") or {}
+    meta = {**meta, "sim_config": with_added(meta.get("sim_config"))}  # shards from either side of a new setting
     return tuple(repr(meta.get(k)) for k in _RUN_KEYS) + (c.get("episodes_planned"),)
 
 
@@ -60,10 +62,12 @@ def check_compatible(readers: Sequence[RolloutReader]) -> None:
     first = readers[0]
     for r in readers[1:]:
         for key in ("observation_space", "action_space", "sim_config"):
-            if r.metadata.get(key) != first.metadata.get(key):
+            a, b = first.metadata.get(key), r.metadata.get(key)
+            if key == "sim_config":  # a dataset from before a setting existed has its old value
+                a, b = with_added(a), with_added(b)
+            if a != b:
                 diff = ""
                 if key == "sim_config":
-                    a, b = first.metadata["sim_config"], r.metadata["sim_config"]
                     diff = ": " + ", ".join(f"{k}={a.get(k)!r} vs {b.get(k)!r}" for k in sorted(set(a) | set(b))
                                             if a.get(k) != b.get(k))
                 raise AutosearchError(f"cannot merge {str(first.files.root)!r} and {str(r.files.root)!r}: their "

@@ -256,6 +256,7 @@ class RolloutReader:
         step_fields = [f for f in ("actions", "rewards", "terminations", "truncations") if f in fields]
         slots = [({}, {}), ({}, {})]  # two buffer sets: one drawn from, one being filled
         window = np.arange(seq_len)
+        levels = schema.stored_levels(self.metadata["sim_config"]) if decode else None
 
         def fill(slot: int, eps: np.ndarray, lens: np.ndarray) -> np.ndarray:
             obs_buf, step_buf = slots[slot]
@@ -294,11 +295,11 @@ class RolloutReader:
                     carry = _concat(carry, self._gather(obs_buf, step_buf, samples[:need], fields, keys, window))
                     pos = need
                     if _batch_len(carry) == batch_size:
-                        yield _finish(carry, decode)
+                        yield _finish(carry, levels)
                         carry = None
                 while carry is None and pos + batch_size <= len(samples):
                     yield _finish(self._gather(obs_buf, step_buf, samples[pos: pos + batch_size], fields, keys,
-                                               window), decode)
+                                               window), levels)
                     pos += batch_size
                 if pos < len(samples):
                     rest = self._gather(obs_buf, step_buf, samples[pos:], fields, keys, window)
@@ -307,7 +308,7 @@ class RolloutReader:
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
         if carry is not None and not drop_last:
-            yield _finish(carry, decode)
+            yield _finish(carry, levels)
 
     @staticmethod
     def _gather(obs_buf, step_buf, samples: np.ndarray, fields, keys, window: np.ndarray) -> dict[str, Any]:
@@ -357,11 +358,12 @@ def _concat(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _finish(batch: dict[str, Any], decode: bool) -> dict[str, Any]:
-    if decode:
+def _finish(batch: dict[str, Any], levels: dict[str, int] | None) -> dict[str, Any]:
+    """The batch with its observations decoded by ``levels`` (None: left as stored)."""
+    if levels is not None:
         for key in ("observations", "next_observations"):
             if key in batch:
-                batch[key] = schema.decode_observations(batch[key])
+                batch[key] = schema.decode_observations(batch[key], levels)
     return batch
 
 

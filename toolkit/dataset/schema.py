@@ -25,7 +25,9 @@ Observations are the simulator's (``toolkit.sim.batch``), the crops stored as co
 ``map`` uint8 0 unknown / 1 free / 2 occupied (the sim's float 0 / 0.5 / 1,
 ``MAP_OBS_VALUE``), ``searched`` uint8 0 / 1; their spaces declare these true bounds
 (high 2 and 1, not 255) and ``jpeg_encoding`` is false, so that no Minari version takes
-them for JPEG images. ``decode_observations`` gives back the simulator's float32 values.
+them for JPEG images. With pooled crops (``crop_pooling``) ``searched`` holds the
+searched share x 200 (the sim's steps of 1 / ``POOLED_LEVELS``; high 200).
+``decode_observations`` gives back the simulator's float32 values: code / high, exactly.
 """
 
 from __future__ import annotations
@@ -37,14 +39,14 @@ from typing import Any
 import numpy as np
 
 from toolkit.errors import AutosearchError
-from toolkit.sim.config import SimConfig
-from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE
+from toolkit.sim.config import SimConfig, saved_value
+from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, POOLED_LEVELS
 
-#: The sim's map values are evenly spaced codes (0, 0.5, 1 = code * step), so encoding
-#: and decoding are one multiply, 3x faster than a table lookup; checked here so a
+#: The sim's map values are evenly spaced codes (0, 0.5, 1 = code / 2), so encoding and
+#: decoding are one multiply or divide, 3x faster than a table lookup; checked here so a
 #: change of ``MAP_OBS_VALUE`` cannot silently corrupt datasets.
-_MAP_STEP = np.float32(MAP_OBS_VALUE[1])
-if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) * _MAP_STEP):
+_MAP_TOP = len(MAP_OBS_VALUE) - 1
+if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) / np.float32(_MAP_TOP)):
     raise RuntimeError("MAP_OBS_VALUE must be evenly spaced codes for the dataset encoding")
 
 #: Our format name and version (metadata keys ``format`` and ``format_version``).
@@ -84,6 +86,21 @@ OWN_KEYS = ("format", "format_version", "description", "sim_config", "policy", "
 #: Observation keys in stored order (gymnasium's Dict space sorts its keys).
 OBS_KEYS = ("last_action", "lidar", "map", "searched", "time")
 CROP_KEYS = ("map", "searched")
+
+
+def crop_levels(pooled: bool) -> dict[str, int]:
+    """The stored code of value 1 per crop key (code = value x level): the map's three
+    codes; searched bits, or with pooled crops shares in steps of 1 / ``POOLED_LEVELS``."""
+    return {"map": _MAP_TOP, "searched": POOLED_LEVELS if pooled else 1}
+
+
+#: The codes of point-sampled crops (datasets collected before pooling existed).
+POINT_LEVELS = crop_levels(False)
+
+
+def stored_levels(sim_config: dict[str, Any]) -> dict[str, int]:
+    """The crop codes of a dataset, from its metadata ``sim_config``."""
+    return crop_levels(bool(saved_value(sim_config, "crop_pooling")))
 
 #: Per-step infos (N + 1 rows: the state after reset and after each step, like the
 #: observations): key -> (dtype, per-row shape, description).
@@ -137,8 +154,9 @@ def observation_space(config: SimConfig) -> dict[str, Any]:
         "time": box(0.0, 1.0, (1,), "float32"),
     }
     if s > 0:
-        sub["map"] = box(0, 2, (k, s, s), "uint8")
-        sub["searched"] = box(0, 1, (k, s, s), "uint8")
+        levels = crop_levels(config.crop_pooling)
+        sub["map"] = box(0, levels["map"], (k, s, s), "uint8")
+        sub["searched"] = box(0, levels["searched"], (k, s, s), "uint8")
     return {"type": "Dict", "subspaces": {key: sub[key] for key in sorted(sub)}}
 
 
@@ -174,8 +192,9 @@ def space_arrays(space: dict[str, Any]) -> tuple[np.dtype, tuple[int, ...], np.n
 
 # --- observations ---------------------------------------------------------------------------
 def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] | None = None,
-                        rows=None) -> dict[str, np.ndarray]:
-    """The simulator's float32 observations as stored: crops as uint8 codes.
+                        rows=None, levels: dict[str, int] = POINT_LEVELS) -> dict[str, np.ndarray]:
+    """The simulator's float32 observations as stored: crops as uint8 codes (value x
+    ``levels[key]``, see ``crop_levels``).
 
     ``obs`` holds (B, ...) arrays. With ``out`` given (arrays of the stored dtypes), the
     rows are written into ``out[key][rows]`` instead (``rows`` an index or tuple of index
@@ -183,10 +202,8 @@ def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] |
     """
     result = {} if out is None else out
     for key, value in obs.items():
-        if key == "map":
-            code = np.rint(value / _MAP_STEP).astype(np.uint8)  # 0, 0.5, 1 -> 0, 1, 2 exactly
-        elif key == "searched":
-            code = value.astype(np.uint8)
+        if key in CROP_KEYS:
+            code = np.rint(value * levels[key]).astype(np.uint8)  # e.g. 0, 0.5, 1 -> 0, 1, 2 exactly
         else:
             code = value
         if value.size == 0 and key in CROP_KEYS:
@@ -198,14 +215,13 @@ def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] |
     return result
 
 
-def decode_observations(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Stored observations back as the simulator's float32 values (what a policy sees)."""
+def decode_observations(obs: dict[str, np.ndarray], levels: dict[str, int] = POINT_LEVELS) -> dict[str, np.ndarray]:
+    """Stored observations back as the simulator's float32 values (what a policy sees):
+    a float32 division, as the simulator's ``_quantise`` rounds, so equal bit for bit."""
     result = {}
     for key, value in obs.items():
-        if key == "map":
-            result[key] = np.multiply(value, _MAP_STEP, dtype=np.float32)  # = MAP_OBS_VALUE[code]
-        elif key == "searched":
-            result[key] = value.astype(np.float32)
+        if key in CROP_KEYS:
+            result[key] = np.divide(value, levels[key], dtype=np.float32)  # map: = MAP_OBS_VALUE[code]
         else:
             result[key] = value
     return result
@@ -213,7 +229,7 @@ def decode_observations(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 # --- the simulator config an observation spec depends on -----------------------------------
 #: SimConfig fields that change what an observation means or its shape.
-SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "max_steps", "v_min",
+SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "crop_pooling", "max_steps", "v_min",
                "v_max", "w_max", "discrete_actions")
 
 
@@ -222,7 +238,7 @@ def spec_mismatch(dataset_config: dict[str, Any], config: SimConfig) -> list[str
     mine = config.to_dict()
     diffs = []
     for name in SPEC_FIELDS:
-        theirs = dataset_config.get(name)
+        theirs = saved_value(dataset_config, name)
         if theirs != mine[name]:
             diffs.append(f"{name}={theirs!r} (dataset) vs {mine[name]!r} (config)")
     return diffs

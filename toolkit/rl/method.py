@@ -21,10 +21,12 @@ from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
 from toolkit.sim.batch import BatchSim
+from toolkit.sim.config import saved_value
 from toolkit.sim.safety import SafetyStop
 
 #: Simulator settings a policy's observations and actions depend on.
-SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "discrete_actions",
+SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "crop_pooling",
+               "discrete_actions",
                "v_min", "v_max", "w_max", "max_steps", "dt")
 
 
@@ -82,8 +84,8 @@ def check_spec(ckpt: dict, config) -> None:
     """Refuse simulator settings whose observations or actions differ from training."""
     trained = ckpt["config"]["sim"]
     mine = config.to_dict()
-    diffs = [f"{k}={mine[k]!r} (here) vs {trained.get(k)!r} (checkpoint)" for k in SPEC_FIELDS
-             if _norm(mine[k]) != _norm(trained.get(k))]
+    diffs = [f"{k}={mine[k]!r} (here) vs {saved_value(trained, k)!r} (checkpoint)" for k in SPEC_FIELDS
+             if _norm(mine[k]) != _norm(saved_value(trained, k))]
     if diffs:
         raise AutosearchError(f"checkpoint {ckpt['path']!r} was trained with other simulator settings: "
                               f"{'; '.join(diffs)}; use the checkpoint's")

@@ -10,7 +10,10 @@ Observations (float32, batch axis first; no observation reads the ground truth):
 - ``lidar`` (N, beams): distances / lidar_range, beam b at heading + 2 pi b / beams;
 - ``map`` (N, scales, S, S): egocentric crop of the robot's LiDAR map, codes as
   ``MAP_OBS_VALUE`` (0 unknown, 0.5 free, 1 occupied); row 0 ahead, column 0 left;
-- ``searched`` (N, scales, S, S): the same crop of the searched layer (0 / 1);
+  with ``crop_pooling``, a cell two or more world cells wide reads its block: 1 if a
+  known cell of it is occupied, else 0.5 if one is known, else 0;
+- ``searched`` (N, scales, S, S): the same crop of the searched layer (0 / 1; pooled:
+  the block's searched share, in steps of 1 / 200);
 - ``last_action`` (N, 2): last (v / v_max, w / w_max);
 - ``time`` (N, 1): elapsed fraction of the episode.
 
@@ -217,7 +220,7 @@ class BatchSim:
         if c.crop_size > 0:
             kernels.observe(
                 np.flatnonzero(self.active), self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
-                MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
+                c.crop_pooling, MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
             )
         else:
             np.divide(self.t, c.max_steps, out=self.obs["time"][:, 0], casting="unsafe")

@@ -153,6 +153,50 @@ def _prefetch_jit(planes, i, word):
     return lambda planes, i, word: _prefetch(planes, i, word)
 
 
+def popcount(x):
+    """Set bits of a uint64 (one instruction when compiled)."""
+    return bin(int(x) & 0xFFFFFFFFFFFFFFFF).count("1")
+
+
+@intrinsic
+def _ctpop(typingctx, x):
+    if not (isinstance(x, types.Integer) and x.bitwidth == 64):
+        return None
+
+    def codegen(context, builder, sig, args):
+        fn = builder.module.declare_intrinsic("llvm.ctpop", [args[0].type])
+        return builder.call(fn, [args[0]])
+
+    # int64, not uint64: a uint64 added to an int count would make it a float
+    return types.int64(x), codegen
+
+
+@overload(popcount)
+def _popcount_jit(x):
+    return lambda x: _ctpop(x)
+
+
+@njit(cache=True, inline="always")
+def box_counts(known, occupied, searched, i, r0, r1, c0, c1, tcols):
+    """(known, occupied, searched) cells of env i's planes (uint64 (N, words)) in rows
+    r0..r1 and columns c0..c1, all inside the grid: one masked popcount per tile and
+    plane. Occupied counts only known cells (the map's meaning of the bit)."""
+    nk = 0
+    no = 0
+    ns = 0
+    for tr in range(r0 >> 3, (r1 >> 3) + 1):
+        top = tr << 3
+        for tc in range(c0 >> 3, (c1 >> 3) + 1):
+            left = tc << 3
+            m = box_mask(max(r0 - top, 0), min(r1 - top, 7), max(c0 - left, 0), min(c1 - left, 7))
+            word = tr * tcols + tc
+            k = known[i, word] & m
+            nk += popcount(k)
+            no += popcount(k & occupied[i, word])
+            ns += popcount(searched[i, word] & m)
+    return nk, no, ns
+
+
 @njit(cache=True)
 def prefetch_box(planes, i, r0, r1, c0, c1, rows, cols):
     """Start loading the words of env i's plane (uint64 (N, words), a rows x cols grid)

@@ -17,6 +17,21 @@ _LIMITS = {"robot_radius": 100.0, "dt": 3600.0, "max_steps": 1_000_000, "lidar_r
 _LIMIT_REASON = "give metres, seconds and radians of a real robot"
 
 
+#: Settings added after files recording a SimConfig (datasets, checkpoints, run
+#: folders) were first written: a file without one was made with this value.
+ADDED_FIELDS = {"crop_pooling": False}
+
+
+def with_added(saved: dict[str, Any]) -> dict[str, Any]:
+    """A SimConfig saved as a dict, with the value of every ``ADDED_FIELDS`` it lacks."""
+    return {**ADDED_FIELDS, **(saved or {})}
+
+
+def saved_value(saved: dict[str, Any], name: str) -> Any:
+    """Setting ``name`` of a SimConfig saved as a dict (None where it is missing)."""
+    return with_added(saved).get(name)
+
+
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
     """Parameters of a batched search simulation (SI units)."""
@@ -57,6 +72,14 @@ class SimConfig:
     """Metres per crop cell at the finest scale."""
     crop_scales: tuple[int, ...] = (1,)
     """Scale factors of the crops: scale k covers crop_size * crop_resolution * k m."""
+    crop_pooling: bool = False
+    """A crop cell two or more world cells wide reads an axis-aligned block of cells
+    centred on it, the largest power of two that fits in its width, up to 32 x 32: the
+    map is occupied if a known cell of the block is (or the block leaves the grid),
+    else free if a cell is known, else unknown; searched is the searched share (steps
+    of 1 / 200). Off, it reads the one
+    cell under its centre, which misses most thin walls (a 2 m cell over 0.5 m walls,
+    a 0.5 m cell over a 0.05 m map)."""
 
     def __post_init__(self) -> None:
         positive = ("robot_radius", "dt", "lidar_range", "camera_range", "camera_fov", "v_max", "w_max",

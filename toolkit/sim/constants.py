@@ -19,6 +19,13 @@ MAP_FREE = 1
 MAP_OCCUPIED = 2
 #: Value of each code in the float32 map-crop observation.
 MAP_OBS_VALUE = np.array([0.0, 0.5, 1.0], dtype=np.float32)
+#: Pooled searched crops (``SimConfig.crop_pooling``) hold the share of a block of cells
+#: searched, rounded to steps of 1 / POOLED_LEVELS so that a dataset stores each one
+#: exactly as a uint8 code.
+POOLED_LEVELS = 200
+#: Largest side of a pooled block, cells: a 32 x 32 block reads up to 25 tile words per
+#: plane (5 x 5 where it is not aligned to the tiles).
+MAX_POOL = 32
 
 #: Pose and kinematics in float64: positions accumulate over 1000 steps of sub-steps
 #: and float32 would drift by millimetres; observations are cast to float32.

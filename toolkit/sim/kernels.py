@@ -17,7 +17,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from toolkit.sim.bits import clear_box, empty_box, prefetch_box, tile_index, widen_box
+from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, tile_index, widen_box
+from toolkit.sim.constants import MAX_POOL, POOLED_LEVELS
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -199,13 +200,58 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
             ep[i, 7] = t_start[i]
 
 
+@njit(cache=True, inline="always")
+def pool_side(cells):
+    """Side of the pooled block of a crop cell ``cells`` world cells wide: the largest
+    power of two that fits, at most ``MAX_POOL`` (1: the cell is point-sampled)."""
+    p = 1
+    while p < MAX_POOL and 2 * p <= cells * (1.0 + 1e-9):
+        p *= 2
+    return p
+
+
+@njit(cache=True, inline="always")
+def _quantise(share):
+    """``share`` in [0, 1] rounded to a step of 1 / POOLED_LEVELS, as float32."""
+    return np.float32(math.floor(share * POOLED_LEVELS + 0.5)) / np.float32(POOLED_LEVELS)
+
+
+@njit(cache=True, inline="always")
+def _pooled(i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value):
+    """(map, searched) values of the p x p block of env i's cells centred on (fx, fy)
+    (cell units; p = 1 is the cell under the point): the map is occupied where a known
+    cell of the block is (or the block leaves the grid), else free where a cell is
+    known, else unknown, as a map of the crop's coarser cells would mark it (on a
+    0.05 m map 36 LiDAR rays leave most cells of a block unknown, so a known share
+    there would read as unknown what they crossed); searched is the searched share."""
+    r0 = int(math.floor(fy + 0.5 - 0.5 * p))
+    c0 = int(math.floor(fx + 0.5 - 0.5 * p))
+    r1 = r0 + p - 1
+    c1 = c0 + p - 1
+    outside = r0 < 0 or c0 < 0 or r1 >= nr or c1 >= nc
+    r0 = max(r0, 0)
+    c0 = max(c0, 0)
+    r1 = min(r1, nr - 1)
+    c1 = min(c1, nc - 1)
+    if r0 > r1 or c0 > c1:
+        return map_value[2], np.float32(0.0)
+    nk, no, ns = box_counts(known, occ, searched, i, r0, r1, c0, c1, tcols)
+    area = p * p
+    seen = _quantise(ns / area)
+    if outside or no > 0:
+        return map_value[2], seen
+    return (map_value[1] if nk > 0 else map_value[0]), seen
+
+
 @njit(parallel=True, cache=True)
-def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_steps, map_crop, searched_crop,
-            time_frac):
+def observe(ids, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
+            searched_crop, time_frac):
     """For the envs ``ids``: egocentric crops of the robot map and the searched layer,
     rotated so that crop row 0 lies ahead of the robot and column 0 to its left, one
-    channel per scale; and the elapsed-time fraction. Cells outside the grid read as
-    occupied / unsearched."""
+    channel per scale; and the elapsed-time fraction. Each crop cell reads the world
+    cell under its centre or, with ``pooled``, the block of cells it spans
+    (``_pooled``; point-sampling a 2 m cell misses three of four 0.5 m walls across it).
+    Cells outside the grid read as occupied / unsearched."""
     half = crop_size / 2.0 - 0.5
     known = planes.known
     occ = planes.occupied
@@ -241,6 +287,7 @@ def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_st
         time_frac[i, 0] = t[i] / max_steps
         for s in range(scales.shape[0]):
             cs = crop_res * scales[s]
+            p = pool_side(cs / rs) if pooled else 1
             # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
             x0 = (px + half * cs * ct - half * cs * st - ox) / rs
             y0 = (py + half * cs * st + half * cs * ct - oy) / rs
@@ -250,8 +297,14 @@ def observe(ids, env, ws, planes, crop_size, crop_res, scales, map_value, max_st
             dby = -cs * ct / rs
             for a in range(crop_size):
                 for b in range(crop_size):
-                    c = int(math.floor(x0 + a * dax + b * dbx))
-                    r = int(math.floor(y0 + a * day + b * dby))
+                    fx = x0 + a * dax + b * dbx
+                    fy = y0 + a * day + b * dby
+                    if p > 1:
+                        map_crop[i, s, a, b], searched_crop[i, s, a, b] = _pooled(
+                            i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
+                        continue
+                    c = int(math.floor(fx))
+                    r = int(math.floor(fy))
                     if r < 0 or c < 0 or r >= nr or c >= nc:
                         map_crop[i, s, a, b] = map_value[2]
                         searched_crop[i, s, a, b] = 0.0
