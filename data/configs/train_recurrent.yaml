@@ -11,6 +11,8 @@
 # env-steps and 771 m² (25 urban and 7 tunnel starts lost): the critic keeps its
 # memory here. Rollouts of 256 steps gave 128 iterations and 656 m² (39 urban and 12
 # tunnel starts lost), ppo.gamma 0.995 773 m² (28 and 9).
+# On a slower day (173-208 iterations in 30 minutes): curriculum.mode none 830 m²;
+# sim.crop_pooling true (with a dataset collected with it) 899 and 737 at seeds 0 and 1.
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_recurrent.yaml --out runs/ppo_gru
 envs: 512

@@ -121,6 +121,9 @@ def test_one_pooled_block_by_hand():
     known[15, 15:20] = True  # next to the block, not in it
     set_planes(sim, known, occupied, searched)
     assert sim._observe()["map"][0, 0, 1, 1] == 0.0
+    known[17, 16] = True  # one known cell of 16, as where a single LiDAR ray crossed: free
+    set_planes(sim, known, occupied, searched)
+    assert sim._observe()["map"][0, 0, 1, 1] == 0.5
 
 
 def test_pooling_leaves_point_sampled_cells_alone():
