@@ -3,7 +3,7 @@
 ``SearchVectorEnv(worlds, config, num_envs, seed)`` is a ``gymnasium.vector.VectorEnv``
 whose spaces equal the rollout datasets' (``toolkit.dataset.schema``): a Dict of
 ``lidar`` (float32, [0, 1]), ``map`` (uint8 codes 0 unknown / 1 free / 2 occupied),
-``searched`` (uint8 0 / 1; with ``crop_pooling`` both the simulator's value x 200),
+``searched`` (uint8 0 / 1; with ``crop_pooling`` the searched share x 200),
 ``last_action`` and ``time`` (float32); actions (v m/s,
 w rad/s) float32, or a Discrete(7) index. So a policy trained here on these
 observations reads datasets collected by ``autosearch collect`` unchanged.

@@ -5,7 +5,7 @@ Observation groups (a TensorDict, batch first, float32; never the ground truth):
 - ``lidar`` [N, beams]: ranges / LiDAR range, in [0, 1];
 - ``crops`` [N, 2K, S, S]: the K egocentric crop scales of the robot's map (0 unknown,
   0.5 free, 1 occupied; channels 0..K-1) and of the searched layer (0 / 1; channels
-  K..2K-1), row 0 ahead; pooled crops (``SimConfig.crop_pooling``) hold shares between;
+  K..2K-1), row 0 ahead; pooled searched crops (``SimConfig.crop_pooling``) hold shares between;
 - ``state`` [N, 3]: last action (v / v_max, w / w_max) and the elapsed fraction of the
   episode.
 

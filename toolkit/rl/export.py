@@ -2,7 +2,7 @@
 
 The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
 [N, 2K, S, S] (map codes 0 / 0.5 / 1 and searched 0 / 1, K scales; with the checkpoint's
-``crop_pooling``, the pooled values between) and ``state`` [N, 3]
+``crop_pooling``, searched shares between) and ``state`` [N, 3]
 (last action (v / v_max, w / w_max), elapsed fraction) and returns the deterministic
 action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
 [N, 1] the index of a discrete action. A recurrent policy also takes and returns its
