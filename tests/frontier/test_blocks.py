@@ -7,11 +7,11 @@ import pytest
 from scipy import ndimage
 
 from tests.frontier.maps import F, O, U, clear_of, robot_planes, set_bits
-from toolkit.frontier.blocks import (build_graph, is_candidate, mark_knowledge, popcount, rebuild_dirty,
+from toolkit.frontier.blocks import (build_graph, is_candidate, mark_knowledge, rebuild_dirty,
                                      rebuild_front, row_bits, utility_cell)
 from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
 from toolkit.frontier.costmap import cost_table, reset_clearance, stamp_new_obstacles, stamp_offsets
-from toolkit.sim.bits import unpack_plane
+from toolkit.sim.bits import popcount, unpack_plane
 
 NONE = np.zeros(1, np.uint8)  # ground truth: robot-map mode never reads it
 

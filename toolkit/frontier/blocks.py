@@ -36,7 +36,7 @@ from numba import njit
 
 from toolkit.frontier.constants import CAMERA, MAX_COMPONENTS
 from toolkit.frontier.costmap import DIRTY_FRONT, DIRTY_GRAPH, cell_cost, mark_blocks
-from toolkit.sim.bits import tile_index
+from toolkit.sim.bits import popcount, tile_index
 
 
 @njit(cache=True, inline="always")
@@ -127,15 +127,6 @@ def is_candidate(method, known, occ, searched, rows, cols, r, c):
 
 _U1 = np.uint64(1)
 _BYTE = np.uint64(0xFF)
-
-
-@njit(cache=True, inline="always")
-def popcount(x):
-    """Set bits of a uint64 (SWAR)."""
-    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
-    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
-    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
-    return int((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
 
 
 @njit(cache=True)
