@@ -106,3 +106,5 @@ register(Method("ppo", "a policy trained by 'autosearch train' (PPO, rsl-rl), it
                 "toolkit.rl.method:build", **_TRAINED))
 register(Method("ppo-safe", "the trained policy behind a LiDAR safety stop (speed capped so the robot cannot "
                 "reach what its last scan saw)", "toolkit.rl.method:build_safe", **_TRAINED))
+register(Method("ppo-fallback", "the trained policy, camera frontier exploration (its alpha) driving while the policy's "
+                "search stalls (settings: fallback)", "toolkit.rl.fallback:build", uses_alpha=True, **_TRAINED))

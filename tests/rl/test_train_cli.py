@@ -65,6 +65,19 @@ def test_eval_view_collect_and_export_the_policy(trained, banks, tmp_path):
     assert r.exit_code == 0, r.output
     safe = read_run(tmp_path / "safe")
     assert safe.method == "ppo-safe" and safe.columns["collisions"].sum() == 0
+    # the fallback: never stalled it is the policy, episode for episode; always stalled
+    # (a one-step window no step fills) the planner drives every step after the first
+    for name, rule in (("never", {"stall_m2": 0.0}), ("always", {"window_s": 0.5, "stall_m2": 1e9,
+                                                                 "handback_m2": 1e9})):
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump({"fallback": rule}))
+        r = runner.invoke(app, ["eval", *base, "--method", "ppo-fallback", "--config", str(tmp_path / f"{name}.yaml"),
+                                "--episodes", "2", "--envs", "2", "--out", str(tmp_path / name)])
+        assert r.exit_code == 0, r.output
+    never, always = read_run(tmp_path / "never"), read_run(tmp_path / "always")
+    assert never.manifest["config"]["fallback"]["stall_m2"] == 0.0
+    assert never.columns["searched_m2"].tolist() == ev.columns["searched_m2"][:2].tolist()
+    assert (never.columns["decisions"] == 0).all() and (always.columns["alpha"] == 0.5).all()
+    assert (always.columns["decisions"] == always.columns["steps"] - 1).all()
     r = runner.invoke(app, ["view", str(proc), "--world", "easy_a", "--policy", "ppo", "--checkpoint", str(run),
                             "--beams", "16", "--out", str(tmp_path / "v.png")])
     assert r.exit_code == 0, r.output

@@ -33,7 +33,7 @@ from toolkit.errors import AutosearchError
 from toolkit.memory import check_fits
 from toolkit.methods import get_method
 from toolkit.provenance import file_sha256, git_commit, package_versions
-from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
+from toolkit.rollout.config import FallbackConfig, RolloutConfig, build_config, resolve_settings
 from toolkit.settings import convert, to_plain
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
 from toolkit.sim.batch import BatchSim
@@ -172,6 +172,7 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
             "method": cfg.method,
             "alpha_range": list(cfg.alpha_range),
             "frontier": to_plain(cfg.frontier) if get_method(cfg.method).uses_alpha else None,
+            **({"fallback": to_plain(cfg.fallback)} if cfg.method == "ppo-fallback" else {}),
         },
         "seed": cfg.seed,
         "worlds": [{"name": w.name, "bank": 0, "reachable_area_m2": float(w.reachable_area_m2)} for w in bank],
@@ -278,6 +279,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
     if isinstance(old.get("sim"), dict):  # collected before a setting existed: its old value
         old["sim"] = with_added(old["sim"])
     new = cfg.to_dict()
+    if old and "fallback" not in old:  # collected before the fallback settings existed: the defaults
+        old["fallback"] = to_plain(FallbackConfig())
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
     if diff:

@@ -98,7 +98,7 @@ def check_config(cfg) -> None:
 
 def build(sim: BatchSim, cfg) -> PPOPolicy:
     """The ``ppo`` method (the method registry's builder)."""
-    return PPOPolicy(sim, cfg.checkpoint_file, safety=_trained_with_safety(cfg))
+    return PPOPolicy(sim, cfg.checkpoint_file, safety=trained_with_safety(cfg))
 
 
 def build_safe(sim: BatchSim, cfg) -> PPOPolicy:
@@ -106,6 +106,6 @@ def build_safe(sim: BatchSim, cfg) -> PPOPolicy:
     return PPOPolicy(sim, cfg.checkpoint_file, safety=True)
 
 
-def _trained_with_safety(cfg) -> bool:
+def trained_with_safety(cfg) -> bool:
     """A policy trained behind the safety stop keeps it (it is part of its world)."""
     return bool(load_checkpoint(cfg.checkpoint_file)["config"].get("safety_stop", False))

@@ -24,6 +24,27 @@ MAX_ENVS = 65_536
 
 
 @dataclasses.dataclass(frozen=True)
+class FallbackConfig:
+    """When ``ppo-fallback`` hands the robot from the trained policy to camera frontier
+    exploration and back (``toolkit.rl.fallback``)."""
+
+    window_s: float = 15.0
+    """The policy is stalled when it searched less than ``stall_m2`` in the last
+    ``window_s`` seconds of its own driving. The defaults were the best of 27 rules
+    tried on the procedural train split with two policies (README)."""
+    stall_m2: float = 25.0
+    """Searched area (m²) under which a window counts as stalled."""
+    handback_m2: float = 100.0
+    """The planner hands the robot back once it has searched this much (m²) since it
+    took over (or when it has no goal left)."""
+
+    def __post_init__(self) -> None:
+        if not (self.window_s > 0 and self.stall_m2 >= 0 and self.handback_m2 > 0):
+            raise AutosearchError(f"fallback: window_s and handback_m2 must be positive and stall_m2 non-negative, got "
+                                  f"{self.window_s}, {self.handback_m2} and {self.stall_m2}")
+
+
+@dataclasses.dataclass(frozen=True)
 class RolloutConfig:
     """A method run over the worlds of a bank: episode j runs on world j mod W with
     the random streams j of ``seed``, whatever ``envs`` is."""
@@ -50,6 +71,8 @@ class RolloutConfig:
     own start, drawn from its stream (the same for every method)."""
     frontier: FrontierConfig = dataclasses.field(default_factory=FrontierConfig)
     """Planner parameters (frontier methods)."""
+    fallback: FallbackConfig = dataclasses.field(default_factory=FallbackConfig)
+    """When ``ppo-fallback`` hands over between the policy and the planner."""
     checkpoint: str | None = None
     """Trained policy file, or a training run folder (its ``checkpoints/latest.pt``),
     for methods that need one."""
@@ -119,7 +142,7 @@ def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
 
 def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
     """The settings a protocol file gives ``method``: its top-level keys (worlds,
-    world_names, episodes, envs, seed, sim, frontier) merged with ``methods[method]``
+    world_names, episodes, envs, seed, sim, frontier, fallback) merged with ``methods[method]``
     (a method the file does not list takes the top-level settings alone)."""
     data = read_yaml(path)
     methods = data.pop("methods", {}) or {}
