@@ -11,10 +11,11 @@ checkpoint):
 3. ``datasets/cfe-train-v0/``: camera-frontier rollouts on the procedural train split;
 4. ``train_warm/`` (behaviour-cloning warm start, then PPO under the curriculum) and
    ``train_scratch/`` (PPO alone);
-5. ``eval/``: PPO, PPO behind the safety stop, BC only, CFE, MFE, both oracles and
-   random on the held-out procedural test split and three SubT layouts, the same
-   episodes (seed, starts) for every method; ``eval/train_cfe``, ``eval/train_mfe``:
-   CFE and MFE on the train split, Fig. 8's references on the worlds trained on;
+5. ``eval/``: PPO, PPO behind the safety stop, PPO with the frontier fallback, BC only,
+   CFE, MFE, both oracles and random on the held-out procedural test split and three
+   SubT layouts, the same episodes (seed, starts) for every method; ``eval/train_cfe``,
+   ``eval/train_mfe``: CFE and MFE on the train split, Fig. 8's references on the worlds
+   trained on;
 6. ``fig7.png``, ``fig8.png``, ``compare_*.png`` and ``REPORT.md``.
 
 Training runs for a fixed number of iterations (no time limit), so the same budget and
@@ -63,6 +64,7 @@ BUDGETS = {
 
 #: Methods evaluated on the held-out worlds: (folder, method, checkpoint kind, label).
 EVAL_METHODS = (("ppo", "ppo", "warm", None), ("ppo_safe", "ppo-safe", "warm", None),
+                ("ppo_fallback", "ppo-fallback", "warm", None),
                 ("ppo_scratch", "ppo", "scratch", "DRL (PPO) from scratch"), ("bc_only", "ppo", "bc", "BC only"),
                 ("cfe", "camera-frontier", None, None), ("mfe", "map-frontier", None, None),
                 ("oracle_cfe", "oracle-camera-frontier", None, None), ("oracle_mfe", "oracle-map-frontier", None, None),

@@ -19,3 +19,4 @@ methods:
   random: {}
   ppo: {}
   ppo-safe: {}
+  ppo-fallback: {}

@@ -18,3 +18,4 @@ methods:
   random: {}
   ppo: {}
   ppo-safe: {}
+  ppo-fallback: {}
