@@ -79,6 +79,33 @@ class RandomPolicy(BasePolicy):
         return self._lo + self._u * self._span
 
 
+class Labelled(BasePolicy):
+    """``driver`` drives; ``expert`` is asked too at every step, and ``labels`` holds
+    what it would have done (float32 (N, 2) of (v, w)): the DAgger labels of
+    ``collect --expert``. Episode figures are the driver's."""
+
+    def __init__(self, driver: Policy, expert: Policy, num_envs: int):
+        self.driver, self.expert = driver, expert
+        self.labels = np.zeros((num_envs, 2), np.float32)
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        self.driver.begin_episodes(env_ids, streams)
+        self.expert.begin_episodes(env_ids, streams)
+
+    def act(self, obs: dict[str, np.ndarray], sim: BatchSim) -> np.ndarray:
+        actions = self.driver.act(obs, sim)
+        expert = np.asarray(self.expert.act(obs, sim))
+        # discrete experts give indices: label with the (v, w) they stand for
+        self.labels[:] = DISCRETE_ACTIONS[expert] if expert.ndim == 1 else expert
+        return actions
+
+    def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        return self.driver.episode_info(env_ids)
+
+    def overlays(self, env: int, sim: BatchSim) -> list[Overlay]:
+        return self.expert.overlays(env, sim)
+
+
 def build_random(sim: BatchSim, cfg) -> RandomPolicy:
     """The ``random`` method (the method registry's builder)."""
     return RandomPolicy(sim)

@@ -291,12 +291,14 @@ def test_resume_refusals(bank_file, cfe_dataset, tmp_path):
     result = collect(config(bank_file), WorldBank.load(bank_file), copy, resume=True)
     assert result.steps == 0 and result.episodes == 6 and result.resumed_from == 6
     assert tree_digest(copy) == before
-    # collected before the fallback settings existed: they count as the defaults
+    # collected before the fallback settings and experts existed: the defaults, no expert
     meta_file = copy / "data" / "metadata.json"
     meta = json.loads(meta_file.read_text())
-    del meta["collection"]["config"]["fallback"]
+    del meta["collection"]["config"]["fallback"], meta["collection"]["config"]["expert"]
     meta_file.write_text(json.dumps(meta))
     assert collect(config(bank_file), WorldBank.load(bank_file), copy, resume=True).resumed_from == 6
+    with pytest.raises(AutosearchError, match=r"settings differ: expert=None \(dataset\) vs 'camera-frontier'"):
+        collect(config(bank_file, expert="camera-frontier"), WorldBank.load(bank_file), copy, resume=True)
 
 
 def _committed(path) -> int:

@@ -31,7 +31,8 @@ from toolkit.dataset.files import load_metadata, locate
 from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
 from toolkit.memory import check_fits
-from toolkit.methods import get_method
+from toolkit.methods import build_policy, get_method, method_names
+from toolkit.policy import Labelled
 from toolkit.provenance import file_sha256, git_commit, package_versions
 from toolkit.rollout.config import FallbackConfig, RolloutConfig, build_config, resolve_settings
 from toolkit.settings import convert, to_plain
@@ -63,6 +64,11 @@ class CollectConfig(RolloutConfig):
     """Human description (default: one written from the settings)."""
     author: tuple[str, ...] = ()
     """Authors (Minari's ``author``, shown by ``minari list``)."""
+    expert: str | None = None
+    """A method asked at every step while ``method`` drives, its actions stored as
+    ``infos/expert_action`` (DAgger labels: e.g. ``camera-frontier`` labelling the
+    states a trained policy visits); built with the run's alpha range and planner
+    settings. None: no labels."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -73,6 +79,16 @@ class CollectConfig(RolloutConfig):
             raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {self.episodes} episodes")
         if self.dataset_id is not None:
             schema.parse_dataset_id(self.dataset_id)
+        if self.expert is not None:
+            expert = get_method(self.expert)
+            if expert.needs_checkpoint:
+                raise AutosearchError(f"--expert {self.expert!r} needs a checkpoint of its own: use a planner "
+                                      f"({', '.join(m for m in method_names() if not get_method(m).needs_checkpoint)})")
+
+    def expert_config(self) -> RolloutConfig:
+        """The expert's run settings (this run's, with its method)."""
+        return RolloutConfig(**{**{f.name: getattr(self, f.name) for f in dataclasses.fields(RolloutConfig)},
+                                "method": self.expert, "checkpoint": None})
 
     @property
     def episode_range(self) -> range:
@@ -105,7 +121,8 @@ def check_collect_memory(cfg: CollectConfig) -> None:
     """Refuse a collection whose per-env episode buffers cannot fit in memory."""
     sim = cfg.sim
     crops = 2 * len(sim.crop_scales) * sim.crop_size**2  # map and searched codes, uint8
-    row = 4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2  # observations, infos, action, reward, flags
+    row = 4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2 + (8 if cfg.expert else 0)  # observations, infos,
+    # action, reward, flags, the expert's label
     envs = min(cfg.envs, len(cfg.episode_range))
     check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
                "use fewer --envs or shorter episodes (--max-steps)")
@@ -145,7 +162,8 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     alpha = "" if cfg.method == "random" else (f", alpha {lo:g}" if lo == hi else f", alpha ~ U({lo:g}, {hi:g})")
     names = ", ".join(bank.names[:4]) + (f" and {len(bank) - 4} more" if len(bank) > 4 else "")
     shard = "" if cfg.shard[1] == 1 else f", shard {cfg.shard[0]}/{cfg.shard[1]}"
-    return (f"{cfg.method} rollouts{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
+    expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
+    return (f"{cfg.method} rollouts{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
 
 
@@ -171,8 +189,10 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
         "policy": {
             "method": cfg.method,
             "alpha_range": list(cfg.alpha_range),
-            "frontier": to_plain(cfg.frontier) if get_method(cfg.method).uses_alpha else None,
+            "frontier": to_plain(cfg.frontier) if any(get_method(m).uses_alpha for m in (cfg.method, cfg.expert) if m)
+            else None,
             **({"fallback": to_plain(cfg.fallback)} if cfg.method == "ppo-fallback" else {}),
+            "expert": cfg.expert,
         },
         "seed": cfg.seed,
         "worlds": [{"name": w.name, "bank": 0, "reachable_area_m2": float(w.reachable_area_m2)} for w in bank],
@@ -186,7 +206,7 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
             "command": list(argv if argv is not None else sys.argv),
             "config": cfg.to_dict(),
         },
-        "info_fields": {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in schema.INFO_FIELDS.items()},
+        "info_fields": schema.info_fields(cfg.expert is not None),
         "packages": versions,
         "git_commit": commit,
     }
@@ -195,9 +215,13 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
 class EpisodeRecorder(Observer):
     """Per-slot buffers of the episodes in progress, written in place every step (a
     rollout observer, allocated when the rollout starts); ``episode(slot)`` views a
-    finished one."""
+    finished one. With ``expert``, the policy is ``Labelled`` and its labels are kept."""
+
+    def __init__(self, expert: bool = False):
+        self.expert = expert
 
     def bind(self, sim: BatchSim, policy) -> None:
+        self.policy = policy
         n, t = sim.num_envs, sim.config.max_steps
         self.sim = sim
         self._levels = schema.crop_levels(sim.config.crop_pooling)
@@ -213,6 +237,7 @@ class EpisodeRecorder(Observer):
         self.coverage = np.zeros((n, t + 1), np.float32)
         self.world = np.zeros((n, t + 1), np.int32)
         self.artifacts_found = np.zeros((n, t + 1), np.int32)
+        self.expert_action = np.full((n, t + 1, 2), np.nan, np.float32) if self.expert else None
         s = sim.store
         self._cell_m2 = s.res.astype(np.float64) ** 2
         self._reach = s.reachable_m2.astype(np.float64)
@@ -233,6 +258,8 @@ class EpisodeRecorder(Observer):
         self.artifacts_found[rows] = sim.artifacts_found[e]
 
     def started(self, slots, episodes, obs, sim: BatchSim) -> None:
+        if self.expert:
+            self.expert_action[slots] = np.nan  # the final observation's stays NaN: the expert is not asked there
         self._observe(obs, slots)
 
     def stepped(self, t_before, actions, obs, sim: BatchSim) -> None:
@@ -243,6 +270,8 @@ class EpisodeRecorder(Observer):
         self.rewards[rows] = sim.reward[e]
         self.terminations[rows] = sim.terminated[e]
         self.truncations[rows] = sim.truncated[e]
+        if self.expert:
+            self.expert_action[rows] = self.policy.labels[e]
         self._observe(obs, e)
 
     def episode(self, i: int, alpha: float, attrs: dict[str, Any]) -> Episode:
@@ -262,6 +291,7 @@ class EpisodeRecorder(Observer):
                 "world": self.world[i, : n + 1],
                 "alpha": np.full(n + 1, alpha, np.float32),
                 "artifacts_found": self.artifacts_found[i, : n + 1],
+                **({"expert_action": self.expert_action[i, : n + 1]} if self.expert else {}),
             },
             attrs=attrs,
         )
@@ -281,6 +311,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
     new = cfg.to_dict()
     if old and "fallback" not in old:  # collected before the fallback settings existed: the defaults
         old["fallback"] = to_plain(FallbackConfig())
+    if old and "expert" not in old:  # collected before experts existed: none
+        old["expert"] = None
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
     if diff:
@@ -346,7 +378,13 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             for e in batch:
                 on_episode(e.attrs)
 
-    recorder = EpisodeRecorder()
+    recorder = EpisodeRecorder(expert=cfg.expert is not None)
+    make_policy = None
+    if cfg.expert is not None:
+        expert_cfg = cfg.expert_config()
+
+        def make_policy(sim: BatchSim) -> Labelled:
+            return Labelled(build_policy(sim, cfg), build_policy(sim, expert_cfg), sim.num_envs)
 
     class Writing(Observer):
         """Hands finished episodes to the writer."""
@@ -371,7 +409,7 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
     env_steps = 0
     try:
         if todo:
-            env_steps = run_episodes(bank, cfg.sim, todo, cfg.seed, cfg.envs, cfg=cfg,
+            env_steps = run_episodes(bank, cfg.sim, todo, cfg.seed, cfg.envs, cfg=cfg, make_policy=make_policy,
                                      observers=[recorder, Writing()]).env_steps
         if pending:
             flush()

@@ -32,8 +32,11 @@ from toolkit.errors import AutosearchError
 from toolkit.sim.config import SimConfig
 
 #: Batch fields, in the order they are yielded.
-FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "next_observations", "index")
+FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "next_observations", "index",
+          "expert_actions")
 DEFAULT_FIELDS = ("observations", "actions", "rewards", "terminations", "truncations")
+#: Where an episode keeps the expert's labels (``collect --expert``).
+EXPERT = "infos/expert_action"
 
 
 def check_spec(metadata: dict[str, Any], config: SimConfig, where: str) -> None:
@@ -136,6 +139,11 @@ class RolloutReader:
             raise AutosearchError(f"cannot read episode_{k}/{path} of {str(self.files.root)!r} ({exc}): the file is "
                                   "corrupted or truncated; run 'autosearch dataset validate' on it") from None
 
+    @property
+    def has_expert(self) -> bool:
+        """The dataset records an expert's action at every observation (``collect --expert``)."""
+        return "expert_action" in (self.metadata.get("info_fields") or {})
+
     # --- episodes ----------------------------------------------------------------------------
     @property
     def lengths(self) -> np.ndarray:
@@ -202,7 +210,8 @@ class RolloutReader:
             fields: any of ``FIELDS``; ``next_observations`` are the observations after
                 each action (an episode's last one is its final observation);
                 ``index`` is int64 (B, 2): (episode, step) of each transition (of the
-                first step of each sequence).
+                first step of each sequence); ``expert_actions`` float32 (B, 2): the
+                expert's (v, w) at each observation (datasets with ``has_expert``).
             obs_keys: observation keys to read (default all).
             decode: observations as the simulator's float32 values; else as stored
                 (uint8 crop codes: 4x less to copy, e.g. to a GPU that decodes them).
@@ -252,7 +261,14 @@ class RolloutReader:
                 start, acc = i + 1, 0
         if start < len(order):
             fills.append((order[start:], lengths[start:]))
+        if "expert_actions" in fields and not self.has_expert:
+            raise AutosearchError(f"{str(self.files.root)!r} has no expert labels (infos/expert_action): collect it "
+                                  "with --expert, or train on its actions")
         obs_keys_read = keys if ("observations" in fields or "next_observations" in fields) else ()
+        # observation-rowed arrays (N + 1 rows an episode): the observations, the expert's labels
+        obs_paths = [f"observations/{k}" for k in obs_keys_read]
+        if "expert_actions" in fields:
+            obs_paths.append(EXPERT)
         step_fields = [f for f in ("actions", "rewards", "terminations", "truncations") if f in fields]
         slots = [({}, {}), ({}, {})]  # two buffer sets: one drawn from, one being filled
         window = np.arange(seq_len)
@@ -261,16 +277,16 @@ class RolloutReader:
         def fill(slot: int, eps: np.ndarray, lens: np.ndarray) -> np.ndarray:
             obs_buf, step_buf = slots[slot]
             n_act = int(lens.sum())
-            for key in obs_keys_read:
-                obs_buf[key] = _sized(obs_buf.get(key), n_act + len(eps), self._dataset(int(eps[0]), f"observations/{key}"))
+            for path in obs_paths:
+                obs_buf[path] = _sized(obs_buf.get(path), n_act + len(eps), self._dataset(int(eps[0]), path))
             for f in step_fields:
                 step_buf[f] = _sized(step_buf.get(f), n_act, self._dataset(int(eps[0]), f))
             off_obs = off_act = 0
             blocks = []  # per episode (S, 4): obs row, action row, episode, step of each sample
             for k, t in zip(eps.tolist(), lens.tolist()):
                 group = self.group(k)
-                for key in obs_keys_read:
-                    self._read(k, f"observations/{key}", obs_buf[key], off_obs, t + 1, group)
+                for path in obs_paths:
+                    self._read(k, path, obs_buf[path], off_obs, t + 1, group)
                 for f in step_fields:
                     self._read(k, f, step_buf[f], off_act, t, group)
                 span = np.arange(first, t - seq_len + 1, stride, dtype=np.int64)
@@ -319,12 +335,14 @@ class RolloutReader:
             sa = sa[:, None] + window
         out: dict[str, Any] = {}
         if "observations" in fields:
-            out["observations"] = {key: obs_buf[key][so] for key in keys}
+            out["observations"] = {key: obs_buf[f"observations/{key}"][so] for key in keys}
         for f in ("actions", "rewards", "terminations", "truncations"):
             if f in fields:
                 out[f] = step_buf[f][sa]
         if "next_observations" in fields:
-            out["next_observations"] = {key: obs_buf[key][so + 1] for key in keys}
+            out["next_observations"] = {key: obs_buf[f"observations/{key}"][so + 1] for key in keys}
+        if "expert_actions" in fields:
+            out["expert_actions"] = obs_buf[EXPERT][so]
         if "index" in fields:
             out["index"] = samples[:, 2:4].copy()
         return out

@@ -111,12 +111,23 @@ INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
     "world": ("int32", (), "index of the world in metadata 'worlds'"),
     "alpha": ("float32", (), "frontier planner's alpha this episode (NaN: the method has none)"),
     "artifacts_found": ("int32", (), "artifacts of the world found so far (their cells searched by the camera)"),
+    "expert_action": ("float32", (2,), "what the expert method (collect --expert) would do at this observation, "
+                      "(v m/s, w rad/s), while the collected method drove; NaN at the final observation"),
 }
 #: Info keys that may hold NaN (everything else must be finite).
-NAN_ALLOWED = frozenset({"alpha"})
+NAN_ALLOWED = frozenset({"alpha", "expert_action"})
 #: Info keys added after format version 1 was first written: a dataset has them when its
 #: metadata ``info_fields`` lists them (datasets collected before do not).
 LATER_INFO_FIELDS = frozenset({"artifacts_found"})
+#: Info keys only some datasets record (``expert_action``: those collected with an
+#: expert); as the later ones, a dataset has them when its metadata lists them.
+OPTIONAL_INFO_FIELDS = frozenset({"expert_action"})
+
+
+def info_fields(expert: bool) -> dict[str, dict[str, Any]]:
+    """metadata ``info_fields`` of a new collection (with the expert's labels or not)."""
+    return {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in INFO_FIELDS.items()
+            if expert or k not in OPTIONAL_INFO_FIELDS}
 
 #: Episode attributes besides Minari's ``id``, ``total_steps`` and ``seed``.
 EPISODE_ATTRS = {

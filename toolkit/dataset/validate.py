@@ -11,9 +11,10 @@ parse and equal those of the recorded simulator config; ``episode_0 .. episode_{
 present and readable, attributes ``id`` (= k), ``total_steps`` (= N) and ``seed``;
 observations for exactly the space's keys with N + 1 rows, actions, rewards,
 terminations and truncations with N rows, infos with N + 1 rows, each of the declared
-dtype and shape (infos added later, ``schema.LATER_INFO_FIELDS``, only where the
-metadata lists them), artifacts found never decreasing; values inside the spaces' bounds, no NaN or infinity (except the
-documented NaN alpha of methods without one); one flag (termination xor truncation) on
+dtype and shape (infos added later, ``schema.LATER_INFO_FIELDS``, and the optional
+``expert_action`` only where the metadata lists them), artifacts found never
+decreasing; values inside the spaces' bounds, no NaN or infinity (except the documented
+NaN alpha of methods without one and the expert's NaN at the final observation); one flag (termination xor truncation) on
 the last step and none before; totals in the metadata equal to the file's.
 """
 
@@ -302,10 +303,12 @@ def _plain(value):
 
 def _info_keys(meta: dict[str, Any]) -> list[str]:
     """The info keys every episode must hold: all of ``INFO_FIELDS``, less the later
-    ones that the metadata does not list (a dataset collected before they existed)."""
+    and optional ones that the metadata does not list (a dataset collected before they
+    existed, or without an expert)."""
     listed = meta.get("info_fields")
     listed = listed if isinstance(listed, dict) else {}
-    return [k for k in schema.INFO_FIELDS if k not in schema.LATER_INFO_FIELDS or k in listed]
+    listed_only = schema.LATER_INFO_FIELDS | schema.OPTIONAL_INFO_FIELDS
+    return [k for k in schema.INFO_FIELDS if k not in listed_only or k in listed]
 
 
 def check_episode(group: h5py.Group, k: int, observation_space, action_space, n_worlds: int,
@@ -369,4 +372,7 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
             problems.add(f"{where}/infos/world has indices outside 0..{n_worlds - 1} (the metadata's worlds)")
         if key == "artifacts_found" and data is not None and data.size and (data[0] < 0 or np.any(np.diff(data) < 0)):
             problems.add(f"{where}/infos/artifacts_found must count up from 0 or more (an artifact stays found)")
+        if key == "expert_action" and data is not None and data.size and not np.isfinite(data[:-1]).all():
+            problems.add(f"{where}/infos/expert_action has NaN or infinity before the final observation (the expert "
+                         "labels every observation the method acted on)")
     return n
