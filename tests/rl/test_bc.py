@@ -81,6 +81,53 @@ def test_bc_recovers_the_scripted_policy(banks, scripted_dataset):
     assert before > 0.2 and after < 0.08
 
 
+@pytest.fixture(scope="module")
+def dagger_dataset(tmp_path_factory):
+    """Random actions on the rooms of ``scripted_dataset``, labelled by the scripted policy."""
+    d = tmp_path_factory.mktemp("dagger")
+    bank = d / "b.h5"
+    WorldBank([room("a"), room("b", size=24)]).save(bank)
+    cfg = CollectConfig(method="random", expert="test-scripted", worlds=str(bank), episodes=12, envs=4, seed=3,
+                        sim=SimConfig(**{**SIM.to_dict(), "random_start": True}))
+    return collect(cfg, WorldBank.load(bank), d / "dagger-v0", argv=["test"]).path
+
+
+def test_bc_learns_the_expert_s_labels_not_the_actions_taken(banks, scripted_dataset, dagger_dataset):
+    # DAgger data: states a random driver visited, labelled by the scripted policy. The
+    # actor learns the labels (its error against the script falls), not the random
+    # actions; trained on both datasets at once, every transition of each is seen.
+    cfg = tiny_config(banks, warm_start=WarmStartConfig(dataset=str(scripted_dataset), extra=(str(dagger_dataset),)))
+    assert cfg.warm_start.datasets == [str(scripted_dataset), str(dagger_dataset)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    actor, critic = t.alg.actor, t.alg.critic
+    with RolloutReader(dagger_dataset) as r:
+        batch = next(r.iter_batches(batch_size=100000, shuffle=False, fields=("observations", "actions",
+                                                                              "expert_actions")))
+    obs = to_groups(batch["observations"])
+    script = sim_to_policy(scripted_actions(batch["observations"]["lidar"]), cfg.sim)
+    assert np.allclose(sim_to_policy(batch["expert_actions"], cfg.sim), script, atol=1e-6)
+    taken = sim_to_policy(batch["actions"], cfg.sim)
+
+    def error(target) -> float:
+        with torch.no_grad():
+            return float(np.abs(actor(obs).numpy() - target).mean())
+
+    before = error(script)
+    result = behaviour_clone(actor, critic, str(dagger_dataset), cfg.sim, epochs=100, batch_size=64,
+                             learning_rate=3e-3, fit_critic=True, gamma=0.99, reward_scale=0.1)
+    assert result.transitions == 100 * len(script)
+    # measured: mean |error| against the script 0.49 -> 0.05; against the random actions 0.71
+    assert before > 0.2 and error(script) < 0.08 and error(taken) > 0.3
+    with RolloutReader(scripted_dataset) as r:
+        n_scripted = r.transitions()
+    both = behaviour_clone(actor, critic, cfg.warm_start.datasets, cfg.sim, epochs=2, batch_size=64,
+                           learning_rate=1e-3, fit_critic=True, gamma=0.99, reward_scale=0.1)
+    assert both.transitions == 2 * (n_scripted + len(script)) and error(script) < 0.08
+    with pytest.raises(AutosearchError, match="warm_start.extra needs warm_start.dataset"):
+        WarmStartConfig(extra=(str(dagger_dataset),))
+
+
 def test_bc_of_a_recurrent_actor_on_windows(banks, scripted_dataset):
     """Windows of 10 steps that do not overlap, each from an empty memory."""
     cfg = tiny_config(banks, model=ModelConfig(rnn="gru", rnn_hidden_dim=32))
@@ -112,7 +159,7 @@ def test_bc_of_a_recurrent_actor_on_windows(banks, scripted_dataset):
     assert len(set(starts)) > 1
     assert result.transitions == sum(10 * len(range(f, n - 9, 10)) for f in starts for n in lengths)
     assert result.actor_loss[-1] < result.actor_loss[0] and before > 0.25 and after < 0.6 * before
-    with pytest.raises(AutosearchError, match="at most the dataset's longest episode \\(20 steps\\)"):
+    with pytest.raises(AutosearchError, match="at most the datasets' longest episode \\(20 steps\\)"):
         behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, 1, 40, 1e-3, False, 0.99, 0.1, seq_len=64)
 
 

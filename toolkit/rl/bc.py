@@ -10,6 +10,10 @@
   (rewards times the training reward scale, gamma of PPO; truncated episodes are not
   bootstrapped).
 - With observation normalisation, the statistics are set from the dataset first.
+- Several datasets (``warm_start.dataset`` and ``warm_start.extra``) are trained on
+  together, their batches interleaved at random. On a dataset with an expert's labels
+  (``collect --expert``: DAgger data, states the policy visited labelled by a planner)
+  the actor's target is the expert's action; elsewhere the action taken.
 - Recurrent models learn on windows of ``seq_len`` consecutive steps of one episode
   that do not overlap, begun at a random offset each epoch (so the steps an epoch leaves
   out at the episodes' ends change); a batch holds ``batch_size // seq_len`` windows.
@@ -23,8 +27,9 @@ training simulator's; a mismatch is refused naming the fields.
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import torch
@@ -115,30 +120,59 @@ def forward(model, obs: TensorDict, **kwargs) -> torch.Tensor:
     return model(obs, masks=masks, hidden_state=empty_memory(model, obs.batch_size[1]), **kwargs)
 
 
-def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: int, batch_size: int,
-                    learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float, seed: int = 0,
-                    buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
+def mixed_batches(readers: Sequence[RolloutReader], fields: Sequence[Sequence[str]], seed: int,
+                  **kwargs) -> Iterator[tuple[int, dict]]:
+    """(reader index, batch) of every reader's ``iter_batches(fields=fields[i], **kwargs)``,
+    interleaved at random in proportion to the batches each has left, so one pass over
+    several datasets shuffles them together; seeded by ``seed``."""
+    rng = np.random.default_rng([seed, len(readers)])
+    streams = [iter(r.iter_batches(seed=seed + 1000 * i, fields=f, **kwargs))
+               for i, (r, f) in enumerate(zip(readers, fields))]
+    step = kwargs.get("batch_size", 256) * kwargs.get("seq_len", 1)
+    left = np.array([np.ceil(r.transitions() / step) for r in readers], np.float64)  # about the batches left
+    live = list(range(len(readers)))
+    while live:
+        weights = np.maximum(left[live], 1.0)
+        i = live[int(rng.choice(len(live), p=weights / weights.sum()))]
+        batch = next(streams[i], None)
+        if batch is None:
+            live.remove(i)
+            continue
+        left[i] -= 1
+        yield i, batch
+
+
+def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: SimConfig, epochs: int,
+                    batch_size: int, learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float,
+                    seed: int = 0, buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
                     on_batch: Callable[[int, int, float], None] | None = None) -> BCResult:
-    """Train ``actor`` (and ``critic``) on ``dataset``; see the module doc."""
+    """Train ``actor`` (and ``critic``) on ``datasets`` (folders) together; see the module doc."""
     t0 = time.perf_counter()
-    reader = RolloutReader(dataset, sim_config=sim_config)
+    datasets = [datasets] if isinstance(datasets, (str, os.PathLike)) else list(datasets)
+    readers: list[RolloutReader] = []
     try:
-        if len(reader) == 0:
-            raise AutosearchError(f"dataset {dataset!r} has no episodes: collect some first")
+        for dataset in datasets:
+            readers.append(RolloutReader(dataset, sim_config=sim_config))
+            if len(readers[-1]) == 0:
+                raise AutosearchError(f"dataset {str(dataset)!r} has no episodes: collect some first")
         recurrent = actor.is_recurrent
         seq = seq_len if recurrent else 1
-        if recurrent and (seq < 2 or reader.lengths.max() < seq):
+        longest = max(int(r.lengths.max()) for r in readers)
+        if recurrent and (seq < 2 or longest < seq):
             raise AutosearchError(f"warm_start.seq_len {seq} for a recurrent model must be at least 2 and at most the "
-                                  f"dataset's longest episode ({int(reader.lengths.max())} steps)")
-        fields = ("observations", "actions", "index")
+                                  f"datasets' longest episode ({longest} steps)")
+        # the expert's labels where a dataset has them (DAgger data), else the actions taken
+        targets = ["expert_actions" if r.has_expert else "actions" for r in readers]
+        fields = [("observations", target, "index") for target in targets]
         if normalize:
-            for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
-                                             buffer_transitions=buffer_transitions):
-                groups = to_groups(batch["observations"])
-                actor.update_normalization(groups)
-                if fit_critic:
-                    critic.update_normalization(groups)
-        returns, offset = dataset_returns(reader, gamma, reward_scale) if fit_critic else (None, None)
+            for reader in readers:
+                for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
+                                                 buffer_transitions=buffer_transitions):
+                    groups = to_groups(batch["observations"])
+                    actor.update_normalization(groups)
+                    if fit_critic:
+                        critic.update_normalization(groups)
+        returns = [dataset_returns(r, gamma, reward_scale) for r in readers] if fit_critic else None
         params = list(actor.parameters()) + (list(critic.parameters()) if fit_critic else [])
         opt = torch.optim.Adam(params, lr=learning_rate)
         discrete = sim_config.discrete_actions
@@ -150,16 +184,17 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
         for epoch in range(epochs):
             la, lc, nb = 0.0, 0.0, 0
             # the offset leaves the longest episode at least one window
-            first = int(np.random.default_rng([seed, epoch]).integers(min(seq, int(reader.lengths.max()) - seq + 1)))
-            for batch in reader.iter_batches(batch_size=max(1, batch_size // seq), seed=seed + epoch, fields=fields,
-                                             buffer_transitions=buffer_transitions, seq_len=seq, stride=seq,
-                                             first=first):
+            first = int(np.random.default_rng([seed, epoch]).integers(min(seq, longest - seq + 1)))
+            for r, batch in mixed_batches(readers, fields, seed + epoch, batch_size=max(1, batch_size // seq),
+                                          buffer_transitions=buffer_transitions, seq_len=seq, stride=seq,
+                                          first=first):
+                labels = batch[targets[r]]
                 if recurrent:  # windows: [L, B] like rsl-rl's trajectories
                     obs = time_major(batch["observations"])
-                    actions = np.swapaxes(batch["actions"], 0, 1).reshape(-1, 2)
+                    actions = np.swapaxes(labels, 0, 1).reshape(-1, 2)
                 else:
                     obs = to_groups(batch["observations"])
-                    actions = batch["actions"]
+                    actions = labels
                 forward(actor, obs, stochastic_output=True)  # sets the distribution
                 if discrete:
                     target = torch.as_tensor(discrete_targets(actions, sim_config), dtype=torch.float32)[:, None]
@@ -170,9 +205,10 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
                 loss_a = -actor.get_output_log_prob(target).mean()
                 loss = loss_a
                 if fit_critic:
+                    ret, offset = returns[r]
                     idx = batch["index"]
                     rows = offset[idx[:, 0]] + idx[:, 1]
-                    target_v = torch.as_tensor(returns[rows[None, :] + window[:, None]] if recurrent else returns[rows])
+                    target_v = torch.as_tensor(ret[rows[None, :] + window[:, None]] if recurrent else ret[rows])
                     loss_c = (forward(critic, obs).squeeze(-1) - target_v).pow(2).mean()
                     loss = loss + loss_c
                     lc += float(loss_c.detach())
@@ -190,4 +226,5 @@ def behaviour_clone(actor, critic, dataset: str, sim_config: SimConfig, epochs: 
             epoch_critic.append(lc / max(nb, 1) if fit_critic else float("nan"))
         return BCResult(epoch_actor, epoch_critic, per_batch, seen, time.perf_counter() - t0)
     finally:
-        reader.close()
+        for reader in readers:
+            reader.close()

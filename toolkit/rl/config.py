@@ -112,6 +112,10 @@ class WarmStartConfig:
 
     dataset: str | None = None
     """Dataset folder (``autosearch collect``); None: no warm start."""
+    extra: tuple[str, ...] = ()
+    """More dataset folders, trained on together with ``dataset``: e.g. DAgger rounds
+    (``collect --method ppo --checkpoint RUN/checkpoints/bc.pt --expert camera-frontier``),
+    where the target is the expert's action in place of the one taken."""
     epochs: int = 4
     """Passes over the dataset."""
     batch_size: int = 1024
@@ -128,6 +132,13 @@ class WarmStartConfig:
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0 or self.seq_len < 1:
             raise AutosearchError("warm_start needs epochs, batch_size and seq_len >= 1 and a positive learning_rate")
+        if self.extra and not self.dataset:
+            raise AutosearchError("warm_start.extra needs warm_start.dataset: give the main dataset too")
+
+    @property
+    def datasets(self) -> list[str]:
+        """Every dataset of the warm start (none without one)."""
+        return [self.dataset, *self.extra] if self.dataset else []
 
 
 @dataclasses.dataclass(frozen=True)

@@ -47,7 +47,7 @@ class TrainOutcome:
 
 
 def _inputs(cfg: TrainConfig) -> list[str | None]:
-    return [cfg.worlds, cfg.subt_worlds, cfg.warm_start.dataset]
+    return [cfg.worlds, cfg.subt_worlds, *cfg.warm_start.datasets]
 
 
 def _manifest(cfg: TrainConfig, status: str, trainer, argv, extra: dict | None = None) -> dict[str, Any]:
@@ -58,6 +58,8 @@ def _manifest(cfg: TrainConfig, status: str, trainer, argv, extra: dict | None =
         from toolkit.dataset.files import locate
 
         m["warm_start_dataset_sha256"] = file_sha256(locate(cfg.warm_start.dataset).main)
+        if cfg.warm_start.extra:
+            m["warm_start_extra_sha256"] = [file_sha256(locate(d).main) for d in cfg.warm_start.extra]
     if trainer is not None:
         m.update(iterations=trainer.iteration, env_steps=trainer.env_steps, episodes=trainer.episodes,
                  wall_s=round(trainer.wall_s, 3), levels=[lv.name for lv in trainer.curriculum.levels])
@@ -148,7 +150,7 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
     from toolkit.rundir import write_episodes
 
     w = cfg.warm_start
-    result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.dataset, cfg.sim, w.epochs, w.batch_size,
+    result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
                              w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
                              buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
                              seq_len=w.seq_len, on_batch=on_bc)
