@@ -15,9 +15,10 @@
 # random_start true (708), sim.crop_size 24 (743), sim.crop_scales [1, 4, 16] (747),
 # ppo.entropy_coef 0.02 (the std diverged), model.rnn gru (733, half the env-steps/s),
 # sim.crop_scales [1, 2, 4] (779), warm_start.extra with DAgger labels from
-# dagger_cfe.yaml (748, on a slower day: 28.4M env-steps). The same config with seed 1
-# gave 776, so only the runs below that (708-748) fall outside the spread of seeds; see
-# the README's results.
+# dagger_cfe.yaml (748, on a slower day: 28.4M env-steps), warm_start.dataset of
+# map-frontier rollouts (BC alone 697 against 537; after PPO 746, the same day, 32.1M).
+# The same config with seed 1 gave 776, so only the runs below that (708-748) fall
+# outside the spread of seeds; see the README's results.
 envs: 512
 iterations: 4000
 time_limit_s: 1800
