@@ -10,7 +10,7 @@
 # Measured (BC only, one round from train_default's warm start, held-out procedural
 # split, README "Results"): 518 m² against 537 without the labels; with the planner's
 # default replanning and deadlines, 270. PPO for 30 minutes from the 518 warm start:
-# 748 m² (train_default.yaml alone: 776-867 over two seeds).
+# 748 m² (train_default.yaml alone: 775 the same day, 776-867 over two seeds before).
 worlds: data/worlds/procedural.h5
 split: train
 episodes: 4
