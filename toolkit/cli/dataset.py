@@ -49,7 +49,7 @@ def collect(
 
     Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
 
-    DAgger labels: autosearch collect --config data/configs/bc_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
+    DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
     """
     from toolkit.dataset.collect import build_collect_config, check_collect_memory, collect as run_collect, parse_shard
     from toolkit.dataset.writer import check_folder
