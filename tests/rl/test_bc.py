@@ -47,14 +47,19 @@ if "test-scripted" not in method_names():  # a user's own method, through the re
     register(Method("test-scripted", "a scripted reactive policy (tests)", "tests.rl.test_bc:build_scripted"))
 
 
-@pytest.fixture(scope="module")
-def scripted_dataset(tmp_path_factory):
-    d = tmp_path_factory.mktemp("bc")
+def rooms_dataset(tmp_path_factory, name: str, **kwargs):
+    """12 episodes from random starts in two rooms (``kwargs``: method, expert, seed)."""
+    d = tmp_path_factory.mktemp(name)
     bank = d / "b.h5"
     WorldBank([room("a"), room("b", size=24)]).save(bank)
-    cfg = CollectConfig(method="test-scripted", worlds=str(bank), episodes=12, envs=4, seed=2,
-                        sim=SimConfig(**{**SIM.to_dict(), "random_start": True}))
-    return collect(cfg, WorldBank.load(bank), d / "scripted-v0", argv=["test"]).path
+    cfg = CollectConfig(worlds=str(bank), episodes=12, envs=4, sim=SimConfig(**{**SIM.to_dict(), "random_start": True}),
+                        **kwargs)
+    return collect(cfg, WorldBank.load(bank), d / f"{name}-v0", argv=["test"]).path
+
+
+@pytest.fixture(scope="module")
+def scripted_dataset(tmp_path_factory):
+    return rooms_dataset(tmp_path_factory, "scripted", method="test-scripted", seed=2)
 
 
 def test_bc_recovers_the_scripted_policy(banks, scripted_dataset):
@@ -84,12 +89,7 @@ def test_bc_recovers_the_scripted_policy(banks, scripted_dataset):
 @pytest.fixture(scope="module")
 def dagger_dataset(tmp_path_factory):
     """Random actions on the rooms of ``scripted_dataset``, labelled by the scripted policy."""
-    d = tmp_path_factory.mktemp("dagger")
-    bank = d / "b.h5"
-    WorldBank([room("a"), room("b", size=24)]).save(bank)
-    cfg = CollectConfig(method="random", expert="test-scripted", worlds=str(bank), episodes=12, envs=4, seed=3,
-                        sim=SimConfig(**{**SIM.to_dict(), "random_start": True}))
-    return collect(cfg, WorldBank.load(bank), d / "dagger-v0", argv=["test"]).path
+    return rooms_dataset(tmp_path_factory, "dagger", method="random", expert="test-scripted", seed=3)
 
 
 def test_bc_learns_the_expert_s_labels_not_the_actions_taken(banks, scripted_dataset, dagger_dataset):
