@@ -1,0 +1,124 @@
+"""``FrontierGuide``: the guide's values against a slow reference from its planner's
+path, by hand in a corridor, no goal in a searched closet, replanning off the path,
+and bad settings."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.frontier.maps import world_from_rows
+from tests.frontier.test_policy import CLOSET, ROOMS
+from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import DIM, FrontierGuide, GuideConfig
+from toolkit.sim.batch import BatchSim
+from toolkit.sim.config import SimConfig
+
+# A corridor 3 cells wide (rows 1..3) and 38 long; the robot at its west end, on row 2.
+CORRIDOR = [
+    "########################################",
+    "#......................................#",
+    "#......................................#",
+    "#......................................#",
+    "########################################"]
+
+
+def corridor(yaw):
+    return world_from_rows(CORRIDOR, (1.25, 1.25, yaw), name="corridor")
+
+
+def guide_of(worlds, config=None, envs=None, **sim):
+    sim = BatchSim(worlds, SimConfig(crop_size=0, **sim), num_envs=envs or len(worlds), world_ids=range(len(worlds)))
+    obs = sim.reset()
+    guide = FrontierGuide(sim, config or GuideConfig(method="camera-frontier"))
+    guide.begin_episodes(np.arange(sim.num_envs))
+    return sim, obs, guide
+
+
+def reference(sim, guide):
+    """The module doc's values, env by env, from the planner's path in plain Python."""
+    st, cfg = guide.planner.state, guide.config
+    out = np.zeros((sim.num_envs, DIM))
+    for i in range(sim.num_envs):
+        if st.exhausted[i] or st.waypoint[i] < 0 or st.path_len[i] == 0:
+            continue
+        w = sim.world[i]
+        cols, res = int(sim.store.cols[w]), float(sim.store.res[w])
+        ox, oy = sim.store.origin[w]
+        ahead = max(round(cfg.lookahead / res), 1)
+        j = min(int(st.path_pos[i]) + ahead, int(st.path_len[i]) - 1)
+        cell = int(st.path[i, j])
+        tx, ty = ox + (cell % cols + 0.5) * res, oy + (cell // cols + 0.5) * res
+        x, y, yaw = sim.pose[i]
+        d = math.hypot(tx - x, ty - y) + (int(st.path_len[i]) - 1 - j) * res
+        b = math.atan2(ty - y, tx - x) - yaw
+        out[i] = [math.cos(b), math.sin(b), d / (d + cfg.distance_scale), 1.0]
+    return out
+
+
+def test_the_bearing_points_down_the_corridor_in_the_robots_frame():
+    # Facing east (yaw 0) the unsearched corridor lies ahead: bearing ~ 0. Facing north
+    # (yaw pi/2) it lies to the right: bearing ~ -pi/2. The path keeps within the
+    # corridor's rows, at most 0.5 m off the robot's, and its point 8 cells on lies at
+    # least 6 cells (3 m) east (two steps at most are diagonal, to another row), so the
+    # bearing is within atan(0.5 / 3) = 0.165 rad of the corridor's axis.
+    sim, obs, guide = guide_of([corridor(0.0), corridor(math.pi / 2)])
+    g = guide.observe(sim)
+    assert g.dtype == np.float32 and g.shape == (2, DIM)
+    tol = math.atan(0.5 / 3)
+    assert g[0, 0] >= math.cos(tol) - 1e-6 and abs(g[0, 1]) <= math.sin(tol) + 1e-6
+    assert abs(g[1, 0]) <= math.sin(tol) + 1e-6 and g[1, 1] <= -math.cos(tol) + 1e-6
+    assert (g[:, 3] == 1).all() and (0 < g[:, 2]).all() and (g[:, 2] < 1).all()
+    assert np.allclose(g, reference(sim, guide), atol=1e-6)
+
+
+def test_values_follow_the_reference_through_an_episode():
+    # The robot drives a fixed arc through the rooms; the guide replans as it strays.
+    sim, obs, guide = guide_of([ROOMS, ROOMS], envs=2, max_steps=200)
+    actions = np.array([[0.3, 0.2], [0.4, -0.3]])
+    valid = 0
+    for _ in range(60):
+        g = guide.observe(sim)
+        assert np.allclose(g, reference(sim, guide), atol=1e-5)
+        assert np.allclose(g[:, 0] ** 2 + g[:, 1] ** 2, g[:, 3], atol=1e-5)  # a unit vector, or none
+        valid += int(g[:, 3].sum())
+        obs, _, term, _, _ = sim.step(actions)
+        if term.any():
+            break
+    assert valid > 0
+
+
+def test_the_guide_replans_when_the_robot_leaves_its_path():
+    sim, obs, guide = guide_of([ROOMS])
+    guide.observe(sim)
+    before = int(guide.planner.decisions[0])
+    guide.observe(sim)
+    assert guide.planner.decisions[0] == before  # on its path, within the replan interval
+    sim.pose[0, :2] += (4.0, 0.5)  # teleported 4 m east, still in the hall
+    guide.observe(sim)
+    assert guide.planner.decisions[0] == before + 1
+
+
+def test_no_goal_in_a_searched_closet():
+    # The closet's every cell is searched after some turning: the planner runs out of
+    # goals and the guide gives zeros, retrying every replan_interval steps.
+    sim, obs, guide = guide_of([CLOSET], GuideConfig(method="camera-frontier", replan_interval=4), max_steps=200)
+    spin = np.array([[0.0, 1.0]])
+    for _ in range(40):
+        g = guide.observe(sim)
+        obs, *_ = sim.step(spin)
+    assert guide.planner.exhausted[0] or guide.planner.state.waypoint[0] < 0
+    assert (g == 0).all()
+
+
+@pytest.mark.parametrize("field, value", [("method", "oracle-camera-frontier"), ("alpha", 1.5),
+                                          ("replan_interval", 0), ("lookahead", 0.0), ("off_path", -1.0),
+                                          ("plan_resolution", 0.0)])
+def test_bad_settings_raise_the_project_error(field, value):
+    with pytest.raises(AutosearchError, match="guide"):
+        GuideConfig(**{"method": "camera-frontier", field: value})
+
+
+def test_the_off_guide_has_no_values():
+    assert GuideConfig().dim == 0 and not GuideConfig().enabled
+    assert GuideConfig(method="map-frontier").dim == DIM

@@ -1,0 +1,133 @@
+"""``FrontierGuide``: where a frontier planner would go, as an observation for a policy.
+
+A policy that sees 8 m and 32 m crops cannot tell which way the unsearched space lies
+once everything in view is searched (the looping in clusters of rooms). The guide runs
+a frontier planner beside the policy, on the robot's own maps (never the ground
+truth), without driving: it replans every ``replan_interval`` steps, when the robot
+has left its path or reached its goal, and never gives a goal up as late (the robot is
+not following it). ``observe`` returns, per env, float32 (N, ``DIM``):
+
+- cos and sin of the bearing, in the robot's frame (0 = ahead, counter-clockwise), of
+  the point ``lookahead`` metres along the planned path (the way to the goal, not the
+  straight line through a wall);
+- d / (d + ``distance_scale``), d the path length left to the goal, m: 0 at the goal,
+  towards 1 far away;
+- 1 where the planner has a goal; 0 (and zeros elsewhere) where it has none: nothing
+  reachable is left unsearched, or the episode has just begun.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from toolkit.errors import AutosearchError
+from toolkit.frontier.config import FrontierConfig
+from toolkit.frontier.policy import FrontierPolicy
+from toolkit.sim.batch import BatchSim
+
+DIM = 4
+
+#: A deadline slack no episode reaches: the guide never blacklists a goal as late.
+_NO_DEADLINE = 10 ** 9
+
+
+@dataclasses.dataclass(frozen=True)
+class GuideConfig:
+    """The frontier guide of a policy (``TrainConfig.guide``)."""
+
+    method: str = "none"
+    """``camera-frontier`` or ``map-frontier``: the planner whose goal the policy sees
+    (``observe``'s four values end its ``state`` group); ``none``: no guide."""
+    alpha: float = 0.5
+    """The planner's alpha (distance against utility)."""
+    replan_interval: int = 8
+    """Replan at least every this many steps (more often costs planner time)."""
+    lookahead: float = 4.0
+    """The bearing is to the path's point this far along it, m."""
+    distance_scale: float = 10.0
+    """Path length that maps to 0.5, m."""
+    off_path: float = 1.5
+    """Replan when the robot is farther than this from its path, m."""
+    plan_resolution: float = 2.0
+    """The planner's graph cell, m (``FrontierConfig.plan_resolution``; paths are still
+    refined on the grid): 2 m plans at a fifth of the cost of 0.5 m on the SubT
+    layouts (``bench`` in the README), so the guide costs a training run less."""
+
+    def __post_init__(self) -> None:
+        if self.method not in ("none", "camera-frontier", "map-frontier"):
+            raise AutosearchError(f"guide.method {self.method!r}: use none, camera-frontier or map-frontier")
+        if not 0.0 <= self.alpha <= 1.0:
+            raise AutosearchError(f"guide.alpha must lie in [0, 1], got {self.alpha!r}")
+        if self.replan_interval < 1 or not (self.lookahead > 0 and self.distance_scale > 0 and self.off_path > 0
+                                            and self.plan_resolution > 0):
+            raise AutosearchError("guide needs replan_interval >= 1 and positive lookahead, distance_scale, off_path "
+                                  "and plan_resolution")
+
+    @property
+    def enabled(self) -> bool:
+        return self.method != "none"
+
+    @property
+    def dim(self) -> int:
+        """Values the guide adds to the policy's ``state`` group."""
+        return DIM if self.enabled else 0
+
+
+class FrontierGuide:
+    """The guide of ``config`` over ``sim`` (worlds of any resolutions)."""
+
+    def __init__(self, sim: BatchSim, config: GuideConfig, frontier: FrontierConfig | None = None):
+        if not config.enabled:
+            raise ValueError("FrontierGuide needs a guide method")
+        self.config = config
+        planner = dataclasses.replace(frontier or FrontierConfig(), replan_interval=config.replan_interval,
+                                      deadline_slack=_NO_DEADLINE, plan_resolution=config.plan_resolution)
+        self.planner = FrontierPolicy(sim, config.method, (config.alpha, config.alpha), planner)
+        n = sim.num_envs
+        self.out = np.zeros((n, DIM), np.float32)
+        self._rows = np.arange(n)
+
+    def begin_episodes(self, env_ids: np.ndarray) -> None:
+        """Those envs have just begun episodes: their planner starts afresh."""
+        ids = np.asarray(env_ids, np.int64)
+        self.planner.begin_episodes(ids, np.zeros(len(ids), np.uint64))  # a fixed alpha draws nothing
+
+    def _cells_xy(self, sim: BatchSim, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        store, w = sim.store, sim.world
+        cols, res = store.cols[w], store.res[w]
+        return (store.origin[w, 0] + (cells % cols + 0.5) * res, store.origin[w, 1] + (cells // cols + 0.5) * res)
+
+    def observe(self, sim: BatchSim) -> np.ndarray:
+        """float32 (N, ``DIM``) for the sim's current state (see the module doc)."""
+        st, cfg = self.planner.state, self.config
+        pose = sim.pose
+        has = (st.path_len > 0) & (st.waypoint >= 0) & ~st.exhausted
+        at = st.path[self._rows, np.minimum(st.path_pos, np.maximum(st.path_len - 1, 0))]
+        x, y = self._cells_xy(sim, at)
+        strayed = has & (np.hypot(x - pose[:, 0], y - pose[:, 1]) > cfg.off_path)
+        st.since_plan[strayed] = cfg.replan_interval
+        # an exhausted planner stays so for its episode; new map may open new goals
+        retry = st.exhausted & (sim.t % cfg.replan_interval == 0)
+        st.exhausted[retry] = False
+        st.waypoint[retry] = -1
+        self.planner.act(None, sim)
+        has = (st.path_len > 0) & (st.waypoint >= 0) & ~st.exhausted
+        res = sim.store.res[sim.world]
+        last = np.maximum(st.path_len - 1, 0)
+        j = np.minimum(st.path_pos + np.maximum(np.rint(cfg.lookahead / res), 1).astype(np.int64), last)
+        tx, ty = self._cells_xy(sim, st.path[self._rows, j])
+        bearing = np.arctan2(ty - pose[:, 1], tx - pose[:, 0]) - pose[:, 2]
+        d = np.hypot(tx - pose[:, 0], ty - pose[:, 1]) + (last - j) * res
+        out = self.out
+        out[:, 0] = np.cos(bearing)
+        out[:, 1] = np.sin(bearing)
+        out[:, 2] = d / (d + cfg.distance_scale)
+        out[:, 3] = 1.0
+        out[~has] = 0.0
+        return out
+
+    def overlays(self, env: int, sim: BatchSim):
+        """The guide's path and goal (``FrontierPolicy.overlays``)."""
+        return self.planner.overlays(env, sim)
