@@ -13,7 +13,8 @@ PROTOCOLS = sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswi
 
 
 def test_the_lists_are_whole():
-    assert {"train_default.yaml", "train_recurrent.yaml", "train_paper.yaml", "train_smoke.yaml"} <= set(TRAIN)
+    assert {"train_default.yaml", "train_guided.yaml", "train_recurrent.yaml", "train_paper.yaml",
+            "train_smoke.yaml"} <= set(TRAIN)
     assert {"bc_cfe.yaml", "dagger_cfe.yaml", "paper.yaml", "heldout_procedural.yaml"} <= set(PROTOCOLS)
 
 
@@ -39,3 +40,12 @@ def test_dagger_labels_match_the_warm_start():
     assert dagger.sim.random_start and dagger.expert == "camera-frontier" and dagger.alpha_range == (0.5, 0.5)
     # the expert replans from wherever the policy took the robot and blacklists nothing as late
     assert dagger.frontier.replan_interval == 1 and dagger.frontier.deadline_slack >= 10**6
+
+
+def test_the_guided_config_is_the_default_plus_its_guide():
+    import dataclasses
+
+    guided = load_train_config(CONFIGS / "train_guided.yaml")
+    default = load_train_config(CONFIGS / "train_default.yaml")
+    assert guided.guide.method == "camera-frontier" and not default.guide.enabled
+    assert dataclasses.replace(guided, guide=default.guide) == default

@@ -208,3 +208,36 @@ def test_bc_fits_a_feed_forward_critic_beside_a_recurrent_actor(banks, scripted_
     after = error()
     # measured: mean squared error 15.7 -> 4.3 (returns of up to -20 at a collision)
     assert target.shape == (10, 21) and after < 0.5 * before
+
+
+@pytest.mark.parametrize("rnn", ["none", "gru"])
+def test_a_guided_warm_start_leaves_the_guide_unweighted(banks, scripted_dataset, rnn):
+    # Datasets hold no guide values: BC sees zeros there, and the weights reading them
+    # are zeroed after, so the cloned policy ignores whatever the guide says until PPO
+    # teaches it; every other weight is trained as without a guide.
+    from toolkit.frontier.guide import DIM, GuideConfig
+
+    cfg = tiny_config(banks, guide=GuideConfig(method="camera-frontier"), model=ModelConfig(rnn=rnn, rnn_hidden_dim=8),
+                      warm_start=WarmStartConfig(dataset=str(scripted_dataset), seq_len=4))
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    actor, critic = t.alg.actor, t.alg.critic
+    assert t.env.get_observations()["state"].shape[1] == 3 + DIM
+    width = actor.input_weight().shape[1]
+    before = actor.input_weight().detach().clone()
+    assert before[:, -DIM:].abs().sum() > 0  # random at first
+    behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, epochs=2, batch_size=64, learning_rate=3e-3,
+                    fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=4, guide_dim=DIM)
+    for model in (actor, critic):
+        w = model.input_weight()
+        assert w.shape[1] == width and (w[:, -DIM:] == 0).all() and (w[:, -DIM - 1] != 0).any()
+    assert not torch.equal(actor.input_weight()[:, :-DIM], before[:, :-DIM])  # the rest learned
+    with RolloutReader(scripted_dataset) as r:
+        batch = next(r.iter_batches(batch_size=32, shuffle=False, fields=("observations",)))
+    obs = to_groups(batch["observations"], guide_dim=DIM)
+    assert obs["state"].shape == (32, 3 + DIM) and (obs["state"][:, 3:] == 0).all()
+    if rnn == "none":  # the guide's values change nothing
+        other = obs.clone()
+        other["state"][:, 3:] = torch.rand(32, DIM)
+        with torch.no_grad():
+            assert torch.allclose(actor(obs), actor(other))

@@ -147,3 +147,31 @@ def test_train_config_refuses_a_negative_bonus(banks):
     with pytest.raises(AutosearchError, match="artifact_bonus must be 0 or more"):
         tiny_config(banks, artifact_bonus=-1.0)
     assert tiny_config(banks).artifact_bonus == 0.0
+
+
+def test_the_guide_ends_the_state_and_begins_again_with_each_episode():
+    from toolkit.frontier.guide import DIM, FrontierGuide, GuideConfig
+
+    sim = BatchSim([room("a"), room("b")], SimConfig(**{**SIM.to_dict(), "max_steps": 5}), num_envs=3, seed=3)
+    guide = FrontierGuide(sim, GuideConfig(method="camera-frontier", replan_interval=50))
+    env = SearchVecEnv(sim, guide=guide)
+    state = env.get_observations()["state"]
+    assert state.shape == (3, 3 + DIM) and torch.equal(state[:, 3:], torch.from_numpy(guide.out))
+    assert (state[:, 6] == 1).all() and torch.allclose(state[:, 3] ** 2 + state[:, 4] ** 2, torch.ones(3))
+    assert (guide.planner.decisions == 1).all()
+    slow = torch.tensor([[-0.8, 0.3]] * 3)
+    for t in range(1, 6):
+        obs, _, dones, _ = env.step(slow)
+        assert torch.equal(obs["state"][:, 3:], torch.from_numpy(guide.out))
+    # the episodes timed out at step 5: every planner began afresh and planned once
+    assert dones.all() and (guide.planner.decisions == 1).all()
+
+
+def test_a_guide_with_discrete_actions_is_refused(banks):
+    from toolkit.errors import AutosearchError
+    from toolkit.frontier.guide import GuideConfig
+    from toolkit.rl.config import ModelConfig
+
+    with pytest.raises(AutosearchError, match="guide needs continuous actions"):
+        tiny_config(banks, guide=GuideConfig(method="camera-frontier"), model=ModelConfig(actions="discrete"),
+                    sim=SimConfig(**{**SIM.to_dict(), "discrete_actions": True}))

@@ -157,19 +157,26 @@ def test_bad_options(trained, banks, tmp_path):
     assert not (tmp_path / "nb").exists()
 
 
-def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
-    config, _ = trained
-    proc, _ = banks
-    (tmp_path / "gru.yaml").write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()), "iterations": 1,
-                                                       "model": {"rnn": "gru", "rnn_hidden_dim": 8}}))
+def train_and_evaluate(config, proc, tmp_path, **changes):
+    """One iteration of the tiny config with ``changes``, then 3 episodes of
+    ``eval --method ppo`` of the run; returns the run folder."""
+    (tmp_path / "variant.yaml").write_text(yaml.safe_dump({**yaml.safe_load(config.read_text()), "iterations": 1,
+                                                           **changes}))
     run = tmp_path / "run"
-    r = runner.invoke(app, ["train", "--config", str(tmp_path / "gru.yaml"), "--out", str(run), "--threads", "1",
+    r = runner.invoke(app, ["train", "--config", str(tmp_path / "variant.yaml"), "--out", str(run), "--threads", "1",
                             "--torch-threads", "1"])
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["eval", "--method", "ppo", "--checkpoint", str(run), "--worlds", str(proc), "--world",
                             "easy_a", "--episodes", "3", "--envs", "2", "--out", str(tmp_path / "ev")])
     assert r.exit_code == 0, r.output
     assert len(read_run(tmp_path / "ev")) == 3
+    return run
+
+
+def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
+    config, _ = trained
+    proc, _ = banks
+    run = train_and_evaluate(config, proc, tmp_path, model={"rnn": "gru", "rnn_hidden_dim": 8})
     # a new episode begins with an empty memory: env 1, begun again, acts as at its first step
     from toolkit.rl.method import PPOPolicy
     from toolkit.sim.batch import BatchSim
@@ -202,3 +209,38 @@ def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_pat
     graph = onnx.load(str(tmp_path / "p.onnx")).graph
     assert [i.name for i in graph.input] == ["lidar", "crops", "state", "memory"]
     assert [o.name for o in graph.output] == ["action", "memory_out"]
+
+
+def test_a_guided_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
+    config, plain = trained
+    proc, _ = banks
+    run = train_and_evaluate(config, proc, tmp_path, guide={"method": "camera-frontier"})
+    assert yaml.safe_load((run / "config.yaml").read_text())["guide"]["method"] == "camera-frontier"
+    from toolkit.rl.method import PPOPolicy
+    from toolkit.sim.batch import BatchSim
+    from toolkit.worldgen.bank import WorldBank
+
+    sim = BatchSim(WorldBank.load(proc), SIM, num_envs=2, seed=0)
+    obs = sim.reset()
+    policy = PPOPolicy(sim, str(run))
+    policy.begin_episodes(np.arange(2), np.zeros(2, np.uint64))
+    policy.act(obs, sim)
+    assert policy._obs["state"].shape == (2, 7) and (policy._obs["state"][:, 6] == 1).all()
+    assert len(policy.overlays(0, sim)[1].xy) == 1  # the guide's goal is drawn
+    assert PPOPolicy(sim, str(plain)).guide is None  # trained without one
+    r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
+    assert r.exit_code == 0, r.output
+    info = json.loads((tmp_path / "p.pt.json").read_text())
+    assert info["inputs"]["state"] == [7] and info["guide"]["method"] == "camera-frontier"
+    module = torch.jit.load(str(tmp_path / "p.pt"))
+    assert module(torch.rand(2, 16), torch.rand(2, 4, 8, 8), torch.rand(2, 7)).shape == (2, 2)
+
+
+def test_a_checkpoint_from_before_guides_loads_without_one(trained, tmp_path):
+    from toolkit.rl.checkpoint import load_checkpoint
+    from toolkit.rl.method import checkpoint_guide
+
+    _, run = trained
+    ckpt = load_checkpoint(str(run / "checkpoints" / "latest.pt"))
+    del ckpt["config"]["guide"]
+    assert not checkpoint_guide(ckpt).enabled

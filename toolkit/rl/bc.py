@@ -57,12 +57,14 @@ class BCResult:
     seconds: float
 
 
-def to_groups(obs: dict[str, np.ndarray], device: str = "cpu") -> TensorDict:
-    """A dataset batch's decoded observations as the env's observation groups."""
+def to_groups(obs: dict[str, np.ndarray], device: str = "cpu", guide_dim: int = 0) -> TensorDict:
+    """A dataset batch's decoded observations as the env's observation groups (the
+    ``guide_dim`` guide values of ``state``, which datasets do not hold, zero)."""
     n = obs["lidar"].shape[0]
+    state = [obs["last_action"], obs["time"], np.zeros((n, guide_dim), np.float32)]
     groups = {
         LIDAR: torch.as_tensor(obs["lidar"], dtype=torch.float32),
-        STATE: torch.as_tensor(np.concatenate([obs["last_action"], obs["time"]], axis=1), dtype=torch.float32),
+        STATE: torch.as_tensor(np.concatenate(state, axis=1), dtype=torch.float32),
     }
     if "map" in obs and obs["map"].size:
         groups[CROPS] = torch.as_tensor(np.concatenate([obs["map"], obs["searched"]], axis=1), dtype=torch.float32)
@@ -98,11 +100,11 @@ def dataset_returns(reader: RolloutReader, gamma: float, reward_scale: float) ->
     return np.concatenate(parts).astype(np.float32), offset
 
 
-def time_major(obs: dict[str, np.ndarray]) -> TensorDict:
+def time_major(obs: dict[str, np.ndarray], guide_dim: int = 0) -> TensorDict:
     """Windows of observations (B, L, ...) as observation groups [L, B] (rsl-rl's layout)."""
     b, length = obs["lidar"].shape[:2]
     flat = {k: np.swapaxes(v, 0, 1).reshape(length * b, *v.shape[2:]) for k, v in obs.items()}
-    return to_groups(flat).reshape(length, b)
+    return to_groups(flat, guide_dim=guide_dim).reshape(length, b)
 
 
 def empty_memory(model, b: int):
@@ -145,8 +147,10 @@ def mixed_batches(readers: Sequence[RolloutReader], fields: Sequence[Sequence[st
 def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: SimConfig, epochs: int,
                     batch_size: int, learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float,
                     seed: int = 0, buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
-                    on_batch: Callable[[int, int, float], None] | None = None) -> BCResult:
-    """Train ``actor`` (and ``critic``) on ``datasets`` (folders) together; see the module doc."""
+                    on_batch: Callable[[int, int, float], None] | None = None, guide_dim: int = 0) -> BCResult:
+    """Train ``actor`` (and ``critic``) on ``datasets`` (folders) together; see the module doc.
+    ``guide_dim``: the models' ``state`` ends in that many guide values, which the
+    datasets do not hold: they are zero here, and their weights are zeroed after."""
     t0 = time.perf_counter()
     datasets = [datasets] if isinstance(datasets, (str, os.PathLike)) else list(datasets)
     readers: list[RolloutReader] = []
@@ -168,7 +172,7 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
             for reader in readers:
                 for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
                                                  buffer_transitions=buffer_transitions):
-                    groups = to_groups(batch["observations"])
+                    groups = to_groups(batch["observations"], guide_dim=guide_dim)
                     actor.update_normalization(groups)
                     if fit_critic:
                         critic.update_normalization(groups)
@@ -190,10 +194,10 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                                           first=first):
                 labels = batch[targets[r]]
                 if recurrent:  # windows: [L, B] like rsl-rl's trajectories
-                    obs = time_major(batch["observations"])
+                    obs = time_major(batch["observations"], guide_dim)
                     actions = np.swapaxes(labels, 0, 1).reshape(-1, 2)
                 else:
-                    obs = to_groups(batch["observations"])
+                    obs = to_groups(batch["observations"], guide_dim=guide_dim)
                     actions = labels
                 forward(actor, obs, stochastic_output=True)  # sets the distribution
                 if discrete:
@@ -224,6 +228,9 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                     on_batch(epoch, nb, float(loss_a.detach()))
             epoch_actor.append(la / max(nb, 1))
             epoch_critic.append(lc / max(nb, 1) if fit_critic else float("nan"))
+        if guide_dim:
+            for model in (actor, critic):
+                model.silence_last_inputs(guide_dim)
         return BCResult(epoch_actor, epoch_critic, per_batch, seen, time.perf_counter() - t0)
     finally:
         for reader in readers:

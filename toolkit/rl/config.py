@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.curriculum import CurriculumConfig
 from toolkit.settings import from_mapping, to_plain
 from toolkit.sim.config import SimConfig
@@ -178,6 +179,9 @@ class TrainConfig:
     """Which worlds each env runs on."""
     warm_start: WarmStartConfig = dataclasses.field(default_factory=WarmStartConfig)
     """Behaviour cloning before PPO."""
+    guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
+    """A frontier planner's way to its goal as four more ``state`` values
+    (``toolkit.frontier.guide``); off by default."""
     checkpoint_every: int = 50
     """Write a checkpoint every this many iterations (and ``latest.pt`` each time)."""
     time_limit_s: float = 0.0
@@ -198,6 +202,11 @@ class TrainConfig:
                                   f"({self.envs}) with a recurrent model: its update splits the envs into mini-batches")
         if self.model.rnn != "none" and self.warm_start.seq_len < 2:
             raise AutosearchError("warm_start.seq_len must be at least 2 with a recurrent model (steps per window)")
+        if self.guide.enabled and self.sim.discrete_actions:
+            raise AutosearchError("guide needs continuous actions (its planner drives (v, w)): set guide.method: none")
+        if self.guide.enabled and self.warm_start.dataset and self.model.obs_normalization:
+            raise AutosearchError("guide with a warm start needs model.obs_normalization: false (datasets hold no "
+                                  "guide values to take statistics of)")
         if not self.artifact_bonus >= 0:
             raise AutosearchError(f"artifact_bonus must be 0 or more (reward per artifact found), got {self.artifact_bonus!r}")
 

@@ -6,8 +6,9 @@ Observation groups (a TensorDict, batch first, float32; never the ground truth):
 - ``crops`` [N, 2K, S, S]: the K egocentric crop scales of the robot's map (0 unknown,
   0.5 free, 1 occupied; channels 0..K-1) and of the searched layer (0 / 1; channels
   K..2K-1), row 0 ahead; pooled searched crops (``SimConfig.crop_pooling``) hold shares between;
-- ``state`` [N, 3]: last action (v / v_max, w / w_max) and the elapsed fraction of the
-  episode.
+- ``state`` [N, 3 + G]: last action (v / v_max, w / w_max) and the elapsed fraction of
+  the episode, then, with a frontier guide (``toolkit.frontier.guide``), its G = 4
+  values: the bearing of the planner's path and the distance left to its goal.
 
 Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are clipped),
 mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
@@ -30,6 +31,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from toolkit.frontier.guide import DIM, FrontierGuide
 from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.safety import SafetyStop
@@ -37,17 +39,19 @@ from toolkit.sim.safety import SafetyStop
 _EP = {name: k for k, name in enumerate(EPISODE_FIELDS)}
 
 
-def observation_buffer(config, num_envs: int, device: str = "cpu") -> TensorDict:
-    """Preallocated observation groups for ``num_envs`` envs of simulator ``config``."""
+def observation_buffer(config, num_envs: int, device: str = "cpu", guide_dim: int = 0) -> TensorDict:
+    """Preallocated observation groups for ``num_envs`` envs of simulator ``config``
+    (``guide_dim``: the guide's values at the end of ``state``)."""
     k, s = len(config.crop_scales), config.crop_size
     return TensorDict({
         LIDAR: torch.zeros(num_envs, config.lidar_beams), CROPS: torch.zeros(num_envs, 2 * k, s, s),
-        STATE: torch.zeros(num_envs, 3),
+        STATE: torch.zeros(num_envs, 3 + guide_dim),
     }, batch_size=[num_envs], device=device)
 
 
-def write_observations(td: TensorDict, obs: dict[str, np.ndarray]) -> TensorDict:
-    """Copy the simulator's observation arrays into the groups of ``td``."""
+def write_observations(td: TensorDict, obs: dict[str, np.ndarray], guide: np.ndarray | None = None) -> TensorDict:
+    """Copy the simulator's observation arrays (and the guide's float32 (N, G)) into
+    the groups of ``td``."""
     k = obs["map"].shape[1]
     td[LIDAR].copy_(torch.from_numpy(obs["lidar"]))
     crops = td[CROPS]
@@ -56,7 +60,9 @@ def write_observations(td: TensorDict, obs: dict[str, np.ndarray]) -> TensorDict
         crops[:, k:].copy_(torch.from_numpy(obs["searched"]))
     state = td[STATE]
     state[:, :2].copy_(torch.from_numpy(obs["last_action"]))
-    state[:, 2:].copy_(torch.from_numpy(obs["time"]))
+    state[:, 2:3].copy_(torch.from_numpy(obs["time"]))
+    if guide is not None:
+        state[:, 3:].copy_(torch.from_numpy(guide))
     return td
 
 
@@ -89,10 +95,11 @@ class SearchVecEnv:
         device: where observations and rewards go (the simulator stays on the CPU).
         cfg: what ``env.cfg`` reports to rsl-rl's logger (the resolved settings).
         artifact_bonus: reward per artifact found in a step (0: area alone).
+        guide: a ``FrontierGuide`` over ``sim`` whose values end the ``state`` group.
     """
 
     def __init__(self, sim: BatchSim, reward_scale: float = 1.0, device: str = "cpu", cfg: dict | None = None,
-                 safety: bool = False, artifact_bonus: float = 0.0):
+                 safety: bool = False, artifact_bonus: float = 0.0, guide: FrontierGuide | None = None):
         if not sim.autoreset:
             raise ValueError("SearchVecEnv needs a BatchSim with autoreset=True")
         self.sim = sim
@@ -105,7 +112,9 @@ class SearchVecEnv:
         self.reward_scale = float(reward_scale)
         self.artifact_bonus = float(artifact_bonus)
         n = sim.num_envs
-        self._buffers = (observation_buffer(sim.config, n, device), observation_buffer(sim.config, n, device))
+        self.guide = guide
+        g = DIM if guide is not None else 0
+        self._buffers = (observation_buffer(sim.config, n, device, g), observation_buffer(sim.config, n, device, g))
         self._next = 0
         self._rewards = torch.zeros(n, device=device)
         self._dones = torch.zeros(n, dtype=torch.long, device=device)
@@ -114,20 +123,27 @@ class SearchVecEnv:
         self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
         self.safety = SafetyStop(sim.config) if safety and not self.discrete else None
         self.finished: list[dict] = []
-        self._obs = self._fill(sim.reset())
+        self._all = np.arange(n)
+        self._obs = self._fill(sim.reset(), self._all)
 
-    def _fill(self, obs: dict[str, np.ndarray]) -> TensorDict:
-        """Copy the simulator's observations into the next buffer and return it."""
+    def _fill(self, obs: dict[str, np.ndarray], begun: np.ndarray | None = None) -> TensorDict:
+        """Copy the simulator's observations (and the guide's, after ``begun`` envs
+        began episodes) into the next buffer and return it."""
         td = self._buffers[self._next]
         self._next = 1 - self._next
-        return write_observations(td, obs)
+        guide = None
+        if self.guide is not None:
+            if begun is not None and len(begun):
+                self.guide.begin_episodes(begun)
+            guide = self.guide.observe(self.sim)
+        return write_observations(td, obs, guide)
 
     def get_observations(self) -> TensorDict:
         return self._obs
 
     def restart_observations(self) -> TensorDict:
         """Observe again (after the simulator's state was changed, e.g. ``stagger``)."""
-        self._obs = self._fill(self.sim._observe())
+        self._obs = self._fill(self.sim._observe(), self._all)
         return self._obs
 
     def to_sim_actions(self, actions: torch.Tensor) -> np.ndarray:
@@ -140,7 +156,7 @@ class SearchVecEnv:
         if self.safety is not None:
             act = self.safety(sim.obs["lidar"], act)
         obs, reward, terminated, truncated, info = sim.step(act)
-        self._obs = self._fill(obs)
+        self._obs = self._fill(obs, np.flatnonzero(info["done"]))
         self._rewards.copy_(torch.from_numpy(reward))
         if self.artifact_bonus:
             self._rewards.add_(torch.from_numpy(sim.artifacts_new), alpha=self.artifact_bonus)

@@ -2,8 +2,10 @@
 
 The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
 [N, 2K, S, S] (map codes 0 / 0.5 / 1 and searched 0 / 1, K scales; with the checkpoint's
-``crop_pooling``, searched shares between) and ``state`` [N, 3]
-(last action (v / v_max, w / w_max), elapsed fraction) and returns the deterministic
+``crop_pooling``, searched shares between) and ``state`` [N, 3 + G]
+(last action (v / v_max, w / w_max), elapsed fraction; a policy trained with a frontier
+guide then takes its G = 4 values, which the caller computes as
+``toolkit.frontier.guide`` documents) and returns the deterministic
 action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
 [N, 1] the index of a discrete action. A recurrent policy also takes and returns its
 ``memory`` (float32 [layers, N, hidden] for a GRU, [2 * layers, N, hidden] for an LSTM;
@@ -21,9 +23,10 @@ import torch
 
 from toolkit.rl.checkpoint import load_checkpoint
 from toolkit.rl.env import observation_buffer
-from toolkit.rl.method import build_actor
+from toolkit.rl.method import build_actor, checkpoint_guide
 from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.rundir import atomic_path
+from toolkit.settings import to_plain
 from toolkit.sim.config import SimConfig
 
 
@@ -34,14 +37,15 @@ MEMORY = "memory"
 def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str) -> dict:
     ckpt = load_checkpoint(checkpoint)
     sim = SimConfig.from_dict(ckpt["config"]["sim"])
-    obs = observation_buffer(sim, 1)
+    guide = checkpoint_guide(ckpt)
+    obs = observation_buffer(sim, 1, guide_dim=guide.dim)
     actor = build_actor(ckpt, obs, 1 if sim.discrete_actions else 2)
     module = actor.as_onnx().eval()
     example = (obs[LIDAR], obs[CROPS], obs[STATE])
     inputs, outputs = [LIDAR, CROPS, STATE], ["action"]
     info = {"inputs": {k: list(obs[k].shape[1:]) for k in (LIDAR, CROPS, STATE)},
             "output": [1] if sim.discrete_actions else [2], "sim_config": sim.to_dict(),
-            "checkpoint_iteration": int(ckpt.get("iteration", 0))}
+            "checkpoint_iteration": int(ckpt.get("iteration", 0)), "guide": to_plain(guide) if guide.enabled else None}
     if actor.is_recurrent:
         shape = module.memory_shape(1)
         example += (torch.zeros(shape),)

@@ -5,7 +5,9 @@ The checkpoint's simulator settings become the run's defaults (the registry's
 ``sim_defaults``); settings that change the observations or actions (beams, ranges,
 crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
 naming them. Actions are the distribution's mode (deterministic) unless
-``stochastic``. A recurrent policy's memory is emptied when its env begins an episode.
+``stochastic``. A recurrent policy's memory is emptied when its env begins an episode. A policy trained
+with a frontier guide (``TrainConfig.guide``) gets it here too, built from the
+checkpoint's settings, and ``view`` draws the guide's path.
 ``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``); a
 policy trained behind it keeps it under ``ppo`` too.
 """
@@ -17,11 +19,13 @@ import torch
 from rsl_rl.utils import resolve_class
 
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import FrontierGuide, GuideConfig
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import saved_value
+from toolkit.settings import from_mapping
 from toolkit.sim.safety import SafetyStop
 
 #: Simulator settings a policy's observations and actions depend on.
@@ -40,6 +44,11 @@ def build_actor(ckpt: dict, obs, num_actions: int) -> torch.nn.Module:
     return actor
 
 
+def checkpoint_guide(ckpt: dict) -> GuideConfig:
+    """The frontier guide a checkpoint's policy was trained with (none before guides existed)."""
+    return from_mapping(GuideConfig, ckpt["config"].get("guide", {}), "guide")
+
+
 class PPOPolicy(BasePolicy):
     """A trained actor driving ``sim``.
 
@@ -55,13 +64,18 @@ class PPOPolicy(BasePolicy):
         self.sim_config = sim.config
         self.stochastic = stochastic
         self.safety = SafetyStop(sim.config) if safety and not sim.config.discrete_actions else None
-        self._obs = observation_buffer(sim.config, sim.num_envs)
+        guide = checkpoint_guide(ckpt)
+        self.guide = FrontierGuide(sim, guide) if guide.enabled else None
+        self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
         self._out = np.zeros((sim.num_envs, 2))
         self._begun = torch.zeros(sim.num_envs, dtype=torch.bool)
 
     def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
-        """A recurrent policy starts those envs' episodes with an empty memory."""
+        """A recurrent policy starts those envs' episodes with an empty memory (and
+        the guide with fresh maps)."""
+        if self.guide is not None:
+            self.guide.begin_episodes(env_ids)
         if self.actor.is_recurrent:
             self._begun[:] = False
             self._begun[torch.as_tensor(env_ids, dtype=torch.long)] = True
@@ -69,11 +83,14 @@ class PPOPolicy(BasePolicy):
                 self.actor.reset(self._begun)
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
-        write_observations(self._obs, obs)
+        write_observations(self._obs, obs, None if self.guide is None else self.guide.observe(sim))
         with torch.inference_mode():
             a = self.actor(self._obs, stochastic_output=self.stochastic)
         actions = policy_to_sim(a.numpy(), self.sim_config, self._out)
         return actions if self.safety is None else self.safety(obs["lidar"], actions)
+
+    def overlays(self, env: int, sim: BatchSim):
+        return [] if self.guide is None else self.guide.overlays(env, sim)
 
 
 def _norm(v):

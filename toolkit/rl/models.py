@@ -177,6 +177,17 @@ class SearchModel(MLPModel):
         parts.append(flat[:, self._beams:])
         return torch.cat(parts, dim=-1)
 
+    def input_weight(self) -> torch.Tensor:
+        """[out, features]: the weights that read ``features``."""
+        return self.mlp[0].weight
+
+    def silence_last_inputs(self, n: int) -> None:
+        """Zero the weights from the last ``n`` features (the end of ``state``): a warm
+        start on data without the guide left them at their random start, and PPO
+        then begins from the cloned policy unchanged, whatever those inputs hold."""
+        with torch.no_grad():
+            self.input_weight()[:, self._features_dim - n:] = 0.0
+
     def as_jit(self) -> nn.Module:
         return ExportModel(self)
 
@@ -214,6 +225,9 @@ class RecurrentSearchModel(SearchModel):
         if masks is None:
             return self.rnn(self.features(obs)).squeeze(0)
         return self.rnn(self.features(obs), masks, hidden_state)
+
+    def input_weight(self) -> torch.Tensor:
+        return self.rnn.rnn.weight_ih_l0
 
     def reset(self, dones: torch.Tensor | None = None, hidden_state=None) -> None:
         self.rnn.reset(dones, hidden_state)

@@ -153,7 +153,7 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
     result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
                              w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
                              buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
-                             seq_len=w.seq_len, on_batch=on_bc)
+                             seq_len=w.seq_len, on_batch=on_bc, guide_dim=cfg.guide.dim)
     write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
                    [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
     trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)

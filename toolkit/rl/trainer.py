@@ -27,6 +27,7 @@ import torch
 from rsl_rl.algorithms import PPO
 
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import FrontierGuide
 from toolkit.rl.checkpoint import LATEST, load_state, save_checkpoint
 from toolkit.rl.config import TrainConfig, rsl_rl_config
 from toolkit.rl.curriculum import Curriculum, training_bank
@@ -109,8 +110,9 @@ class Trainer:
         if resume:
             self.curriculum.load_state(resume["curriculum"])
         self.sim = BatchSim(self.bank, cfg.sim, num_envs=cfg.envs, seed=seed, reset_hook=self.curriculum)
+        guide = FrontierGuide(self.sim, cfg.guide) if cfg.guide.enabled else None
         self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()}, safety=cfg.safety_stop,
-                                artifact_bonus=cfg.artifact_bonus)
+                                artifact_bonus=cfg.artifact_bonus, guide=guide)
         if cfg.stagger:
             rng = np.random.default_rng(seed)
             self.sim.stagger(rng.integers(0, cfg.sim.max_steps, cfg.envs))

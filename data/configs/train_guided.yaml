@@ -1,0 +1,33 @@
+# train_default.yaml with a frontier guide: camera frontier exploration plans beside the
+# policy on the robot's own maps (never the ground truth) and four more state values
+# give the bearing of its path 4 m ahead and the distance left to its goal
+# (toolkit/frontier/guide.py), so the policy can see which way the unsearched space
+# lies beyond its crops. The warm start's datasets hold no guide values: behaviour
+# cloning sees them as zero and leaves them unweighted, so PPO begins from the cloned
+# policy and learns what the guide is worth. First collect the dataset:
+#   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
+#   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
+envs: 512
+iterations: 4000
+time_limit_s: 1800
+seed: 0
+checkpoint_every: 50
+safety_stop: true
+reward_scale: 0.1
+sim:
+  crop_size: 16
+  crop_resolution: 0.5
+  crop_scales: [1, 4]
+model:
+  distribution: gaussian
+  activation: relu
+  init_std: 0.5
+ppo:
+  num_steps_per_env: 32
+  num_learning_epochs: 2
+  num_mini_batches: 4
+warm_start:
+  dataset: datasets/cfe-train-v0
+  epochs: 4
+guide:
+  method: camera-frontier
