@@ -4,7 +4,12 @@
 # (toolkit/frontier/guide.py), so the policy can see which way the unsearched space
 # lies beyond its crops. The warm start's datasets hold no guide values: behaviour
 # cloning sees them as zero and leaves them unweighted, so PPO begins from the cloned
-# policy and learns what the guide is worth. First collect the dataset:
+# policy and learns what the guide is worth. Measured (30 minutes, 430 iterations, 7.0M
+# env-steps: the guide's planning takes most of the loop's time; held-out procedural
+# test split, 144 episodes): seed 0 885 m², seed 1 800, against camera frontier's 918
+# at its best alpha; SubT courses 2,272 and 2,300 against its 2,007. With
+# guide.plan_resolution 2.0 (a fifth of the planning cost, 15.4M env-steps): 784.
+# First collect the dataset:
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
 envs: 512

@@ -50,10 +50,10 @@ class GuideConfig:
     """Path length that maps to 0.5, m."""
     off_path: float = 1.5
     """Replan when the robot is farther than this from its path, m."""
-    plan_resolution: float = 2.0
-    """The planner's graph cell, m (``FrontierConfig.plan_resolution``; paths are still
-    refined on the grid): 2 m plans at a fifth of the cost of 0.5 m on the SubT
-    layouts (``bench`` in the README), so the guide costs a training run less."""
+    plan_resolution: float = 0.5
+    """The planner's graph cell, m (``FrontierConfig.plan_resolution``; paths are
+    still refined on the grid). 2 m plans at a fifth of the cost on the SubT layouts,
+    but its policies searched less (the README's results)."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):
