@@ -99,21 +99,23 @@ class FrontierGuide:
         cols, res = store.cols[w], store.res[w]
         return (store.origin[w, 0] + (cells % cols + 0.5) * res, store.origin[w, 1] + (cells // cols + 0.5) * res)
 
+    def _has_goal(self) -> np.ndarray:
+        st = self.planner.state
+        return (st.path_len > 0) & (st.waypoint >= 0) & ~st.exhausted
+
     def observe(self, sim: BatchSim) -> np.ndarray:
         """float32 (N, ``DIM``) for the sim's current state (see the module doc)."""
         st, cfg = self.planner.state, self.config
         pose = sim.pose
-        has = (st.path_len > 0) & (st.waypoint >= 0) & ~st.exhausted
         at = st.path[self._rows, np.minimum(st.path_pos, np.maximum(st.path_len - 1, 0))]
         x, y = self._cells_xy(sim, at)
-        strayed = has & (np.hypot(x - pose[:, 0], y - pose[:, 1]) > cfg.off_path)
+        strayed = self._has_goal() & (np.hypot(x - pose[:, 0], y - pose[:, 1]) > cfg.off_path)
         st.since_plan[strayed] = cfg.replan_interval
         # an exhausted planner stays so for its episode; new map may open new goals
         retry = st.exhausted & (sim.t % cfg.replan_interval == 0)
         st.exhausted[retry] = False
         st.waypoint[retry] = -1
         self.planner.act(None, sim)
-        has = (st.path_len > 0) & (st.waypoint >= 0) & ~st.exhausted
         res = sim.store.res[sim.world]
         last = np.maximum(st.path_len - 1, 0)
         j = np.minimum(st.path_pos + np.maximum(np.rint(cfg.lookahead / res), 1).astype(np.int64), last)
@@ -125,7 +127,7 @@ class FrontierGuide:
         out[:, 1] = np.sin(bearing)
         out[:, 2] = d / (d + cfg.distance_scale)
         out[:, 3] = 1.0
-        out[~has] = 0.0
+        out[~self._has_goal()] = 0.0
         return out
 
     def overlays(self, env: int, sim: BatchSim):

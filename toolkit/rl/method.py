@@ -5,9 +5,9 @@ The checkpoint's simulator settings become the run's defaults (the registry's
 ``sim_defaults``); settings that change the observations or actions (beams, ranges,
 crops, speed limits, episode length) must equal the checkpoint's, or the run is refused
 naming them. Actions are the distribution's mode (deterministic) unless
-``stochastic``. A recurrent policy's memory is emptied when its env begins an episode. A policy trained
-with a frontier guide (``TrainConfig.guide``) gets it here too, built from the
-checkpoint's settings, and ``view`` draws the guide's path.
+``stochastic``. A recurrent policy's memory is emptied when its env begins an episode.
+A policy trained with a frontier guide (``TrainConfig.guide``) gets it here too, built
+from the checkpoint's settings, and ``view`` draws the guide's path.
 ``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``); a
 policy trained behind it keeps it under ``ppo`` too.
 """
@@ -23,9 +23,9 @@ from toolkit.frontier.guide import FrontierGuide, GuideConfig
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
+from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import saved_value
-from toolkit.settings import from_mapping
 from toolkit.sim.safety import SafetyStop
 
 #: Simulator settings a policy's observations and actions depend on.
