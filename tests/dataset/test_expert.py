@@ -79,7 +79,7 @@ def test_a_dataset_without_an_expert_has_no_labels(random_dataset):
         assert "expert_action" not in fh["episode_0/infos"]
     with RolloutReader(random_dataset) as r:
         assert not r.has_expert
-        with pytest.raises(AutosearchError, match="has no expert labels .*collect it with --expert"):
+        with pytest.raises(AutosearchError, match="has no infos/expert_action: collect it with --expert"):
             next(r.iter_batches(batch_size=8, fields=("expert_actions",)))
 
 

@@ -26,6 +26,7 @@ from toolkit.dataset.collect import collect
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import GuideConfig
 from toolkit.worldgen.bank import WorldBank
 
 runner = CliRunner()
@@ -291,14 +292,20 @@ def test_resume_refusals(bank_file, cfe_dataset, tmp_path):
     result = collect(config(bank_file), WorldBank.load(bank_file), copy, resume=True)
     assert result.steps == 0 and result.episodes == 6 and result.resumed_from == 6
     assert tree_digest(copy) == before
-    # collected before the fallback settings and experts existed: the defaults, no expert
+    # collected before the fallback settings, experts and guides existed: the defaults,
+    # no expert, no guide
     meta_file = copy / "data" / "metadata.json"
     meta = json.loads(meta_file.read_text())
-    del meta["collection"]["config"]["fallback"], meta["collection"]["config"]["expert"]
+    for key in ("fallback", "expert", "guide"):
+        del meta["collection"]["config"][key]
     meta_file.write_text(json.dumps(meta))
     assert collect(config(bank_file), WorldBank.load(bank_file), copy, resume=True).resumed_from == 6
     with pytest.raises(AutosearchError, match=r"settings differ: expert=None \(dataset\) vs 'camera-frontier'"):
         collect(config(bank_file, expert="camera-frontier"), WorldBank.load(bank_file), copy, resume=True)
+    with pytest.raises(AutosearchError, match=r"settings differ: guide=\{'method': 'none'.*\(dataset\) vs "
+                                              r"\{'method': 'camera-frontier'"):
+        collect(config(bank_file, guide=GuideConfig(method="camera-frontier")), WorldBank.load(bank_file), copy,
+                resume=True)
 
 
 def _committed(path) -> int:

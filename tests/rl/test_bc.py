@@ -14,8 +14,9 @@ from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.methods import Method, method_names, register
 from toolkit.policy import BasePolicy
-from toolkit.rl.bc import (behaviour_clone, dataset_returns, discounted_returns, discrete_targets, forward, time_major,
-                          to_groups)
+from toolkit.frontier.guide import DIM, GuideConfig
+from toolkit.rl.bc import (behaviour_clone, check_guide, dataset_returns, discounted_returns, discrete_targets, forward,
+                          time_major, to_groups, with_guide)
 from toolkit.rl.config import ModelConfig, WarmStartConfig
 from toolkit.rl.env import sim_to_policy
 from toolkit.rl.trainer import Trainer
@@ -215,8 +216,6 @@ def test_a_guided_warm_start_leaves_the_guide_unweighted(banks, scripted_dataset
     # Datasets hold no guide values: BC sees zeros there, and the weights reading them
     # are zeroed after, so the cloned policy ignores whatever the guide says until PPO
     # teaches it; every other weight is trained as without a guide.
-    from toolkit.frontier.guide import DIM, GuideConfig
-
     cfg = tiny_config(banks, guide=GuideConfig(method="camera-frontier"), model=ModelConfig(rnn=rnn, rnn_hidden_dim=8),
                       warm_start=WarmStartConfig(dataset=str(scripted_dataset), seq_len=4))
     with contextlib.redirect_stdout(io.StringIO()):
@@ -227,7 +226,7 @@ def test_a_guided_warm_start_leaves_the_guide_unweighted(banks, scripted_dataset
     before = actor.input_weight().detach().clone()
     assert before[:, -DIM:].abs().sum() > 0  # random at first
     behaviour_clone(actor, critic, str(scripted_dataset), cfg.sim, epochs=2, batch_size=64, learning_rate=3e-3,
-                    fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=4, guide_dim=DIM)
+                    fit_critic=True, gamma=0.99, reward_scale=0.1, seq_len=4, guide=cfg.guide)
     for model in (actor, critic):
         w = model.input_weight()
         assert w.shape[1] == width and (w[:, -DIM:] == 0).all() and (w[:, -DIM - 1] != 0).any()
@@ -241,3 +240,58 @@ def test_a_guided_warm_start_leaves_the_guide_unweighted(banks, scripted_dataset
         other["state"][:, 3:] = torch.rand(32, DIM)
         with torch.no_grad():
             assert torch.allclose(actor(obs), actor(other))
+
+
+@pytest.fixture(scope="module")
+def follower_dataset(tmp_path_factory):
+    from tests.dataset.test_guide_infos import GUIDE  # registers test-guide-follower
+
+    return rooms_dataset(tmp_path_factory, "follower", method="test-guide-follower", seed=2, guide=GUIDE)
+
+
+def test_a_warm_start_on_guide_values_learns_to_follow_the_guide(banks, follower_dataset):
+    # The follower turns towards the guide's path (w = sin of its bearing, in rad/s).
+    # Cloned on the dataset's guide values the policy does so too, and it needs them:
+    # the guide hidden (zeros) costs most of its accuracy on w. Nothing is silenced.
+    guide = GuideConfig(method="camera-frontier")
+    cfg = tiny_config(banks, guide=guide, warm_start=WarmStartConfig(dataset=str(follower_dataset)))
+    with contextlib.redirect_stdout(io.StringIO()):
+        t = Trainer(cfg, None, log=False)
+    actor, critic = t.alg.actor, t.alg.critic
+    with RolloutReader(follower_dataset) as r:
+        batch = next(r.iter_batches(batch_size=100000, shuffle=False, fields=("observations", "actions", "guide")))
+    obs = to_groups(with_guide(batch), guide_dim=DIM)
+    assert torch.equal(obs["state"][:, 3:], torch.as_tensor(batch["guide"]))
+    turn = sim_to_policy(batch["actions"], cfg.sim)[:, 1]
+
+    def error(o) -> float:
+        with torch.no_grad():
+            return float(np.abs(actor(o).numpy()[:, 1] - turn).mean())
+
+    before = error(obs)
+    behaviour_clone(actor, critic, str(follower_dataset), cfg.sim, epochs=60, batch_size=64, learning_rate=3e-3,
+                    fit_critic=False, gamma=0.99, reward_scale=0.1, guide=guide)
+    hidden = obs.clone()
+    hidden["state"][:, 3:] = 0.0
+    after, blind = error(obs), error(hidden)
+    # measured: mean |error| of w / w_max 0.43 -> 0.024, and 0.30 with the guide hidden
+    assert after < 0.3 * before and blind > 3 * after, (before, after, blind)
+    assert (actor.input_weight()[:, -DIM:] != 0).any()
+
+
+def test_guide_values_of_other_settings_or_none_are_refused(banks, follower_dataset, scripted_dataset, tmp_path):
+    guide = GuideConfig(method="camera-frontier")
+    assert check_guide([follower_dataset], guide, normalize=True) is True  # statistics from the values
+    assert check_guide([scripted_dataset], guide, normalize=False) is False  # zeros, silenced after
+    assert check_guide([follower_dataset], GuideConfig(), normalize=True) is False  # no guide: values unused
+    with pytest.raises(AutosearchError, match=r"holds another guide's values \(alpha 0.5 \(dataset\) vs 0.3\)"):
+        check_guide([follower_dataset], GuideConfig(method="camera-frontier", alpha=0.3), normalize=False)
+    with pytest.raises(AutosearchError, match="mix ones with guide values"):
+        check_guide([follower_dataset, scripted_dataset], guide, normalize=False)
+    from toolkit.rl.run import check_train_out
+
+    cfg = tiny_config(banks, guide=guide, model=ModelConfig(obs_normalization=True),
+                      warm_start=WarmStartConfig(dataset=str(scripted_dataset)))
+    with pytest.raises(AutosearchError, match="needs model.obs_normalization: false .*collect the datasets with --guide"):
+        check_train_out(cfg, tmp_path / "run", force=False)  # before any work
+    assert not (tmp_path / "run").exists()

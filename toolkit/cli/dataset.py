@@ -34,6 +34,10 @@ def collect(
     expert: Annotated[Optional[str], typer.Option(
         help="A planner asked at every step while --method drives; its actions are stored as infos/expert_action "
              "(DAgger labels for the warm start's warm_start.extra), with the run's --alpha.")] = None,
+    guide: Annotated[Optional[str], typer.Option(
+        help="A frontier guide (camera-frontier or map-frontier) run beside --method; its values at every "
+             "observation are stored as infos/guide, for the warm start of a guided policy (train_guided.yaml). "
+             "The config's guide: mapping gives its other settings.")] = None,
     dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
     description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
     author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
@@ -50,6 +54,8 @@ def collect(
     Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
 
     DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
+
+    Guide values: autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --guide camera-frontier --out datasets/cfe-guided-train-v0
     """
     from toolkit.dataset.collect import build_collect_config, check_collect_memory, collect as run_collect, parse_shard
     from toolkit.dataset.writer import check_folder
@@ -58,7 +64,7 @@ def collect(
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
                                        max_steps, random_start)
     overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None,
-                     expert=expert)
+                     expert=expert, guide=guide)
     cfg = build_collect_config(method, config, overrides, sim)
     check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
     check_collect_memory(cfg)
@@ -105,6 +111,7 @@ def dataset_info(
     say(f"{info['episodes']} episodes, {info['steps']:,} transitions, {info['size_mb']:.1f} MB "
         f"({info['bytes_per_transition']:.0f} B/transition); policy {info['policy']} "
         f"{'' if info['expert'] is None else 'labelled by ' + info['expert'] + ', '}"
+        f"{'' if info['guide'] is None else 'guided by ' + info['guide'] + ', '}"
         f"alpha {info['alpha_range']}, seed {info['seed']}, shard {c.get('shard')}; sim {info['sim']}")
     table = Table(title="per world")
     for col in ("world", "episodes", "steps", "speed mean (m²/s)", "speed max", "coverage mean", "collisions"):

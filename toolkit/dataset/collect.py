@@ -8,7 +8,9 @@ depend on ``envs`` or on sharding: ``--shard I/M`` collects the contiguous block
 [I K / M, (I + 1) K / M) and the merged shards equal one run, episode for episode (for
 the frontier methods; ``random`` draws from one stream per batch). Each env steps with
 ``autoreset=False`` and is reset by hand, so every episode keeps its final observation
-(N + 1 observations for N steps). Finished episodes are flushed to disk at once, or,
+(N + 1 observations for N steps). With a guide (``CollectConfig.guide``), a frontier
+guide observes every state the method acts on and its values are stored as
+``infos/guide``, so behaviour cloning can teach a guided policy to follow it. Finished episodes are flushed to disk at once, or,
 when flushes get expensive (tens of thousands of episodes), within ``FLUSH_SPACING``
 times the last flush's duration.
 """
@@ -30,6 +32,7 @@ from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import load_metadata, locate
 from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import FrontierGuide, GuideConfig, GuidedPolicy
 from toolkit.memory import check_fits
 from toolkit.methods import build_policy, get_method, method_names
 from toolkit.policy import Labelled
@@ -69,6 +72,11 @@ class CollectConfig(RolloutConfig):
     ``infos/expert_action`` (DAgger labels: e.g. ``camera-frontier`` labelling the
     states a trained policy visits); built with the run's alpha range and planner
     settings. None: no labels."""
+    guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
+    """A frontier guide run beside the method (``toolkit.frontier.guide``, the one of
+    ``TrainConfig.guide``), its values at every observation stored as ``infos/guide``
+    for the warm start of a guided policy (the settings must equal the training's).
+    Off by default."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -79,6 +87,8 @@ class CollectConfig(RolloutConfig):
             raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {self.episodes} episodes")
         if self.dataset_id is not None:
             schema.parse_dataset_id(self.dataset_id)
+        if self.guide.enabled and self.sim.discrete_actions:
+            raise AutosearchError("--guide needs continuous actions (a guided policy drives (v, w)): leave it out")
         if self.expert is not None:
             expert = get_method(self.expert)
             if expert.needs_checkpoint:
@@ -104,7 +114,14 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
     worlds, seed, envs, sim and frontier settings and the method's alpha range; its
     per-world ``episodes`` times the number of worlds) and command-line overrides
     (None values ignored)."""
+    overrides = dict(overrides or {})
+    guide = overrides.pop("guide", None)
     settings = resolve_settings(method, protocol, overrides, sim_overrides)
+    if guide is not None:  # --guide METHOD keeps the protocol's other guide settings
+        base = settings.get("guide") or {}
+        if not isinstance(base, dict):
+            raise AutosearchError(f"config {str(protocol)!r}: 'guide' must be a mapping of guide settings")
+        settings["guide"] = {**base, "method": guide}
     if protocol is not None and "episodes" in settings and (overrides or {}).get("episodes") is None:
         # the protocol's episodes are per world; a collection counts the whole run
         where = str(protocol)
@@ -121,8 +138,8 @@ def check_collect_memory(cfg: CollectConfig) -> None:
     """Refuse a collection whose per-env episode buffers cannot fit in memory."""
     sim = cfg.sim
     crops = 2 * len(sim.crop_scales) * sim.crop_size**2  # map and searched codes, uint8
-    row = 4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2 + (8 if cfg.expert else 0)  # observations, infos,
-    # action, reward, flags, the expert's label
+    row = (4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2 + (8 if cfg.expert else 0)
+           + 4 * cfg.guide.dim)  # observations, infos, action, reward, flags, the expert's label, the guide
     envs = min(cfg.envs, len(cfg.episode_range))
     check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
                "use fewer --envs or shorter episodes (--max-steps)")
@@ -163,6 +180,7 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     names = ", ".join(bank.names[:4]) + (f" and {len(bank) - 4} more" if len(bank) > 4 else "")
     shard = "" if cfg.shard[1] == 1 else f", shard {cfg.shard[0]}/{cfg.shard[1]}"
     expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
+    expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
     return (f"{cfg.method} rollouts{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
 
@@ -206,7 +224,8 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
             "command": list(argv if argv is not None else sys.argv),
             "config": cfg.to_dict(),
         },
-        "info_fields": schema.info_fields(cfg.expert is not None),
+        "info_fields": schema.info_fields(cfg.expert is not None, cfg.guide.enabled),
+        "guide": to_plain(cfg.guide) if cfg.guide.enabled else None,
         "packages": versions,
         "git_commit": commit,
     }
@@ -215,13 +234,16 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
 class EpisodeRecorder(Observer):
     """Per-slot buffers of the episodes in progress, written in place every step (a
     rollout observer, allocated when the rollout starts); ``episode(slot)`` views a
-    finished one. With ``expert``, the policy is ``Labelled`` and its labels are kept."""
+    finished one. With ``expert``, the policy is (or drives) a ``Labelled`` and its
+    labels are kept; with ``guide``, it is a ``GuidedPolicy`` and its guide's values
+    are kept."""
 
-    def __init__(self, expert: bool = False):
-        self.expert = expert
+    def __init__(self, expert: bool = False, guide: bool = False):
+        self.expert, self.guide = expert, guide
 
     def bind(self, sim: BatchSim, policy) -> None:
-        self.policy = policy
+        self.guided = policy if self.guide else None
+        self.policy = policy.driver if self.guide else policy
         n, t = sim.num_envs, sim.config.max_steps
         self.sim = sim
         self._levels = schema.crop_levels(sim.config.crop_pooling)
@@ -238,6 +260,7 @@ class EpisodeRecorder(Observer):
         self.world = np.zeros((n, t + 1), np.int32)
         self.artifacts_found = np.zeros((n, t + 1), np.int32)
         self.expert_action = np.full((n, t + 1, 2), np.nan, np.float32) if self.expert else None
+        self.guide_values = np.full((n, t + 1, 4), np.nan, np.float32) if self.guide else None
         s = sim.store
         self._cell_m2 = s.res.astype(np.float64) ** 2
         self._reach = s.reachable_m2.astype(np.float64)
@@ -258,8 +281,11 @@ class EpisodeRecorder(Observer):
         self.artifacts_found[rows] = sim.artifacts_found[e]
 
     def started(self, slots, episodes, obs, sim: BatchSim) -> None:
+        # the final observation's stay NaN: the expert and the guide are not asked there
         if self.expert:
-            self.expert_action[slots] = np.nan  # the final observation's stays NaN: the expert is not asked there
+            self.expert_action[slots] = np.nan
+        if self.guide:
+            self.guide_values[slots] = np.nan
         self._observe(obs, slots)
 
     def stepped(self, t_before, actions, obs, sim: BatchSim) -> None:
@@ -272,6 +298,8 @@ class EpisodeRecorder(Observer):
         self.truncations[rows] = sim.truncated[e]
         if self.expert:
             self.expert_action[rows] = self.policy.labels[e]
+        if self.guide:
+            self.guide_values[rows] = self.guided.values[e]
         self._observe(obs, e)
 
     def episode(self, i: int, alpha: float, attrs: dict[str, Any]) -> Episode:
@@ -292,6 +320,7 @@ class EpisodeRecorder(Observer):
                 "alpha": np.full(n + 1, alpha, np.float32),
                 "artifacts_found": self.artifacts_found[i, : n + 1],
                 **({"expert_action": self.expert_action[i, : n + 1]} if self.expert else {}),
+                **({"guide": self.guide_values[i, : n + 1]} if self.guide else {}),
             },
             attrs=attrs,
         )
@@ -313,6 +342,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
         old["fallback"] = to_plain(FallbackConfig())
     if old and "expert" not in old:  # collected before experts existed: none
         old["expert"] = None
+    if old and "guide" not in old:  # collected before guides existed: none
+        old["guide"] = to_plain(GuideConfig())
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
     if diff:
@@ -378,13 +409,15 @@ def collect(cfg: CollectConfig, bank: WorldBank, out: str | os.PathLike, force: 
             for e in batch:
                 on_episode(e.attrs)
 
-    recorder = EpisodeRecorder(expert=cfg.expert is not None)
-    make_policy = None
-    if cfg.expert is not None:
-        expert_cfg = cfg.expert_config()
+    recorder = EpisodeRecorder(expert=cfg.expert is not None, guide=cfg.guide.enabled)
 
-        def make_policy(sim: BatchSim) -> Labelled:
-            return Labelled(build_policy(sim, cfg), build_policy(sim, expert_cfg), sim.num_envs)
+    def make_policy(sim: BatchSim):
+        policy = build_policy(sim, cfg)
+        if cfg.expert is not None:
+            policy = Labelled(policy, build_policy(sim, cfg.expert_config()), sim.num_envs)
+        if cfg.guide.enabled:  # the training's planner settings: the values a guided policy sees
+            policy = GuidedPolicy(policy, FrontierGuide(sim, cfg.guide))
+        return policy
 
     class Writing(Observer):
         """Hands finished episodes to the writer."""

@@ -45,6 +45,7 @@ def dataset_info(path: str | os.PathLike) -> dict[str, Any]:
         "bytes_per_transition": size_bytes / steps if steps else float("nan"),
         "policy": policy.get("method"),
         "expert": policy.get("expert"),
+        "guide": (meta.get("guide") or {}).get("method") if "guide" in (meta.get("info_fields") or {}) else None,
         "alpha_range": policy.get("alpha_range"),
         "seed": meta.get("seed"),
         "sim": {k: saved_value(sim, k) for k in ("max_steps", "dt", "lidar_beams", "crop_size", "crop_scales",

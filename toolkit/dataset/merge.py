@@ -72,6 +72,12 @@ def check_compatible(readers: Sequence[RolloutReader]) -> None:
                                             if a.get(k) != b.get(k))
                 raise AutosearchError(f"cannot merge {str(first.files.root)!r} and {str(r.files.root)!r}: their "
                                       f"{key} differ{diff}; merge only datasets of one simulator config")
+    guided = [r for r in readers if r.guide is not None]
+    for r in guided[1:]:
+        if r.guide != guided[0].guide:  # their infos/guide would mean different things
+            raise AutosearchError(f"cannot merge {str(guided[0].files.root)!r} and {str(r.files.root)!r}: their guide "
+                                  f"settings differ ({guided[0].guide} vs {r.guide}); merge datasets collected "
+                                  "with one --guide setting")
 
 
 def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike, dataset_id: str | None = None,
@@ -199,6 +205,7 @@ def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds
     # only what every source recorded (a dataset from before an info field lacks it)
     base["info_fields"] = {k: v for k, v in (base.get("info_fields") or {}).items()
                            if all(k in (m.get("info_fields") or {}) for m in metas)}
+    base["guide"] = base.get("guide") if "guide" in base["info_fields"] else None
     base["author"] = sorted({a for m in metas for a in (m.get("author") or [])})
     c0 = metas[0].get("collection") or {}
     if one_run:

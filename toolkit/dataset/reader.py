@@ -33,10 +33,11 @@ from toolkit.sim.config import SimConfig
 
 #: Batch fields, in the order they are yielded.
 FIELDS = ("observations", "actions", "rewards", "terminations", "truncations", "next_observations", "index",
-          "expert_actions")
+          "expert_actions", "guide")
 DEFAULT_FIELDS = ("observations", "actions", "rewards", "terminations", "truncations")
-#: Where an episode keeps the expert's labels (``collect --expert``).
-EXPERT = "infos/expert_action"
+#: Batch fields read from optional per-observation infos: field -> (info key, how to
+#: collect a dataset that has it).
+OPTIONAL_FIELDS = {"expert_actions": ("expert_action", "--expert"), "guide": ("guide", "--guide")}
 
 
 def check_spec(metadata: dict[str, Any], config: SimConfig, where: str) -> None:
@@ -144,6 +145,14 @@ class RolloutReader:
         """The dataset records an expert's action at every observation (``collect --expert``)."""
         return "expert_action" in (self.metadata.get("info_fields") or {})
 
+    @property
+    def guide(self) -> dict[str, Any] | None:
+        """The settings of the frontier guide whose values the dataset records at every
+        observation (``collect --guide``; ``GuideConfig`` as plain values), or None."""
+        if "guide" not in (self.metadata.get("info_fields") or {}):
+            return None
+        return dict(self.metadata.get("guide") or {})
+
     # --- episodes ----------------------------------------------------------------------------
     @property
     def lengths(self) -> np.ndarray:
@@ -211,7 +220,9 @@ class RolloutReader:
                 each action (an episode's last one is its final observation);
                 ``index`` is int64 (B, 2): (episode, step) of each transition (of the
                 first step of each sequence); ``expert_actions`` float32 (B, 2): the
-                expert's (v, w) at each observation (datasets with ``has_expert``).
+                expert's (v, w) at each observation (datasets with ``has_expert``);
+                ``guide`` float32 (B, 4): the frontier guide's values at each
+                observation (datasets with a ``guide``).
             obs_keys: observation keys to read (default all).
             decode: observations as the simulator's float32 values; else as stored
                 (uint8 crop codes: 4x less to copy, e.g. to a GPU that decodes them).
@@ -261,14 +272,14 @@ class RolloutReader:
                 start, acc = i + 1, 0
         if start < len(order):
             fills.append((order[start:], lengths[start:]))
-        if "expert_actions" in fields and not self.has_expert:
-            raise AutosearchError(f"{str(self.files.root)!r} has no expert labels (infos/expert_action): collect it "
-                                  "with --expert, or train on its actions")
+        recorded = self.metadata.get("info_fields") or {}
+        for field, (info, option) in OPTIONAL_FIELDS.items():
+            if field in fields and info not in recorded:
+                raise AutosearchError(f"{str(self.files.root)!r} has no infos/{info}: collect it with {option}")
         obs_keys_read = keys if ("observations" in fields or "next_observations" in fields) else ()
-        # observation-rowed arrays (N + 1 rows an episode): the observations, the expert's labels
+        # observation-rowed arrays (N + 1 rows an episode): the observations, optional infos
         obs_paths = [f"observations/{k}" for k in obs_keys_read]
-        if "expert_actions" in fields:
-            obs_paths.append(EXPERT)
+        obs_paths += [f"infos/{info}" for field, (info, _) in OPTIONAL_FIELDS.items() if field in fields]
         step_fields = [f for f in ("actions", "rewards", "terminations", "truncations") if f in fields]
         slots = [({}, {}), ({}, {})]  # two buffer sets: one drawn from, one being filled
         window = np.arange(seq_len)
@@ -341,8 +352,9 @@ class RolloutReader:
                 out[f] = step_buf[f][sa]
         if "next_observations" in fields:
             out["next_observations"] = {key: obs_buf[f"observations/{key}"][so + 1] for key in keys}
-        if "expert_actions" in fields:
-            out["expert_actions"] = obs_buf[EXPERT][so]
+        for field, (info, _) in OPTIONAL_FIELDS.items():
+            if field in fields:
+                out[field] = obs_buf[f"infos/{info}"][so]
         if "index" in fields:
             out["index"] = samples[:, 2:4].copy()
         return out

@@ -113,21 +113,27 @@ INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
     "artifacts_found": ("int32", (), "artifacts of the world found so far (their cells searched by the camera)"),
     "expert_action": ("float32", (2,), "what the expert method (collect --expert) would do at this observation, "
                       "(v m/s, w rad/s), while the collected method drove; NaN at the final observation"),
+    "guide": ("float32", (4,), "the frontier guide's values at this observation (collect --guide; "
+              "toolkit.frontier.guide): cos and sin of the bearing to its path ahead in the robot's frame, "
+              "d / (d + scale) of the path left, 1 while it has a goal; NaN at the final observation"),
 }
 #: Info keys that may hold NaN (everything else must be finite).
-NAN_ALLOWED = frozenset({"alpha", "expert_action"})
+NAN_ALLOWED = frozenset({"alpha", "expert_action", "guide"})
 #: Info keys added after format version 1 was first written: a dataset has them when its
 #: metadata ``info_fields`` lists them (datasets collected before do not).
 LATER_INFO_FIELDS = frozenset({"artifacts_found"})
 #: Info keys only some datasets record (``expert_action``: those collected with an
-#: expert); as the later ones, a dataset has them when its metadata lists them.
-OPTIONAL_INFO_FIELDS = frozenset({"expert_action"})
+#: expert; ``guide``: with a guide); as the later ones, a dataset has them when its
+#: metadata lists them.
+OPTIONAL_INFO_FIELDS = frozenset({"expert_action", "guide"})
 
 
-def info_fields(expert: bool) -> dict[str, dict[str, Any]]:
-    """metadata ``info_fields`` of a new collection (with the expert's labels or not)."""
+def info_fields(expert: bool, guide: bool = False) -> dict[str, dict[str, Any]]:
+    """metadata ``info_fields`` of a new collection (with the expert's labels, the
+    guide's values, or neither)."""
+    recorded = {"expert_action": expert, "guide": guide}
     return {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in INFO_FIELDS.items()
-            if expert or k not in OPTIONAL_INFO_FIELDS}
+            if recorded.get(k, True)}
 
 #: Episode attributes besides Minari's ``id``, ``total_steps`` and ``seed``.
 EPISODE_ATTRS = {

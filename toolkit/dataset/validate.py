@@ -12,10 +12,12 @@ present and readable, attributes ``id`` (= k), ``total_steps`` (= N) and ``seed`
 observations for exactly the space's keys with N + 1 rows, actions, rewards,
 terminations and truncations with N rows, infos with N + 1 rows, each of the declared
 dtype and shape (infos added later, ``schema.LATER_INFO_FIELDS``, and the optional
-``expert_action`` only where the metadata lists them), artifacts found never
-decreasing; values inside the spaces' bounds, no NaN or infinity (except the documented
-NaN alpha of methods without one and the expert's NaN at the final observation); one flag (termination xor truncation) on
-the last step and none before; totals in the metadata equal to the file's.
+``expert_action`` and ``guide`` only where the metadata lists them), artifacts found
+never decreasing; guide values in [-1, 1] with a goal flag of 0 or 1; values inside the
+spaces' bounds, no NaN or infinity (except the documented NaN alpha of methods without
+one, and the expert's and the guide's NaN at the final observation); one flag
+(termination xor truncation) on the last step and none before; totals in the metadata
+equal to the file's.
 """
 
 from __future__ import annotations
@@ -372,7 +374,12 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
             problems.add(f"{where}/infos/world has indices outside 0..{n_worlds - 1} (the metadata's worlds)")
         if key == "artifacts_found" and data is not None and data.size and (data[0] < 0 or np.any(np.diff(data) < 0)):
             problems.add(f"{where}/infos/artifacts_found must count up from 0 or more (an artifact stays found)")
-        if key == "expert_action" and data is not None and data.size and not np.isfinite(data[:-1]).all():
-            problems.add(f"{where}/infos/expert_action has NaN or infinity before the final observation (the expert "
-                         "labels every observation the method acted on)")
+        if key in ("expert_action", "guide") and data is not None and data.size:
+            acted = data[:-1]  # every observation the method acted on; the final one is NaN
+            if not np.isfinite(acted).all():
+                problems.add(f"{where}/infos/{key} has NaN or infinity before the final observation (it is recorded "
+                             "at every observation the method acted on)")
+            elif key == "guide" and (np.abs(acted).max(initial=0.0) > 1.0 or not np.isin(acted[:, 3], (0.0, 1.0)).all()):
+                problems.add(f"{where}/infos/guide has values outside [-1, 1] or a goal flag (its last column) "
+                             "other than 0 or 1")
     return n

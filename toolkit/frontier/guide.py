@@ -14,6 +14,9 @@ not following it). ``observe`` returns, per env, float32 (N, ``DIM``):
   towards 1 far away;
 - 1 where the planner has a goal; 0 (and zeros elsewhere) where it has none: nothing
   reachable is left unsearched, or the episode has just begun.
+
+``GuidedPolicy`` runs a guide beside any method's policy, so that ``collect --guide``
+records what a guided policy would have seen at every observation.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from toolkit.errors import AutosearchError
 from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.policy import FrontierPolicy
+from toolkit.policy import BasePolicy, Policy
 from toolkit.sim.batch import BatchSim
 
 DIM = 4
@@ -133,3 +137,27 @@ class FrontierGuide:
     def overlays(self, env: int, sim: BatchSim):
         """The guide's path and goal (``FrontierPolicy.overlays``)."""
         return self.planner.overlays(env, sim)
+
+
+class GuidedPolicy(BasePolicy):
+    """``driver`` drives; ``guide`` observes every state the driver acts on, once per
+    step as in training, and ``values`` holds its float32 (N, ``DIM``) of the current
+    step (``collect --guide``). Episode figures and drawings are the driver's."""
+
+    def __init__(self, driver: Policy, guide: FrontierGuide):
+        self.driver, self.guide = driver, guide
+        self.values = guide.out
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        self.driver.begin_episodes(env_ids, streams)
+        self.guide.begin_episodes(env_ids)
+
+    def act(self, obs, sim: BatchSim) -> np.ndarray:
+        self.guide.observe(sim)  # before the driver moves anything: the state it acts on
+        return self.driver.act(obs, sim)
+
+    def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        return self.driver.episode_info(env_ids)
+
+    def overlays(self, env: int, sim: BatchSim):
+        return self.driver.overlays(env, sim)

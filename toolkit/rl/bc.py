@@ -20,6 +20,11 @@
   Each window begins from an empty memory: exact for a window at an episode's start,
   truncated for the others (what came before is not remembered).
 
+- A guided policy (``TrainConfig.guide``) learns from the guide's values where the
+  datasets hold them (``collect --guide``, the same guide settings), so it learns to
+  follow the guide before PPO; on datasets without them it sees zeros there, and the
+  weights reading them are zeroed after, so PPO begins from the cloned policy.
+
 The dataset's observation spec (beams, crops, ranges, episode length) must match the
 training simulator's; a mismatch is refused naming the fields.
 """
@@ -37,8 +42,10 @@ from tensordict import TensorDict
 
 from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.env import sim_to_policy
 from toolkit.rl.models import CROPS, LIDAR, STATE
+from toolkit.settings import to_plain
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS
 
@@ -58,10 +65,12 @@ class BCResult:
 
 
 def to_groups(obs: dict[str, np.ndarray], device: str = "cpu", guide_dim: int = 0) -> TensorDict:
-    """A dataset batch's decoded observations as the env's observation groups (the
-    ``guide_dim`` guide values of ``state``, which datasets do not hold, zero)."""
+    """A dataset batch's decoded observations as the env's observation groups; the
+    ``guide_dim`` guide values that end ``state`` are ``obs["guide"]`` (the dataset's
+    ``infos/guide``), or zero without it."""
     n = obs["lidar"].shape[0]
-    state = [obs["last_action"], obs["time"], np.zeros((n, guide_dim), np.float32)]
+    guide = obs["guide"] if "guide" in obs else np.zeros((n, guide_dim), np.float32)
+    state = [obs["last_action"], obs["time"], guide[:, :guide_dim]]
     groups = {
         LIDAR: torch.as_tensor(obs["lidar"], dtype=torch.float32),
         STATE: torch.as_tensor(np.concatenate(state, axis=1), dtype=torch.float32),
@@ -100,6 +109,11 @@ def dataset_returns(reader: RolloutReader, gamma: float, reward_scale: float) ->
     return np.concatenate(parts).astype(np.float32), offset
 
 
+def with_guide(batch: dict) -> dict[str, np.ndarray]:
+    """A batch's observations, with its guide values (if read) among them."""
+    return {**batch["observations"], "guide": batch["guide"]} if "guide" in batch else batch["observations"]
+
+
 def time_major(obs: dict[str, np.ndarray], guide_dim: int = 0) -> TensorDict:
     """Windows of observations (B, L, ...) as observation groups [L, B] (rsl-rl's layout)."""
     b, length = obs["lidar"].shape[:2]
@@ -120,6 +134,34 @@ def forward(model, obs: TensorDict, **kwargs) -> torch.Tensor:
         return model(obs, **kwargs)
     masks = torch.ones(obs.batch_size, dtype=torch.bool)
     return model(obs, masks=masks, hidden_state=empty_memory(model, obs.batch_size[1]), **kwargs)
+
+
+def check_guide(datasets: Sequence[str | os.PathLike], guide: GuideConfig, normalize: bool) -> bool:
+    """Whether the warm start of a policy with ``guide`` learns from the datasets' guide
+    values (True) or sees zeros (False); refuses datasets of other guide settings, a
+    mix of guided and unguided ones, and normalisation statistics of values they lack.
+    Reads metadata only (``train`` checks it before any work)."""
+    if not guide.enabled:
+        return False
+    want = to_plain(guide)
+    held = []
+    for dataset in datasets:
+        with RolloutReader(dataset) as reader:
+            have = reader.guide
+        if have is not None and have != want:
+            diff = ", ".join(f"{k} {have.get(k)!r} (dataset) vs {want.get(k)!r}" for k in sorted(set(have) | set(want))
+                             if have.get(k) != want.get(k))
+            raise AutosearchError(f"warm-start dataset {str(dataset)!r} holds another guide's values ({diff}): "
+                                  "collect it with the training's guide settings, or train with the dataset's")
+        held.append(have is not None)
+    if any(held) and not all(held):
+        raise AutosearchError("the warm-start datasets mix ones with guide values (collect --guide) and ones without: "
+                              "collect them all with --guide, or none")
+    if not any(held) and normalize:
+        raise AutosearchError("guide with a warm start on datasets without guide values needs "
+                              "model.obs_normalization: false (nothing to take their statistics from): collect the "
+                              "datasets with --guide, or turn normalisation off")
+    return all(held)
 
 
 def mixed_batches(readers: Sequence[RolloutReader], fields: Sequence[Sequence[str]], seed: int,
@@ -147,12 +189,16 @@ def mixed_batches(readers: Sequence[RolloutReader], fields: Sequence[Sequence[st
 def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: SimConfig, epochs: int,
                     batch_size: int, learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float,
                     seed: int = 0, buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
-                    on_batch: Callable[[int, int, float], None] | None = None, guide_dim: int = 0) -> BCResult:
+                    on_batch: Callable[[int, int, float], None] | None = None,
+                    guide: GuideConfig | None = None) -> BCResult:
     """Train ``actor`` (and ``critic``) on ``datasets`` (folders) together; see the module doc.
-    ``guide_dim``: the models' ``state`` ends in that many guide values, which the
-    datasets do not hold: they are zero here, and their weights are zeroed after."""
+    ``guide``: the models' ``state`` ends in its values, the datasets' (``check_guide``)
+    or zeros whose weights are zeroed after."""
     t0 = time.perf_counter()
     datasets = [datasets] if isinstance(datasets, (str, os.PathLike)) else list(datasets)
+    guide = guide or GuideConfig()
+    guide_dim = guide.dim
+    guided = check_guide(datasets, guide, normalize)
     readers: list[RolloutReader] = []
     try:
         for dataset in datasets:
@@ -167,12 +213,13 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                                   f"datasets' longest episode ({longest} steps)")
         # the expert's labels where a dataset has them (DAgger data), else the actions taken
         targets = ["expert_actions" if r.has_expert else "actions" for r in readers]
-        fields = [("observations", target, "index") for target in targets]
+        extra = ("guide",) if guided else ()
+        fields = [("observations", target, "index", *extra) for target in targets]
         if normalize:
             for reader in readers:
-                for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations",),
+                for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations", *extra),
                                                  buffer_transitions=buffer_transitions):
-                    groups = to_groups(batch["observations"], guide_dim=guide_dim)
+                    groups = to_groups(with_guide(batch), guide_dim=guide_dim)
                     actor.update_normalization(groups)
                     if fit_critic:
                         critic.update_normalization(groups)
@@ -194,10 +241,10 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                                           first=first):
                 labels = batch[targets[r]]
                 if recurrent:  # windows: [L, B] like rsl-rl's trajectories
-                    obs = time_major(batch["observations"], guide_dim)
+                    obs = time_major(with_guide(batch), guide_dim)
                     actions = np.swapaxes(labels, 0, 1).reshape(-1, 2)
                 else:
-                    obs = to_groups(batch["observations"], guide_dim=guide_dim)
+                    obs = to_groups(with_guide(batch), guide_dim=guide_dim)
                     actions = labels
                 forward(actor, obs, stochastic_output=True)  # sets the distribution
                 if discrete:
@@ -228,7 +275,7 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                     on_batch(epoch, nb, float(loss_a.detach()))
             epoch_actor.append(la / max(nb, 1))
             epoch_critic.append(lc / max(nb, 1) if fit_critic else float("nan"))
-        if guide_dim:
+        if guide_dim and not guided:
             for model in (actor, critic):
                 model.silence_last_inputs(guide_dim)
         return BCResult(epoch_actor, epoch_critic, per_batch, seen, time.perf_counter() - t0)

@@ -204,9 +204,6 @@ class TrainConfig:
             raise AutosearchError("warm_start.seq_len must be at least 2 with a recurrent model (steps per window)")
         if self.guide.enabled and self.sim.discrete_actions:
             raise AutosearchError("guide needs continuous actions (its planner drives (v, w)): set guide.method: none")
-        if self.guide.enabled and self.warm_start.dataset and self.model.obs_normalization:
-            raise AutosearchError("guide with a warm start needs model.obs_normalization: false (datasets hold no "
-                                  "guide values to take statistics of)")
         if not self.artifact_bonus >= 0:
             raise AutosearchError(f"artifact_bonus must be 0 or more (reward per artifact found), got {self.artifact_bonus!r}")
 

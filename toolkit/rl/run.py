@@ -84,8 +84,13 @@ def resume_config(run: str | os.PathLike, iterations: int | None = None,
 
 
 def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Path:
-    """Every refusal for a new run's ``--out``, before any work."""
-    return check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
+    """Every refusal for a new run's ``--out`` and its warm start, before any work."""
+    path = check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
+    if cfg.warm_start.dataset:
+        from toolkit.rl.bc import check_guide
+
+        check_guide(cfg.warm_start.datasets, cfg.guide, cfg.model.obs_normalization)
+    return path
 
 
 def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, resume: dict | None = None,
@@ -153,7 +158,7 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
     result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
                              w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
                              buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
-                             seq_len=w.seq_len, on_batch=on_bc, guide_dim=cfg.guide.dim)
+                             seq_len=w.seq_len, on_batch=on_bc, guide=cfg.guide)
     write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
                    [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
     trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)
