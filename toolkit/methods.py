@@ -100,6 +100,9 @@ register(Method("oracle-camera-frontier", "camera frontier planning paths on the
 register(Method("oracle-map-frontier", "map frontier planning paths on the ground-truth map", _FRONTIER,
                 uses_alpha=True, paper_alpha=(0.0, 1.0)))
 register(Method("random", "uniform random actions", "toolkit.policy:build_random"))
+register(Method("guide-follower", "follows the frontier guide a guided policy sees (camera frontier, alpha 0.5, 1 m "
+                "ahead) behind the LiDAR safety stop: what the guide's values are worth", "toolkit.frontier.follower:build",
+                checker="toolkit.frontier.follower:check"))
 _TRAINED = {"needs_checkpoint": True, "sim_defaults": "toolkit.rl.checkpoint:sim_settings",
             "checker": "toolkit.rl.method:check_config"}
 register(Method("ppo", "a policy trained by 'autosearch train' (PPO, rsl-rl), its distribution's mode",

@@ -183,3 +183,12 @@ def test_a_guide_and_an_expert_together(tmp_path, bank_file):
     for ep, ref in zip(read_all(path), read_all(alone)):
         assert np.array_equal(ep.infos["expert_action"][:-1], ep.actions)
         np.testing.assert_array_equal(ep.infos["guide"], ref.infos["guide"])
+
+
+def test_d4rl_export_keeps_the_values_of_each_row(guided, tmp_path):
+    out = tmp_path / "d4rl.h5"
+    r = runner.invoke(app, ["dataset", "export", "--format", "d4rl", str(guided), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    with h5py.File(out) as fh:
+        np.testing.assert_array_equal(fh["infos/guide"][()],
+                                      np.concatenate([e.infos["guide"][:-1] for e in read_all(guided)]))

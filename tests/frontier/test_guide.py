@@ -59,10 +59,11 @@ def reference(sim, guide):
 def test_the_bearing_points_down_the_corridor_in_the_robots_frame():
     # Facing east (yaw 0) the unsearched corridor lies ahead: bearing ~ 0. Facing north
     # (yaw pi/2) it lies to the right: bearing ~ -pi/2. The path keeps within the
-    # corridor's rows, at most 0.5 m off the robot's, and its point 8 cells on lies at
-    # least 6 cells (3 m) east (two steps at most are diagonal, to another row), so the
-    # bearing is within atan(0.5 / 3) = 0.165 rad of the corridor's axis.
-    sim, obs, guide = guide_of([corridor(0.0), corridor(math.pi / 2)])
+    # corridor's rows, at most 0.5 m off the robot's, and its point 8 cells on (4 m
+    # ahead) lies at least 6 cells (3 m) east (two steps at most are diagonal, to another
+    # row), so the bearing is within atan(0.5 / 3) = 0.165 rad of the corridor's axis.
+    sim, obs, guide = guide_of([corridor(0.0), corridor(math.pi / 2)],
+                               GuideConfig(method="camera-frontier", lookahead=4.0))
     g = guide.observe(sim)
     assert g.dtype == np.float32 and g.shape == (2, DIM)
     tol = math.atan(0.5 / 3)

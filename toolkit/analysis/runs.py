@@ -27,7 +27,8 @@ SIM_KEYS = ("max_steps", "dt", "camera_range", "v_max")
 #: Short names of methods for legends and tables.
 SHORT = {"camera-frontier": "CFE", "map-frontier": "MFE", "oracle-camera-frontier": "oracle CFE",
          "oracle-map-frontier": "oracle MFE", "random": "random", "ppo": "DRL (PPO)",
-         "ppo-safe": "DRL (PPO) + safety stop", "ppo-fallback": "DRL (PPO) + CFE fallback"}
+         "ppo-safe": "DRL (PPO) + safety stop", "ppo-fallback": "DRL (PPO) + CFE fallback",
+         "guide-follower": "guide follower"}
 _KINDS = {"eval": "an evaluation run ('autosearch eval')", "train": "a training run ('autosearch train')"}
 
 

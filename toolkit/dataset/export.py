@@ -12,8 +12,8 @@ Layout (format ``autosearch.d4rl`` version 1)::
     actions              (N, 2) float32      rewards  (N,) float32
     terminals            (N,) bool (collision)   timeouts (N,) bool (time limit)
     infos/<key>          (N, ...) the state at each row's observation (pose, searched_m2,
-                         coverage, world, alpha, artifacts_found), plus infos/episode and
-                         infos/step (int32)
+                         coverage, world, alpha, artifacts_found, and expert_action and
+                         guide where recorded), plus infos/episode and infos/step (int32)
 
 Root attributes: ``format``, ``format_version``, ``dataset_id``, ``metadata`` (the
 source's metadata.json). Written to a temporary file and renamed.

@@ -48,8 +48,12 @@ class GuideConfig:
     """The planner's alpha (distance against utility)."""
     replan_interval: int = 8
     """Replan at least every this many steps (more often costs planner time)."""
-    lookahead: float = 4.0
-    """The bearing is to the path's point this far along it, m."""
+    lookahead: float = 1.0
+    """The bearing is to the path's point this far along it, m. 1 m by measurement
+    (README): a robot that only turns towards the point searched 938 m² on the
+    procedural test split at 1 m and 165 at 4 m (the first default), whose bearing
+    points through the corners of rooms; the warm start alone (behaviour cloning on the
+    guide's values) searched 841 and 674."""
     distance_scale: float = 10.0
     """Path length that maps to 0.5, m."""
     off_path: float = 1.5
