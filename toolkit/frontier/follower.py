@@ -8,7 +8,10 @@ behind the LiDAR safety stop (``toolkit.sim.safety``); with no goal it stops. It
 is a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point
 1 m along the path). On the procedural test split (README) it searched 938 m² with the
 point 1 m ahead, 592 at 2 m and 165 at 4 m, where a bearing 4 m along the path points
-through the corners of rooms and the stop holds the robot at the wall.
+through the corners of rooms and the stop holds the robot at the wall. It is a
+reference, not a planner: on real maps with narrow passages (nav2_depot, 0.50 coverage
+against CFE's 0.97) the guide's path passes obstacles closer than the stop's margin and
+the robot swings between the guide's pull and the stop's escape turn.
 """
 
 from __future__ import annotations
