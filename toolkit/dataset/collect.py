@@ -10,9 +10,9 @@ the frontier methods; ``random`` draws from one stream per batch). Each env step
 ``autoreset=False`` and is reset by hand, so every episode keeps its final observation
 (N + 1 observations for N steps). With a guide (``CollectConfig.guide``), a frontier
 guide observes every state the method acts on and its values are stored as
-``infos/guide``, so behaviour cloning can teach a guided policy to follow it. Finished episodes are flushed to disk at once, or,
-when flushes get expensive (tens of thousands of episodes), within ``FLUSH_SPACING``
-times the last flush's duration.
+``infos/guide``, so behaviour cloning can teach a guided policy to follow it. Finished
+episodes are flushed to disk at once, or, when flushes get expensive (tens of thousands
+of episodes), within ``FLUSH_SPACING`` times the last flush's duration.
 """
 
 from __future__ import annotations
