@@ -30,7 +30,11 @@ GUIDE = GuideConfig(method="camera-frontier")
 
 def follow(values: np.ndarray) -> np.ndarray:
     """(v, w) of a robot that heads for the guide's path: faster when it lies ahead,
-    turning towards it; inside the speed limits, so the recorder stores it unclipped."""
+    turning towards it; inside the speed limits, so the recorder stores it unclipped.
+    Not ``guide-follower``'s action: that one saturates and turns on the spot, and
+    behaviour cloning in tests/rl/test_bc.py could not fit it in 60 epochs of 240
+    transitions (mean |error| of w / w_max stayed at 0.63); this one is smooth in the
+    values."""
     goal = values[:, 3]
     return np.stack([0.25 + 0.2 * values[:, 0] * goal, 1.0 * values[:, 1] * goal], axis=1)
 
