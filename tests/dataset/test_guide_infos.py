@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cli import app
-from tests.dataset.conftest import collect_to
+from tests.dataset.conftest import SIM, collect_to
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
 from toolkit.dataset.collect import CollectConfig, build_collect_config
@@ -19,10 +19,12 @@ from toolkit.dataset.merge import merge_datasets
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
+from toolkit.frontier.follower import follow_action
 from toolkit.frontier.guide import FrontierGuide, GuideConfig
 from toolkit.methods import Method, method_names, register
 from toolkit.policy import BasePolicy
 from toolkit.settings import to_plain
+from toolkit.sim.safety import SafetyStop
 
 runner = CliRunner()
 GUIDE = GuideConfig(method="camera-frontier")
@@ -87,6 +89,22 @@ def test_values_belong_to_the_observation_acted_on(guided):
     meta = json.loads((guided / "data/metadata.json").read_text())
     assert meta["guide"]["method"] == "camera-frontier" and meta["guide"]["plan_resolution"] == 0.5
     assert "guide" in meta["info_fields"] and ", guided by camera-frontier" in meta["description"]
+
+
+def test_guide_follower_follows_the_guide_it_records(tmp_path, bank_file):
+    # collected with a guide of other settings than its default, the shipped follower
+    # follows that one: every stored action is the safety stop over follow_action of
+    # the stored values and scan (its default guide, 1 m and alpha 0.5, would not give them)
+    guide = GuideConfig(method="camera-frontier", alpha=0.3, lookahead=2.0)
+    path = tmp_path / "follower-v0"
+    collect_to(path, bank_file, method="guide-follower", guide=guide)
+    stop, checked = SafetyStop(SIM), 0
+    for ep in read_all(path):
+        g = ep.infos["guide"][:-1]
+        want = stop(ep.observations["lidar"][:-1], follow_action(g, SIM.v_max, SIM.w_max))
+        np.testing.assert_allclose(ep.actions, want, atol=1e-5)
+        checked += int((g[:, 3] > 0).sum())
+    assert checked > 30  # the follower had a goal on most steps
 
 
 def test_a_guide_leaves_the_method_s_episodes_alone(tmp_path, bank_file, cfe_dataset):

@@ -5,8 +5,10 @@ to a policy that sees them.
 It turns towards the guide's bearing (``TURN_GAIN`` rad/s per rad, within w_max) and
 drives at v_max times the bearing's cosine (0 when the point lies abeam or behind),
 behind the LiDAR safety stop (``toolkit.sim.safety``); with no goal it stops. Its guide
-is a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point
-1 m along the path). On the procedural test split (README) it searched 938 m² with the
+is the run's (``collect --guide``: the values recorded are the ones it follows) or else
+a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point 1 m
+along the path). Its rollouts with their guide values are ``train_guided.yaml``'s warm
+start: its action is a function of what the policy sees, so cloning it loses little. On the procedural test split (README) it searched 938 m² with the
 point 1 m ahead, 592 at 2 m and 165 at 4 m, where a bearing 4 m along the path points
 through the corners of rooms and the stop holds the robot at the wall. It is a
 reference, not a planner: on real maps with narrow passages (nav2_depot, 0.50 coverage
@@ -60,8 +62,10 @@ class GuideFollower(BasePolicy):
 
 
 def build(sim: BatchSim, cfg) -> GuideFollower:
-    """The ``guide-follower`` method (the method registry's builder)."""
-    return GuideFollower(sim)
+    """The ``guide-follower`` method (the method registry's builder): it follows the
+    run's guide where the run has one (a ``CollectConfig``'s), else the default."""
+    guide = getattr(cfg, "guide", None)
+    return GuideFollower(sim, guide if guide is not None and guide.enabled else None)
 
 
 def check(cfg) -> None:
