@@ -308,6 +308,22 @@ def test_resume_refusals(bank_file, cfe_dataset, tmp_path):
                 resume=True)
 
 
+def test_resume_of_a_dataset_guided_before_the_clearance_existed(bank_file, tmp_path):
+    # its guide had the planners' clearance (0.02): resuming with it goes on, with the
+    # new default (0.3) is refused
+    path = tmp_path / "g-v0"
+    collect_to(path, bank_file, guide=GuideConfig(method="camera-frontier"))
+    meta_file = path / "data" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    del meta["collection"]["config"]["guide"]["clearance"], meta["guide"]["clearance"]
+    meta_file.write_text(json.dumps(meta))
+    old = GuideConfig(method="camera-frontier", clearance=0.02)
+    assert collect(config(bank_file, guide=old), WorldBank.load(bank_file), path, resume=True).resumed_from == 6
+    with pytest.raises(AutosearchError, match=r"settings differ: guide=\{'clearance': 0.02.*\(dataset\) vs"):
+        collect(config(bank_file, guide=GuideConfig(method="camera-frontier")), WorldBank.load(bank_file), path,
+                resume=True)
+
+
 def _committed(path) -> int:
     try:
         return json.loads((path / "data" / "metadata.json").read_text())["total_episodes"]

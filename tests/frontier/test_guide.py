@@ -1,6 +1,6 @@
 """``FrontierGuide``: the guide's values against a slow reference from its planner's
 path, by hand in a corridor, no goal in a searched closet, replanning off the path,
-and bad settings."""
+the clearance its path keeps, and bad settings."""
 
 import math
 
@@ -10,9 +10,12 @@ import pytest
 from tests.frontier.maps import world_from_rows
 from tests.frontier.test_policy import CLOSET, ROOMS
 from toolkit.errors import AutosearchError
-from toolkit.frontier.guide import DIM, FrontierGuide, GuideConfig
+from toolkit.frontier.guide import DIM, FrontierGuide, GuideConfig, saved_guide
+from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import SimConfig
+from toolkit.sim.constants import MAP_OCCUPIED
+from toolkit.worldgen.world import World
 
 # A corridor 3 cells wide (rows 1..3) and 38 long; the robot at its west end, on row 2.
 CORRIDOR = [
@@ -114,7 +117,7 @@ def test_no_goal_in_a_searched_closet():
 
 @pytest.mark.parametrize("field, value", [("method", "oracle-camera-frontier"), ("alpha", 1.5),
                                           ("replan_interval", 0), ("lookahead", 0.0), ("off_path", -1.0),
-                                          ("plan_resolution", 0.0)])
+                                          ("plan_resolution", 0.0), ("clearance", -0.1)])
 def test_bad_settings_raise_the_project_error(field, value):
     with pytest.raises(AutosearchError, match="guide"):
         GuideConfig(**{"method": "camera-frontier", field: value})
@@ -123,3 +126,56 @@ def test_bad_settings_raise_the_project_error(field, value):
 def test_the_off_guide_has_no_values():
     assert GuideConfig().dim == 0 and not GuideConfig().enabled
     assert GuideConfig(method="map-frontier").dim == DIM
+
+
+def l_corridor() -> World:
+    """A 2 m corridor at 0.1 m cells running east 5 m, then north 5 m (an inner corner
+    at (3.5, 2.5)); the robot at its west end facing east."""
+    g = np.ones((60, 60), np.uint8)
+    g[5:25, 5:55] = 0   # y 0.5..2.5, x 0.5..5.5
+    g[5:55, 35:55] = 0  # x 3.5..5.5, y 0.5..5.5
+    return World(g, 0.1, (0.0, 0.0), (1.0, 1.5, 0.0), name="l-corridor")
+
+
+def path_clearance(sim, guide) -> float:
+    """Least distance from a centre of the guide's path, beyond the robot's own cell, to
+    a cell its map knows occupied (an axis-aligned square), m: brute force."""
+    st, res = guide.planner.state, float(sim.store.res[0])
+    occ = np.argwhere(sim.layer(0, "map") == MAP_OCCUPIED)
+    least = math.inf
+    for cell in st.path[0, 1: st.path_len[0]]:
+        r, c = divmod(int(cell), int(sim.store.cols[0]))
+        dx = np.maximum(np.abs(occ[:, 1] - c) * res - res / 2, 0)
+        dy = np.maximum(np.abs(occ[:, 0] - r) * res - res / 2, 0)
+        least = min(least, float(np.hypot(dx, dy).min()))
+    return least
+
+
+@pytest.mark.parametrize("clearance", [0.02, 0.3])
+def test_the_path_keeps_the_guide_s_clearance(clearance):
+    # The unsearched corridor north lies round the inner corner: no path cell may lie
+    # within radius + clearance (0.37 or 0.65 m) of a known wall; the shortest way
+    # round the corner, at the planners' 0.02, passes nearer than 0.65 (the inflation
+    # cost alone does not keep it off the corner: measured 0.45 m), which on real maps
+    # runs inside the safety stop's 0.1 m margin.
+    sim, obs, guide = guide_of([l_corridor()], GuideConfig(method="camera-frontier", clearance=clearance),
+                               lidar_beams=360)
+    for _ in range(11):  # a full turn on the spot: the eastern leg is searched, the walls mapped
+        guide.observe(sim)
+        sim.step(np.array([[0.0, 1.25]]))
+    guide.observe(sim)
+    assert guide.planner.config.clearance == clearance
+    st = guide.planner.state
+    goal_row = int(st.path[0, st.path_len[0] - 1]) // 60
+    assert goal_row > 25  # the goal lies up the northern leg: the path turns the corner
+    least = path_clearance(sim, guide)
+    assert least >= 0.35 + clearance - 1e-9
+    if clearance == 0.02:
+        assert least < 0.65
+
+
+def test_guides_saved_before_the_clearance_existed_had_the_planners():
+    old = {"method": "camera-frontier", "alpha": 0.5, "lookahead": 1.0}
+    assert from_mapping(GuideConfig, saved_guide(old)).clearance == 0.02
+    assert GuideConfig(method="camera-frontier").clearance == 0.3  # new ones
+    assert saved_guide({**old, "clearance": 0.3})["clearance"] == 0.3 and saved_guide(None) == {}

@@ -3,6 +3,8 @@ returns by hand."""
 
 import contextlib
 import io
+import json
+import shutil
 
 import numpy as np
 import pytest
@@ -295,3 +297,18 @@ def test_guide_values_of_other_settings_or_none_are_refused(banks, follower_data
     with pytest.raises(AutosearchError, match="needs model.obs_normalization: false .*collect the datasets with --guide"):
         check_train_out(cfg, tmp_path / "run", force=False)  # before any work
     assert not (tmp_path / "run").exists()
+
+
+def test_a_dataset_guided_before_the_clearance_existed_holds_the_planners(follower_dataset, tmp_path):
+    # its metadata has no guide clearance: it was collected with the planners' 0.02, so
+    # a training with the new default (0.3) must refuse it, naming the difference
+    old = tmp_path / "old-guided-v0"
+    shutil.copytree(follower_dataset, old)
+    meta_file = old / "data" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    del meta["guide"]["clearance"]
+    meta_file.write_text(json.dumps(meta))
+    assert RolloutReader(old).guide["clearance"] == 0.02
+    assert check_guide([old], GuideConfig(method="camera-frontier", clearance=0.02), normalize=False) is True
+    with pytest.raises(AutosearchError, match=r"clearance 0.02 \(dataset\) vs 0.3"):
+        check_guide([old], GuideConfig(method="camera-frontier"), normalize=False)

@@ -2,6 +2,7 @@
 and bad options as one line."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from typer.testing import CliRunner
 from cli import app
 from tests.rl.conftest import SIM
 from tests.test_cli_worlds import one_line_error
+from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.trainer import TRAIN_COLUMNS
 from toolkit.rundir import read_run
 
@@ -234,6 +236,19 @@ def test_a_guided_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
     assert info["inputs"]["state"] == [7] and info["guide"]["method"] == "camera-frontier"
     module = torch.jit.load(str(tmp_path / "p.pt"))
     assert module(torch.rand(2, 16), torch.rand(2, 4, 8, 8), torch.rand(2, 7)).shape == (2, 2)
+    # trained before the guide's clearance existed: with the planners' 0.02, in eval and on resume
+    from toolkit.rl.checkpoint import load_checkpoint
+    from toolkit.rl.method import checkpoint_guide
+    from toolkit.rl.run import resume_config
+
+    assert checkpoint_guide(load_checkpoint(str(run / "checkpoints" / "latest.pt"))).clearance == 0.3
+    old = tmp_path / "old-run"
+    shutil.copytree(run, old)
+    ckpt = load_checkpoint(str(old / "checkpoints" / "latest.pt"))
+    del ckpt["config"]["guide"]["clearance"]
+    torch.save(ckpt, old / "checkpoints" / "latest.pt")
+    assert checkpoint_guide(ckpt).clearance == 0.02
+    assert resume_config(old)[0].guide == GuideConfig(method="camera-frontier", clearance=0.02)
 
 
 def test_a_checkpoint_from_before_guides_loads_without_one(trained, tmp_path):

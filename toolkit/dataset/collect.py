@@ -32,7 +32,7 @@ from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import load_metadata, locate
 from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
-from toolkit.frontier.guide import FrontierGuide, GuideConfig, GuidedPolicy
+from toolkit.frontier.guide import FrontierGuide, GuideConfig, GuidedPolicy, saved_guide
 from toolkit.memory import check_fits
 from toolkit.methods import build_policy, get_method, method_names
 from toolkit.policy import Labelled
@@ -344,6 +344,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
         old["expert"] = None
     if old and "guide" not in old:  # collected before guides existed: none
         old["guide"] = to_plain(GuideConfig())
+    elif old.get("guide", {}).get("method", "none") != "none":  # before a guide setting existed: its old value
+        old["guide"] = saved_guide(old["guide"])
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
     if diff:

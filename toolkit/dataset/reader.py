@@ -29,6 +29,7 @@ from toolkit.dataset import schema
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import DatasetFiles, load_metadata, locate, open_main
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import saved_guide
 from toolkit.sim.config import SimConfig
 
 #: Batch fields, in the order they are yielded.
@@ -151,7 +152,7 @@ class RolloutReader:
         observation (``collect --guide``; ``GuideConfig`` as plain values), or None."""
         if "guide" not in (self.metadata.get("info_fields") or {}):
             return None
-        return dict(self.metadata.get("guide") or {})
+        return saved_guide(self.metadata.get("guide"))  # collected before a setting existed: its old value
 
     # --- episodes ----------------------------------------------------------------------------
     @property

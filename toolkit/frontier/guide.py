@@ -22,6 +22,7 @@ records what a guided policy would have seen at every observation.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +36,15 @@ DIM = 4
 
 #: A deadline slack no episode reaches: the guide never blacklists a goal as late.
 _NO_DEADLINE = 10 ** 9
+
+#: Settings added after guides were first saved (checkpoints, datasets): a saved guide
+#: without one was made with this value (the planners' own clearance).
+ADDED_FIELDS = {"clearance": 0.02}
+
+
+def saved_guide(saved: dict[str, Any] | None) -> dict[str, Any]:
+    """A GuideConfig saved as a dict, with the value of every ``ADDED_FIELDS`` it lacks."""
+    return {**ADDED_FIELDS, **saved} if saved else {}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,6 +72,14 @@ class GuideConfig:
     """The planner's graph cell, m (``FrontierConfig.plan_resolution``; paths are
     still refined on the grid). 2 m plans at a fifth of the cost on the SubT layouts,
     but its policies searched less (the README's results)."""
+    clearance: float = 0.3
+    """Extra clearance the guide's path keeps from known obstacles beyond the robot's
+    radius, m (``FrontierConfig.clearance``, the planners' 0.02). On fine real maps a
+    path 0.02 m from a wall runs inside the safety stop's margin and a robot following
+    it stalls at corners (nav2_depot: coverage 0.50 for ``guide-follower``); at 0.3 it
+    searched 0.95 there, and a policy trained with a 0.02 guide searched as much on the
+    procedural test split with a 0.3 one (the README's results). Doorways narrower than
+    2 (radius + clearance) = 1.3 m are closed to the guide."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):
@@ -69,9 +87,9 @@ class GuideConfig:
         if not 0.0 <= self.alpha <= 1.0:
             raise AutosearchError(f"guide.alpha must lie in [0, 1], got {self.alpha!r}")
         if self.replan_interval < 1 or not (self.lookahead > 0 and self.distance_scale > 0 and self.off_path > 0
-                                            and self.plan_resolution > 0):
-            raise AutosearchError("guide needs replan_interval >= 1 and positive lookahead, distance_scale, off_path "
-                                  "and plan_resolution")
+                                            and self.plan_resolution > 0 and self.clearance >= 0):
+            raise AutosearchError("guide needs replan_interval >= 1, positive lookahead, distance_scale, off_path "
+                                  "and plan_resolution, and clearance >= 0")
 
     @property
     def enabled(self) -> bool:
@@ -91,7 +109,8 @@ class FrontierGuide:
             raise ValueError("FrontierGuide needs a guide method")
         self.config = config
         planner = dataclasses.replace(frontier or FrontierConfig(), replan_interval=config.replan_interval,
-                                      deadline_slack=_NO_DEADLINE, plan_resolution=config.plan_resolution)
+                                      deadline_slack=_NO_DEADLINE, plan_resolution=config.plan_resolution,
+                                      clearance=config.clearance)
         self.planner = FrontierPolicy(sim, config.method, (config.alpha, config.alpha), planner)
         n = sim.num_envs
         self.out = np.zeros((n, DIM), np.float32)

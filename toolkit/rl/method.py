@@ -19,7 +19,7 @@ import torch
 from rsl_rl.utils import resolve_class
 
 from toolkit.errors import AutosearchError
-from toolkit.frontier.guide import FrontierGuide, GuideConfig
+from toolkit.frontier.guide import FrontierGuide, GuideConfig, saved_guide
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
@@ -46,7 +46,7 @@ def build_actor(ckpt: dict, obs, num_actions: int) -> torch.nn.Module:
 
 def checkpoint_guide(ckpt: dict) -> GuideConfig:
     """The frontier guide a checkpoint's policy was trained with (none before guides existed)."""
-    return from_mapping(GuideConfig, ckpt["config"].get("guide", {}), "guide")
+    return from_mapping(GuideConfig, saved_guide(ckpt["config"].get("guide")), "guide")
 
 
 class PPOPolicy(BasePolicy):

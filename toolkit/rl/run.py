@@ -28,6 +28,7 @@ from typing import Any
 import yaml
 
 from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import saved_guide
 from toolkit.provenance import file_sha256, provenance
 from toolkit.rl.checkpoint import LATEST, load_checkpoint
 from toolkit.rl.config import TrainConfig
@@ -76,6 +77,8 @@ def resume_config(run: str | os.PathLike, iterations: int | None = None,
                               "by 'autosearch train'")
     ckpt = load_checkpoint(Path(run) / "checkpoints" / LATEST)
     data = dict(ckpt["config"])
+    if data.get("guide"):  # trained before a guide setting existed: its old value
+        data["guide"] = saved_guide(data["guide"])
     if iterations is not None:
         data["iterations"] = iterations
     if time_limit_s is not None:
