@@ -107,6 +107,18 @@ def test_guide_follower_follows_the_guide_it_records(tmp_path, bank_file):
     assert checked > 30  # the follower had a goal on most steps
 
 
+def test_a_guide_follower_expert_labels_by_the_run_s_guide(tmp_path, bank_file):
+    # DAgger labels from the follower: camera frontier drives, the follower's label at
+    # each step is its action for the recorded guide values (the run's, not its default)
+    path = tmp_path / "labelled-v0"
+    collect_to(path, bank_file, expert="guide-follower", guide=GuideConfig(method="camera-frontier", lookahead=2.0))
+    stop = SafetyStop(SIM)
+    for ep in read_all(path):
+        g = ep.infos["guide"][:-1]
+        want = stop(ep.observations["lidar"][:-1], follow_action(g, SIM.v_max, SIM.w_max))
+        np.testing.assert_allclose(ep.infos["expert_action"][:-1], want, atol=1e-5)
+
+
 def test_a_guide_leaves_the_method_s_episodes_alone(tmp_path, bank_file, cfe_dataset):
     path = tmp_path / "cfe-guided-v0"
     collect_to(path, bank_file, guide=GuideConfig(method="map-frontier", alpha=0.3))

@@ -309,8 +309,9 @@ def test_resume_refusals(bank_file, cfe_dataset, tmp_path):
 
 
 def test_resume_of_a_dataset_guided_before_the_clearance_existed(bank_file, tmp_path):
-    # its guide had the planners' clearance (0.02): resuming with it goes on, with the
-    # new default (0.3) is refused
+    # its guide had the planners' clearance (0.02): resuming with it is accepted (the
+    # dataset is complete: nothing to add), with the new default (0.3) refused; an
+    # unguided one from then resumes without a guide
     path = tmp_path / "g-v0"
     collect_to(path, bank_file, guide=GuideConfig(method="camera-frontier"))
     meta_file = path / "data" / "metadata.json"
@@ -319,9 +320,16 @@ def test_resume_of_a_dataset_guided_before_the_clearance_existed(bank_file, tmp_
     meta_file.write_text(json.dumps(meta))
     old = GuideConfig(method="camera-frontier", clearance=0.02)
     assert collect(config(bank_file, guide=old), WorldBank.load(bank_file), path, resume=True).resumed_from == 6
-    with pytest.raises(AutosearchError, match=r"settings differ: guide=\{'clearance': 0.02.*\(dataset\) vs"):
+    with pytest.raises(AutosearchError, match=r"settings differ: guide=\{'method': 'camera-frontier'.*'clearance': 0.02\} \(dataset\) vs .*'clearance': 0.3\}"):
         collect(config(bank_file, guide=GuideConfig(method="camera-frontier")), WorldBank.load(bank_file), path,
                 resume=True)
+    plain = tmp_path / "p-v0"
+    collect_to(plain, bank_file)
+    meta_file = plain / "data" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    del meta["collection"]["config"]["guide"]["clearance"]
+    meta_file.write_text(json.dumps(meta))
+    assert collect(config(bank_file), WorldBank.load(bank_file), plain, resume=True).resumed_from == 6
 
 
 def _committed(path) -> int:

@@ -38,7 +38,7 @@ from toolkit.methods import build_policy, get_method, method_names
 from toolkit.policy import Labelled
 from toolkit.provenance import file_sha256, git_commit, package_versions
 from toolkit.rollout.config import FallbackConfig, RolloutConfig, build_config, resolve_settings
-from toolkit.settings import convert, to_plain
+from toolkit.settings import convert, from_mapping, to_plain
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import with_added
@@ -95,10 +95,10 @@ class CollectConfig(RolloutConfig):
                 raise AutosearchError(f"--expert {self.expert!r} needs a checkpoint of its own: use a planner "
                                       f"({', '.join(m for m in method_names() if not get_method(m).needs_checkpoint)})")
 
-    def expert_config(self) -> RolloutConfig:
-        """The expert's run settings (this run's, with its method)."""
-        return RolloutConfig(**{**{f.name: getattr(self, f.name) for f in dataclasses.fields(RolloutConfig)},
-                                "method": self.expert, "checkpoint": None})
+    def expert_config(self) -> CollectConfig:
+        """The expert's run settings: this run's, with its method (so a ``guide-follower``
+        expert follows the run's guide)."""
+        return dataclasses.replace(self, method=self.expert, checkpoint=None, expert=None)
 
     @property
     def episode_range(self) -> range:
@@ -342,10 +342,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
         old["fallback"] = to_plain(FallbackConfig())
     if old and "expert" not in old:  # collected before experts existed: none
         old["expert"] = None
-    if old and "guide" not in old:  # collected before guides existed: none
-        old["guide"] = to_plain(GuideConfig())
-    elif old.get("guide", {}).get("method", "none") != "none":  # before a guide setting existed: its old value
-        old["guide"] = saved_guide(old["guide"])
+    if old:  # collected before guides (none) or one of their settings (its old value) existed
+        old["guide"] = to_plain(from_mapping(GuideConfig, saved_guide(old.get("guide")), "guide"))
     ignore = ("envs",)  # does not change the episodes
     diff = [k for k in sorted(set(old) | set(new)) if k not in ignore and old.get(k) != new.get(k)]
     if diff:

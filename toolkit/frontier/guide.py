@@ -5,7 +5,9 @@ once everything in view is searched (the looping in clusters of rooms). The guid
 a frontier planner beside the policy, on the robot's own maps (never the ground
 truth), without driving: it replans every ``replan_interval`` steps, when the robot
 has left its path or reached its goal, and never gives a goal up as late (the robot is
-not following it). ``observe`` returns, per env, float32 (N, ``DIM``):
+not following it). Its path keeps ``clearance`` beyond the robot's radius from known
+obstacles, more than the planners' own, so that a robot heading along it stays outside
+the safety stop's margin. ``observe`` returns, per env, float32 (N, ``DIM``):
 
 - cos and sin of the bearing, in the robot's frame (0 = ahead, counter-clockwise), of
   the point ``lookahead`` metres along the planned path (the way to the goal, not the
@@ -43,8 +45,11 @@ ADDED_FIELDS = {"clearance": 0.02}
 
 
 def saved_guide(saved: dict[str, Any] | None) -> dict[str, Any]:
-    """A GuideConfig saved as a dict, with the value of every ``ADDED_FIELDS`` it lacks."""
-    return {**ADDED_FIELDS, **saved} if saved else {}
+    """A GuideConfig saved as a dict, with the value of every ``ADDED_FIELDS`` it lacks;
+    {} (no guide, today's defaults) for none saved or one of method ``none``."""
+    if not saved or saved.get("method", "none") == "none":
+        return {}
+    return {**ADDED_FIELDS, **saved}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -3,7 +3,10 @@
 - ``manifest.json``: format ``autosearch.run``, kind ``train``, the resolved config,
   command, provenance, SHA-256 of the world banks and the warm-start dataset, status
   (``running``, ``finished``, ``interrupted``) and counters;
-- ``config.yaml``: the resolved TrainConfig (load it with ``--config`` to rerun);
+- ``config.yaml``: the resolved TrainConfig (load it with ``--config`` to rerun; a
+  setting added since it was written takes today's default there, while ``--resume``
+  and the checkpoints keep the old value: add ``guide.clearance: 0.02`` to rerun a
+  guided run from before that setting);
 - ``episodes.csv``: one row per finished training episode (``trainer.TRAIN_COLUMNS``);
 - ``checkpoints/``: ``model_<iteration>.pt`` every ``checkpoint_every`` iterations and
   ``latest.pt``; ``bc.pt`` after a warm start;
