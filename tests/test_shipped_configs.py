@@ -43,11 +43,11 @@ def test_dagger_labels_match_the_warm_start():
 
 
 def test_the_guided_config_is_the_default_plus_its_guide():
-    # and its warm start on a dataset with the guide's values (collect --guide)
+    # and its warm start on the guide-follower's rollouts with the guide's values (collect --guide)
     import dataclasses
 
     guided = load_train_config(CONFIGS / "train_guided.yaml")
     default = load_train_config(CONFIGS / "train_default.yaml")
     assert guided.guide.method == "camera-frontier" and not default.guide.enabled
-    assert guided.warm_start.dataset == "datasets/cfe-guided-train-v0"
+    assert guided.warm_start.dataset == "datasets/follower-guided-train-v0"
     assert dataclasses.replace(guided, guide=default.guide, warm_start=default.warm_start) == default

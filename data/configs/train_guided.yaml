@@ -1,15 +1,16 @@
 # train_default.yaml with a frontier guide: camera frontier exploration plans beside the
 # policy on the robot's own maps (never the ground truth) and four more state values
 # give the bearing of its path 1 m ahead and the distance left to its goal
-# (toolkit/frontier/guide.py), so the policy can see which way the unsearched space
-# lies beyond its crops. The warm start's dataset holds the guide's values at every
-# observation (collect --guide), so behaviour cloning already teaches following it.
-# Measured (30 minutes, 450 / 437 iterations, 7.4M / 7.2M env-steps: the guide's
-# planning takes most of the loop's time; held-out procedural test split, 144
-# episodes): seed 0 873 m², seed 1 853, against camera frontier's 918 at its best
-# alpha; SubT courses 2,331 and 2,403 against its 2,007. The warm start alone: 841.
-# First collect the dataset:
-#   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --guide camera-frontier --out datasets/cfe-guided-train-v0
+# (toolkit/frontier/guide.py; the path keeps 0.3 m beyond the robot's radius from
+# walls, guide.clearance), so the policy can see which way the unsearched space lies
+# beyond its crops. The warm start clones guide-follower, a robot that only heads along
+# that path, from its rollouts with the guide's values (collect --guide): its action is
+# a function of what the policy sees, so the clone searches as much as it does.
+# Measured (30 minutes, 399 iterations, 6.5M env-steps: the guide's planning takes
+# most of the loop's time; held-out procedural test split, 144 episodes): 940 m²,
+# against camera frontier's 918 at its best alpha; SubT courses 2,067 against its
+# 2,007. The warm start alone: 950 and 2,118. First collect the dataset (51 s):
+#   autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 #   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
 envs: 512
 iterations: 4000
@@ -31,7 +32,7 @@ ppo:
   num_learning_epochs: 2
   num_mini_batches: 4
 warm_start:
-  dataset: datasets/cfe-guided-train-v0
+  dataset: datasets/follower-guided-train-v0
   epochs: 4
 guide:
   method: camera-frontier

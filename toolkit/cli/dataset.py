@@ -55,7 +55,7 @@ def collect(
 
     DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
 
-    Guide values: autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --guide camera-frontier --out datasets/cfe-guided-train-v0
+    Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
     """
     from toolkit.dataset.collect import build_collect_config, check_collect_memory, collect as run_collect, parse_shard
     from toolkit.dataset.writer import check_folder
