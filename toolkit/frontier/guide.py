@@ -68,7 +68,7 @@ class GuideConfig:
     (README): a robot that only turns towards the point searched 938 m² on the
     procedural test split at 1 m and 165 at 4 m (the first default), whose bearing
     points through the corners of rooms; the warm start alone (behaviour cloning on
-    camera frontier's actions with the guide's values) searched 841 and 674 (both with
+    camera frontier's actions with the guide's values) searched 841 and 674 (all with
     the path at the planners' 0.02 m clearance)."""
     distance_scale: float = 10.0
     """Path length that maps to 0.5, m."""
