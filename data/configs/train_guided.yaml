@@ -6,10 +6,10 @@
 # beyond its crops. The warm start clones guide-follower, a robot that only heads along
 # that path, from its rollouts with the guide's values (collect --guide): its action is
 # a function of what the policy sees, so the clone searches as much as it does.
-# Measured (30 minutes, 399 iterations, 6.5M env-steps: the guide's planning takes
-# most of the loop's time; held-out procedural test split, 144 episodes): 940 m²,
-# against camera frontier's 918 at its best alpha; SubT courses 2,067 against its
-# 2,007. The warm start alone: 950 and 2,118. First collect the dataset (51 s):
+# Measured (30 minutes, 399 / 331 iterations at seeds 0 / 1, 6.5M / 5.4M env-steps:
+# the guide's planning takes most of the loop's time; held-out procedural test split,
+# 144 episodes): 940 / 953 m², against camera frontier's 918 at its best alpha; SubT
+# courses 2,067 / 2,102 against its 2,007. The warm start alone: 950 and 2,118. First collect the dataset (51 s):
 #   autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 #   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
 envs: 512
