@@ -25,6 +25,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from toolkit.dataset import schema
+from toolkit.sim import observation
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.config import SimConfig
 
@@ -54,7 +55,7 @@ class SearchVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
 
     def _encode(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return schema.encode_observations(obs, levels=schema.crop_levels(self.config.crop_pooling))
+        return observation.encode(obs, levels=observation.crop_levels(self.config.crop_pooling))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -28,6 +28,7 @@ from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
 from toolkit.methods import build_policy
 from toolkit.rollout.config import RolloutConfig
+from toolkit.sim import observation
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.rng import POLICY_STREAM, SIM_STREAM, episode_states
 from toolkit.worldgen.bank import WorldBank
@@ -39,12 +40,12 @@ def reference_episode(bank, j, method, seed, alpha_range, sim_config=SIM):
     """Episode j by hand: one env on world j mod W with the sim and policy streams j of
     ``seed``, until done."""
     sim = BatchSim(bank, sim_config, num_envs=1, world_ids=[j % len(bank)], autoreset=False)
-    levels = schema.crop_levels(sim_config.crop_pooling)
+    levels = observation.crop_levels(sim_config.crop_pooling)
     sim.rng[0] = episode_states(seed, [j], SIM_STREAM)[0]
     policy = build_policy(sim, RolloutConfig(method=method, alpha_range=alpha_range))
     obs = sim.reset()
     policy.begin_episodes(np.array([0]), episode_states(seed, [j], POLICY_STREAM))
-    rows = [schema.encode_observations(obs, levels=levels)]
+    rows = [observation.encode(obs, levels=levels)]
     poses, actions, rewards, term, trunc = [sim.pose[0].astype(np.float32)], [], [], [], []
     done = False
     while not done:
@@ -54,7 +55,7 @@ def reference_episode(bank, j, method, seed, alpha_range, sim_config=SIM):
         rewards.append(r[0])
         term.append(te[0])
         trunc.append(tr[0])
-        rows.append(schema.encode_observations(obs, levels=levels))
+        rows.append(observation.encode(obs, levels=levels))
         poses.append(sim.pose[0].astype(np.float32))
         done = bool(info["done"][0])
     alpha = float(policy.episode_info(np.array([0]))["alpha"][0])

@@ -18,6 +18,7 @@ from toolkit.dataset import schema
 from toolkit.dataset.merge import merge_datasets
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError
+from toolkit.sim import observation
 from toolkit.worldgen.bank import WorldBank
 
 runner = CliRunner()
@@ -127,10 +128,10 @@ def test_export_d4rl(random_dataset, tmp_path, layout):
         last = len(eps[0]) - 1
         if layout == "flat":
             layout_attr = json.loads(fh.attrs["observation_layout"])
-            assert [x["key"] for x in layout_attr] == list(schema.OBS_KEYS)
+            assert [x["key"] for x in layout_attr] == list(observation.KEYS)
             d = layout_attr[-1]["stop"]
             assert fh["observations"].shape == (n, d) and fh["observations"].dtype == np.float32
-            final = schema.decode_observations({k: v[-1:] for k, v in eps[0].observations.items()})
+            final = observation.decode({k: v[-1:] for k, v in eps[0].observations.items()})
             row = fh["next_observations"][last]
             for x in layout_attr:
                 assert np.array_equal(row[x["start"]: x["stop"]], final[x["key"]].reshape(-1)), x["key"]

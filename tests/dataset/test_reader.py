@@ -11,6 +11,7 @@ from tests.dataset.helpers import read_all
 from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
+from toolkit.sim import observation
 
 ALL = ("observations", "actions", "rewards", "terminations", "truncations", "next_observations", "index")
 
@@ -135,8 +136,8 @@ def test_a_dataset_from_before_pooled_crops_counts_as_point_sampled():
     # Metadata written before SimConfig.crop_pooling existed lacks the key: its crops
     # are point-sampled codes (map 0..2, searched 0..1).
     saved = {k: v for k, v in SIM.to_dict().items() if k != "crop_pooling"}
-    assert schema.spec_mismatch(saved, SIM) == []
-    assert schema.spec_mismatch(saved, dataclasses.replace(SIM, crop_pooling=True)) == [
+    assert observation.spec_mismatch(saved, SIM) == []
+    assert observation.spec_mismatch(saved, dataclasses.replace(SIM, crop_pooling=True)) == [
         "crop_pooling=False (dataset) vs True (config)"]
     assert schema.stored_levels(saved) == {"map": 2, "searched": 1}
     assert schema.stored_levels({**saved, "crop_pooling": True}) == {"map": 2, "searched": 200}

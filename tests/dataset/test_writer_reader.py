@@ -1,7 +1,6 @@
 """Writer and reader: a hand-made episode round trip (every array, every attribute),
 the crash-safe layout while writing, the consolidated file after, chunks per episode."""
 
-import dataclasses
 import json
 
 import h5py
@@ -141,32 +140,6 @@ def test_writer_refuses_to_replace_what_is_not_a_dataset(tmp_path, metadata):
     DatasetWriter(tmp_path / "ds-v0", metadata, force=True)  # a dataset may be replaced with force
     with pytest.raises(AutosearchError, match="does not exist"):
         DatasetWriter(tmp_path / "no" / "such-v0", metadata)
-
-
-def test_encode_decode_observations():
-    obs = {"map": np.array([[0.0, 0.5, 1.0]], np.float32), "searched": np.array([[0.0, 1.0, 1.0]], np.float32),
-           "lidar": np.array([[0.25, 1.0]], np.float32)}
-    stored = schema.encode_observations(obs)
-    assert stored["map"].dtype == np.uint8 and stored["map"].tolist() == [[0, 1, 2]]
-    assert stored["searched"].dtype == np.uint8 and stored["searched"].tolist() == [[0, 1, 1]]
-    back = schema.decode_observations(stored)
-    for key in obs:
-        assert back[key].dtype == np.float32 and np.array_equal(back[key], obs[key])
-
-
-def test_pooled_codes_decode_to_the_simulators_values():
-    # The simulator rounds a pooled share to float32(q) / float32(200); every q of
-    # 0..200 is stored as code q and decoded to the same float32, bit for bit.
-    levels = schema.crop_levels(True)
-    q = np.arange(201)
-    value = (q.astype(np.float32) / np.float32(200))[None]
-    stored = schema.encode_observations({"searched": value}, levels=levels)
-    assert stored["searched"].tolist() == [q.tolist()] and stored["searched"].dtype == np.uint8
-    back = schema.decode_observations(stored, levels)
-    assert back["searched"].dtype == np.float32
-    assert np.array_equal(back["searched"].view(np.uint32), value.view(np.uint32))
-    space = schema.observation_space(dataclasses.replace(SIM, crop_pooling=True))
-    assert np.max(space["subspaces"]["map"]["high"]) == 2 and np.max(space["subspaces"]["searched"]["high"]) == 200
 
 
 def test_spaces_have_true_bounds():

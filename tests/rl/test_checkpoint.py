@@ -95,5 +95,5 @@ def test_a_checkpoint_from_before_pooled_crops_counts_as_point_sampled():
     saved = {k: v for k, v in POLICY_SIM.to_dict().items() if k != "crop_pooling"}
     ckpt = {"config": {"sim": saved}, "path": "old.pt"}
     check_spec(ckpt, POLICY_SIM)
-    with pytest.raises(AutosearchError, match=r"crop_pooling=True \(here\) vs False \(checkpoint\)"):
+    with pytest.raises(AutosearchError, match=r"crop_pooling=False \(checkpoint\) vs True \(here\)"):
         check_spec(ckpt, dataclasses.replace(POLICY_SIM, crop_pooling=True))

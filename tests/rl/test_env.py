@@ -7,8 +7,10 @@ import torch
 from rsl_rl.algorithms import PPO
 
 from tests.rl.conftest import SIM, room, tiny_config
+from toolkit.rl.bc import to_groups
 from toolkit.rl.config import rsl_rl_config
 from toolkit.rl.env import SearchVecEnv, policy_to_sim, sim_to_policy
+from toolkit.sim import observation
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import SimConfig
 from toolkit.worldgen.world import World
@@ -39,6 +41,22 @@ def test_observation_groups_mirror_the_simulator():
     assert np.array_equal(obs["crops"][:, 2:].numpy(), sim_obs["searched"])
     assert np.array_equal(obs["state"][:, :2].numpy(), sim_obs["last_action"])
     assert np.array_equal(obs["state"][:, 2:].numpy(), sim_obs["time"])
+
+
+@pytest.mark.parametrize("pooled", [False, True])
+def test_a_stored_observation_reaches_a_policy_as_the_env_gives_it(pooled):
+    # dataset codes -> decode -> BC's groups equal the env's groups of the same state
+    sim = BatchSim([room("a")], SimConfig(**{**SIM.to_dict(), "crop_pooling": pooled, "crop_scales": (1, 4)}),
+                   num_envs=3, seed=2)
+    env = SearchVecEnv(sim)
+    for _ in range(5):
+        td, *_ = env.step(torch.rand(3, 2) * 2 - 1)
+    levels = observation.crop_levels(pooled)
+    stored = observation.encode(sim.obs, levels=levels)
+    assert stored["map"].dtype == np.uint8
+    groups = to_groups(observation.decode(stored, levels))
+    for g in ("lidar", "crops", "state"):
+        assert torch.equal(groups[g], td[g]), g
 
 
 def test_ppo_stores_the_observation_it_acted_on(banks):

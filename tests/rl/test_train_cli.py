@@ -147,7 +147,7 @@ def test_bad_options(trained, banks, tmp_path):
                    "needs --checkpoint")
     one_line_error(runner.invoke(app, ["eval", "--method", "ppo", "--checkpoint", str(run), "--worlds", str(proc),
                                        "--max-steps", "99", "--out", str(tmp_path / "e")]),
-                   "max_steps=99 (here) vs 20 (checkpoint)")
+                   "max_steps=20 (checkpoint) vs 99 (here)")
     one_line_error(runner.invoke(app, ["train", "--resume", str(tmp_path)]), "is not a run folder")
     # a config whose world bank is missing (a relative path run from another folder) left
     # an empty run folder behind

@@ -86,7 +86,7 @@ def test_pooled_crop_matches_the_definition(pose, res, scales):
     sim.reset()
     set_planes(sim, known, occupied, searched)
     sim.pose[0] = pose
-    obs = sim._observe()
+    obs = sim.observe()
     for k, scale in enumerate(scales):
         m, s = slow_pooled_crop(known, occupied, searched, pose, 8, 0.5 * scale, res)
         assert np.array_equal(obs["map"][0, k], m.astype(np.float32))
@@ -111,19 +111,19 @@ def test_one_pooled_block_by_hand():
     sim.reset()
     set_planes(sim, known, occupied, searched)
     sim.pose[0] = (10.0, 10.0, 0.0)
-    obs = sim._observe()
+    obs = sim.observe()
     assert obs["map"][0, 0, 1, 1] == 0.5
     assert obs["searched"][0, 0, 1, 1] == np.float32(38 / 200)
     known[19, 18] = True  # now a known wall cell in the block
     set_planes(sim, known, occupied, searched)
-    assert sim._observe()["map"][0, 0, 1, 1] == 1.0
+    assert sim.observe()["map"][0, 0, 1, 1] == 1.0
     known[:] = False
     known[15, 15:20] = True  # next to the block, not in it
     set_planes(sim, known, occupied, searched)
-    assert sim._observe()["map"][0, 0, 1, 1] == 0.0
+    assert sim.observe()["map"][0, 0, 1, 1] == 0.0
     known[17, 16] = True  # one known cell of 16, as where a single LiDAR ray crossed: free
     set_planes(sim, known, occupied, searched)
-    assert sim._observe()["map"][0, 0, 1, 1] == 0.5
+    assert sim.observe()["map"][0, 0, 1, 1] == 0.5
 
 
 def test_pooling_leaves_point_sampled_cells_alone():
@@ -139,7 +139,7 @@ def test_pooling_leaves_point_sampled_cells_alone():
         sim.reset()
         set_planes(sim, *layers)
         sim.pose[0] = (10.2, 9.7, 0.4)
-        crops.append({k: v.copy() for k, v in sim._observe().items()})
+        crops.append({k: v.copy() for k, v in sim.observe().items()})
     for key in ("map", "searched"):
         assert np.array_equal(crops[0][key][:, 0], crops[1][key][:, 0])
         assert not np.array_equal(crops[0][key][:, 1], crops[1][key][:, 1])
@@ -159,5 +159,5 @@ def test_a_thin_wall_shows_in_every_pooled_cell_it_crosses():
         sim.reset()
         set_planes(sim, known, occupied, np.zeros_like(known))
         sim.pose[0] = (16.1, 15.0, 0.0)  # samples at x = 9.1 + 2 k m: 9.1 and 11.1 miss [10, 10.5)
-        crop = sim._observe()["map"][0, 0]
+        crop = sim.observe()["map"][0, 0]
         assert (crop == 1.0).sum() == walls

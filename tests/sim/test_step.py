@@ -137,7 +137,7 @@ def test_map_crop_is_egocentric():
     # Turn the robot to face +y: the same wall is now to its right (large b). (A hair
     # past pi / 2, so that no sample falls exactly on a cell edge.)
     sim.pose[0, 2] = math.pi / 2 + 1e-3
-    obs = sim._observe()
+    obs = sim.observe()
     # Facing +y, the wall 2.25..2.75 m along +x is on the robot's right: left -2.5 m
     # -> b = 12 or 13; and 0 m ahead (y 2.0..2.5 vs robot 2.25): a = 7 or 8.
     assert [a for a, b in np.argwhere(obs["map"][0, 0] == 1.0) if b in (12, 13)] != []

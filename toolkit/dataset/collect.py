@@ -40,6 +40,7 @@ from toolkit.provenance import file_sha256, git_commit, package_versions
 from toolkit.rollout.config import FallbackConfig, RolloutConfig, build_config, resolve_settings
 from toolkit.settings import convert, from_mapping, to_plain
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
+from toolkit.sim import observation
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import with_added
 from toolkit.worldgen.bank import WorldBank
@@ -246,8 +247,8 @@ class EpisodeRecorder(Observer):
         self.policy = policy.driver if self.guide else policy
         n, t = sim.num_envs, sim.config.max_steps
         self.sim = sim
-        self._levels = schema.crop_levels(sim.config.crop_pooling)
-        stored = schema.encode_observations({k: v[:1] for k, v in sim.obs.items()}, levels=self._levels)
+        self._levels = observation.crop_levels(sim.config.crop_pooling)
+        stored = observation.encode({k: v[:1] for k, v in sim.obs.items()}, levels=self._levels)
         self.obs = {k: np.zeros((n, t + 1, *v.shape[1:]), v.dtype) for k, v in stored.items()}
         act_shape = () if sim.config.discrete_actions else (2,)
         self.actions = np.zeros((n, t, *act_shape), np.int64 if sim.config.discrete_actions else np.float32)
@@ -260,7 +261,7 @@ class EpisodeRecorder(Observer):
         self.world = np.zeros((n, t + 1), np.int32)
         self.artifacts_found = np.zeros((n, t + 1), np.int32)
         self.expert_action = np.full((n, t + 1, 2), np.nan, np.float32) if self.expert else None
-        self.guide_values = np.full((n, t + 1, 4), np.nan, np.float32) if self.guide else None
+        self.guide_values = np.full((n, t + 1, observation.GUIDE_DIM), np.nan, np.float32) if self.guide else None
         s = sim.store
         self._cell_m2 = s.res.astype(np.float64) ** 2
         self._reach = s.reachable_m2.astype(np.float64)
@@ -271,7 +272,7 @@ class EpisodeRecorder(Observer):
         """Record row ``sim.t`` (the observation and state) of slots ``e``."""
         sim = self.sim
         rows = (e, sim.t[e])
-        schema.encode_observations({k: v[e] for k, v in obs.items()}, self.obs, rows, self._levels)
+        observation.encode({k: v[e] for k, v in obs.items()}, self.obs, rows, self._levels)
         w = sim.world[e]
         self.pose[rows] = sim.pose[e]
         area = sim.searched_cells[e] * self._cell_m2[w]

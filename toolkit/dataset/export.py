@@ -35,6 +35,7 @@ from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.writer import GZIP_LEVEL, LIBVER
 from toolkit.errors import AutosearchError
+from toolkit.sim import observation
 
 FORMAT = "autosearch.d4rl"
 FORMAT_VERSION = 1
@@ -123,7 +124,7 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
                         continue
                     part = {key: v[rows] for key, v in ep.observations.items()}
                     if obs_layout == "flat":
-                        dec = schema.decode_observations(part, levels)
+                        dec = observation.decode(part, levels)
                         obs_ds[name][sl] = np.concatenate([dec[key].reshape(t, -1) for key in keys], axis=1)
                     else:
                         for key in keys:

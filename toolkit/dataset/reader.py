@@ -30,6 +30,7 @@ from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import DatasetFiles, load_metadata, locate, open_main
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import saved_guide
+from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
 
 #: Batch fields, in the order they are yielded.
@@ -43,7 +44,7 @@ OPTIONAL_FIELDS = {"expert_actions": ("expert_action", "--expert"), "guide": ("g
 
 def check_spec(metadata: dict[str, Any], config: SimConfig, where: str) -> None:
     """Refuse a dataset whose observations do not fit ``config``."""
-    diffs = schema.spec_mismatch(metadata.get("sim_config") or {}, config)
+    diffs = observation.spec_mismatch(metadata.get("sim_config") or {}, config)
     if diffs:
         raise AutosearchError(f"dataset {where!r} does not match the simulator config: {'; '.join(diffs)}. "
                               "Use a config with the dataset's settings (metadata.json 'sim_config') or collect a "
@@ -73,7 +74,7 @@ class RolloutReader:
         self.observation_space = schema.parse_space(meta["observation_space"], "observation_space")
         self.action_space = schema.parse_space(meta["action_space"], "action_space")
         if self.observation_space["type"] != "Dict":
-            raise AutosearchError(f"{where!r}: observation_space must be a Dict space of {', '.join(schema.OBS_KEYS)}")
+            raise AutosearchError(f"{where!r}: observation_space must be a Dict space of {', '.join(observation.KEYS)}")
         self.obs_keys = tuple(self.observation_space["subspaces"])
         if sim_config is not None:
             check_spec(meta, sim_config, where)
@@ -394,7 +395,7 @@ def _finish(batch: dict[str, Any], levels: dict[str, int] | None) -> dict[str, A
     if levels is not None:
         for key in ("observations", "next_observations"):
             if key in batch:
-                batch[key] = schema.decode_observations(batch[key], levels)
+                batch[key] = observation.decode(batch[key], levels)
     return batch
 
 

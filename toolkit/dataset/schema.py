@@ -21,13 +21,11 @@ the scalars in ``EPISODE_ATTRS``)::
 Every dataset is gzip-compressed and chunked per episode (a chunk never spans two
 episodes). Arrays and JSON strings only, never pickles.
 
-Observations are the simulator's (``toolkit.sim.batch``), the crops stored as codes:
-``map`` uint8 0 unknown / 1 free / 2 occupied (the sim's float 0 / 0.5 / 1,
-``MAP_OBS_VALUE``), ``searched`` uint8 0 / 1; their spaces declare these true bounds
-(high 2 and 1, not 255) and ``jpeg_encoding`` is false, so that no Minari version takes
-them for JPEG images. With pooled crops (``crop_pooling``) ``searched`` holds the
-searched share x 200 (the sim's steps of 1 / ``POOLED_LEVELS``; high 200).
-``decode_observations`` gives back the simulator's float32 values: code / high, exactly.
+Observations are the simulator's, stored as ``toolkit.sim.observation`` declares (its
+stored codes: crops as uint8 codes, the other keys as float32); the spaces declare the
+codes' true bounds (high 2 for the map, 1 or 200 for searched, not 255) and
+``jpeg_encoding`` is false, so that no Minari version takes them for JPEG images.
+``observation.decode`` gives back the simulator's float32 values exactly.
 """
 
 from __future__ import annotations
@@ -39,15 +37,9 @@ from typing import Any
 import numpy as np
 
 from toolkit.errors import AutosearchError
+from toolkit.sim import observation
 from toolkit.sim.config import SimConfig, saved_value
-from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, POOLED_LEVELS
-
-#: The sim's map values are evenly spaced codes (0, 0.5, 1 = code / 2), so encoding and
-#: decoding are one multiply or divide, 3x faster than a table lookup; checked here so a
-#: change of ``MAP_OBS_VALUE`` cannot silently corrupt datasets.
-_MAP_TOP = len(MAP_OBS_VALUE) - 1
-if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) / np.float32(_MAP_TOP)):
-    raise RuntimeError("MAP_OBS_VALUE must be evenly spaced codes for the dataset encoding")
+from toolkit.sim.constants import DISCRETE_ACTIONS
 
 #: Our format name and version (metadata keys ``format`` and ``format_version``).
 FORMAT = "autosearch.rollouts"
@@ -83,24 +75,12 @@ MINARI_DISPLAY_KEYS = ("author", "author_email", "code_permalink", "algorithm_na
 OWN_KEYS = ("format", "format_version", "description", "sim_config", "policy", "seed",
             "worlds", "world_banks", "collection", "info_fields", "packages", "git_commit")
 
-#: Observation keys in stored order (gymnasium's Dict space sorts its keys).
-OBS_KEYS = ("last_action", "lidar", "map", "searched", "time")
-CROP_KEYS = ("map", "searched")
-
-
-def crop_levels(pooled: bool) -> dict[str, int]:
-    """The stored code of value 1 per crop key (code = value x level): the map's three
-    codes; searched bits, or with pooled crops shares in steps of 1 / ``POOLED_LEVELS``."""
-    return {"map": _MAP_TOP, "searched": POOLED_LEVELS if pooled else 1}
-
-
-#: The codes of point-sampled crops (datasets collected before pooling existed).
-POINT_LEVELS = crop_levels(False)
 
 
 def stored_levels(sim_config: dict[str, Any]) -> dict[str, int]:
     """The crop codes of a dataset, from its metadata ``sim_config``."""
-    return crop_levels(bool(saved_value(sim_config, "crop_pooling")))
+    return observation.crop_levels(bool(saved_value(sim_config, "crop_pooling")))
+
 
 #: Per-step infos (N + 1 rows: the state after reset and after each step, like the
 #: observations): key -> (dtype, per-row shape, description).
@@ -113,7 +93,7 @@ INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
     "artifacts_found": ("int32", (), "artifacts of the world found so far (their cells searched by the camera)"),
     "expert_action": ("float32", (2,), "what the expert method (collect --expert) would do at this observation, "
                       "(v m/s, w rad/s), while the collected method drove; NaN at the final observation"),
-    "guide": ("float32", (4,), "the frontier guide's values at this observation (collect --guide; "
+    "guide": ("float32", (observation.GUIDE_DIM,), "the frontier guide's values at this observation (collect --guide; "
               "toolkit.frontier.guide): cos and sin of the bearing to its path ahead in the robot's frame, "
               "d / (d + scale) of the path left, 1 while it has a goal; NaN at the final observation"),
 }
@@ -163,17 +143,9 @@ def discrete(n: int) -> dict[str, Any]:
 
 
 def observation_space(config: SimConfig) -> dict[str, Any]:
-    """The Dict space of stored observations for a simulator config."""
-    s, k = config.crop_size, len(config.crop_scales)
-    sub = {
-        "last_action": box([config.v_min / config.v_max, -1.0], [1.0, 1.0], (2,), "float32"),
-        "lidar": box(0.0, 1.0, (config.lidar_beams,), "float32"),
-        "time": box(0.0, 1.0, (1,), "float32"),
-    }
-    if s > 0:
-        levels = crop_levels(config.crop_pooling)
-        sub["map"] = box(0, levels["map"], (k, s, s), "uint8")
-        sub["searched"] = box(0, levels["searched"], (k, s, s), "uint8")
+    """The Dict space of stored observations for a simulator config (``observation``'s
+    stored fields, keys sorted)."""
+    sub = {key: box(f.low, f.high, f.shape, f.dtype) for key, f in observation.fields(config, stored=True).items()}
     return {"type": "Dict", "subspaces": {key: sub[key] for key in sorted(sub)}}
 
 
@@ -205,60 +177,6 @@ def space_arrays(space: dict[str, Any]) -> tuple[np.dtype, tuple[int, ...], np.n
         return np.dtype("int64"), (), np.array(space["start"]), np.array(space["start"] + space["n"] - 1)
     dtype = np.dtype(space["dtype"])
     return dtype, tuple(space["shape"]), np.asarray(space["low"], dtype), np.asarray(space["high"], dtype)
-
-
-# --- observations ---------------------------------------------------------------------------
-def encode_observations(obs: dict[str, np.ndarray], out: dict[str, np.ndarray] | None = None,
-                        rows=None, levels: dict[str, int] = POINT_LEVELS) -> dict[str, np.ndarray]:
-    """The simulator's float32 observations as stored: crops as uint8 codes (value x
-    ``levels[key]``, see ``crop_levels``).
-
-    ``obs`` holds (B, ...) arrays. With ``out`` given (arrays of the stored dtypes), the
-    rows are written into ``out[key][rows]`` instead (``rows`` an index or tuple of index
-    arrays) and ``out`` is returned.
-    """
-    result = {} if out is None else out
-    for key, value in obs.items():
-        if key in CROP_KEYS:
-            code = np.rint(value * levels[key]).astype(np.uint8)  # e.g. 0, 0.5, 1 -> 0, 1, 2 exactly
-        else:
-            code = value
-        if value.size == 0 and key in CROP_KEYS:
-            continue
-        if out is None:
-            result[key] = np.array(code, dtype=code.dtype)
-        else:
-            out[key][rows] = code
-    return result
-
-
-def decode_observations(obs: dict[str, np.ndarray], levels: dict[str, int] = POINT_LEVELS) -> dict[str, np.ndarray]:
-    """Stored observations back as the simulator's float32 values (what a policy sees):
-    a float32 division, as the simulator's ``_quantise`` rounds, so equal bit for bit."""
-    result = {}
-    for key, value in obs.items():
-        if key in CROP_KEYS:
-            result[key] = np.divide(value, levels[key], dtype=np.float32)  # map: = MAP_OBS_VALUE[code]
-        else:
-            result[key] = value
-    return result
-
-
-# --- the simulator config an observation spec depends on -----------------------------------
-#: SimConfig fields that change what an observation means or its shape.
-SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "crop_pooling", "max_steps", "v_min",
-               "v_max", "w_max", "discrete_actions")
-
-
-def spec_mismatch(dataset_config: dict[str, Any], config: SimConfig) -> list[str]:
-    """'field=dataset vs config' for every observation-relevant field that differs."""
-    mine = config.to_dict()
-    diffs = []
-    for name in SPEC_FIELDS:
-        theirs = saved_value(dataset_config, name)
-        if theirs != mine[name]:
-            diffs.append(f"{name}={theirs!r} (dataset) vs {mine[name]!r} (config)")
-    return diffs
 
 
 # --- dataset ids -------------------------------------------------------------------------------

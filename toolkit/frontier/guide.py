@@ -33,8 +33,7 @@ from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.policy import BasePolicy, Policy
 from toolkit.sim.batch import BatchSim
-
-DIM = 4
+from toolkit.sim.observation import GUIDE_DIM as DIM
 
 #: A deadline slack no episode reaches: the guide never blacklists a goal as late.
 _NO_DEADLINE = 10 ** 9

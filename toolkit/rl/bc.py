@@ -44,8 +44,8 @@ from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.env import sim_to_policy
-from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.settings import to_plain
+from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import DISCRETE_ACTIONS
 
@@ -65,21 +65,12 @@ class BCResult:
 
 
 def to_groups(obs: dict[str, np.ndarray], device: str = "cpu", guide_dim: int = 0) -> TensorDict:
-    """A dataset batch's decoded observations as the env's observation groups; the
-    ``guide_dim`` guide values that end ``state`` are ``obs["guide"]`` (the dataset's
-    ``infos/guide``), or zero without it."""
+    """A dataset batch's decoded observations as the env's observation groups
+    (``observation.groups``); the ``guide_dim`` guide values that end ``state`` are
+    ``obs["guide"]`` (the dataset's ``infos/guide``), or zero without it."""
+    arrays = observation.groups(obs, obs.get("guide"), guide_dim)
     n = obs["lidar"].shape[0]
-    guide = obs["guide"] if "guide" in obs else np.zeros((n, guide_dim), np.float32)
-    state = [obs["last_action"], obs["time"], guide[:, :guide_dim]]
-    groups = {
-        LIDAR: torch.as_tensor(obs["lidar"], dtype=torch.float32),
-        STATE: torch.as_tensor(np.concatenate(state, axis=1), dtype=torch.float32),
-    }
-    if "map" in obs and obs["map"].size:
-        groups[CROPS] = torch.as_tensor(np.concatenate([obs["map"], obs["searched"]], axis=1), dtype=torch.float32)
-    else:
-        groups[CROPS] = torch.zeros(n, 0, 0, 0)
-    return TensorDict(groups, batch_size=[n], device=device)
+    return TensorDict({g: torch.from_numpy(a) for g, a in arrays.items()}, batch_size=[n], device=device)
 
 
 def discrete_targets(actions: np.ndarray, config: SimConfig) -> np.ndarray:

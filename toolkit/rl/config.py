@@ -12,6 +12,7 @@ from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.curriculum import CurriculumConfig
 from toolkit.settings import from_mapping, to_plain
+from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
 
 #: The policy's observation crops: 16 x 16 cells of 0.5 m at scales 1 and 4 (8 m and
@@ -245,7 +246,7 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
         model.update(class_name="toolkit.rl.models:RecurrentSearchModel", rnn_type=m.rnn,
                      rnn_hidden_dim=m.rnn_hidden_dim)
     p = cfg.ppo
-    groups = ["lidar", "crops", "state"] if cfg.sim.crop_size > 0 else ["lidar", "state"]
+    groups = observation.policy_groups(cfg.sim)
     return {
         "num_steps_per_env": p.num_steps_per_env,
         "save_interval": cfg.checkpoint_every,

@@ -1,14 +1,8 @@
 """``SearchVecEnv``: the batched simulator as an rsl-rl ``VecEnv``.
 
-Observation groups (a TensorDict, batch first, float32; never the ground truth):
-
-- ``lidar`` [N, beams]: ranges / LiDAR range, in [0, 1];
-- ``crops`` [N, 2K, S, S]: the K egocentric crop scales of the robot's map (0 unknown,
-  0.5 free, 1 occupied; channels 0..K-1) and of the searched layer (0 / 1; channels
-  K..2K-1), row 0 ahead; pooled searched crops (``SimConfig.crop_pooling``) hold shares between;
-- ``state`` [N, 3 + G]: last action (v / v_max, w / w_max) and the elapsed fraction of
-  the episode, then, with a frontier guide (``toolkit.frontier.guide``), its G = 4
-  values: the bearing of the planner's path and the distance left to its goal.
+Observations: the policy groups of ``toolkit.sim.observation`` (``lidar``, ``crops``,
+``state``) in a TensorDict, batch first, float32, never the ground truth; with a
+frontier guide (``toolkit.frontier.guide``) its values end ``state``.
 
 Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are clipped),
 mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
@@ -32,7 +26,7 @@ import torch
 from tensordict import TensorDict
 
 from toolkit.frontier.guide import DIM, FrontierGuide
-from toolkit.rl.models import CROPS, LIDAR, STATE
+from toolkit.sim import observation
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.safety import SafetyStop
 
@@ -40,30 +34,30 @@ _EP = {name: k for k, name in enumerate(EPISODE_FIELDS)}
 
 
 def observation_buffer(config, num_envs: int, device: str = "cpu", guide_dim: int = 0) -> TensorDict:
-    """Preallocated observation groups for ``num_envs`` envs of simulator ``config``
-    (``guide_dim``: the guide's values at the end of ``state``)."""
-    k, s = len(config.crop_scales), config.crop_size
-    return TensorDict({
-        LIDAR: torch.zeros(num_envs, config.lidar_beams), CROPS: torch.zeros(num_envs, 2 * k, s, s),
-        STATE: torch.zeros(num_envs, 3 + guide_dim),
-    }, batch_size=[num_envs], device=device)
+    """Preallocated observation groups (``toolkit.sim.observation``) for ``num_envs``
+    envs of simulator ``config`` (``guide_dim``: the guide's values at the end of
+    ``state``)."""
+    shapes = observation.group_shapes(config, guide_dim)
+    return TensorDict({g: torch.zeros(num_envs, *shape) for g, shape in shapes.items()}, batch_size=[num_envs],
+                      device=device)
 
 
-def write_observations(td: TensorDict, obs: dict[str, np.ndarray], guide: np.ndarray | None = None) -> TensorDict:
-    """Copy the simulator's observation arrays (and the guide's float32 (N, G)) into
-    the groups of ``td``."""
-    k = obs["map"].shape[1]
-    td[LIDAR].copy_(torch.from_numpy(obs["lidar"]))
-    crops = td[CROPS]
-    if crops.shape[-1] > 0:
-        crops[:, :k].copy_(torch.from_numpy(obs["map"]))
-        crops[:, k:].copy_(torch.from_numpy(obs["searched"]))
-    state = td[STATE]
-    state[:, :2].copy_(torch.from_numpy(obs["last_action"]))
-    state[:, 2:3].copy_(torch.from_numpy(obs["time"]))
-    if guide is not None:
-        state[:, 3:].copy_(torch.from_numpy(guide))
-    return td
+class GroupWriter:
+    """Writes the simulator's observations into a TensorDict of observation groups:
+    on the CPU straight into the tensors' memory, elsewhere through numpy buffers and
+    one copy per group."""
+
+    def __init__(self, td: TensorDict):
+        self.td = td
+        self.cpu = td.device is None or td.device.type == "cpu"
+        self._arrays = {g: td[g].numpy() if self.cpu else np.zeros(td[g].shape, np.float32) for g in td.keys()}
+
+    def __call__(self, obs: dict[str, np.ndarray], guide: np.ndarray | None = None) -> TensorDict:
+        observation.write_groups(obs, self._arrays, guide)
+        if not self.cpu:
+            for g, a in self._arrays.items():
+                self.td[g].copy_(torch.from_numpy(a))
+        return self.td
 
 
 def policy_to_sim(actions: np.ndarray, config, out: np.ndarray | None = None) -> np.ndarray:
@@ -114,7 +108,7 @@ class SearchVecEnv:
         n = sim.num_envs
         self.guide = guide
         g = DIM if guide is not None else 0
-        self._buffers = (observation_buffer(sim.config, n, device, g), observation_buffer(sim.config, n, device, g))
+        self._writers = tuple(GroupWriter(observation_buffer(sim.config, n, device, g)) for _ in range(2))
         self._next = 0
         self._rewards = torch.zeros(n, device=device)
         self._dones = torch.zeros(n, dtype=torch.long, device=device)
@@ -129,21 +123,21 @@ class SearchVecEnv:
     def _fill(self, obs: dict[str, np.ndarray], begun: np.ndarray | None = None) -> TensorDict:
         """Copy the simulator's observations (and the guide's, after ``begun`` envs
         began episodes) into the next buffer and return it."""
-        td = self._buffers[self._next]
+        write = self._writers[self._next]
         self._next = 1 - self._next
         guide = None
         if self.guide is not None:
             if begun is not None and len(begun):
                 self.guide.begin_episodes(begun)
             guide = self.guide.observe(self.sim)
-        return write_observations(td, obs, guide)
+        return write(obs, guide)
 
     def get_observations(self) -> TensorDict:
         return self._obs
 
     def restart_observations(self) -> TensorDict:
         """Observe again (after the simulator's state was changed, e.g. ``stagger``)."""
-        self._obs = self._fill(self.sim._observe(), self._all)
+        self._obs = self._fill(self.sim.observe(), self._all)
         return self._obs
 
     def to_sim_actions(self, actions: torch.Tensor) -> np.ndarray:

@@ -1,11 +1,10 @@
 """Export a trained policy (ONNX or TorchScript) for use outside this toolkit.
 
-The exported module takes ``lidar`` [N, beams] (ranges / LiDAR range), ``crops``
-[N, 2K, S, S] (map codes 0 / 0.5 / 1 and searched 0 / 1, K scales; with the checkpoint's
-``crop_pooling``, searched shares between) and ``state`` [N, 3 + G]
-(last action (v / v_max, w / w_max), elapsed fraction; a policy trained with a frontier
-guide then takes its G = 4 values, which the caller computes as
-``toolkit.frontier.guide`` documents) and returns the deterministic
+The exported module takes the policy groups of ``toolkit.sim.observation``: ``lidar``
+[N, beams], ``crops`` [N, 2K, S, S] and ``state`` [N, 3 + G] (float32 simulator values,
+not a dataset's codes: ``observation.decode`` and ``observation.groups`` turn a stored
+observation into them; a policy trained with a frontier guide takes its G values, which
+the caller computes as ``toolkit.frontier.guide`` documents) and returns the deterministic
 action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
 [N, 1] the index of a discrete action. A recurrent policy also takes and returns its
 ``memory`` (float32 [layers, N, hidden] for a GRU, [2 * layers, N, hidden] for an LSTM;
@@ -24,10 +23,10 @@ import torch
 from toolkit.rl.checkpoint import load_checkpoint
 from toolkit.rl.env import observation_buffer
 from toolkit.rl.method import build_actor, checkpoint_guide
-from toolkit.rl.models import CROPS, LIDAR, STATE
 from toolkit.rundir import atomic_path
 from toolkit.settings import to_plain
 from toolkit.sim.config import SimConfig
+from toolkit.sim.observation import CROPS, LIDAR, STATE
 
 
 #: Name of a recurrent policy's memory input (its output: ``memory_out``).

@@ -22,16 +22,11 @@ from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import FrontierGuide, GuideConfig, saved_guide
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
-from toolkit.rl.env import observation_buffer, policy_to_sim, write_observations
+from toolkit.rl.env import GroupWriter, observation_buffer, policy_to_sim
 from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
-from toolkit.sim.config import saved_value
+from toolkit.sim.observation import spec_mismatch
 from toolkit.sim.safety import SafetyStop
-
-#: Simulator settings a policy's observations and actions depend on.
-SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "crop_scales", "crop_pooling",
-               "discrete_actions",
-               "v_min", "v_max", "w_max", "max_steps", "dt")
 
 
 def build_actor(ckpt: dict, obs, num_actions: int) -> torch.nn.Module:
@@ -53,7 +48,8 @@ class PPOPolicy(BasePolicy):
     """A trained actor driving ``sim``.
 
     Args:
-        sim: the simulator (its settings must match the checkpoint's ``SPEC_FIELDS``).
+        sim: the simulator (its settings must match the checkpoint's in
+            ``toolkit.sim.observation.SPEC_FIELDS``).
         checkpoint: a file written by ``autosearch train`` (or its run folder).
         stochastic: sample actions instead of taking the mode.
     """
@@ -67,6 +63,7 @@ class PPOPolicy(BasePolicy):
         guide = checkpoint_guide(ckpt)
         self.guide = FrontierGuide(sim, guide) if guide.enabled else None
         self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
+        self._write = GroupWriter(self._obs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
         self._out = np.zeros((sim.num_envs, 2))
         self._begun = torch.zeros(sim.num_envs, dtype=torch.bool)
@@ -83,7 +80,7 @@ class PPOPolicy(BasePolicy):
                 self.actor.reset(self._begun)
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
-        write_observations(self._obs, obs, None if self.guide is None else self.guide.observe(sim))
+        self._write(obs, None if self.guide is None else self.guide.observe(sim))
         with torch.inference_mode():
             a = self.actor(self._obs, stochastic_output=self.stochastic)
         actions = policy_to_sim(a.numpy(), self.sim_config, self._out)
@@ -93,16 +90,9 @@ class PPOPolicy(BasePolicy):
         return [] if self.guide is None else self.guide.overlays(env, sim)
 
 
-def _norm(v):
-    return list(v) if isinstance(v, (list, tuple)) else v
-
-
 def check_spec(ckpt: dict, config) -> None:
     """Refuse simulator settings whose observations or actions differ from training."""
-    trained = ckpt["config"]["sim"]
-    mine = config.to_dict()
-    diffs = [f"{k}={mine[k]!r} (here) vs {saved_value(trained, k)!r} (checkpoint)" for k in SPEC_FIELDS
-             if _norm(mine[k]) != _norm(saved_value(trained, k))]
+    diffs = spec_mismatch(ckpt["config"]["sim"], config, what="checkpoint", here="here")
     if diffs:
         raise AutosearchError(f"checkpoint {ckpt['path']!r} was trained with other simulator settings: "
                               f"{'; '.join(diffs)}; use the checkpoint's")

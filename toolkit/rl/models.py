@@ -9,8 +9,8 @@
 - The latents are joined with the last action and the elapsed time, then an MLP head
   gives the action distribution's parameters (actor) or the value (critic).
 
-Observation groups (``toolkit.rl.env``): ``lidar`` [N, beams], ``crops`` [N, C, S, S],
-``state`` [N, 3]. With ``obs_normalization`` the 1-D inputs (scan and state) are
+Observation groups (``toolkit.sim.observation``): ``lidar`` [N, beams], ``crops``
+[N, C, S, S], ``state`` [N, 3 + G]. With ``obs_normalization`` the 1-D inputs (scan and state) are
 normalised by running statistics before the encoders.
 
 ``RecurrentSearchModel`` puts a GRU or LSTM between the joined latents and the head, so
@@ -31,7 +31,7 @@ from rsl_rl.modules import RNN
 from rsl_rl.utils import resolve_nn_activation
 from tensordict import TensorDict
 
-LIDAR, CROPS, STATE = "lidar", "crops", "state"
+from toolkit.sim.observation import CROPS, LIDAR, STATE
 
 
 class CircularConv1d(nn.Module):

@@ -5,17 +5,9 @@ ends the episode with the penalty), then the camera marks newly searched cells (
 new m² / dt) and the LiDAR scans and maps. Finished envs reset automatically; a hook
 may choose each one's next world and start first.
 
-Observations (float32, batch axis first; no observation reads the ground truth):
-
-- ``lidar`` (N, beams): distances / lidar_range, beam b at heading + 2 pi b / beams;
-- ``map`` (N, scales, S, S): egocentric crop of the robot's LiDAR map, codes as
-  ``MAP_OBS_VALUE`` (0 unknown, 0.5 free, 1 occupied); row 0 ahead, column 0 left;
-  with ``crop_pooling``, a cell two or more world cells wide reads its block: 1 if a
-  known cell of it is occupied, else 0.5 if one is known, else 0;
-- ``searched`` (N, scales, S, S): the same crop of the searched layer (0 / 1; pooled:
-  the block's searched share, in steps of 1 / 200);
-- ``last_action`` (N, 2): last (v / v_max, w / w_max);
-- ``time`` (N, 1): elapsed fraction of the episode.
+Observations: the keys of ``toolkit.sim.observation`` (``lidar``, ``map``,
+``searched``, ``last_action``, ``time``; float32, batch axis first; none reads the
+ground truth), in ``BatchSim.obs``.
 
 Artifacts (``toolkit.sim.artifacts``): an artifact of the env's world counts as found
 the first time the camera searches its cell; ``artifact_step`` holds the step of each
@@ -34,11 +26,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from toolkit.errors import AutosearchError
-from toolkit.sim import kernels
+from toolkit.sim import kernels, observation
 from toolkit.sim.artifacts import NOT_FOUND, STEP_DTYPE, detect
 from toolkit.sim.bits import EMPTY_BOX, unpack_plane
 from toolkit.sim.config import SimConfig
-from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, OBS_DTYPE, PLANE_DTYPE, POSE_DTYPE
+from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, PLANE_DTYPE, POSE_DTYPE
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.rng import env_states
 from toolkit.sim.sensors import CAMERA_SLOPES
@@ -126,14 +118,7 @@ class BatchSim:
         self.active = np.ones(n, bool)
         """Envs that step (an idle slot of a rollout is set inactive: it is skipped)."""
 
-        s, k = config.crop_size, len(config.crop_scales)
-        self.obs = {
-            "lidar": np.zeros((n, config.lidar_beams), OBS_DTYPE),
-            "map": np.zeros((n, k, s, s), OBS_DTYPE),
-            "searched": np.zeros((n, k, s, s), OBS_DTYPE),
-            "last_action": np.zeros((n, 2), OBS_DTYPE),
-            "time": np.zeros((n, 1), OBS_DTYPE),
-        }
+        self.obs = observation.allocate(config, n)
         self.reward = np.zeros(n, np.float32)
         self.terminated = np.zeros(n, bool)
         self.truncated = np.zeros(n, bool)
@@ -215,7 +200,10 @@ class BatchSim:
             raise AutosearchError("actions contain NaN or infinity")
 
     # --- stepping -----------------------------------------------------------------
-    def _observe(self) -> dict[str, np.ndarray]:
+    def observe(self) -> dict[str, np.ndarray]:
+        """Refresh the crops and elapsed time of the active envs from their current
+        state (after a caller changed it, e.g. ``stagger``; ``step`` and ``reset`` do
+        this themselves) and return the observations (``obs``)."""
         c = self.config
         if c.crop_size > 0:
             kernels.observe(
@@ -253,7 +241,7 @@ class BatchSim:
                 self.artifact_step[mask] = NOT_FOUND
                 self.artifacts_found[mask] = 0
                 self._detect(mask, self._reset_new)  # what the first view already shows
-        return self._observe()
+        return self.observe()
 
     def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
         a = self.store.artifacts
@@ -286,7 +274,7 @@ class BatchSim:
         if self.autoreset and self.done.any():
             return self.reset_envs(self.done), self.reward, self.terminated, self.truncated, {
                 "done": self.done, "episode": self.episode}
-        obs = self._observe()
+        obs = self.observe()
         return obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
 
     def stagger(self, start_steps) -> None:
@@ -306,7 +294,7 @@ class BatchSim:
         self.t_start[:] = s
         # artifacts in view at the reset were seen at the episode's first step
         self.artifact_step[:] = np.where(self.artifact_step != NOT_FOUND, s[:, None], NOT_FOUND)
-        self._observe()
+        self.observe()
 
     # --- inspection (renderers, tests) ---------------------------------------------
     def layer(self, env: int, which: str) -> np.ndarray:
