@@ -115,7 +115,8 @@ def test_default_worlds_never_replaces_without_force(tmp_path, no_work):
     (tmp_path / "D/subt.h5").write_bytes(b"mine")
     one_line_error(run("default-worlds", "--out", tmp_path / "D"), "already exists")
     assert (tmp_path / "D/subt.h5").read_bytes() == b"mine"
-    one_line_error(run("default-worlds", "--out", tmp_path / "no/such/D"), "does not exist")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(run("default-worlds", "--out", tmp_path / "afile/such/D"), "is a file, not a folder")
     assert not (tmp_path / "no").exists()
 
 

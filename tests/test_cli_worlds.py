@@ -58,7 +58,9 @@ def test_import_plain_image_needs_resolution(tmp_path):
 def test_bad_inputs_leave_no_output(shared_dir, tmp_path):
     out = tmp_path / "o.h5"
     one_line_error(run("import-world", tmp_path / "missing.yaml", "--out", out), "not found")
-    one_line_error(run("import-world", shared_dir / "maps/nav2_depot/depot.yaml", "--out", tmp_path / "no" / "o.h5"), "does not exist")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(run("import-world", shared_dir / "maps/nav2_depot/depot.yaml", "--out", tmp_path / "afile" / "o.h5"),
+                   "is a file, not a folder")
     (tmp_path / "bad.yaml").write_text("image: x.pgm\nresolution: 0.05\n")
     one_line_error(run("import-world", tmp_path / "bad.yaml", "--out", out), "lacks the key(s) origin")
     one_line_error(run("import-world", tmp_path / "a.txt", "--out", out), "not found")

@@ -21,7 +21,8 @@ def test_bad_budget_and_foreign_folder(tmp_path):
     (mine / "thesis.tex").write_text("precious")
     one_line_error(runner.invoke(app, ["reproduce", "--out", str(mine)]), "is not a reproduction folder")
     assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
-    one_line_error(runner.invoke(app, ["reproduce", "--out", str(tmp_path / "no" / "where")]), "does not exist")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(runner.invoke(app, ["reproduce", "--out", str(tmp_path / "afile" / "where")]), "is a file, not a folder")
     assert set(BUDGETS) == {"smoke", "paper"}
 
 

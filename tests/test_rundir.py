@@ -18,8 +18,8 @@ def test_refusals(tmp_path):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "thesis.tex").write_text("precious")
     (tmp_path / "empty").mkdir()
-    with pytest.raises(AutosearchError, match="does not exist: create it first"):
-        check_output(tmp_path / "nowhere" / "run")
+    with pytest.raises(AutosearchError, match="file.txt' is a file, not a folder"):
+        check_output(tmp_path / "file.txt" / "sub" / "run")
     with pytest.raises(AutosearchError, match="is a file, not a run folder"):
         check_output(tmp_path / "file.txt", what="run folder", force=True)
     with pytest.raises(AutosearchError, match="is a folder: give --out a file name"):
@@ -31,6 +31,26 @@ def test_refusals(tmp_path):
     assert check_output(tmp_path / "empty") == tmp_path / "empty"  # an empty folder is free
     assert check_output(tmp_path / "file.txt", folder=False, append=True) == tmp_path / "file.txt"
     assert (tmp_path / "full" / "thesis.tex").read_text() == "precious"
+
+
+def test_missing_parent_folders_are_created_once_every_check_passed(tmp_path):
+    # as mkdir -p: --out runs/a/b works in a folder without runs/
+    assert check_output(tmp_path / "runs" / "a" / "b") == tmp_path / "runs" / "a" / "b"
+    assert (tmp_path / "runs" / "a").is_dir() and not (tmp_path / "runs" / "a" / "b").exists()
+    # a refused output creates nothing
+    src = tmp_path / "in"
+    src.mkdir()
+    with pytest.raises(AutosearchError, match="lies inside the input"):
+        check_output(src / "new" / "run", inputs=[src])
+    assert not (src / "new").exists()
+    os.chmod(tmp_path / "runs", 0o555)
+    try:
+        if not os.access(tmp_path / "runs", os.W_OK):  # root writes anywhere: nothing to refuse then
+            with pytest.raises(AutosearchError, match="cannot write into"):
+                check_output(tmp_path / "runs" / "x" / "run")
+            assert not (tmp_path / "runs" / "x").exists()
+    finally:
+        os.chmod(tmp_path / "runs", 0o755)
 
 
 def test_outputs_that_are_inputs_are_refused(tmp_path):

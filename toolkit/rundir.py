@@ -1,7 +1,8 @@
 """Output folders and files of every command, and reading run folders back.
 
-Every refusal is checked by :func:`check_output` before any work starts: the parent
-folder is missing or not writable, the output is one of the command's inputs (or holds
+Every refusal is checked by :func:`check_output` before any work starts: the nearest
+existing folder above the output is not a writable folder (missing folders below it
+are created, as ``mkdir -p`` does, once every check has passed), the output is one of the command's inputs (or holds
 or lies inside one), it exists without ``force`` (or ``append``), it is a file where a
 folder is expected or the reverse, or ``force`` would replace something that is not the
 kind of output the command writes.
@@ -133,8 +134,8 @@ def check_output(
     option: str = "--out",
     hint: str = "",
 ) -> Path:
-    """Check that ``path`` may be written (changes nothing but repairing an interrupted
-    swap); return it as a Path.
+    """Check that ``path`` may be written and create its missing parent folders (it
+    changes nothing else but repairing an interrupted swap); return it as a Path.
 
     Args:
         force: an existing output may be replaced.
@@ -150,12 +151,8 @@ def check_output(
     """
     path = Path(path)
     parent = path.parent
-    if not parent.is_dir():
-        raise AutosearchError(f"folder {str(parent)!r} for {option} does not exist: create it first "
-                              f"(mkdir -p {parent}) or choose another {option}")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise AutosearchError(f"cannot write into {str(parent)!r} (read-only or not yours): choose another {option}")
-    if folder:
+    _writable_ancestor(parent, option, path)
+    if folder and parent.is_dir():
         recover_swap(path)
     target = path.resolve()
     for item in inputs:
@@ -172,6 +169,7 @@ def check_output(
             raise AutosearchError(f"{option} {str(path)!r} holds the input {str(item)!r}: replacing it would "
                                   f"destroy the input, choose another {option}")
     if not path.exists():
+        parent.mkdir(parents=True, exist_ok=True)  # as mkdir -p: every refusal has passed
         return path
     if folder and not path.is_dir():
         raise AutosearchError(f"{str(path)!r} is a file, not a {what}: choose another {option}")
@@ -198,14 +196,21 @@ def check_creatable(folder: str | os.PathLike, option: str) -> Path:
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise AutosearchError(f"{option} {str(folder)!r} is a file, not a folder: choose another {option}")
+    _writable_ancestor(folder, option, folder)
+    return folder
+
+
+def _writable_ancestor(folder: Path, option: str, shown: Path) -> Path:
+    """The nearest existing folder at or above ``folder``, refused unless it is a
+    writable folder (the missing ones below it can then be created)."""
     base = folder
     while not base.exists() and base != base.parent:
         base = base.parent
     if not base.is_dir():
-        raise AutosearchError(f"{option} {str(folder)!r}: {str(base)!r} is a file, not a folder: choose another {option}")
+        raise AutosearchError(f"{option} {str(shown)!r}: {str(base)!r} is a file, not a folder: choose another {option}")
     if not os.access(base, os.W_OK | os.X_OK):
         raise AutosearchError(f"cannot write into {str(base)!r} (read-only or not yours): choose another {option}")
-    return folder
+    return base
 
 
 @contextlib.contextmanager

@@ -41,12 +41,13 @@ def test_bad_inputs_one_line_and_no_output(tmp_path):
     one_line_error(run("plot", "fig8", train, "--reference", elsewhere, "--out", out), "none of the training worlds")
     one_line_error(run("plot", "sensitivity", cfe, train, "--out", out), "is a training run")
     one_line_error(run("plot", "fig7", cfe, "--out", tmp_path / "o.svg"), "must name a .png file")
-    one_line_error(run("plot", "fig7", cfe, "--out", tmp_path / "no" / "o.png"), "does not exist")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(run("plot", "fig7", cfe, "--out", tmp_path / "afile" / "o.png"), "is a file, not a folder")
     one_line_error(run("plot", "fig7", cfe, "--out", cfe / "o.png"), "lies inside the input")
     one_line_error(run("plot", "fig7", cfe, "--metric", "area", "--out", out), "--metric 'area'")
     one_line_error(run("report", cfe, "--out", tmp_path / "r.txt"), "must name a .md file")
     one_line_error(run("report", cfe, tmp_path / "foreign", "--out", tmp_path / "r.md"), "not an autosearch run")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["cfe", "foreign", "mfe", "plain", "rnd", "train", "z"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "cfe", "foreign", "mfe", "plain", "rnd", "train", "z"]
 
 
 def test_existing_output_needs_force(tmp_path):

@@ -138,8 +138,12 @@ def test_writer_refuses_to_replace_what_is_not_a_dataset(tmp_path, metadata):
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
     DatasetWriter(tmp_path / "ds-v0", metadata)
     DatasetWriter(tmp_path / "ds-v0", metadata, force=True)  # a dataset may be replaced with force
-    with pytest.raises(AutosearchError, match="does not exist"):
-        DatasetWriter(tmp_path / "no" / "such-v0", metadata)
+    # Minari's <root>/<namespace>/<name>-vN: missing parents are created
+    DatasetWriter(tmp_path / "root" / "autosearch" / "such-v0", metadata)
+    assert (tmp_path / "root" / "autosearch" / "such-v0").is_dir()
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(AutosearchError, match="is a file, not a folder"):
+        DatasetWriter(tmp_path / "afile" / "such-v0", metadata)
 
 
 def test_spaces_have_true_bounds():

@@ -101,7 +101,8 @@ def is_dataset(path: Path) -> bool:
 
 
 def check_folder(path: str | os.PathLike, force: bool, inputs=(), resume: bool | None = None) -> Path:
-    """Every refusal for a dataset folder to be created at ``path`` (changes nothing):
+    """Every refusal for a dataset folder to be created at ``path`` (it creates the
+    missing parent folders, nothing else):
     an existing one only with ``force`` (or continued with ``resume``; None: the
     command cannot resume), and never a folder that is not a dataset."""
     if force and resume:
