@@ -6,7 +6,7 @@ import pytest
 
 from toolkit.errors import AutosearchError
 from toolkit.rollout.config import RolloutConfig
-from toolkit.settings import from_mapping, to_plain
+from toolkit.settings import config_relative, from_mapping, merge, parse_sets, to_plain
 from toolkit.sim.config import SimConfig
 
 
@@ -42,3 +42,48 @@ def test_good_values_are_cast():
     assert plain["alpha_range"] == [0.0, 1.0] and plain["sim"]["crop_scales"] == [1, 4]
     assert from_mapping(RolloutConfig, plain) == cfg  # the saved config reloads to the same
     assert dataclasses.replace(cfg, seed=3).seed == 3
+
+
+def test_merge_nests_and_skips_none():
+    base = {"sim": {"max_steps": 10, "dt": 0.5}, "seed": 1}
+    assert merge(base, {"sim": {"max_steps": 20, "dt": None}, "seed": None, "envs": 4}) == {
+        "sim": {"max_steps": 20, "dt": 0.5}, "seed": 1, "envs": 4}
+    assert base == {"sim": {"max_steps": 10, "dt": 0.5}, "seed": 1}  # unchanged
+    assert merge({}, {"sim": {"dt": None, "max_steps": 3}}) == {"sim": {"max_steps": 3}}
+    with pytest.raises(AutosearchError, match="sim must be a mapping of settings, got 5"):
+        merge({"sim": 5}, {"sim": {"dt": 1.0}})
+
+
+def test_sets_are_dotted_keys_with_yaml_values():
+    assert parse_sets(["sim.lidar_beams=72", "sim.crop_scales=[1, 4]", "frontier.clearance=0.1", "seed=3",
+                       "label=a=b"]) == {"sim": {"lidar_beams": 72, "crop_scales": [1, 4]},
+                                         "frontier": {"clearance": 0.1}, "seed": 3, "label": "a=b"}
+    for bad in ("sim.lidar_beams", "=3", "sim.=3", "sim..x=1"):
+        with pytest.raises(AutosearchError, match="give KEY=VALUE"):
+            parse_sets([bad])
+    with pytest.raises(AutosearchError, match="not valid YAML"):
+        parse_sets(["sim.crop_scales=[1, 4"])
+    with pytest.raises(AutosearchError, match="set twice"):
+        parse_sets(["sim=3", "sim.dt=1"])
+    # they reach a config as its file's settings would
+    cfg = from_mapping(RolloutConfig, parse_sets(["sim.lidar_beams=72", "episodes=2"]), "cfg")
+    assert cfg.sim.lidar_beams == 72 and cfg.episodes == 2
+
+
+def test_relative_paths_of_a_config_are_read_beside_it(tmp_path, monkeypatch):
+    conf = tmp_path / "configs"
+    (conf / "banks").mkdir(parents=True)
+    (conf / "banks" / "w.h5").write_text("")
+    (tmp_path / "old.h5").write_text("")
+    monkeypatch.chdir(tmp_path)
+    data = {"worlds": "banks/w.h5", "checkpoint": "/abs/ckpt.pt", "warm_start": {"dataset": "d-v0", "extra": ["e-v0"]},
+            "other": "banks/w.h5"}
+    out = config_relative(data, "configs/run.yaml", ["worlds", "checkpoint", "warm_start.dataset",
+                                                     "warm_start.extra", "missing.key"])
+    assert out["worlds"] == "configs/banks/w.h5" and out["checkpoint"] == "/abs/ckpt.pt"
+    # missing everywhere: named beside the config (the documented place)
+    assert out["warm_start"] == {"dataset": "configs/d-v0", "extra": ["configs/e-v0"]}
+    assert out["other"] == "banks/w.h5" and data["worlds"] == "banks/w.h5"  # other keys, and the input, unchanged
+    # a config written before (a path from the current folder that exists there) keeps working
+    assert config_relative({"worlds": "old.h5"}, "configs/run.yaml", ["worlds"]) == {"worlds": "old.h5"}
+    assert config_relative({"worlds": "../old.h5"}, "configs/run.yaml", ["worlds"]) == {"worlds": "old.h5"}

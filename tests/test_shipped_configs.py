@@ -1,10 +1,12 @@
 """Every config in data/configs loads; the warm start's rollout configs record the sim
 settings of the training runs that read them (a dataset must match its trainer's sim)."""
 
+from pathlib import Path
+
 import pytest
 
 from tests.conftest import REPO
-from toolkit.dataset.collect import build_collect_config
+from toolkit.dataset.config import build_collect_config
 from toolkit.rl.config import load_train_config
 
 CONFIGS = REPO / "data" / "configs"
@@ -28,6 +30,13 @@ def test_protocols_load(name):
     assert build_collect_config("camera-frontier", CONFIGS / name).episodes >= 1
 
 
+@pytest.mark.parametrize("name", PROTOCOLS)
+def test_protocols_name_the_shipped_banks_from_any_folder(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cfg = build_collect_config("camera-frontier", CONFIGS / name)
+    assert Path(cfg.worlds).parent == REPO / "data" / "worlds" and Path(cfg.worlds).is_file()
+
+
 def test_dagger_labels_match_the_warm_start():
     train = load_train_config(CONFIGS / "train_default.yaml")
     cfe = build_collect_config("camera-frontier", CONFIGS / "bc_cfe.yaml")
@@ -49,5 +58,6 @@ def test_the_guided_config_is_the_default_plus_its_guide():
     guided = load_train_config(CONFIGS / "train_guided.yaml")
     default = load_train_config(CONFIGS / "train_default.yaml")
     assert guided.guide.method == "camera-frontier" and not default.guide.enabled
-    assert guided.warm_start.dataset == "datasets/follower-guided-train-v0"
+    # paths in a config are read beside it: datasets/ of the checkout, from any folder
+    assert guided.warm_start.dataset == str(REPO / "datasets" / "follower-guided-train-v0")
     assert dataclasses.replace(guided, guide=default.guide, warm_start=default.warm_start) == default

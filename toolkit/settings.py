@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import types
 import typing
+from pathlib import Path
 from typing import Any
 
 from toolkit.errors import AutosearchError
@@ -110,3 +112,76 @@ def to_plain(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [to_plain(v) for v in obj]
     return obj
+
+
+def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``extra`` over it, nested mappings merged key by key (None values
+    of ``extra`` are left out); neither is changed."""
+    out = dict(base)
+    for key, value in extra.items():
+        if value is None:
+            continue
+        if isinstance(value, dict):
+            if out.get(key) is not None and not isinstance(out[key], dict):
+                raise AutosearchError(f"{key} must be a mapping of settings, got {out[key]!r}")
+            out[key] = merge(out.get(key) or {}, value)
+        else:
+            out[key] = value
+    return out
+
+
+def parse_sets(items: typing.Sequence[str] | None, option: str = "--set") -> dict[str, Any]:
+    """``KEY=VALUE`` overrides (``sim.lidar_beams=72``: dotted keys reach nested
+    settings; values read as YAML, so 72 is a number and [1, 4] a list) as a nested
+    mapping."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, text = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(p.strip() for p in parts):
+            raise AutosearchError(f"{option} {item!r}: give KEY=VALUE, e.g. {option} sim.lidar_beams=72")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise AutosearchError(f"{option} {item!r}: the value is not valid YAML") from None
+        node = out
+        for p in parts[:-1]:
+            node = node.setdefault(p.strip(), {})
+            if not isinstance(node, dict):
+                raise AutosearchError(f"{option} {item!r}: {key} is set twice, as a value and as a mapping")
+        node[parts[-1].strip()] = value
+    return out
+
+
+def config_relative(data: dict[str, Any], config: str | os.PathLike | None, keys: typing.Sequence[str]) -> dict[str, Any]:
+    """``data`` (read from the file ``config``) with the relative paths under ``keys``
+    (dotted; a value may be a path or a list of paths) read beside the config file: a
+    path that does not exist there but does from the current folder (a config written
+    before paths were read so) is kept as it is."""
+    if config is None:
+        return data
+    folder = Path(config).parent
+
+    def place(value: Any) -> Any:
+        if not isinstance(value, str) or not value or Path(value).is_absolute():
+            return value
+        beside = Path(os.path.normpath(folder / value))
+        return value if not beside.exists() and Path(value).exists() else str(beside)
+
+    out = dict(data)
+    for key in keys:
+        *parents, leaf = key.split(".")
+        node = out
+        for p in parents:
+            child = node.get(p)
+            if not isinstance(child, dict):
+                break
+            node[p] = child = dict(child)
+            node = child
+        else:
+            if leaf in node:
+                v = node[leaf]
+                node[leaf] = [place(x) for x in v] if isinstance(v, list) else place(v)
+    return out

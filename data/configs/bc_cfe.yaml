@@ -5,7 +5,7 @@
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 # and train_guided.yaml's, the guide-follower's rollouts with the guide's values:
 #   autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
-worlds: data/worlds/procedural.h5
+worlds: ../worlds/procedural.h5
 split: train
 episodes: 4
 envs: 36

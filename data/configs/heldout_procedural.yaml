@@ -4,7 +4,7 @@
 # evaluates with its checkpoint's sensors and crops; the planners do not read the crops.
 #   autosearch eval --config data/configs/heldout_procedural.yaml --method camera-frontier --alpha 0.5 --out runs/cfe_test
 #   autosearch eval --config data/configs/heldout_procedural.yaml --method ppo --checkpoint runs/ppo --out runs/ppo_test
-worlds: data/worlds/procedural.h5
+worlds: ../worlds/procedural.h5
 split: test
 episodes: 8
 envs: 48

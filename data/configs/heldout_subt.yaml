@@ -3,7 +3,7 @@
 # worlds standing in for the unpublished Alpha and Beta courses. 16 episodes per world
 # from random starts;
 # a trained policy evaluates with its checkpoint's sensors and crops.
-worlds: data/worlds/subt.h5
+worlds: ../worlds/subt.h5
 world_names: [urban_circuit_practice_03, urban_circuit_01, urban_circuit_05]
 episodes: 16
 envs: 48

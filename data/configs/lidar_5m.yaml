@@ -3,7 +3,7 @@
 # paper's robot and camera) with a 5 m LiDAR and a random start per episode, so
 # episodes differ and every method gets the same starts. Worlds are given on the
 # command line (--worlds, --world): SubT layouts and procedural test worlds.
-worlds: data/worlds/subt.h5
+worlds: ../worlds/subt.h5
 episodes: 16
 envs: 16
 seed: 0

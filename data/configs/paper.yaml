@@ -2,7 +2,7 @@
 # from (0.25, 0.75), Map Frontier Exploration with alpha from (0, 1), on Urban Circuit
 # Practice 03 (SubT layout, schematic interiors), 1000-step episodes of 0.5 s, the
 # paper's robot and sensors (the SimConfig defaults).
-worlds: data/worlds/subt.h5
+worlds: ../worlds/subt.h5
 world_names: [urban_circuit_practice_03]
 episodes: 64
 envs: 64

@@ -39,5 +39,5 @@ ppo:
   num_learning_epochs: 2
   num_mini_batches: 4
 warm_start:
-  dataset: datasets/cfe-train-v0
+  dataset: ../../datasets/cfe-train-v0
   epochs: 4

@@ -32,7 +32,7 @@ ppo:
   num_learning_epochs: 2
   num_mini_batches: 4
 warm_start:
-  dataset: datasets/follower-guided-train-v0
+  dataset: ../../datasets/follower-guided-train-v0
   epochs: 4
 guide:
   method: camera-frontier

@@ -36,5 +36,5 @@ ppo:
   num_learning_epochs: 2
   num_mini_batches: 16
 warm_start:
-  dataset: datasets/cfe-train-v0
+  dataset: ../../datasets/cfe-train-v0
   epochs: 4

@@ -2,7 +2,7 @@
 # the simulator of data/configs/train_smoke.yaml (250-step episodes, 16-cell crops at
 # scales 1 and 4, so a behaviour-cloning dataset fits the policy's observations) on
 # the 100 m procedural train worlds, where its curriculum starts.
-worlds: data/worlds/procedural.h5
+worlds: ../worlds/procedural.h5
 world_names: [tunnel100_train_000, tunnel100_train_001, tunnel100_train_002, tunnel100_train_003,
               tunnel100_train_004, tunnel100_train_005, urban100_train_000, urban100_train_001,
               urban100_train_002, urban100_train_003, urban100_train_004, urban100_train_005]

@@ -11,7 +11,7 @@ from typing import Any
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.curriculum import CurriculumConfig
-from toolkit.settings import from_mapping, to_plain
+from toolkit.settings import config_relative, from_mapping, merge, to_plain
 from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
 
@@ -212,19 +212,20 @@ class TrainConfig:
         return to_plain(self)
 
 
-def load_train_config(path: str | Path | None, overrides: dict[str, Any] | None = None) -> TrainConfig:
-    """A TrainConfig from a YAML file (if given) and top-level overrides (None values
+#: Settings of a training config that name files (read beside the file, see
+#: ``toolkit.settings.config_relative``).
+PATH_KEYS = ("worlds", "subt_worlds", "warm_start.dataset", "warm_start.extra")
+
+
+def load_train_config(path: str | Path | None, overrides: dict[str, Any] | None = None,
+                      sets: dict[str, Any] | None = None) -> TrainConfig:
+    """A TrainConfig from a YAML file (if given; its relative paths read beside it),
+    ``sets`` (``--set KEY=VALUE``, nested) and top-level overrides (None values
     ignored); nested settings merge key by key."""
     from toolkit.rollout.config import read_yaml
 
-    data = read_yaml(path, "training config") if path is not None else {}
-    for key, value in (overrides or {}).items():
-        if value is None:
-            continue
-        if isinstance(value, dict) and isinstance(data.get(key), dict):
-            data[key] = {**data[key], **value}
-        else:
-            data[key] = value
+    data = config_relative(read_yaml(path, "training config"), path, PATH_KEYS) if path is not None else {}
+    data = merge(merge(data, sets or {}), overrides or {})
     return from_mapping(TrainConfig, data, str(path) if path else "train settings")
 
 

@@ -12,7 +12,7 @@ import yaml
 from toolkit.errors import AutosearchError
 from toolkit.frontier.policy import FrontierConfig, check_alpha_range
 from toolkit.methods import get_method
-from toolkit.settings import from_mapping, to_plain
+from toolkit.settings import config_relative, from_mapping, merge, to_plain
 from toolkit.sim.config import SimConfig
 
 
@@ -101,8 +101,17 @@ class RolloutConfig:
         method.check(self)
 
     def to_dict(self) -> dict[str, Any]:
-        """The resolved config as plain JSON types."""
-        return to_plain(self)
+        """The resolved config as plain JSON types (``alpha_range`` null for a method
+        that takes no alpha: it would not be true of the run)."""
+        out = to_plain(self)
+        if not self.uses_alpha:
+            out["alpha_range"] = None
+        return out
+
+    @property
+    def uses_alpha(self) -> bool:
+        """Whether an alpha is drawn in this run (its method takes one)."""
+        return get_method(self.method).uses_alpha
 
     @property
     def checkpoint_file(self) -> str | None:
@@ -140,10 +149,16 @@ def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
     return data
 
 
+#: Settings of a protocol file that name files (read beside the file, see
+#: ``toolkit.settings.config_relative``).
+PATH_KEYS = ("worlds", "checkpoint")
+
+
 def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
     """The settings a protocol file gives ``method``: its top-level keys (worlds,
     world_names, episodes, envs, seed, sim, frontier, fallback) merged with ``methods[method]``
-    (a method the file does not list takes the top-level settings alone)."""
+    (a method the file does not list takes the top-level settings alone); relative
+    paths are read beside the file."""
     data = read_yaml(path)
     methods = data.pop("methods", {}) or {}
     if not isinstance(methods, dict):
@@ -153,15 +168,16 @@ def load_protocol(path: str | Path, method: str) -> dict[str, Any]:
         raise AutosearchError(f"config {str(path)!r}: methods.{method} must be a mapping of settings")
     data.update(extra)
     data.pop("method", None)
-    return data
+    return config_relative(data, path, PATH_KEYS)
 
 
 def resolve_settings(method: str, protocol: str | Path | None = None, overrides: dict[str, Any] | None = None,
-                     sim_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Plain settings for ``method``: a protocol file's (if given), then command-line
-    ``overrides`` and ``sim_overrides`` (simulator settings such as ``max_steps``);
-    None values are left out."""
+                     sim_overrides: dict[str, Any] | None = None, sets: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Plain settings for ``method``: a protocol file's (if given), then ``sets``
+    (``--set KEY=VALUE``, nested), then command-line ``overrides`` and ``sim_overrides``
+    (simulator settings such as ``max_steps``); None values are left out."""
     settings = load_protocol(protocol, method) if protocol is not None else {}
+    settings = merge(settings, sets or {})
     settings.update({k: v for k, v in (overrides or {}).items() if v is not None})
     sim_extra = {k: v for k, v in (sim_overrides or {}).items() if v is not None}
     if sim_extra:
