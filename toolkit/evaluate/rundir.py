@@ -1,6 +1,6 @@
 """An evaluation's run folder: ``episodes.csv`` (``runner.COLUMNS``), ``curves.h5``
-(``searched_m2`` and ``artifacts_found``) and ``manifest.json`` (kind ``eval``: the resolved config, command
-line, seed, provenance, world bank SHA-256, wall time, env-steps). Written complete
+(``searched_m2`` and ``artifacts_found``) and ``manifest.json`` (kind ``eval``: the resolved config, where the
+method's code came from, command line, seed, provenance, world bank SHA-256, wall time, env-steps). Written complete
 under a temporary name and swapped in (``toolkit.rundir``)."""
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import numpy as np
 from toolkit.evaluate.config import EvalConfig
 from toolkit.evaluate.runner import COLUMNS, EvalResult
 from toolkit.h5file import new_hdf5
+from toolkit.methods import method_source
 from toolkit.provenance import file_sha256, provenance
 from toolkit.rundir import (CURVES, CURVES_FORMAT, CURVES_VERSION, EPISODES, check_output, is_run, output_dir,
                             write_episodes, write_manifest)
@@ -33,6 +34,7 @@ def write_run(path: str | os.PathLike, config: EvalConfig, result: EvalResult, f
     manifest: dict[str, Any] = {
         "kind": "eval",
         "config": config.to_dict(),
+        "method_source": method_source(config.method),
         "command": argv if argv is not None else sys.argv,
         "seed": config.seed,
         **provenance(),
