@@ -156,12 +156,11 @@ def _worlds(folder: Path, subt_dir) -> None:
 
 
 def _eval(path: Path, cfg, label: str | None = None) -> None:
-    from toolkit.evaluate.rundir import write_run
-    from toolkit.evaluate.runner import run_eval
+    from toolkit.evaluate.run import eval_run
 
     if _done_run(path):
         return
-    write_run(path, cfg, run_eval(cfg, cfg.load_worlds()), force=True, argv=["autosearch reproduce"], label=label)
+    eval_run(cfg, path, force=True, label=label, argv=["autosearch reproduce"])
 
 
 def _fig7_runs(out: Path, subt: Path, b: Budget, seed: int) -> None:
@@ -176,7 +175,8 @@ def _fig7_runs(out: Path, subt: Path, b: Budget, seed: int) -> None:
 def _dataset(folder: Path, procedural: Path, b: Budget, seed: int, sim) -> None:
     """Rollouts with the training run's sensors, crops and episode length (the warm
     start refuses a dataset of other settings)."""
-    from toolkit.dataset.collect import build_collect_config, collect
+    from toolkit.dataset.collect import collect
+    from toolkit.dataset.config import build_collect_config
 
     meta = folder / "data" / "metadata.json"
     started = meta.exists()
@@ -184,7 +184,7 @@ def _dataset(folder: Path, procedural: Path, b: Budget, seed: int, sim) -> None:
         return
     folder.parent.mkdir(exist_ok=True)
     cfg = build_collect_config("camera-frontier", CONFIGS / "bc_cfe.yaml",
-                               {"worlds": str(procedural), "seed": seed, "episodes": b.bc_episodes_per_world * 36},
+                               {"worlds": str(procedural), "seed": seed, "episodes": b.bc_episodes_per_world},
                                {k: getattr(sim, k) for k in ("max_steps", "lidar_beams", "crop_size", "crop_resolution",
                                                              "crop_pooling")}
                                | {"crop_scales": list(sim.crop_scales)})

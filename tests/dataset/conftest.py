@@ -5,7 +5,8 @@ import shutil
 import numpy as np
 import pytest
 
-from toolkit.dataset.collect import CollectConfig, collect
+from toolkit.dataset.collect import collect
+from toolkit.dataset.config import CollectConfig
 from toolkit.sim.config import SimConfig
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World

@@ -21,7 +21,7 @@ from tests.dataset.conftest import SIM, collect_to
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
 from toolkit.dataset import schema
-from toolkit.dataset.collect import CollectConfig, build_collect_config, parse_shard
+from toolkit.dataset.config import CollectConfig, build_collect_config, parse_shard
 from toolkit.dataset.export import export_d4rl
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
@@ -204,6 +204,17 @@ def test_cli_collect(bank_file, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_cli_collect_counts_episodes_per_world_as_eval_does(bank_file, tmp_path):
+    # 2 per world of the bank's two: 4 episodes, every world in them
+    out = tmp_path / "per-world-v0"
+    r = runner.invoke(app, ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "2", "--envs", "2",
+                            "--max-steps", "5", "--out", str(out), "--threads", "1"])
+    assert r.exit_code == 0 and "wrote 4 episodes" in r.stdout, r.output
+    with RolloutReader(out) as rd:
+        assert sorted(rd.attrs(k)["world"] for k in range(len(rd))) == ["corridor", "corridor", "rooms", "rooms"]
+        assert rd.metadata["collection"]["episodes_planned"] == 4
+
+
 def _committed(path) -> int:
     try:
         return json.loads((path / "data" / "metadata.json").read_text())["total_episodes"]
@@ -216,7 +227,7 @@ def test_killed_collection_keeps_every_finished_episode(bank_file, tmp_path):
     out = tmp_path / "killed-v0"
     code = ("import sys; from cli import app; sys.argv = ['autosearch'] + sys.argv[1:]; app()")
     args = [sys.executable, "-c", code, "collect", "--method", "camera-frontier", "--alpha-range", "0.25", "0.75",
-            "--worlds", str(bank_file), "--episodes", "400", "--envs", "2", "--seed", "3", "--max-steps",
+            "--worlds", str(bank_file), "--episodes", "200", "--envs", "2", "--seed", "3", "--max-steps",
             str(SIM.max_steps), "--out", str(out), "--threads", "1"]
     # the same simulator settings as SIM, so the kept episodes can be checked against a clean run
     env = dict(os.environ, OMP_NUM_THREADS="1")

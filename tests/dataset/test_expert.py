@@ -14,7 +14,7 @@ from cli import app
 from tests.dataset.conftest import SIM, collect_to
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
-from toolkit.dataset.collect import CollectConfig
+from toolkit.dataset.config import CollectConfig
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError

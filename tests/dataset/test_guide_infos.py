@@ -14,7 +14,7 @@ from cli import app
 from tests.dataset.conftest import SIM, collect_to
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
-from toolkit.dataset.collect import CollectConfig, build_collect_config
+from toolkit.dataset.config import CollectConfig, build_collect_config
 from toolkit.dataset.merge import merge_datasets
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate
@@ -199,7 +199,8 @@ def test_cli_collect_with_a_guide(bank_file, tmp_path):
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["dataset", "info", str(out)])
-    assert r.exit_code == 0 and "policy random guided by camera-frontier, alpha" in r.stdout, r.output
+    # random takes no alpha (the guide has its own, in its settings)
+    assert r.exit_code == 0 and "policy random guided by camera-frontier, seed 0" in r.stdout, r.output
     with RolloutReader(out) as rd:
         assert rd.guide["method"] == "camera-frontier" and rd.episode(0).infos["guide"].shape == (16, 4)
     one_line_error(runner.invoke(app, args[:3] + ["--guide", "nearest", "--out", str(tmp_path / "x")]),

@@ -127,7 +127,7 @@ def test_full_disk_during_collect_is_one_line_and_keeps_committed_episodes(bank_
     monkeypatch.setattr(collect_module, "FLUSH_SPACING", 0.0)  # one flush per batch of finished episodes
     # writes: main at start, then per flush a part and a new main; fail in the third flush
     _full_disk_after(monkeypatch, 1 + 2 * 2)
-    r = runner.invoke(app, ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "12",
+    r = runner.invoke(app, ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "6",
                             "--envs", "2", "--max-steps", "5", "--out", str(out)])
     one_line_error(r, "No space left on device")
     monkeypatch.undo()
@@ -137,9 +137,10 @@ def test_full_disk_during_collect_is_one_line_and_keeps_committed_episodes(bank_
     temps = [p for p in out.rglob("*") if p.name.startswith(".")]
     assert temps == []
     # and the collection continues once there is room again
-    r = runner.invoke(app, ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "12",
+    r = runner.invoke(app, ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "6",
                             "--envs", "2", "--max-steps", "5", "--out", str(out), "--resume"])
     assert r.exit_code == 0, r.output
+    # 6 per world of the two
     assert validate(out).ok and validate(out).episodes == 12 and validate(out).complete
 
 

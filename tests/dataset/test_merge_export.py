@@ -14,7 +14,6 @@ from cli import app
 from tests.dataset.conftest import SIM, collect_to, corridor, two_rooms
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
-from toolkit.dataset import schema
 from toolkit.dataset.merge import merge_datasets
 from toolkit.dataset.validate import validate
 from toolkit.errors import AutosearchError

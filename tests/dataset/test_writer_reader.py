@@ -10,7 +10,7 @@ import pytest
 from tests.dataset.conftest import SIM, config
 from tests.dataset.helpers import assert_episode_equal
 from toolkit.dataset import schema
-from toolkit.dataset.collect import build_metadata
+from toolkit.dataset.metadata import build_metadata
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate

@@ -130,6 +130,25 @@ def test_eval_never_overwrites_without_force(bank_file, tmp_path):
     assert (run / "keep.txt").read_text() == "mine"
 
 
+def test_a_shipped_protocol_runs_from_any_folder_with_core_overrides(tmp_path, monkeypatch):
+    # its world bank is read beside the config file, not from the current folder; --set
+    # and --beams reach the simulator, --out creates its missing parents
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "runs" / "cfe"
+    r = runner.invoke(app, ["eval", "--config", str(REPO / "data/configs/heldout_procedural.yaml"), "--world",
+                            "tunnel100_test_000", "--episodes", "1", "--envs", "1", "--max-steps", "4", "--beams", "24",
+                            "--set", "sim.lidar_range=30", "--set", "frontier.clearance=0.1", "--threads", "1",
+                            "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    cfg = json.loads((out / "manifest.json").read_text())["config"]
+    assert cfg["worlds"] == str(REPO / "data" / "worlds" / "procedural.h5")
+    assert cfg["sim"]["lidar_beams"] == 24 and cfg["sim"]["lidar_range"] == 30 and cfg["frontier"]["clearance"] == 0.1
+    assert cfg["alpha_range"] == [0.25, 0.75]  # camera frontier takes one: the file's
+    one_line_error(runner.invoke(app, ["eval", "--worlds", str(REPO / "data/worlds/procedural.h5"), "--set",
+                                       "sim.lidar_beam=3", "--out", str(tmp_path / "x")]),
+                   "unknown setting(s) lidar_beam in settings.sim")
+
+
 # --- one rollout driver: the episodes do not depend on the batch size ------------------
 def corridor():
     g = np.ones((12, 48), np.uint8)

@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from tests.rl.conftest import SIM, room, tiny_config
-from toolkit.dataset.collect import CollectConfig, collect
+from toolkit.dataset.collect import collect
+from toolkit.dataset.config import CollectConfig
 from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.methods import Method, method_names, register

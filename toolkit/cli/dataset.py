@@ -9,8 +9,9 @@ import typer
 from rich.table import Table
 
 from toolkit.cli.app import app, command, literal, out, print_json, progress, say
-from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
-                                 Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
+from toolkit.cli.options import (Alpha, AlphaRange, Beams, Checkpoint, Envs, Force, LidarRange, MaxSteps, Method, Plugins,
+                                 Protocol, RandomStart, Seed, Sets, Split, Threads, WorldNames, Worlds, plugins_and_sets,
+                                 rollout_overrides)
 from toolkit.errors import AutosearchError
 
 
@@ -24,7 +25,8 @@ def collect(
     worlds: Worlds = None,
     world: WorldNames = None,
     split: Split = None,
-    episodes: Annotated[Optional[int], typer.Option(help="Episodes of the whole run (all shards together).")] = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Episodes per world, as in eval (the run, all shards "
+                                                         "together, collects this many times its worlds).")] = None,
     envs: Envs = None,
     seed: Seed = None,
     shard: Annotated[str, typer.Option(help="I/M: collect the I-th of M blocks of the run's episodes.")] = "0/1",
@@ -41,6 +43,10 @@ def collect(
     dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
     description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
     author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
+    beams: Beams = None,
+    lidar_range: LidarRange = None,
+    settings: Sets = None,
+    plugins: Plugins = None,
     threads: Threads = None,
     force: Annotated[bool, typer.Option(help="Replace an existing dataset (once the new one is complete).")] = False,
     resume: Annotated[bool, typer.Option(
@@ -51,28 +57,26 @@ def collect(
     Every finished episode is on disk at once: a killed run keeps them, and the same
     command with --resume continues it.
 
-    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 64 --envs 16 --seed 0 --out datasets/cfe-v0
+    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 4 --envs 16 --seed 0 --out datasets/cfe-v0
 
     DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
 
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
     """
-    from toolkit.dataset.collect import build_collect_config, check_collect_memory, collect as run_collect, parse_shard
-    from toolkit.dataset.writer import check_folder
+    from toolkit.dataset.collect import collect as run_collect
+    from toolkit.dataset.config import build_collect_config, parse_shard
     from toolkit.threads import set_threads
 
+    sets = plugins_and_sets(plugins, settings)
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
-                                       max_steps, random_start)
+                                       max_steps, random_start, beams, lidar_range)
     overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None,
                      expert=expert, guide=guide)
-    cfg = build_collect_config(method, config, overrides, sim)
-    check_folder(out_dir, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
-    check_collect_memory(cfg)
+    cfg = build_collect_config(method, config, overrides, sim, sets)
     set_threads(threads)
-    bank = cfg.load_worlds()
-    with progress() as bar:
+    with progress() as bar:  # inside the bar: an error is the one line printed
         task = bar.add_task(f"collecting {cfg.method}", total=len(cfg.episode_range), last="")
-        result = run_collect(cfg, bank, out_dir, force=force, resume=resume,
+        result = run_collect(cfg, None, out_dir, force=force, resume=resume,
                              on_plan=lambda todo, committed: bar.update(task, completed=committed),
                              on_episode=lambda a: bar.update(task, advance=1,
                                                              last=f"{a['world']} {a['search_speed']:.2f} m²/s"))
@@ -112,7 +116,8 @@ def dataset_info(
         f"({info['bytes_per_transition']:.0f} B/transition); policy {info['policy']} "
         f"{'' if info['expert'] is None else 'labelled by ' + info['expert'] + ', '}"
         f"{'' if info['guide'] is None else 'guided by ' + info['guide'] + ', '}"
-        f"alpha {info['alpha_range']}, seed {info['seed']}, shard {c.get('shard')}; sim {info['sim']}")
+        f"{'' if info['alpha_range'] is None else 'alpha ' + str(info['alpha_range']) + ', '}"
+        f"seed {info['seed']}, shard {c.get('shard')}; sim {info['sim']}")
     table = Table(title="per world")
     for col in ("world", "episodes", "steps", "speed mean (m²/s)", "speed max", "coverage mean", "collisions"):
         table.add_column(col, justify="left" if col == "world" else "right")

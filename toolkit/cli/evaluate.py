@@ -9,9 +9,9 @@ import typer
 from rich.table import Table
 
 from toolkit.cli.app import command, literal, out, progress, say
-from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, MaxSteps, Method, Protocol, RandomStart,
-                                 Seed, Split, Threads, WorldNames, Worlds, rollout_overrides)
-from toolkit.errors import AutosearchError
+from toolkit.cli.options import (Alpha, AlphaRange, Beams, Checkpoint, Envs, Force, LidarRange, MaxSteps, Method, Plugins,
+                                 Protocol, RandomStart, Seed, Sets, Split, Threads, WorldNames, Worlds, plugins_and_sets,
+                                 rollout_overrides)
 
 
 def print_summary(rows: list[dict], title: str) -> None:
@@ -45,6 +45,10 @@ def eval(  # noqa: A001 - the command's name
     max_steps: MaxSteps = None,
     random_start: RandomStart = None,
     checkpoint: Checkpoint = None,
+    beams: Beams = None,
+    lidar_range: LidarRange = None,
+    settings: Sets = None,
+    plugins: Plugins = None,
     threads: Threads = None,
     label: Annotated[Optional[str], typer.Option(help="What tables and figures call this run (default: the "
                                                       "method), e.g. 'BC only'.")] = None,
@@ -55,28 +59,18 @@ def eval(  # noqa: A001 - the command's name
     Example: autosearch eval --config data/configs/paper.yaml --method camera-frontier --out runs/cfe
     """
     from toolkit.evaluate.config import eval_config
-    from toolkit.evaluate.rundir import check_eval_out, write_run
-    from toolkit.evaluate.runner import check_eval_memory, run_eval
+    from toolkit.evaluate.run import eval_run
     from toolkit.threads import set_threads
 
-    if label is not None and (not label.strip() or len(label) > 100 or not label.isprintable()):
-        raise AutosearchError("--label must be 1 to 100 printable characters")
+    sets = plugins_and_sets(plugins, settings)
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
-                                       max_steps, random_start)
-    cfg = eval_config(method, config, overrides, sim)
-    check_eval_out(out_dir, force, cfg)
+                                       max_steps, random_start, beams, lidar_range)
+    cfg = eval_config(method, config, overrides, sim, sets)
     set_threads(threads)
-    bank = cfg.load_worlds()
-    check_eval_memory(cfg, len(bank))
-    try:
-        with progress() as bar:
-            task = bar.add_task(f"{cfg.method}", total=cfg.episodes * len(bank), last="")
-            result = run_eval(cfg, bank, on_episode=lambda r: bar.update(
-                task, advance=1, last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
-            write_run(out_dir, cfg, result, force, label=label)  # inside the bar: a write error is the one line printed
-    except KeyboardInterrupt as exc:
-        exc.add_note(f"nothing was written: a run folder is written once all its episodes are done, and "
-                     f"{str(out_dir)!r} was left as it was")
-        raise
+    with progress() as bar:  # inside the bar: an error is the one line printed
+        task = bar.add_task(f"{cfg.method}", total=None, last="")
+        result = eval_run(cfg, out_dir, force, label, on_plan=lambda total: bar.update(task, total=total),
+                          on_episode=lambda r: bar.update(task, advance=1,
+                                                          last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
     print_summary(result.rows, f"{cfg.method} -> {out_dir}")
     say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")

@@ -12,7 +12,16 @@ from toolkit.methods import method_names
 _METHODS = ", ".join(method_names())
 
 Force = Annotated[bool, typer.Option(help="Replace an existing output.")]
-Method = Annotated[str, typer.Option(help=f"Method: {_METHODS}.")]
+Method = Annotated[str, typer.Option(help=f"Method: {_METHODS}, or one that a plugin registers (--plugin).")]
+Plugins = Annotated[Optional[list[str]], typer.Option(
+    "--plugin", help="Import this module (a name, or a .py file) first, for the methods it registers with "
+                     "toolkit.methods.register (repeat for several); installed packages' autosearch.methods entry "
+                     "points are found without it.")]
+Sets = Annotated[Optional[list[str]], typer.Option(
+    "--set", help="Override a setting of the config, KEY=VALUE with a YAML value (dotted keys reach nested "
+                  "settings), e.g. --set sim.crop_size=16 --set frontier.clearance=0.1; repeat for several.")]
+Beams = Annotated[Optional[int], typer.Option(help="LiDAR beams (default: the config's, 36).")]
+LidarRange = Annotated[Optional[float], typer.Option(help="LiDAR range, m (default: the config's, 100).")]
 Alpha = Annotated[Optional[float], typer.Option(help="Fixed alpha in [0, 1] (frontier methods).")]
 AlphaRange = Annotated[Optional[tuple[float, float]],
                        typer.Option(help="Draw alpha per episode uniformly from LO HI (frontier methods).")]
@@ -37,15 +46,29 @@ def rollout_overrides(worlds: Path | None, world: list[str] | None, split: str |
                       envs: int | None,
                       seed: int | None, alpha: float | None, alpha_range: tuple[float, float] | None,
                       checkpoint: Path | None, max_steps: int | None,
-                      random_start: bool | None) -> tuple[dict, dict]:
+                      random_start: bool | None, beams: int | None = None,
+                      lidar_range: float | None = None) -> tuple[dict, dict]:
     """(settings, simulator settings) that the options of a rollout command override
     (None: not given); ``--alpha`` and ``--alpha-range`` exclude each other."""
     from toolkit.errors import AutosearchError
 
     if alpha is not None and alpha_range is not None:
         raise AutosearchError("give --alpha or --alpha-range, not both")
+    if world and split is None:
+        split = ""  # worlds named on the command line replace a config's split
     settings = {"worlds": str(worlds) if worlds else None, "world_names": world or None, "split": split,
                 "episodes": episodes,
                 "envs": envs, "seed": seed, "alpha_range": (alpha, alpha) if alpha is not None else alpha_range,
                 "checkpoint": str(checkpoint) if checkpoint else None}
-    return settings, {"max_steps": max_steps, "random_start": random_start}
+    return settings, {"max_steps": max_steps, "random_start": random_start, "lidar_beams": beams,
+                      "lidar_range": lidar_range}
+
+
+def plugins_and_sets(plugins: list[str] | None, sets: list[str] | None) -> dict:
+    """Import the ``--plugin`` modules (their methods become known) and read the
+    ``--set`` overrides as nested settings."""
+    from toolkit.methods import load_plugins
+    from toolkit.settings import parse_sets
+
+    load_plugins(plugins)
+    return parse_sets(sets)

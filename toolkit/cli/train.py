@@ -10,7 +10,7 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from toolkit.cli.app import VanishingProgress, command, err, say
-from toolkit.cli.options import Force, Seed, Threads, TorchThreads
+from toolkit.cli.options import Force, Seed, Sets, Threads, TorchThreads
 from toolkit.errors import AutosearchError
 
 
@@ -42,6 +42,7 @@ def train(
     time_limit: Annotated[Optional[float], typer.Option(help="Stop after this many seconds of training (with "
                                                              "--resume: the run's new total).")] = None,
     device: Annotated[str, typer.Option(help="cpu or cuda[:K] for the networks (the simulator stays on the CPU).")] = "cpu",
+    settings: Sets = None,
     threads: Threads = None,
     torch_threads: TorchThreads = None,
     force: Force = False,
@@ -56,6 +57,7 @@ def train(
 
     from toolkit.rl.config import load_train_config
     from toolkit.rl.run import check_train_out, resume_config, train_run
+    from toolkit.settings import parse_sets
     from toolkit.threads import set_threads
 
     check_device(device)
@@ -63,7 +65,7 @@ def train(
     if resume is not None:
         if out_dir is not None and Path(out_dir).resolve() != resume.resolve():
             raise AutosearchError("--resume continues its own run folder: leave out --out (or give the same folder)")
-        if config is not None or envs is not None or seed is not None or warm_start is not None:
+        if config is not None or envs is not None or seed is not None or warm_start is not None or settings:
             raise AutosearchError("--resume takes the run's own settings: give only --iterations, --time-limit "
                                   "(new totals), threads and device")
         cfg, ckpt = resume_config(resume, iterations, time_limit)
@@ -73,7 +75,7 @@ def train(
             raise AutosearchError("give --out RUN_FOLDER (or --resume RUN_FOLDER)")
         overrides = {"iterations": iterations, "envs": envs, "seed": seed, "time_limit_s": time_limit,
                      "warm_start": {"dataset": str(warm_start)} if warm_start else None}
-        cfg, ckpt = load_train_config(config, overrides), None
+        cfg, ckpt = load_train_config(config, overrides, parse_sets(settings)), None
         check_train_out(cfg, out_dir, force)
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
     with train_progress() as bar:

@@ -20,7 +20,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from toolkit.dataset.collect import CollectConfig, collect
+from toolkit.dataset.collect import collect
+from toolkit.dataset.config import CollectConfig
 from toolkit.dataset.reader import RolloutReader
 from toolkit.sim.config import SimConfig
 from toolkit.worldgen.bank import WorldBank

@@ -18,7 +18,7 @@ fields that differ.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -244,6 +244,51 @@ class RolloutReader:
             dicts of (B, ...) arrays (B, L, ... for sequences), ``actions`` (B, 2),
             ``rewards`` (B,), ``terminations`` and ``truncations`` (B,) bool, ``index``.
         """
+        keys = self._check_batch_request(batch_size, buffer_transitions, seq_len, stride, first, fields, obs_keys)
+        rng = np.random.default_rng(seed)
+        order = np.arange(len(self)) if episodes is None else np.asarray(episodes, np.int64)
+        lengths = self.lengths[order] if len(order) else np.zeros(0, np.int64)
+        keep = lengths >= seq_len + first
+        order, lengths = order[keep], lengths[keep]
+        if shuffle:
+            perm = rng.permutation(len(order))
+            order, lengths = order[perm], lengths[perm]
+        if not len(order):
+            return
+        fills = _fills(order, lengths, buffer_transitions)
+        read_obs = "observations" in fields or "next_observations" in fields
+        # observation-rowed arrays (N + 1 rows an episode): the observations, optional infos
+        obs_paths = [f"observations/{k}" for k in (keys if read_obs else ())]
+        obs_paths += [f"infos/{info}" for field, (info, _) in OPTIONAL_FIELDS.items() if field in fields]
+        step_fields = [f for f in ("actions", "rewards", "terminations", "truncations") if f in fields]
+        slots = [({}, {}), ({}, {})]  # two buffer sets: one drawn from, one being filled
+        window = np.arange(seq_len)
+        levels = schema.stored_levels(self.metadata["sim_config"]) if decode else None
+
+        def fill(slot: int, eps: np.ndarray, lens: np.ndarray) -> np.ndarray:
+            samples = self._fill(slots[slot], eps, lens, obs_paths, step_fields, first, seq_len, stride)
+            return samples[rng.permutation(len(samples))] if shuffle else samples
+
+        pool = ThreadPoolExecutor(1, thread_name_prefix="rollout-prefetch") if prefetch and len(fills) > 1 else None
+        cutter = _Cutter(batch_size)
+        try:
+            pending = pool.submit(fill, 0, *fills[0]) if pool else None
+            for f_i in range(len(fills)):
+                samples = pending.result() if pool else fill(f_i % 2, *fills[f_i])
+                if pool and f_i + 1 < len(fills):
+                    pending = pool.submit(fill, (f_i + 1) % 2, *fills[f_i + 1])
+                for batch in cutter.cut(samples, lambda rows: self._gather(*slots[f_i % 2], rows, fields, keys,
+                                                                           window)):
+                    yield _finish(batch, levels)
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
+        if cutter.carry is not None and not drop_last:
+            yield _finish(cutter.carry, levels)
+
+    def _check_batch_request(self, batch_size: int, buffer_transitions: int, seq_len: int, stride: int, first: int,
+                             fields: Sequence[str], obs_keys: Sequence[str] | None) -> tuple[str, ...]:
+        """Refuse impossible ``iter_batches`` arguments; return the observation keys."""
         if batch_size < 1 or buffer_transitions < 1 or seq_len < 1 or stride < 1:
             raise AutosearchError("batch_size, buffer_transitions, seq_len and stride must be at least 1")
         if not 0 <= first < stride:
@@ -255,89 +300,37 @@ class RolloutReader:
         missing = sorted(set(keys) - set(self.obs_keys))
         if missing:
             raise AutosearchError(f"observation key(s) {', '.join(missing)} not in the dataset; it has {', '.join(self.obs_keys)}")
-        rng = np.random.default_rng(seed)
-        order = np.arange(len(self)) if episodes is None else np.asarray(episodes, np.int64)
-        lengths = self.lengths[order] if len(order) else np.zeros(0, np.int64)
-        keep = lengths >= seq_len + first
-        order, lengths = order[keep], lengths[keep]
-        if shuffle:
-            perm = rng.permutation(len(order))
-            order, lengths = order[perm], lengths[perm]
-        if not len(order):
-            return
-        # Episodes of each fill: whole episodes until buffer_transitions is reached.
-        fills, start, acc = [], 0, 0
-        for i, t in enumerate(lengths):
-            acc += int(t)
-            if acc >= buffer_transitions:
-                fills.append((order[start: i + 1], lengths[start: i + 1]))
-                start, acc = i + 1, 0
-        if start < len(order):
-            fills.append((order[start:], lengths[start:]))
         recorded = self.metadata.get("info_fields") or {}
         for field, (info, option) in OPTIONAL_FIELDS.items():
             if field in fields and info not in recorded:
                 raise AutosearchError(f"{str(self.files.root)!r} has no infos/{info}: collect it with {option}")
-        obs_keys_read = keys if ("observations" in fields or "next_observations" in fields) else ()
-        # observation-rowed arrays (N + 1 rows an episode): the observations, optional infos
-        obs_paths = [f"observations/{k}" for k in obs_keys_read]
-        obs_paths += [f"infos/{info}" for field, (info, _) in OPTIONAL_FIELDS.items() if field in fields]
-        step_fields = [f for f in ("actions", "rewards", "terminations", "truncations") if f in fields]
-        slots = [({}, {}), ({}, {})]  # two buffer sets: one drawn from, one being filled
-        window = np.arange(seq_len)
-        levels = schema.stored_levels(self.metadata["sim_config"]) if decode else None
+        return keys
 
-        def fill(slot: int, eps: np.ndarray, lens: np.ndarray) -> np.ndarray:
-            obs_buf, step_buf = slots[slot]
-            n_act = int(lens.sum())
+    def _fill(self, slot: tuple[dict, dict], eps: np.ndarray, lens: np.ndarray, obs_paths: Sequence[str],
+              step_fields: Sequence[str], first: int, seq_len: int, stride: int) -> np.ndarray:
+        """Read episodes ``eps`` (their lengths ``lens``) into the buffers ``slot``
+        (observation-rowed arrays, step-rowed arrays; grown as needed); return the
+        samples int64 (S, 4): obs row, action row, episode, step of each window's
+        first step (every ``stride``-th from ``first``, whole windows of ``seq_len``)."""
+        obs_buf, step_buf = slot
+        n_act = int(lens.sum())
+        for path in obs_paths:
+            obs_buf[path] = _sized(obs_buf.get(path), n_act + len(eps), self._dataset(int(eps[0]), path))
+        for f in step_fields:
+            step_buf[f] = _sized(step_buf.get(f), n_act, self._dataset(int(eps[0]), f))
+        off_obs = off_act = 0
+        blocks = []
+        for k, t in zip(eps.tolist(), lens.tolist()):
+            group = self.group(k)
             for path in obs_paths:
-                obs_buf[path] = _sized(obs_buf.get(path), n_act + len(eps), self._dataset(int(eps[0]), path))
+                self._read(k, path, obs_buf[path], off_obs, t + 1, group)
             for f in step_fields:
-                step_buf[f] = _sized(step_buf.get(f), n_act, self._dataset(int(eps[0]), f))
-            off_obs = off_act = 0
-            blocks = []  # per episode (S, 4): obs row, action row, episode, step of each sample
-            for k, t in zip(eps.tolist(), lens.tolist()):
-                group = self.group(k)
-                for path in obs_paths:
-                    self._read(k, path, obs_buf[path], off_obs, t + 1, group)
-                for f in step_fields:
-                    self._read(k, f, step_buf[f], off_act, t, group)
-                span = np.arange(first, t - seq_len + 1, stride, dtype=np.int64)
-                blocks.append(np.stack([off_obs + span, off_act + span, np.full_like(span, k), span], axis=1))
-                off_obs += t + 1
-                off_act += t
-            samples = np.concatenate(blocks)
-            return samples[rng.permutation(len(samples))] if shuffle else samples
-
-        pool = ThreadPoolExecutor(1, thread_name_prefix="rollout-prefetch") if prefetch and len(fills) > 1 else None
-        carry: dict[str, Any] | None = None
-        try:
-            pending = pool.submit(fill, 0, *fills[0]) if pool else None
-            for f_i in range(len(fills)):
-                samples = pending.result() if pool else fill(f_i % 2, *fills[f_i])
-                if pool and f_i + 1 < len(fills):
-                    pending = pool.submit(fill, (f_i + 1) % 2, *fills[f_i + 1])
-                obs_buf, step_buf = slots[f_i % 2]
-                pos = 0
-                if carry is not None:
-                    need = batch_size - _batch_len(carry)
-                    carry = _concat(carry, self._gather(obs_buf, step_buf, samples[:need], fields, keys, window))
-                    pos = need
-                    if _batch_len(carry) == batch_size:
-                        yield _finish(carry, levels)
-                        carry = None
-                while carry is None and pos + batch_size <= len(samples):
-                    yield _finish(self._gather(obs_buf, step_buf, samples[pos: pos + batch_size], fields, keys,
-                                               window), levels)
-                    pos += batch_size
-                if pos < len(samples):
-                    rest = self._gather(obs_buf, step_buf, samples[pos:], fields, keys, window)
-                    carry = rest if carry is None else _concat(carry, rest)
-        finally:
-            if pool is not None:
-                pool.shutdown(wait=True, cancel_futures=True)
-        if carry is not None and not drop_last:
-            yield _finish(carry, levels)
+                self._read(k, f, step_buf[f], off_act, t, group)
+            span = np.arange(first, t - seq_len + 1, stride, dtype=np.int64)
+            blocks.append(np.stack([off_obs + span, off_act + span, np.full_like(span, k), span], axis=1))
+            off_obs += t + 1
+            off_act += t
+        return np.concatenate(blocks)
 
     @staticmethod
     def _gather(obs_buf, step_buf, samples: np.ndarray, fields, keys, window: np.ndarray) -> dict[str, Any]:
@@ -371,6 +364,47 @@ def _sized(buf: np.ndarray | None, rows: int, ds: h5py.Dataset) -> np.ndarray:
         return buf
     size = max(rows, 0 if buf is None else min(2 * buf.shape[0], rows * 2))
     return np.empty((size, *ds.shape[1:]), ds.dtype)
+
+
+def _fills(order: np.ndarray, lengths: np.ndarray, buffer_transitions: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The episodes (and their lengths) of each buffer fill, in order: whole episodes
+    until ``buffer_transitions`` is reached."""
+    fills, start, acc = [], 0, 0
+    for i, t in enumerate(lengths):
+        acc += int(t)
+        if acc >= buffer_transitions:
+            fills.append((order[start: i + 1], lengths[start: i + 1]))
+            start, acc = i + 1, 0
+    if start < len(order):
+        fills.append((order[start:], lengths[start:]))
+    return fills
+
+
+class _Cutter:
+    """Cuts batches of ``size`` out of consecutive blocks of samples (one per buffer
+    fill), carrying a smaller rest over to the next block."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self.carry: dict[str, Any] | None = None
+
+    def cut(self, samples: np.ndarray, gather: Callable[[np.ndarray], dict[str, Any]]) -> Iterator[dict[str, Any]]:
+        """The whole batches of this block (the first completes the carry); ``gather``
+        reads the rows of samples."""
+        pos = 0
+        if self.carry is not None:
+            need = self.size - _batch_len(self.carry)
+            self.carry = _concat(self.carry, gather(samples[:need]))
+            pos = need
+            if _batch_len(self.carry) < self.size:
+                return
+            yield self.carry
+            self.carry = None
+        while pos + self.size <= len(samples):
+            yield gather(samples[pos: pos + self.size])
+            pos += self.size
+        if pos < len(samples):
+            self.carry = gather(samples[pos:])
 
 
 def _batch_len(batch: dict[str, Any]) -> int:

@@ -17,8 +17,8 @@ class EvalConfig(RolloutConfig):
 
 
 def eval_config(method: str, protocol: str | Path | None = None, overrides: dict[str, Any] | None = None,
-                sim_overrides: dict[str, Any] | None = None) -> EvalConfig:
-    """An EvalConfig from a protocol file's settings for ``method`` and command-line
-    overrides (None values ignored)."""
-    settings = resolve_settings(method, protocol, overrides, sim_overrides)
+                sim_overrides: dict[str, Any] | None = None, sets: dict[str, Any] | None = None) -> EvalConfig:
+    """An EvalConfig from a protocol file's settings for ``method``, ``sets``
+    (``--set``) and command-line overrides (None values ignored)."""
+    settings = resolve_settings(method, protocol, overrides, sim_overrides, sets)
     return build_config(EvalConfig, method, settings, where=str(protocol) if protocol else "settings")

@@ -177,6 +177,61 @@ def mixed_batches(readers: Sequence[RolloutReader], fields: Sequence[Sequence[st
         yield i, batch
 
 
+def _open_readers(datasets: Sequence[str | os.PathLike], sim_config: SimConfig, readers: list[RolloutReader]) -> None:
+    """Open every dataset into ``readers`` (the caller closes them), refusing an empty one."""
+    for dataset in datasets:
+        readers.append(RolloutReader(dataset, sim_config=sim_config))
+        if len(readers[-1]) == 0:
+            raise AutosearchError(f"dataset {str(dataset)!r} has no episodes: collect some first")
+
+
+def _fit_normalization(models, readers: Sequence[RolloutReader], extra: tuple[str, ...], guide_dim: int,
+                       buffer_transitions: int) -> None:
+    """Set the models' observation normalisation from every transition of the datasets."""
+    for reader in readers:
+        for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations", *extra),
+                                         buffer_transitions=buffer_transitions):
+            groups = to_groups(with_guide(batch), guide_dim=guide_dim)
+            for model in models:
+                model.update_normalization(groups)
+
+
+def _actor_targets(labels: np.ndarray, sim_config: SimConfig) -> torch.Tensor:
+    """The actor's targets for (v, w) labels (N, 2): discrete indices as float (N, 1),
+    or actions in the policy's range, pulled ``BOUNDARY_MARGIN`` inside it."""
+    if sim_config.discrete_actions:
+        return torch.as_tensor(discrete_targets(labels, sim_config), dtype=torch.float32)[:, None]
+    a = np.clip(sim_to_policy(labels, sim_config), -1 + BOUNDARY_MARGIN, 1 - BOUNDARY_MARGIN)
+    return torch.as_tensor(a, dtype=torch.float32)
+
+
+def _batch_losses(actor, critic, batch: dict, target_key: str, returns: tuple[np.ndarray, np.ndarray] | None,
+                  window: np.ndarray, sim_config: SimConfig, guide_dim: int):
+    """(actor loss, critic loss or None, transitions) of one batch: the negative
+    log-likelihood of the labels ``batch[target_key]`` and, with a ``critic``, the
+    squared error to the discounted ``returns`` (returns, offset per episode). A
+    recurrent actor reads windows ([L, B], as rsl-rl's trajectories)."""
+    labels = batch[target_key]
+    recurrent = actor.is_recurrent
+    if recurrent:
+        obs = time_major(with_guide(batch), guide_dim)
+        actions = np.swapaxes(labels, 0, 1).reshape(-1, 2)
+    else:
+        obs = to_groups(with_guide(batch), guide_dim=guide_dim)
+        actions = labels
+    forward(actor, obs, stochastic_output=True)  # sets the distribution
+    target = _actor_targets(actions, sim_config).reshape(*obs.batch_size, -1)
+    loss_a = -actor.get_output_log_prob(target).mean()
+    loss_c = None
+    if critic is not None:
+        ret, offset = returns
+        idx = batch["index"]
+        rows = offset[idx[:, 0]] + idx[:, 1]
+        target_v = torch.as_tensor(ret[rows[None, :] + window[:, None]] if recurrent else ret[rows])
+        loss_c = (forward(critic, obs).squeeze(-1) - target_v).pow(2).mean()
+    return loss_a, loss_c, len(actions)
+
+
 def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: SimConfig, epochs: int,
                     batch_size: int, learning_rate: float, fit_critic: bool, gamma: float, reward_scale: float,
                     seed: int = 0, buffer_transitions: int = 65536, normalize: bool = False, seq_len: int = 64,
@@ -192,10 +247,7 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
     guided = check_guide(datasets, guide, normalize)
     readers: list[RolloutReader] = []
     try:
-        for dataset in datasets:
-            readers.append(RolloutReader(dataset, sim_config=sim_config))
-            if len(readers[-1]) == 0:
-                raise AutosearchError(f"dataset {str(dataset)!r} has no episodes: collect some first")
+        _open_readers(datasets, sim_config, readers)
         recurrent = actor.is_recurrent
         seq = seq_len if recurrent else 1
         longest = max(int(r.lengths.max()) for r in readers)
@@ -207,17 +259,11 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
         extra = ("guide",) if guided else ()
         fields = [("observations", target, "index", *extra) for target in targets]
         if normalize:
-            for reader in readers:
-                for batch in reader.iter_batches(batch_size=4096, shuffle=False, fields=("observations", *extra),
-                                                 buffer_transitions=buffer_transitions):
-                    groups = to_groups(with_guide(batch), guide_dim=guide_dim)
-                    actor.update_normalization(groups)
-                    if fit_critic:
-                        critic.update_normalization(groups)
+            _fit_normalization([actor, critic] if fit_critic else [actor], readers, extra, guide_dim,
+                               buffer_transitions)
         returns = [dataset_returns(r, gamma, reward_scale) for r in readers] if fit_critic else None
         params = list(actor.parameters()) + (list(critic.parameters()) if fit_critic else [])
         opt = torch.optim.Adam(params, lr=learning_rate)
-        discrete = sim_config.discrete_actions
         epoch_actor, epoch_critic, per_batch = [], [], []
         seen = 0
         actor.train()
@@ -230,29 +276,10 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
             for r, batch in mixed_batches(readers, fields, seed + epoch, batch_size=max(1, batch_size // seq),
                                           buffer_transitions=buffer_transitions, seq_len=seq, stride=seq,
                                           first=first):
-                labels = batch[targets[r]]
-                if recurrent:  # windows: [L, B] like rsl-rl's trajectories
-                    obs = time_major(with_guide(batch), guide_dim)
-                    actions = np.swapaxes(labels, 0, 1).reshape(-1, 2)
-                else:
-                    obs = to_groups(with_guide(batch), guide_dim=guide_dim)
-                    actions = labels
-                forward(actor, obs, stochastic_output=True)  # sets the distribution
-                if discrete:
-                    target = torch.as_tensor(discrete_targets(actions, sim_config), dtype=torch.float32)[:, None]
-                else:
-                    a = np.clip(sim_to_policy(actions, sim_config), -1 + BOUNDARY_MARGIN, 1 - BOUNDARY_MARGIN)
-                    target = torch.as_tensor(a, dtype=torch.float32)
-                target = target.reshape(*obs.batch_size, -1)
-                loss_a = -actor.get_output_log_prob(target).mean()
-                loss = loss_a
-                if fit_critic:
-                    ret, offset = returns[r]
-                    idx = batch["index"]
-                    rows = offset[idx[:, 0]] + idx[:, 1]
-                    target_v = torch.as_tensor(ret[rows[None, :] + window[:, None]] if recurrent else ret[rows])
-                    loss_c = (forward(critic, obs).squeeze(-1) - target_v).pow(2).mean()
-                    loss = loss + loss_c
+                loss_a, loss_c, n = _batch_losses(actor, critic if fit_critic else None, batch, targets[r],
+                                                  returns[r] if fit_critic else None, window, sim_config, guide_dim)
+                loss = loss_a if loss_c is None else loss_a + loss_c
+                if loss_c is not None:
                     lc += float(loss_c.detach())
                 opt.zero_grad()
                 loss.backward()
@@ -260,7 +287,7 @@ def behaviour_clone(actor, critic, datasets: str | Sequence[str], sim_config: Si
                 opt.step()
                 la += float(loss_a.detach())
                 nb += 1
-                seen += len(actions)
+                seen += n
                 per_batch.append(float(loss_a.detach()))
                 if on_batch is not None:
                     on_batch(epoch, nb, float(loss_a.detach()))

@@ -87,6 +87,57 @@ class RolloutResult:
     """The simulator, as the rollout left it."""
 
 
+class _Slots:
+    """Which episode each env slot runs: slots take the run's next episode as they
+    finish (the simulator's reset hook sets its world and random stream), and go idle
+    when none is left; the policy and observers hear of each start."""
+
+    def __init__(self, episodes: Sequence[int], seed: int, worlds: int):
+        self.todo = deque(int(j) for j in episodes)
+        self.seed, self.worlds = seed, worlds
+        self.episode = np.full(0, -1, np.int64)
+        self.starting: list[tuple[int, int]] = []
+
+    def assign(self, env_ids: np.ndarray, sim: BatchSim) -> None:
+        """The reset hook: give each finished slot the next episode, or idle it."""
+        for i in env_ids:
+            if not self.todo:
+                self.episode[i] = -1
+                sim.active[i] = False  # idle from now on
+                continue
+            j = self.todo.popleft()
+            self.episode[i] = j
+            sim.next_world[i] = j % self.worlds
+            sim.rng[i] = episode_states(self.seed, [j], SIM_STREAM)[0]
+            self.starting.append((int(i), j))
+
+    def begin(self, policy: Policy, observers: Sequence[Observer], obs: dict[str, np.ndarray], sim: BatchSim) -> None:
+        """Tell the policy (with each episode's own stream) and observers of the
+        episodes that began since the last call."""
+        if not self.starting:
+            return
+        slots = np.array([s for s, _ in self.starting], np.int64)
+        eps = np.array([j for _, j in self.starting], np.int64)
+        self.starting.clear()
+        policy.begin_episodes(slots, episode_states(self.seed, eps, POLICY_STREAM))
+        for o in observers:
+            o.started(slots, eps, obs, sim)
+
+
+def _ends(ids: np.ndarray, slots: _Slots, policy: Policy, sim: BatchSim, starts: np.ndarray) -> list[EpisodeEnd]:
+    """The episodes that just ended in slots ``ids``."""
+    extra = policy.episode_info(ids)
+    return [
+        EpisodeEnd(
+            episode=int(slots.episode[i]), slot=int(i), world=int(sim.world[i]),
+            stats=dict(zip(EPISODE_FIELDS, sim.episode[i].tolist())),
+            info={f: np.asarray(extra[f])[k].item() for f in EPISODE_INFO},
+            start=tuple(starts[i].tolist()), terminated=bool(sim.terminated[i]),
+        )
+        for k, i in enumerate(ids)
+    ]
+
+
 def run_episodes(
     bank: WorldBank,
     sim_config: SimConfig,
@@ -114,50 +165,24 @@ def run_episodes(
         step_limit: stop after this many steps (unfinished episodes are not reported:
             for ``view --steps``).
     """
-    todo = deque(int(j) for j in episodes)
-    if not todo:
+    slots = _Slots(episodes, seed, len(bank))
+    if not slots.todo:
         raise AutosearchError("no episodes to run")
-    n = min(int(envs), len(todo))
-    W = len(bank)
-    slot_episode = np.full(n, -1, np.int64)
-    starting: list[tuple[int, int]] = []
-
-    def assign(env_ids: np.ndarray, sim: BatchSim) -> None:
-        for i in env_ids:
-            if not todo:
-                slot_episode[i] = -1
-                sim.active[i] = False  # idle from now on
-                continue
-            j = todo.popleft()
-            slot_episode[i] = j
-            sim.next_world[i] = j % W
-            sim.rng[i] = episode_states(seed, [j], SIM_STREAM)[0]
-            starting.append((int(i), j))
-
-    sim = BatchSim(bank, sim_config, num_envs=n, seed=seed, reset_hook=assign, autoreset=False)
+    n = min(int(envs), len(slots.todo))
+    slots.episode = np.full(n, -1, np.int64)
+    sim = BatchSim(bank, sim_config, num_envs=n, seed=seed, reset_hook=slots.assign, autoreset=False)
     if make_policy is not None:
         policy = make_policy(sim)
     elif cfg is not None:
         policy = build_policy(sim, cfg)
     else:
         raise TypeError("run_episodes needs cfg or make_policy")
-
-    def begin(obs: dict[str, np.ndarray]) -> None:
-        if not starting:
-            return
-        slots = np.array([s for s, _ in starting], np.int64)
-        eps = np.array([j for _, j in starting], np.int64)
-        starting.clear()
-        policy.begin_episodes(slots, episode_states(seed, eps, POLICY_STREAM))
-        for o in observers:
-            o.started(slots, eps, obs, sim)
-
     for o in observers:
         o.bind(sim, policy)
     t0 = time.perf_counter()
     obs = sim.reset()
     starts = sim.pose.copy()
-    begin(obs)
+    slots.begin(policy, observers, obs, sim)
     steps = env_steps = finished = 0
     while sim.active.any() and (step_limit is None or steps < step_limit):
         actions = policy.act(obs, sim)
@@ -171,16 +196,7 @@ def run_episodes(
         if not done.any():
             continue
         ids = np.flatnonzero(done)
-        extra = policy.episode_info(ids)
-        ends = [
-            EpisodeEnd(
-                episode=int(slot_episode[i]), slot=int(i), world=int(sim.world[i]),
-                stats=dict(zip(EPISODE_FIELDS, sim.episode[i].tolist())),
-                info={f: np.asarray(extra[f])[k].item() for f in EPISODE_INFO},
-                start=tuple(starts[i].tolist()), terminated=bool(sim.terminated[i]),
-            )
-            for k, i in enumerate(ids)
-        ]
+        ends = _ends(ids, slots, policy, sim, starts)
         for o in observers:
             o.finished(ends, obs, sim)
         if on_episode is not None:
@@ -189,5 +205,5 @@ def run_episodes(
         finished += len(ends)
         obs = sim.reset_envs(done)
         starts[ids] = sim.pose[ids]
-        begin(obs)
+        slots.begin(policy, observers, obs, sim)
     return RolloutResult(finished, env_steps, time.perf_counter() - t0, sim)

@@ -1,0 +1,128 @@
+"""``CollectConfig``: what a collection runs (a method, its alphas, worlds, episodes,
+shards, an expert's labels, a guide's values), loadable from a protocol file in
+``data/configs/`` and overridable from the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Any
+
+from toolkit.dataset import schema
+from toolkit.errors import AutosearchError
+from toolkit.frontier.guide import GuideConfig
+from toolkit.memory import check_fits
+from toolkit.methods import get_method, method_names
+from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
+from toolkit.settings import convert
+from toolkit.worldgen.bank import WorldBank
+
+
+@dataclasses.dataclass(frozen=True)
+class CollectConfig(RolloutConfig):
+    """What a collection runs: ``episodes`` of the whole run (all shards together), on
+    world j mod W for episode j; ``envs`` does not change the episodes."""
+
+    envs: int = 16
+    """Environments stepped together (does not change the episodes)."""
+    shard: tuple[int, int] = (0, 1)
+    """(I, M): collect the I-th of M contiguous blocks of the run's episodes."""
+    dataset_id: str | None = None
+    """'namespace/name-vN' (default: autosearch/<folder name>, with -v0 added if needed)."""
+    description: str = ""
+    """Human description (default: one written from the settings)."""
+    author: tuple[str, ...] = ()
+    """Authors (Minari's ``author``, shown by ``minari list``)."""
+    expert: str | None = None
+    """A method asked at every step while ``method`` drives, its actions stored as
+    ``infos/expert_action`` (DAgger labels: e.g. ``camera-frontier`` labelling the
+    states a trained policy visits); built with the run's alpha range and planner
+    settings. None: no labels."""
+    guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
+    """A frontier guide run beside the method (``toolkit.frontier.guide``, the one of
+    ``TrainConfig.guide``), its values at every observation stored as ``infos/guide``
+    for the warm start of a guided policy (the settings must equal the training's).
+    Off by default."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        i, m = self.shard
+        if not (m >= 1 and 0 <= i < m):
+            raise AutosearchError(f"--shard {i}/{m}: give I/M with 0 <= I < M")
+        if m > self.episodes:
+            raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {self.episodes} episodes")
+        if self.dataset_id is not None:
+            schema.parse_dataset_id(self.dataset_id)
+        if self.guide.enabled and self.sim.discrete_actions:
+            raise AutosearchError("--guide needs continuous actions (a guided policy drives (v, w)): leave it out")
+        if self.expert is not None:
+            expert = get_method(self.expert)
+            if expert.needs_checkpoint:
+                raise AutosearchError(f"--expert {self.expert!r} needs a checkpoint of its own: use a planner "
+                                      f"({', '.join(m for m in method_names() if not get_method(m).needs_checkpoint)})")
+
+    @property
+    def uses_alpha(self) -> bool:
+        """The method or its expert takes an alpha."""
+        return any(get_method(m).uses_alpha for m in (self.method, self.expert) if m)
+
+    def expert_config(self) -> CollectConfig:
+        """The expert's run settings: this run's, with its method (so a ``guide-follower``
+        expert follows the run's guide)."""
+        return dataclasses.replace(self, method=self.expert, checkpoint=None, expert=None)
+
+    @property
+    def episode_range(self) -> range:
+        """The run's episode indices this shard collects."""
+        i, m = self.shard
+        return range(i * self.episodes // m, (i + 1) * self.episodes // m)
+
+
+def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
+                         overrides: dict[str, Any] | None = None,
+                         sim_overrides: dict[str, Any] | None = None,
+                         sets: dict[str, Any] | None = None) -> CollectConfig:
+    """A CollectConfig from an evaluation protocol file (``data/configs/*.yaml``: its
+    worlds, seed, envs, sim and frontier settings and the method's alpha range),
+    ``sets`` (``--set``) and command-line overrides (None values ignored).
+    ``episodes`` there counts per world, as in an evaluation: the run collects that
+    many times the number of its worlds (episode j on world j mod W)."""
+    overrides = dict(overrides or {})
+    guide = overrides.pop("guide", None)
+    settings = resolve_settings(method, protocol, overrides, sim_overrides, sets)
+    where = str(protocol) if protocol else "settings"
+    if guide is not None:  # --guide METHOD keeps the protocol's other guide settings
+        base = settings.get("guide") or {}
+        if not isinstance(base, dict):
+            raise AutosearchError(f"config {str(protocol)!r}: 'guide' must be a mapping of guide settings")
+        settings["guide"] = {**base, "method": guide}
+    if "episodes" in settings:
+        per_world = convert(settings["episodes"], int, f"{where}.episodes")
+        names = convert(settings.get("world_names") or (), tuple[str, ...], f"{where}.world_names")
+        split = convert(settings.get("split") or "", str, f"{where}.split")
+        index = WorldBank.index(convert(settings.get("worlds", CollectConfig.worlds), str, f"{where}.worlds"))
+        count = len(names) if names else sum(1 for e in index if not split or e.get("split", "") == split)
+        settings["episodes"] = per_world * count
+    return build_config(CollectConfig, method, settings, where=where)
+
+
+def check_collect_memory(cfg: CollectConfig) -> None:
+    """Refuse a collection whose per-env episode buffers cannot fit in memory."""
+    sim = cfg.sim
+    crops = 2 * len(sim.crop_scales) * sim.crop_size**2  # map and searched codes, uint8
+    row = (4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2 + (8 if cfg.expert else 0)
+           + 4 * cfg.guide.dim)  # observations, infos, action, reward, flags, the expert's label, the guide
+    envs = min(cfg.envs, len(cfg.episode_range))
+    check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
+               "use fewer --envs or shorter episodes (--max-steps)")
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'I/M' -> (I, M)."""
+    try:
+        i, m = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise AutosearchError(f"--shard {text!r} must look like I/M, e.g. 0/4 (the first of four shards)") from None
+    if not (m >= 1 and 0 <= i < m):
+        raise AutosearchError(f"--shard {text!r}: give I/M with 0 <= I < M")
+    return i, m

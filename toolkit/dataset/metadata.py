@@ -1,0 +1,72 @@
+"""The metadata of a new collection: Minari's keys, ours, and a description written
+from the settings."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from toolkit.dataset import schema
+from toolkit.dataset.config import CollectConfig
+from toolkit.methods import method_source
+from toolkit.provenance import file_sha256, git_commit, package_versions
+from toolkit.settings import to_plain
+from toolkit.worldgen.bank import WorldBank
+
+
+def _description(cfg: CollectConfig, bank: WorldBank) -> str:
+    lo, hi = cfg.alpha_range
+    alpha = "" if not cfg.uses_alpha else f", alpha {lo:g}" if lo == hi else f", alpha ~ U({lo:g}, {hi:g})"
+    names = ", ".join(bank.names[:4]) + (f" and {len(bank) - 4} more" if len(bank) > 4 else "")
+    shard = "" if cfg.shard[1] == 1 else f", shard {cfg.shard[0]}/{cfg.shard[1]}"
+    expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
+    expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
+    return (f"{cfg.method} rollouts{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
+            f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
+
+
+def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:
+    """Every metadata key except the totals and size (the writer adds those)."""
+    r = cfg.episode_range
+    commit, versions = git_commit(), package_versions()
+    return {
+        "dataset_id": dataset_id,
+        "data_format": schema.DATA_FORMAT,
+        "minari_version": schema.MINARI_VERSION,
+        "observation_space": schema.space_json(schema.observation_space(cfg.sim)),
+        "action_space": schema.space_json(schema.action_space(cfg.sim)),
+        "jpeg_encoding": False,
+        "format": schema.FORMAT,
+        "format_version": schema.FORMAT_VERSION,
+        "description": cfg.description or _description(cfg, bank),
+        "algorithm_name": cfg.method,
+        "author": list(cfg.author),
+        "author_email": [],
+        "code_permalink": f"autosearch {versions.get('autosearch', '?')}, git {commit or 'unknown'}",
+        "sim_config": cfg.sim.to_dict(),
+        "policy": {
+            "method": cfg.method,
+            "alpha_range": list(cfg.alpha_range) if cfg.uses_alpha else None,
+            "source": method_source(cfg.method),
+            "frontier": to_plain(cfg.frontier) if cfg.uses_alpha else None,
+            **({"fallback": to_plain(cfg.fallback)} if cfg.method == "ppo-fallback" else {}),
+            "expert": cfg.expert,
+        },
+        "seed": cfg.seed,
+        "worlds": [{"name": w.name, "bank": 0, "reachable_area_m2": float(w.reachable_area_m2)} for w in bank],
+        "world_banks": [{"file": str(cfg.worlds), "sha256": file_sha256(cfg.worlds)}],
+        "collection": {
+            "episodes_planned": cfg.episodes,
+            "shard": list(cfg.shard),
+            "episode_indices": [r.start, r.stop],
+            "envs": cfg.envs,
+            "complete": False,
+            "command": list(argv if argv is not None else sys.argv),
+            "config": cfg.to_dict(),
+        },
+        "info_fields": schema.info_fields(cfg.expert is not None, cfg.guide.enabled),
+        "guide": to_plain(cfg.guide) if cfg.guide.enabled else None,
+        "packages": versions,
+        "git_commit": commit,
+    }
