@@ -21,7 +21,8 @@ from tests.dataset.conftest import SIM, collect_to
 from tests.dataset.helpers import assert_episode_equal, read_all
 from tests.test_cli_worlds import one_line_error
 from toolkit.dataset import schema
-from toolkit.dataset.config import CollectConfig, build_collect_config, parse_shard
+from toolkit.dataset.config import CollectConfig, build_collect_config
+from toolkit.rollout.config import parse_shard
 from toolkit.dataset.export import export_d4rl
 from toolkit.dataset.reader import RolloutReader
 from toolkit.dataset.validate import validate

@@ -64,7 +64,8 @@ def collect(
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
     """
     from toolkit.dataset.collect import collect as run_collect
-    from toolkit.dataset.config import build_collect_config, parse_shard
+    from toolkit.dataset.config import build_collect_config
+    from toolkit.rollout.config import parse_shard
     from toolkit.threads import set_threads
 
     sets = plugins_and_sets(plugins, settings)

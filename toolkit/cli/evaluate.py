@@ -52,6 +52,8 @@ def eval(  # noqa: A001 - the command's name
     threads: Threads = None,
     label: Annotated[Optional[str], typer.Option(help="What tables and figures call this run (default: the "
                                                       "method), e.g. 'BC only'.")] = None,
+    shard: Annotated[str, typer.Option(help="I/M: run the I-th of M contiguous blocks of the run's episodes (one "
+                                            "per machine; 'autosearch eval-join' puts them together).")] = "0/1",
     force: Force = False,
 ) -> None:
     """Evaluate a method: episodes.csv, curves.h5 and manifest.json in a run folder.
@@ -60,11 +62,13 @@ def eval(  # noqa: A001 - the command's name
     """
     from toolkit.evaluate.config import eval_config
     from toolkit.evaluate.run import eval_run
+    from toolkit.rollout.config import parse_shard
     from toolkit.threads import set_threads
 
     sets = plugins_and_sets(plugins, settings)
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
                                        max_steps, random_start, beams, lidar_range)
+    overrides["shard"] = parse_shard(shard)
     cfg = eval_config(method, config, overrides, sim, sets)
     set_threads(threads)
     with progress() as bar:  # inside the bar: an error is the one line printed
@@ -74,3 +78,24 @@ def eval(  # noqa: A001 - the command's name
                                                           last=f"{r['world']} {r['search_speed']:.2f} m²/s"))
     print_summary(result.rows, f"{cfg.method} -> {out_dir}")
     say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")
+
+
+@command(name="eval-join")
+def eval_join(
+    shards: Annotated[list[Path], typer.Argument(help="The run folders of every shard of one evaluation.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Run folder to create.")],
+    force: Force = False,
+) -> None:
+    """Join the run folders of an evaluation's shards (eval --shard I/M on several
+    machines) into the run folder one machine would have written (episodes.csv byte
+    for byte the same).
+
+    Example: autosearch eval-join runs/cfe_shard_*/ --out runs/cfe
+    """
+    from toolkit.evaluate.join import join_shards
+    from toolkit.rundir import read_run
+
+    path = join_shards(shards, out_dir, force)
+    run = read_run(path)
+    print_summary(run.rows(), f"{run.method} -> {path}")
+    say(f"joined {len(shards)} shards: {len(run)} episodes")

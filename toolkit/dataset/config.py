@@ -25,8 +25,6 @@ class CollectConfig(RolloutConfig):
 
     envs: int = 16
     """Environments stepped together (does not change the episodes)."""
-    shard: tuple[int, int] = (0, 1)
-    """(I, M): collect the I-th of M contiguous blocks of the run's episodes."""
     dataset_id: str | None = None
     """'namespace/name-vN' (default: autosearch/<folder name>, with -v0 added if needed)."""
     description: str = ""
@@ -46,11 +44,7 @@ class CollectConfig(RolloutConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        i, m = self.shard
-        if not (m >= 1 and 0 <= i < m):
-            raise AutosearchError(f"--shard {i}/{m}: give I/M with 0 <= I < M")
-        if m > self.episodes:
-            raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {self.episodes} episodes")
+        self.shard_range(self.episodes)  # refuses more shards than episodes
         if self.dataset_id is not None:
             schema.parse_dataset_id(self.dataset_id)
         if self.guide.enabled and self.sim.discrete_actions:
@@ -74,8 +68,7 @@ class CollectConfig(RolloutConfig):
     @property
     def episode_range(self) -> range:
         """The run's episode indices this shard collects."""
-        i, m = self.shard
-        return range(i * self.episodes // m, (i + 1) * self.episodes // m)
+        return self.shard_range(self.episodes)
 
 
 def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
@@ -115,14 +108,3 @@ def check_collect_memory(cfg: CollectConfig) -> None:
     envs = min(cfg.envs, len(cfg.episode_range))
     check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
                "use fewer --envs or shorter episodes (--max-steps)")
-
-
-def parse_shard(text: str) -> tuple[int, int]:
-    """'I/M' -> (I, M)."""
-    try:
-        i, m = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise AutosearchError(f"--shard {text!r} must look like I/M, e.g. 0/4 (the first of four shards)") from None
-    if not (m >= 1 and 0 <= i < m):
-        raise AutosearchError(f"--shard {text!r}: give I/M with 0 <= I < M")
-    return i, m

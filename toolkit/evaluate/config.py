@@ -13,7 +13,8 @@ from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
 @dataclasses.dataclass(frozen=True)
 class EvalConfig(RolloutConfig):
     """What an evaluation runs: ``episodes`` per world; episode j of the run (on world
-    j mod W) is the world's episode j // W."""
+    j mod W) is the world's episode j // W. A ``shard`` runs a contiguous block of the
+    run's episodes (``eval-join`` puts the shards' run folders together)."""
 
 
 def eval_config(method: str, protocol: str | Path | None = None, overrides: dict[str, Any] | None = None,

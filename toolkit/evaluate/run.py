@@ -31,7 +31,7 @@ def eval_run(cfg: EvalConfig, out: str | os.PathLike, force: bool = False, label
     check_eval_out(out, force, cfg)
     bank = cfg.load_worlds()
     if on_plan is not None:
-        on_plan(cfg.episodes * len(bank))
+        on_plan(len(cfg.shard_range(cfg.episodes * len(bank))))
     try:
         result = run_eval(cfg, bank, on_episode=on_episode)
         write_run(out, cfg, result, force, argv=argv, label=label)

@@ -70,18 +70,19 @@ class CurveRecorder(Observer):
 
 def check_eval_memory(config: EvalConfig, worlds: int) -> None:
     """Refuse an evaluation whose curves (float32, episodes x (max_steps + 1)) cannot
-    fit in memory."""
-    rows = config.episodes * worlds + min(config.envs, config.episodes * worlds)
-    check_fits(rows * (config.sim.max_steps + 1) * 4 * 2,
-               f"the curves of {config.episodes * worlds:,} episodes of {config.sim.max_steps:,} steps",
-               "run fewer --episodes or shorter episodes (--max-steps)")
+    fit in memory (those of its shard)."""
+    n = len(config.shard_range(config.episodes * worlds))
+    rows = n + min(config.envs, n)
+    check_fits(rows * (config.sim.max_steps + 1) * 4 * 2, f"the curves of {n:,} episodes of {config.sim.max_steps:,} steps",
+               "run fewer --episodes or shorter episodes (--max-steps), or split the run with --shard")
 
 
 def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None,
              make_policy: Callable[[BatchSim], Policy] | None = None) -> EvalResult:
     """Run ``config.episodes`` episodes of ``config.method`` on every world of ``bank``
-    (``make_policy`` overrides the registry's policy, e.g. a network in training)."""
-    total = config.episodes * len(bank)
+    (those of ``config.shard``; ``make_policy`` overrides the registry's policy, e.g. a
+    network in training)."""
+    episodes = config.shard_range(config.episodes * len(bank))
     check_eval_memory(config, len(bank))
     curves = CurveRecorder(config.sim.max_steps)
     rows: dict[int, dict] = {}
@@ -100,7 +101,7 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
         if on_episode is not None:
             on_episode(r)
 
-    result = run_episodes(bank, config.sim, range(total), config.seed, config.envs, cfg=config,
+    result = run_episodes(bank, config.sim, episodes, config.seed, config.envs, cfg=config,
                           make_policy=make_policy, observers=[curves], on_episode=row)
     order = sorted(rows, key=lambda j: (j % len(bank), j))
     return EvalResult([rows[j] for j in order], np.array([curves.done[j] for j in order]), result.env_steps,

@@ -76,6 +76,10 @@ class RolloutConfig:
     checkpoint: str | None = None
     """Trained policy file, or a training run folder (its ``checkpoints/latest.pt``),
     for methods that need one."""
+    shard: tuple[int, int] = (0, 1)
+    """(I, M): run the I-th of M contiguous blocks of the run's episodes
+    (``shard_range``); the shards of a run join into it exactly (``eval-join``,
+    ``dataset merge``), since episode j keeps its streams j in any shard."""
 
     def __post_init__(self) -> None:
         method = get_method(self.method)
@@ -96,6 +100,9 @@ class RolloutConfig:
             raise AutosearchError(f"split {self.split!r}: use train or test (or leave it out)")
         if self.split and self.world_names:
             raise AutosearchError("give world names or a split, not both")
+        i, m = self.shard
+        if not (m >= 1 and 0 <= i < m):
+            raise AutosearchError(f"--shard {i}/{m}: give I/M with 0 <= I < M")
         if len(set(self.world_names)) != len(self.world_names):
             raise AutosearchError(f"world names repeat: {', '.join(self.world_names)}: give each world once")
         method.check(self)
@@ -107,6 +114,13 @@ class RolloutConfig:
         if not self.uses_alpha:
             out["alpha_range"] = None
         return out
+
+    def shard_range(self, total: int) -> range:
+        """The episode indices of this shard, of a run of ``total`` episodes."""
+        i, m = self.shard
+        if m > total:
+            raise AutosearchError(f"--shard {i}/{m}: more shards than the run's {total} episodes")
+        return range(i * total // m, (i + 1) * total // m)
 
     @property
     def uses_alpha(self) -> bool:
@@ -130,6 +144,17 @@ class RolloutConfig:
             raise AutosearchError(f"{self.worlds!r} has no worlds of split {self.split!r}: see 'autosearch worlds "
                                   f"{self.worlds}'")
         return bank
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """'I/M' -> (I, M)."""
+    try:
+        i, m = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise AutosearchError(f"--shard {text!r} must look like I/M, e.g. 0/4 (the first of four shards)") from None
+    if not (m >= 1 and 0 <= i < m):
+        raise AutosearchError(f"--shard {text!r}: give I/M with 0 <= I < M")
+    return i, m
 
 
 def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
