@@ -7,10 +7,8 @@
 #   autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/bc/checkpoints/bc.pt \
 #       --expert camera-frontier --out datasets/dagger-v0
 # then train with warm_start.extra: [datasets/dagger-v0] beside warm_start.dataset.
-# Measured (BC only, one round from train_default's warm start, held-out procedural
-# split, README "Results"): 518 m² against 537 without the labels; with the planner's
-# default replanning and deadlines, 270. PPO for 30 minutes from the 518 warm start:
-# 748 m² (train_default.yaml alone: 775 the same day, 776-867 over two seeds before).
+# Results (one round did not improve the warm start, nor PPO after it):
+# docs/results/2026-12-23-dagger-labels.md.
 worlds: data/worlds/procedural.h5
 split: train
 episodes: 4

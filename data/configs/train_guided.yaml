@@ -5,11 +5,11 @@
 # walls, guide.clearance), so the policy can see which way the unsearched space lies
 # beyond its crops. The warm start clones guide-follower, a robot that only heads along
 # that path, from its rollouts with the guide's values (collect --guide): its action is
-# a function of what the policy sees, so the clone searches as much as it does.
-# Measured (30 minutes, 399 / 331 iterations at seeds 0 / 1, 6.5M / 5.4M env-steps:
-# the guide's planning takes most of the loop's time; held-out procedural test split,
-# 144 episodes): 940 / 953 m², against camera frontier's 918 at its best alpha; SubT
-# courses 2,067 / 2,102 against its 2,007. The warm start alone: 950 and 2,118. First collect the dataset (51 s):
+# a function of what the policy sees, so the clone searches as much as it does. The
+# guide's planning takes most of the loop's time, so 30 minutes run far fewer
+# iterations than train_default.yaml. Results:
+# docs/results/2026-12-24-guided-ppo-follower-warm-start.md.
+# First collect the dataset (under a minute):
 #   autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 #   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
 envs: 512

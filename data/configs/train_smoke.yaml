@@ -1,5 +1,6 @@
-# A few minutes on a 2-core machine: every part of training runs (curriculum, PPO,
-# checkpoints, episodes.csv); the policy learns little. The 100 m train worlds only.
+# Under a minute on a 2-core machine: every part of training runs (curriculum, PPO,
+# checkpoints, episodes.csv); the policy learns little. The procedural curriculum
+# without SubT layouts (subt_top: false), 250-step episodes.
 envs: 128
 iterations: 30
 seed: 0

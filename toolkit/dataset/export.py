@@ -90,7 +90,8 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
             start += size
         act_dtype, act_shape, _, _ = schema.space_arrays(reader.action_space)
         levels = schema.stored_levels(reader.metadata["sim_config"])
-        # measured: about 3.6x (flat, with next_observations) and 2x (dict) the dataset's bytes
+        # an export is a few times the dataset's bytes, flat more than dict (the measured
+        # ratios: docs/results/2026-12-13-dataset-size-and-speed.md); the hint covers them
         source = sum(p.stat().st_size for p in reader.files.data.rglob("*") if p.is_file())
         hint = int(source * (4 if obs_layout == "flat" else 2.5)) + (1 << 20)
         with new_hdf5(out, hint, "the export", libver=LIBVER) as fh:

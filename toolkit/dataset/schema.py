@@ -43,7 +43,7 @@ from toolkit.sim.config import SimConfig, saved_value
 from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, POOLED_LEVELS
 
 #: The sim's map values are evenly spaced codes (0, 0.5, 1 = code / 2), so encoding and
-#: decoding are one multiply or divide, 3x faster than a table lookup; checked here so a
+#: decoding are one multiply or divide, faster than a table lookup; checked here so a
 #: change of ``MAP_OBS_VALUE`` cannot silently corrupt datasets.
 _MAP_TOP = len(MAP_OBS_VALUE) - 1
 if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) / np.float32(_MAP_TOP)):

@@ -46,18 +46,18 @@ from toolkit.errors import AutosearchError
 from toolkit.h5file import new_hdf5
 from toolkit.rundir import check_output, replace_dir
 
-#: gzip levels, measured on 1000-step CFE episodes: level 4 for float arrays (the LiDAR
-#: scans: 104 B per transition; level 6 saves 1 % and writes 30 % slower); level 6 for
-#: the uint8 crop codes, which then take 54 B per transition instead of 78 B at level 4
-#: and inflate 30 % faster (500k vs 390k transitions/s; reads are bound by inflating),
-#: while deflating at 57k transitions/s, far above what the planner produces.
+#: gzip levels, chosen on 1000-step CFE episodes: level 4 for float arrays (level 6
+#: saves little there and writes slower); level 6 for the uint8 crop codes, which it
+#: makes smaller and faster to inflate (reads are bound by inflating), while deflating
+#: far faster than the planner produces. The measurements:
+#: docs/results/2026-12-13-dataset-size-and-speed.md.
 GZIP_LEVEL = 4
 GZIP_LEVEL_CODES = 6
 #: Largest chunk: one chunk holds a whole episode unless it would exceed this.
 CHUNK_BYTES = 4 << 20
-#: The HDF5 1.10 file format: datasets of one chunk need no chunk B-tree, which saves
-#: 17 % (37 B per transition on 1000-step episodes, 2.6 kB per array) over the 1.8
-#: format; readable by HDF5 >= 1.10 (2017), so by every h5py that Minari 0.5 accepts.
+#: The HDF5 1.10 file format: datasets of one chunk need no chunk B-tree, which makes
+#: files smaller than the 1.8 format (docs/results/2026-12-13-dataset-size-and-speed.md);
+#: readable by HDF5 >= 1.10 (2017), so by every h5py that Minari 0.5 accepts.
 #: Its "open for writing" superblock flag never strands a reader: files are written
 #: under a temporary name and renamed only once closed.
 LIBVER = ("v110", "v110")

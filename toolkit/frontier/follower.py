@@ -9,15 +9,11 @@ is the run's (``collect --guide``: the values recorded are the ones it follows) 
 a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point 1 m
 along the path). Its rollouts with their guide values are ``train_guided.yaml``'s warm
 start: its action is a function of what the policy sees, so cloning it loses little.
-On the procedural test split (README) it searched 951 m² (938 with the guide's path
-at the planners' 0.02 m clearance; with the point 2 m along the path 592, at 4 m 165,
-where the bearing points through the corners of rooms and the stop holds the robot at
-the wall). It is a reference, not a planner: on real maps it needs the guide's
-``clearance`` (0.3 m), without which the path runs inside the stop's margin and the
-robot swings between the guide's pull and the stop's escape turn (nav2_depot coverage
-0.50, at 0.3 m 0.95 against CFE's 0.96); where passages are narrower than the guide's
-clearance allows (turtlebot3_world: 0.56 against 0.99) the guide has no goal and the
-robot stops.
+It is a reference, not a planner: on real maps it needs the guide's ``clearance``,
+without which the path runs inside the stop's margin and the robot swings between the
+guide's pull and the stop's escape turn; where passages are narrower than the guide's
+clearance allows, the guide has no goal and the robot stops. What it searched is in
+docs/results/ (2026-12-24-guide-lookahead.md, 2026-12-24-guide-clearance-real-maps.md).
 """
 
 from __future__ import annotations

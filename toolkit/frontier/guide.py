@@ -64,28 +64,24 @@ class GuideConfig:
     replan_interval: int = 8
     """Replan at least every this many steps (more often costs planner time)."""
     lookahead: float = 1.0
-    """The bearing is to the path's point this far along it, m. 1 m by measurement
-    (README): a robot that only turns towards the point searched 938 m² on the
-    procedural test split at 1 m and 165 at 4 m (the first default), whose bearing
-    points through the corners of rooms; the warm start alone (behaviour cloning on
-    camera frontier's actions with the guide's values) searched 841 and 674 (all with
-    the path at the planners' 0.02 m clearance)."""
+    """The bearing is to the path's point this far along it, m. Short, because a
+    bearing far along the path points through the corners of rooms (the measurements
+    that chose 1 m: docs/results/2026-12-24-guide-lookahead.md)."""
     distance_scale: float = 10.0
     """Path length that maps to 0.5, m."""
     off_path: float = 1.5
     """Replan when the robot is farther than this from its path, m."""
     plan_resolution: float = 0.5
     """The planner's graph cell, m (``FrontierConfig.plan_resolution``; paths are
-    still refined on the grid). 2 m plans at a fifth of the cost on the SubT layouts,
-    but its policies searched less (the README's results)."""
+    still refined on the grid). Coarser cells plan for less, but guide a policy worse
+    (docs/results/2026-12-23-frontier-guide-first-runs.md)."""
     clearance: float = 0.3
     """Extra clearance the guide's path keeps from known obstacles beyond the robot's
     radius, m (``FrontierConfig.clearance``, the planners' 0.02). On fine real maps a
-    path 0.02 m from a wall runs inside the safety stop's margin and a robot following
-    it stalls at corners (nav2_depot: coverage 0.50 for ``guide-follower``); at 0.3 it
-    searched 0.95 there, and a policy trained with a 0.02 guide searched as much on the
-    procedural test split with a 0.3 one (the README's results). Doorways narrower than
-    2 (radius + clearance) = 1.3 m are closed to the guide."""
+    path 0.02 m from a wall runs inside the safety stop's margin, and a robot following
+    it stalls at corners between the guide's pull and the stop's escape turn; a path
+    outside the margin does not (docs/results/2026-12-24-guide-clearance-real-maps.md).
+    Doorways narrower than 2 (radius + clearance) = 1.3 m are closed to the guide."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):

@@ -15,7 +15,7 @@ from toolkit.settings import from_mapping, to_plain
 from toolkit.sim.config import SimConfig
 
 #: The policy's observation crops: 16 x 16 cells of 0.5 m at scales 1 and 4 (8 m and
-#: 32 m around the robot), chosen by measurement (see ``bench train`` in the README).
+#: 32 m around the robot), chosen by measurement with ``bench train``.
 POLICY_SIM = SimConfig(crop_size=16, crop_resolution=0.5, crop_scales=(1, 4))
 
 
@@ -91,8 +91,8 @@ class ModelConfig:
     critic_rnn: bool = True
     """With ``rnn``: the critic has the recurrent layer too; false: a feed-forward
     critic beside the recurrent actor, so the update runs one recurrent pass instead of
-    two (1.6 times the loop's speed with 128-step rollouts; in one 30-minute run its
-    policy searched less). Ignored without ``rnn``."""
+    two, and the loop runs faster (docs/results/2026-12-15-recurrent-policy.md).
+    Ignored without ``rnn``."""
 
     def __post_init__(self) -> None:
         if self.actions not in ("continuous", "discrete"):

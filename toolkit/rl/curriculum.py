@@ -48,7 +48,8 @@ class CurriculumConfig:
     review: float = 0.25
     """Probability that an env's next episode runs on a level drawn uniformly from those
     at or below its own, so skills of easier levels are not forgotten (without it, every
-    env ended on the top level within 15 minutes and the policy specialised there)."""
+    env soon sat on the top level and the policy specialised there:
+    docs/results/2026-12-15-training-design-choices.md)."""
     easy_max: float = 0.4
     """Procedural worlds of difficulty up to this are a size's easy level."""
     subt_top: bool = True

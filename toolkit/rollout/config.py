@@ -31,7 +31,8 @@ class FallbackConfig:
     window_s: float = 15.0
     """The policy is stalled when it searched less than ``stall_m2`` in the last
     ``window_s`` seconds of its own driving. The defaults were the best of 26 rules
-    tried on the procedural train split with two policies (README)."""
+    tried on the procedural train split with two policies
+    (docs/results/2026-12-23-frontier-fallback.md)."""
     stall_m2: float = 25.0
     """Searched area (m²) under which a window counts as stalled."""
     handback_m2: float = 100.0

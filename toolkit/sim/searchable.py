@@ -4,7 +4,8 @@ the robot can go.
 A world's ``reachable_free`` (every free cell 8-joined to the region the robot disc
 reaches) leaks through a passage too narrow for the disc: at 0.5 m cells a 1.0 m door
 has no cell centre the robot fits on, and the room behind it counted as reachable
-(explorebench/room_with_corner: 285 m² where the robot could search about 62). Here a
+(on explorebench/room_with_corner several times what the robot could search:
+docs/results/2026-12-15-frontier-real-maps.md). Here a
 cell of that set counts when it lies nearer (8-connected steps through free cells) to
 the robot's region than to any other region where the disc fits, or when the camera
 (any heading, its range) sees its centre from a cell on the edge of the robot's region:

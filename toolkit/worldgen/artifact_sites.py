@@ -2,7 +2,7 @@
 in rooms and dead ends more than in corridors.
 
 - **Count**: about one artifact per ``AREA_PER_ARTIFACT_M2`` of reachable free area (the
-  median of the shipped SubT courses, which hide 20 on 18,000-36,000 m²), times a factor
+  median area per artifact of the shipped SubT courses, which hide 20 each), times a factor
   drawn uniformly from ``COUNT_SPREAD``, rounded, at least 1 and at most ``MAX_ARTIFACTS``.
 - **Types**: the world kind's SubT circuit types (``TUNNEL_TYPES``, ``URBAN_TYPES``) in
   turn, then shuffled, so that every type appears about equally often, as in SubT.
@@ -14,8 +14,8 @@ in rooms and dead ends more than in corridors.
   rays) or three and more (rooms with several doors or furniture, halls, junctions and
   the caverns at them). Room and dead-end cells weigh ``ROOM_WEIGHT`` times as much as
   corridor cells, so artifacts sit in rooms and dead ends more than in corridors, yet
-  anywhere. Measured on the default procedural bank, corridor cells are 60-80 % of the
-  reachable cells of tunnels and 30-45 % of urban worlds.
+  anywhere (the corridor shares of the default procedural bank:
+  docs/results/2026-12-15-artifact-placement.md).
 - **Spacing**: sites are drawn one at a time; cells within ``MIN_SPACING_M`` of a drawn
   artifact are left out of the later draws (fewer artifacts when nothing is left).
 - **Randomness**: a stream of its own, ``artifact_rng(seed, attempt)``

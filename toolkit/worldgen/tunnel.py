@@ -14,20 +14,12 @@ tunnel below 1.8 m, so the robot disc (0.7 m) passes everywhere and the network 
 one connected region; caverns are star-shaped polygons. ``finalise`` then keeps only
 what the robot can reach from the start.
 
-Reachable area (the World's ``reachable_area_m2``) as a fraction of the square, measured
-over seeds 0–23 x difficulty 0, 0.25, 0.5, 0.75, 1 with :meth:`TunnelGenerator.from_difficulty`
-at 0.5 m:
-
-    40 m: 8.7–13.9 %   100 m: 8.4–12.0 %   200 m: 8.3–10.6 %   300 m: 8.2–10.0 %
-
 Every world of ``from_difficulty`` (40–300 m) lies in ``REACHABLE_FRACTION_RANGE``
-(6–14 %): the network grows until its estimated floor area reaches ``fill_fraction``
-(8–10 %) of the square, and a layout outside the range is redrawn from the next
-attempt's stream (at most ``MAX_ATTEMPTS``; at 100 m and above it was never needed, at
-40 m one world in eight needed one or two more attempts).
-
-Speed: about 0.1 s per 300 m world at 0.5 m, including the World's derived maps
-(median of 16 on a 2-core machine).
+(6–14 %) of the square as reachable area (the World's ``reachable_area_m2``): the
+network grows until its estimated floor area reaches ``fill_fraction`` (8–10 %) of the
+square, and a layout outside the range is redrawn from the next attempt's stream (at
+most ``MAX_ATTEMPTS``). The measured shares per size, how often a redraw was needed and
+the generation time are in docs/results/2026-12-13-world-generator-statistics.md.
 """
 
 from __future__ import annotations

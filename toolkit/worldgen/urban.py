@@ -27,20 +27,12 @@ robot disc needs to pass (:func:`~toolkit.worldgen.procedural.passage_cells`: 3 
 1.5 m, at 0.5 m). The robot starts on the entrance passage of the building nearest the
 world origin, facing the building.
 
-Reachable area (the World's ``reachable_area_m2``) as a fraction of the square, measured
-over seeds 0–23 x difficulty 0, 0.25, 0.5, 0.75, 1 with :meth:`UrbanGenerator.from_difficulty`
-at 0.5 m:
-
-    40 m: 28.3–41.2 %   100 m: 28.1–40.7 %   200 m: 27.1–35.8 %   300 m: 29.6–35.4 %
-
 Every world of ``from_difficulty`` (40–300 m) lies in ``REACHABLE_FRACTION_RANGE``
-(18–42 %): buildings are added until their footprint reaches ``building_coverage``
-(30–34 %) without passing it by more than 15 %, and a layout outside the range is
-redrawn from the next attempt's stream (at most ``MAX_ATTEMPTS``; not needed in the
-measurement above).
-
-Speed: about 0.05 s per 300 m world at 0.5 m, including the World's derived maps
-(median of 16 on a 2-core machine).
+(18–42 %) of the square as reachable area (the World's ``reachable_area_m2``):
+buildings are added until their footprint reaches ``building_coverage`` (30–34 %)
+without passing it by more than 15 %, and a layout outside the range is redrawn from the
+next attempt's stream (at most ``MAX_ATTEMPTS``). The measured shares per size and the
+generation time are in docs/results/2026-12-13-world-generator-statistics.md.
 
 Code: ``urban_knobs`` holds the knobs; this module checks them and turns a plan into the
 World's grid; steps 1 and 3
