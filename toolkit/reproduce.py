@@ -11,11 +11,11 @@ checkpoint):
 3. ``datasets/cfe-train-v0/``: camera-frontier rollouts on the procedural train split;
 4. ``train_warm/`` (behaviour-cloning warm start, then PPO under the curriculum) and
    ``train_scratch/`` (PPO alone);
-5. ``eval/``: PPO, PPO behind the safety stop, PPO with the frontier fallback, BC only,
-   CFE, MFE, both oracles and random on the held-out procedural test split and three
-   SubT layouts, the same episodes (seed, starts) for every method; ``eval/train_cfe``,
-   ``eval/train_mfe``: CFE and MFE on the train split, Fig. 8's references on the worlds
-   trained on;
+5. ``eval/``: PPO, PPO behind the safety stop, PPO with the frontier fallback, PPO from
+   scratch, BC only, CFE, MFE, both oracles and random on the held-out procedural test
+   split and three SubT layouts, the same episodes (seed, starts) for every method;
+   ``eval/train_cfe``, ``eval/train_mfe``: CFE and MFE on the train split, Fig. 8's
+   references on the worlds trained on;
 6. ``fig7.png``, ``fig8.png``, ``compare_*.png`` and ``REPORT.md``.
 
 Training runs for a fixed number of iterations (no time limit), so the same budget and
@@ -57,9 +57,15 @@ class Budget:
     """Expected duration on a 2-core machine, for the user."""
 
 
+# Training runs for iterations: reproduce switches a config's time_limit_s off, so the
+# paper budget trains train_default.yaml for its 4,000 iterations (512 envs x 32 steps:
+# 65.5M env-steps a run), not for its 30 minutes. Its time is an estimate from
+# ``bench train`` at one thread each; the smoke time was measured (docs/reproduce.md).
 BUDGETS = {
-    "smoke": Budget("smoke", 16, 1, "train_smoke.yaml", 1, 2, "under 15 minutes"),
-    "paper": Budget("paper", 64, 4, "train_default.yaml", 8, 16, "about 2 hours (two 30-minute training runs)"),
+    "smoke": Budget("smoke", 16, 1, "train_smoke.yaml", 1, 2,
+                    "about 2-4 minutes on 2 cores, two 30-iteration train_smoke.yaml runs"),
+    "paper": Budget("paper", 64, 4, "train_default.yaml", 8, 16,
+                    "about 2.5-3 hours on 2 cores (estimated), two 4,000-iteration train_default.yaml runs"),
 }
 
 #: Methods evaluated on the held-out worlds: (folder, method, checkpoint kind, label).

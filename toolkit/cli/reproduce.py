@@ -14,12 +14,14 @@ from toolkit.cli.worlds import DEFAULT_SUBT_DIR
 @command()
 def reproduce(
     out_dir: Annotated[Path, typer.Option("--out", help="Folder of the study (rerunning continues it).")],
-    budget: Annotated[str, typer.Option(help="smoke (under 15 minutes) or paper (the paper's protocol sizes, "
-                                             "about 2 hours).")] = "smoke",
+    budget: Annotated[str, typer.Option(help="smoke (every step at a small size, about 2-4 minutes) or paper (the "
+                                             "paper's episode counts; two 4,000-iteration train_default.yaml runs, "
+                                             "about 2.5-3 hours, estimated).")] = "smoke",
     seed: Annotated[int, typer.Option(help="Seed of every step.")] = 0,
     subt_dir: Annotated[Path, typer.Option(help="Folder with the SubT worlds/ and tile_catalog.json.")] = DEFAULT_SUBT_DIR,
-    # One thread each by default: the smoke study took 127 s so and 1063 s with the
-    # libraries' defaults (2 threads each) beside another job on a 2-core machine.
+    # One thread each by default: with the libraries' defaults (2 threads each) beside
+    # another job on a 2-core machine the smoke study ran several times slower (the
+    # timing is in docs/results/2026-12-15-reproduce-timing.md).
     threads: Annotated[int, typer.Option(help="numba threads.")] = 1,
     torch_threads: Annotated[int, typer.Option(help="torch threads.")] = 1,
 ) -> None:
