@@ -55,7 +55,7 @@ SPEC_FIELDS = ("lidar_beams", "lidar_range", "crop_size", "crop_resolution", "cr
                "max_steps", "dt", "v_min", "v_max", "w_max", "discrete_actions")
 
 #: The map's codes are evenly spaced (0, 0.5, 1 = code / 2), so encoding and decoding are
-#: one multiply or divide, 3x faster than a table lookup; checked here so a change of
+#: one multiply or divide, faster than a table lookup; checked here so a change of
 #: ``MAP_OBS_VALUE`` cannot silently corrupt stored observations.
 MAP_TOP = len(MAP_OBS_VALUE) - 1
 if not np.array_equal(MAP_OBS_VALUE, np.arange(len(MAP_OBS_VALUE), dtype=np.float32) / np.float32(MAP_TOP)):
