@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The runs behind the README's artifacts section: every frontier method, both oracles
+# The runs behind docs/results' artifact entries: every frontier method, both oracles
 # and random actions on three SubT courses (urban_circuit_practice_03, urban_circuit_01,
 # tunnel_circuit_practice_01: 20 artifacts each), 16 episodes per world from random
 # starts (the same starts for every method), alpha as the paper (CFE 0.25-0.75, MFE

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The runs behind the README's analysis section and docs/figures/: the CFE/MFE study
+# The runs behind docs/results' sensitivity entry and docs/figures/: the CFE/MFE study
 # over LiDAR range (100, 30, 10, 5 m), beam count (36, 360) and world type, the paper's frontier protocol
 # (Fig. 7), oracle and random baselines, then the figures and the report.
 #

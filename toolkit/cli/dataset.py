@@ -17,7 +17,7 @@ from toolkit.errors import AutosearchError
 
 @command()
 def collect(
-    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create (e.g. datasets/cfe-v0).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create, <root>/<namespace>/<name>-vN for Minari (e.g. datasets/autosearch/cfe-v0).")],
     method: Method = "camera-frontier",
     alpha: Alpha = None,
     alpha_range: AlphaRange = None,
@@ -57,9 +57,9 @@ def collect(
     Every finished episode is on disk at once: a killed run keeps them, and the same
     command with --resume continues it.
 
-    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 4 --envs 16 --seed 0 --out datasets/cfe-v0
+    Example: autosearch collect --method camera-frontier --alpha-range 0.25 0.75 --worlds data/worlds/subt.h5 --episodes 4 --envs 16 --seed 0 --out datasets/autosearch/cfe-v0
 
-    DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/dagger-v0
+    DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/autosearch/dagger-v0
 
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
     """
@@ -101,7 +101,7 @@ def dataset_info(
 ) -> None:
     """Episodes, steps, size, policy, worlds and search speed of a dataset.
 
-    Example: autosearch dataset info datasets/cfe-v0
+    Example: autosearch dataset info datasets/autosearch/cfe-v0
     """
     from toolkit.dataset.info import dataset_info as info_of
 
@@ -134,7 +134,7 @@ def dataset_validate(
 ) -> None:
     """Check every rule of the format; list each problem on one line, exit 1 if any.
 
-    Example: autosearch dataset validate datasets/cfe-v0
+    Example: autosearch dataset validate datasets/autosearch/cfe-v0
     """
     from toolkit.dataset.validate import validate
 
@@ -163,7 +163,7 @@ def dataset_merge(
 ) -> None:
     """Join datasets (shards of one run in the run's order) into one, by copy.
 
-    Example: autosearch dataset merge shards/cfe-0 shards/cfe-1 --out datasets/cfe-v0
+    Example: autosearch dataset merge shards/cfe-0 shards/cfe-1 --out datasets/autosearch/cfe-v0
     """
     from toolkit.dataset.merge import merge_datasets
     from toolkit.dataset.reader import RolloutReader
@@ -192,7 +192,7 @@ def dataset_export(
 ) -> None:
     """Export to D4RL's flat layout (observations, actions, rewards, terminals, timeouts, infos/*).
 
-    Example: autosearch dataset export --format d4rl datasets/cfe-v0 --out cfe_d4rl.h5
+    Example: autosearch dataset export --format d4rl datasets/autosearch/cfe-v0 --out cfe_d4rl.h5
     """
     from toolkit.dataset.export import export_d4rl
     from toolkit.dataset.reader import RolloutReader
