@@ -17,7 +17,8 @@ from toolkit.errors import AutosearchError
 
 @command()
 def collect(
-    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create, <root>/<namespace>/<name>-vN for Minari (e.g. datasets/autosearch/cfe-v0).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create, <root>/<namespace>/<name>-vN "
+                                                        "for Minari (e.g. datasets/autosearch/cfe-v0).")],
     method: Method = "camera-frontier",
     alpha: Alpha = None,
     alpha_range: AlphaRange = None,
