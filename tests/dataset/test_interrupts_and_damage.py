@@ -1,4 +1,4 @@
-"""Datasets under hostile conditions (issue 11): a replacing collection interrupted, a
+"""Datasets under hostile conditions: a replacing collection interrupted, a
 full disk, merges and exports of damaged sources, links that leave the dataset, the
 state of a killed collection, and resuming one."""
 

@@ -1,4 +1,4 @@
-"""Commands under hostile use (issue 11): read-only outputs and stale swap folders
+"""Commands under hostile use: read-only outputs and stale swap folders
 found before any work, outputs that would replace inputs, config files of the wrong
 types, counts beyond what fits, and user text printed literally."""
 
@@ -15,7 +15,7 @@ import toolkit.rundir as rundir
 from cli import app
 from tests.dataset.conftest import collect_to
 from tests.test_cli_worlds import one_line_error
-from tests.worldgen.test_hardening import png, room
+from tests.worldgen.test_bad_input import png, room
 from toolkit.worldgen.bank import WorldBank
 
 runner = CliRunner()

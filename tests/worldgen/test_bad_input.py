@@ -1,4 +1,4 @@
-"""Worlds under hostile input (issue 11): numbers that are not finite or out of range
+"""Worlds under hostile input: numbers that are not finite or out of range
 wherever they enter (start, origin, resolution, thresholds, catalog and tile poses),
 hand-edited bank indexes, world names, SubT worlds without a .dot graph, concurrent
 appends to one bank, and messages that say what to fix."""
