@@ -14,7 +14,13 @@ from skimage.morphology import skeletonize
 
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.constants import FREE
-from toolkit.worldgen.tunnel import REACHABLE_FRACTION_RANGE, TunnelGenerator
+from toolkit.worldgen.tunnel import (
+    REACHABLE_FRACTION_RANGE,
+    TunnelGenerator,
+    _arc_length,
+    _Lattice,
+    _widen_towards,
+)
 
 
 @functools.cache
@@ -178,3 +184,26 @@ def test_bad_knobs_and_seeds_raise():
     for seed in (-1, 1.5, "7", True):
         with pytest.raises(AutosearchError, match="seed must be a non-negative integer"):
             gen.generate(seed)
+
+
+def test_widen_towards_fades_linearly_from_the_junction():
+    # junction_r = 2 m: the widening fades over 2 * 2 + 2 = 6 m. At 0 m the weight is 1
+    # (half-width 2), at 3 m 0.5 (1 + (2 - 1) * 0.5 = 1.5), from 6 m on 0 (stays 1).
+    # A half-width already wider than the junction's (2.5) is never narrowed.
+    r = np.array([1.0, 1.0, 1.0, 1.0, 2.5])
+    dist = np.array([0.0, 3.0, 6.0, 9.0, 0.0])
+    assert np.allclose(_widen_towards(r, dist, 2.0), [2.0, 1.5, 1.0, 1.0, 2.5])
+
+
+def test_arc_length_sums_the_segments():
+    # Segments of 5 m (a 3-4-5 triangle) and 1 m.
+    pts = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]])
+    assert np.allclose(_arc_length(pts), [0.0, 5.0, 6.0])
+
+
+def test_lattice_neighbours_stay_on_the_lattice_in_step_order():
+    # 3 x 3 sites, site k = row * 3 + col; steps north (+row), east, south, west.
+    lattice = _Lattice(n=3, pos=np.zeros((9, 2)), margin=0.0)
+    assert lattice.neighbours(0) == [(0, 3), (1, 1)]  # south-west corner: north and east only
+    assert lattice.neighbours(4) == [(0, 7), (1, 5), (2, 1), (3, 3)]  # centre: all four
+    assert lattice.neighbours(8) == [(2, 5), (3, 7)]  # north-east corner: south and west

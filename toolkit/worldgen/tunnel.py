@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from scipy import ndimage
@@ -195,9 +195,14 @@ def _centreline(p0: np.ndarray, p1: np.ndarray, wiggle: float, step: float, rng:
     return p0 + np.outer(t, seg) + np.outer(off, normal)
 
 
+def _arc_length(pts: np.ndarray) -> np.ndarray:
+    """float64 (n,) distance along the polyline ``pts`` (float64 (n, 2)) from its first point."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+
+
 def _half_widths(pts: np.ndarray, base: float, lo: float, hi: float, rng: np.random.Generator) -> np.ndarray:
     """float64 (n,) half-width along a polyline: ``base`` varied by two slow waves."""
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    arc = _arc_length(pts)
     wave = np.zeros_like(arc)
     for _ in range(2):
         period = rng.uniform(12.0, 40.0)
@@ -214,10 +219,40 @@ def _cavern_polygon(centre: np.ndarray, radius: float, rng: np.random.Generator)
     return centre + radius * np.stack([r * np.cos(theta), r * np.sin(theta)], axis=1)
 
 
-def _grow_network(gen: TunnelGenerator, rng: np.random.Generator) -> TunnelLayout:
-    """Grow the tunnel graph over a jittered lattice until it reaches the target area."""
+@dataclasses.dataclass(frozen=True)
+class _Lattice:
+    """The jittered square lattice of junction sites a network grows over.
+
+    Site ``k`` is lattice row ``k // n``, column ``k % n``; rows run north (+y), columns
+    east (+x), so ``_STEPS`` moves between neighbouring sites.
+
+    Attributes:
+        n: sites per side.
+        pos: float64 (n * n, 2) site positions (x, y), metres, at least ``margin`` from
+            every edge of the square.
+        margin: metres kept clear along the edges, so that the widest meandering tunnel
+            or cavern at a site stays inside the square.
+    """
+
+    n: int
+    pos: np.ndarray
+    margin: float
+
+    def neighbours(self, k: int) -> list[tuple[int, int]]:
+        """``(direction, site)`` of each lattice neighbour of site ``k``, in ``_STEPS`` order."""
+        ki, kj = divmod(k, self.n)
+        return [
+            (d, (ki + di) * self.n + kj + dj)
+            for d, (di, dj) in enumerate(_STEPS)
+            if 0 <= ki + di < self.n and 0 <= kj + dj < self.n
+        ]
+
+
+def _junction_lattice(gen: TunnelGenerator, rng: np.random.Generator) -> _Lattice:
+    """Junction sites ``node_spacing_m`` apart, centred in the square, each moved by up to
+    0.3 spacings in x and y so that the tunnels do not run on a visible grid."""
     size, s = gen.size_m, gen.node_spacing_m
-    lo_r, hi_r = gen.width_min_m / 2, gen.width_max_m / 2
+    hi_r = gen.width_max_m / 2
     margin = max(gen.cavern_radius_m * 1.3, hi_r + gen.wiggle * s) + 2.0
     n = max(int((size - 2 * margin) // s) + 1, 2)
     span = (n - 1) * s
@@ -225,118 +260,201 @@ def _grow_network(gen: TunnelGenerator, rng: np.random.Generator) -> TunnelLayou
     jit = 0.3 * s
     ij = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), axis=-1).reshape(-1, 2)
     pos = off + ij[:, ::-1] * s + rng.uniform(-jit, jit, (n * n, 2))  # (x, y) per node
-    pos = np.clip(pos, margin, size - margin)
+    return _Lattice(n=n, pos=np.clip(pos, margin, size - margin), margin=margin)
 
-    step = 0.6 * min(gen.resolution, 0.5)
-    target = gen.fill_fraction * size * size
-    connected = np.zeros((n * n, n * n), dtype=bool)
-    visited = np.zeros(n * n, dtype=bool)
-    degree = np.zeros(n * n, dtype=np.int64)
-    came = np.full(n * n, -1, dtype=np.int64)
-    edges: list[tuple[int, int, np.ndarray, float]] = []  # (u, v or -1, centreline, base half-width)
-    caverns: dict[int, float] = {}
-    area = 0.0
 
-    def add_edge(u: int, v: int, end: np.ndarray) -> None:
-        nonlocal area
-        pts = _centreline(pos[u], end, gen.wiggle, step, rng)
-        base = rng.uniform(lo_r, hi_r)
+class _Edge(NamedTuple):
+    """One dug tunnel: from site ``u`` to site ``v`` (-1: the west edge for the adit, a
+    blind end for a dead end), float64 (m, 2) centreline ``pts`` from ``u``'s end, and the
+    base half-width ``base`` (metres) its half-widths vary around."""
+
+    u: int
+    v: int
+    pts: np.ndarray
+    base: float
+
+
+class _Dig:
+    """A tunnel network while it is dug over a lattice: which sites are dug, the tunnels
+    so far, the caverns chosen, and the floor area they are estimated to cover.
+
+    Every random draw comes from ``rng`` in the order the methods make them; that order
+    is part of what a seed means, so the methods keep it.
+    """
+
+    def __init__(self, gen: TunnelGenerator, lattice: _Lattice, rng: np.random.Generator) -> None:
+        self.gen, self.lattice, self.rng = gen, lattice, rng
+        nn = lattice.n * lattice.n
+        self.lo_r, self.hi_r = gen.width_min_m / 2, gen.width_max_m / 2
+        # Centreline points a fraction of a cell apart, so the rasterised tunnel has no gaps.
+        self.step = 0.6 * min(gen.resolution, 0.5)
+        self.connected = np.zeros((nn, nn), dtype=bool)  # (n*n, n*n): a tunnel joins the two sites
+        self.visited = np.zeros(nn, dtype=bool)  # (n*n,): the site is dug
+        self.degree = np.zeros(nn, dtype=np.int64)  # (n*n,): tunnels meeting at the site
+        self.came = np.full(nn, -1, dtype=np.int64)  # (n*n,): _STEPS direction the site was reached in
+        self.edges: list[_Edge] = []
+        self.caverns: dict[int, float] = {}  # site -> cavern radius, metres
+        self.area = 0.0
+        self.active: list[int] = []  # dug sites growth may resume from
+
+    def dig_adit(self) -> np.ndarray:
+        """Dig the entrance adit, straight from the west edge to a random site of the
+        first lattice column, and return its portal (x, y), where the robot starts."""
+        pos, rng = self.lattice.pos, self.rng
+        entrance = int(rng.integers(self.lattice.n)) * self.lattice.n
+        self.visited[entrance] = True
+        portal = np.array([self.hi_r + 1.5, pos[entrance, 1]])
+        pts = _centreline(portal, pos[entrance], 0.0, self.step, rng)
+        base = self.hi_r
+        self.edges.append(_Edge(-1, entrance, pts, base))
+        self.degree[entrance] += 1
+        self.area += 2 * base * float(np.hypot(*(pos[entrance] - portal)))
+        self.came[entrance] = 1  # arrived heading east
+        self.active = [entrance]
+        return portal
+
+    def grow(self) -> None:
+        """Dig until the estimated floor area reaches ``fill_fraction`` of the square or
+        no dug site has an undug neighbour left."""
+        gen, rng = self.gen, self.rng
+        target = gen.fill_fraction * gen.size_m * gen.size_m
+        while self.active and self.area < target:
+            k = int(rng.integers(len(self.active))) if rng.random() < gen.branching else len(self.active) - 1
+            u = self.active[k]
+            ahead = {d: w for d, w in self.lattice.neighbours(u) if not self.visited[w]}
+            if not ahead:
+                self.active.pop(k)
+                continue
+            d = self._heading(u, list(ahead))
+            v = ahead[d]
+            self._tunnel(u, v, self.lattice.pos[v])
+            self.visited[v] = True
+            self.came[v] = d
+            self.active.append(v)
+            self._maybe_loop(v, u)
+            self._maybe_dead_end(v)
+
+    def _heading(self, u: int, options: list[int]) -> int:
+        """The ``_STEPS`` direction to dig on from site ``u``: straight on with
+        ``straightness`` when that is open, else a random one of ``options``."""
+        if self.came[u] in options and self.rng.random() < self.gen.straightness:
+            return int(self.came[u])
+        return options[int(self.rng.integers(len(options)))]
+
+    def _tunnel(self, u: int, v: int, end: np.ndarray) -> None:
+        """Dig a meandering tunnel from site ``u`` to ``end`` (site ``v``'s position, or a
+        blind end for ``v = -1``); a site that becomes a three-way junction may open into
+        a cavern. Adds both to the estimated area."""
+        gen, rng = self.gen, self.rng
+        pts = _centreline(self.lattice.pos[u], end, gen.wiggle, self.step, rng)
+        base = rng.uniform(self.lo_r, self.hi_r)
         length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
-        edges.append((u, v, pts, base))
-        area += 2 * base * length
+        self.edges.append(_Edge(u, v, pts, base))
+        self.area += 2 * base * length
         for node in (u, v):
             if node < 0:
                 continue
-            degree[node] += 1
-            if degree[node] == 3 and rng.random() < gen.cavern_probability:
-                caverns[node] = gen.cavern_radius_m * rng.uniform(0.75, 1.25)
-                area += 0.8 * math.pi * caverns[node] ** 2
+            self.degree[node] += 1
+            if self.degree[node] == 3 and rng.random() < gen.cavern_probability:
+                self.caverns[node] = gen.cavern_radius_m * rng.uniform(0.75, 1.25)
+                self.area += 0.8 * math.pi * self.caverns[node] ** 2
         if v >= 0:
-            connected[u, v] = connected[v, u] = True
+            self.connected[u, v] = self.connected[v, u] = True
 
-    # Entrance adit: from the west edge to a junction of the first lattice column.
-    entrance = int(rng.integers(n)) * n
-    visited[entrance] = True
-    portal = np.array([hi_r + 1.5, pos[entrance, 1]])
-    pts = _centreline(portal, pos[entrance], 0.0, step, rng)
-    base = hi_r
-    edges.append((-1, entrance, pts, base))
-    degree[entrance] += 1
-    area += 2 * base * float(np.hypot(*(pos[entrance] - portal)))
-    came[entrance] = 1  # arrived heading east
-    active = [entrance]
-
-    while active and area < target:
-        k = int(rng.integers(len(active))) if rng.random() < gen.branching else len(active) - 1
-        u = active[k]
-        ui, uj = divmod(u, n)
-        options = [
-            d for d, (di, dj) in enumerate(_STEPS)
-            if 0 <= ui + di < n and 0 <= uj + dj < n and not visited[(ui + di) * n + uj + dj]
-        ]
-        if not options:
-            active.pop(k)
-            continue
-        if came[u] in options and rng.random() < gen.straightness:
-            d = int(came[u])
-        else:
-            d = options[int(rng.integers(len(options)))]
-        v = (ui + _STEPS[d][0]) * n + uj + _STEPS[d][1]
-        add_edge(u, v, pos[v])
-        visited[v] = True
-        came[v] = d
-        active.append(v)
-        vi, vj = divmod(v, n)
-        if rng.random() < gen.loop_probability:
+    def _maybe_loop(self, v: int, u: int) -> None:
+        """With ``loop_probability``, also tunnel from the new site ``v`` to a dug
+        neighbour other than ``u`` (where it came from) that it is not yet joined to."""
+        rng = self.rng
+        if rng.random() < self.gen.loop_probability:
             dug = [
-                w for w in ((vi + di) * n + vj + dj for di, dj in _STEPS
-                            if 0 <= vi + di < n and 0 <= vj + dj < n)
-                if visited[w] and w != u and not connected[v, w]
+                w for _, w in self.lattice.neighbours(v)
+                if self.visited[w] and w != u and not self.connected[v, w]
             ]
             if dug:
                 w = dug[int(rng.integers(len(dug)))]
-                add_edge(v, w, pos[w])
-        if rng.random() < gen.dead_end_probability:
-            ang = math.pi / 4 + math.pi / 2 * int(rng.integers(4))
-            length = s * rng.uniform(0.3, 0.45)
-            end = np.clip(pos[v] + length * np.array([math.cos(ang), math.sin(ang)]), margin, size - margin)
-            add_edge(v, -1, end)
+                self._tunnel(v, w, self.lattice.pos[w])
 
-    # Half-widths, widened near each junction to the widest tunnel meeting there, so a
-    # narrow tunnel does not bite into a wide one where they join.
-    node_r = np.zeros(n * n)
-    for u, v, _, base in edges:
-        for node in (u, v):
+    def _maybe_dead_end(self, v: int) -> None:
+        """With ``dead_end_probability``, dig a blind heading of 0.3–0.45 spacings from
+        site ``v`` on a diagonal, which no lattice tunnel runs along."""
+        rng, margin, size = self.rng, self.lattice.margin, self.gen.size_m
+        if rng.random() < self.gen.dead_end_probability:
+            ang = math.pi / 4 + math.pi / 2 * int(rng.integers(4))
+            length = self.gen.node_spacing_m * rng.uniform(0.3, 0.45)
+            direction = np.array([math.cos(ang), math.sin(ang)])
+            end = np.clip(self.lattice.pos[v] + length * direction, margin, size - margin)
+            self._tunnel(v, -1, end)
+
+
+def _widen_towards(r: np.ndarray, dist: np.ndarray, junction_r: float) -> np.ndarray:
+    """float64 (n,) half-widths ``r`` (float64 (n,)) raised towards ``junction_r`` near a
+    junction, ``dist`` (float64 (n,)) metres along the tunnel from it: fully at the
+    junction, fading linearly to nothing at ``2 * junction_r + 2`` m. Never narrows."""
+    w = np.clip(1.0 - dist / (2 * junction_r + 2.0), 0.0, 1.0)
+    return np.maximum(r, r + (junction_r - r) * w)
+
+
+def _tunnel_profiles(dig: _Dig) -> list[np.ndarray]:
+    """float64 (m, 3) centreline x, y and half-width of each tunnel of ``dig``, in the
+    order dug. Half-widths vary along the tunnel and widen near each junction to the
+    widest tunnel meeting there, so a narrow tunnel does not bite into a wide one where
+    they join."""
+    junction_r = np.zeros(len(dig.lattice.pos))  # per site: widest base half-width meeting there
+    for edge in dig.edges:
+        for node in (edge.u, edge.v):
             if node >= 0:
-                node_r[node] = max(node_r[node], base)
+                junction_r[node] = max(junction_r[node], edge.base)
     tunnels = []
-    for u, v, pts, base in edges:
-        r = _half_widths(pts, base, lo_r, hi_r, rng)
-        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    for u, v, pts, base in dig.edges:
+        r = _half_widths(pts, base, dig.lo_r, dig.hi_r, dig.rng)
+        arc = _arc_length(pts)
         for node, dist in ((u, arc), (v, arc[-1] - arc)):
             if node >= 0:
-                w = np.clip(1.0 - dist / (2 * node_r[node] + 2.0), 0.0, 1.0)
-                r = np.maximum(r, r + (node_r[node] - r) * w)
+                r = _widen_towards(r, dist, junction_r[node])
         tunnels.append(np.column_stack([pts, r]))
+    return tunnels
+
+
+def _cavern_chambers(
+    caverns: dict[int, float], pos: np.ndarray, size: float, rng: np.random.Generator
+) -> tuple[list[np.ndarray], list[tuple[float, float, float]]]:
+    """``(polygons, centres)`` of the caverns (site -> radius) at sites ``pos`` (float64
+    (k, 2)): each a main chamber plus one to three side chambers, which make it lumpy
+    rather than round; the centres are the main chambers' (x, y, radius)."""
     polys = []
     centres = []
     for node, radius in caverns.items():
         polys.append(_cavern_polygon(pos[node], radius, rng))
         centres.append((float(pos[node, 0]), float(pos[node, 1]), float(radius)))
-        # One to three side chambers make the cavern lumpy rather than round.
         for _ in range(int(rng.integers(1, 4))):
             ang = rng.uniform(0, 2 * np.pi)
             sub = radius * rng.uniform(0.4, 0.65)
             at = pos[node] + radius * rng.uniform(0.5, 0.8) * np.array([math.cos(ang), math.sin(ang)])
             polys.append(_cavern_polygon(np.clip(at, sub + 1.0, size - sub - 1.0), sub, rng))
+    return polys, centres
+
+
+def _grow_network(gen: TunnelGenerator, rng: np.random.Generator) -> TunnelLayout:
+    """Grow the tunnel graph over a jittered lattice until it reaches the target area.
+
+    In order (each step draws from ``rng`` after the one before): junction sites, the
+    entrance adit, growth (tunnels to undug neighbours, loops, dead ends, caverns at
+    three-way junctions), half-widths along each tunnel, cavern chambers.
+    """
+    lattice = _junction_lattice(gen, rng)
+    dig = _Dig(gen, lattice, rng)
+    portal = dig.dig_adit()
+    dig.grow()
+    tunnels = _tunnel_profiles(dig)
+    polys, centres = _cavern_chambers(dig.caverns, lattice.pos, gen.size_m, rng)
     return TunnelLayout(
         tunnels=tunnels,
         caverns=polys,
         cavern_centres=centres,
         boulders=[],
-        junctions=pos[visited],
+        junctions=lattice.pos[dig.visited],
         start=(float(portal[0]), float(portal[1])),
-        est_area_m2=area,
+        est_area_m2=dig.area,
     )
 
 
