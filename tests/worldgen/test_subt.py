@@ -20,6 +20,9 @@ import pytest
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.constants import FREE, OCCUPIED
 from toolkit.worldgen.subt import check_dot, import_subt
+from toolkit.worldgen.subt.catalog import TileType
+from toolkit.worldgen.subt.layout import _blocked_openings, _openings_outside_footprint
+from toolkit.worldgen.subt.sdf import Include
 
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "subt"
 WORLDS = SHARED / "worlds"
@@ -328,3 +331,38 @@ def test_import_is_deterministic():
     a = import_subt(WORLDS / "urban_circuit_01.sdf")
     b = import_subt(WORLDS / "urban_circuit_01.sdf")
     assert a.checksum == b.checksum and a.metadata() == b.metadata()
+
+
+# --- blockers and footprints of build_layout, on literal tiles ------------------------
+def _tile_type(name: str, connections: list[list[float]], footprint=(-4.0, 4.0, -10.0, 10.0)) -> TileType:
+    return TileType(name, "corridor", footprint, np.array(connections, dtype=np.float64).reshape(-1, 3), False)
+
+
+def _inc(name: str, type_: str, x: float, y: float, z: float, yaw: float = 0.0) -> Include:
+    return Include(name, type_, x, y, z, 0.0, 0.0, yaw)
+
+
+def test_a_blocker_closes_only_the_nearest_opening_point_of_its_storey():
+    blocker = _inc("b", "Tunnel Tile Blocker", 0.0, 0.0, 0.0)
+    # Tile a at the origin: openings 1 m and 3 m east of the blocker (both within the
+    # 4.5 m tolerance) and one 1 m east but 5 m below (outside the -1..3.5 m band).
+    a = (_inc("a", "A", 0.0, 0.0, 0.0), _tile_type("A", [[1.0, 0.0, 0.0], [3.0, 0.0, 0.0], [1.0, 0.0, -5.0]]))
+    # Only the nearest point (1 m, within 0.5 m of it) on the blocker's storey is closed.
+    (closed,) = _blocked_openings([a], [blocker])
+    assert closed.tolist() == [True, False, False]
+    # Tile b at (0, -2) turned 90 degrees: its opening (2, 0) lands on the blocker at
+    # (0, 0), which is now the nearest point; tile a's openings 1 m away stay open.
+    b = (_inc("b1", "B", 0.0, -2.0, 0.0, math.pi / 2), _tile_type("B", [[2.0, 0.0, 0.0]]))
+    closed_a, closed_b = _blocked_openings([a, b], [blocker])
+    assert closed_a.tolist() == [False, False, False]
+    assert closed_b.tolist() == [True]
+    # No blockers: nothing closed.
+    assert _blocked_openings([a], [])[0].tolist() == [False, False, False]
+
+
+def test_openings_outside_footprint():
+    # Footprint x in [-4, 4], y in [-10, 10].
+    assert not _openings_outside_footprint(_tile_type("in", [[0.0, 10.0, 0.0], [4.0, 0.0, 0.0]]))
+    assert _openings_outside_footprint(_tile_type("past y", [[0.0, 10.5, 0.0]]))
+    assert _openings_outside_footprint(_tile_type("past x", [[-4.5, 0.0, 0.0]]))
+    assert not _openings_outside_footprint(_tile_type("none", []))

@@ -67,6 +67,26 @@ def build_layout(
 ) -> Layout:
     """Classify the includes, check every tile type is in the catalog, close the openings
     that blockers sit at, and place every structural tile for a grid of ``resolution``."""
+    structural, blockers, barriers, artifacts = _classify(includes, catalog, source)
+    blocked = _blocked_openings(structural, blockers)
+    tiles = [place_tile(inc, tt, closed, resolution) for (inc, tt), closed in zip(structural, blocked)]
+    _match_openings(tiles)
+    used = {tt.name: tt for _, tt in structural}
+    guessed = sorted(n for n, tt in used.items() if tt.guessed)
+    extended = sorted(n for n, tt in used.items() if _openings_outside_footprint(tt))
+    tilted = sorted({inc.name for inc, _ in structural if abs(inc.roll) > 1e-3 or abs(inc.pitch) > 1e-3})
+    staging = next((t for t in tiles if t.name == STAGING_NAME), None)
+    return Layout(list(includes), tiles, staging, blockers, barriers, artifacts, guessed, extended, tilted, _seams(tiles))
+
+
+def _classify(
+    includes: Sequence[Include], catalog: dict[str, TileType], source: str
+) -> tuple[list[tuple[Include, TileType]], list[Include], list[Include], list[Include]]:
+    """``(structural, blockers, barriers, artifacts)``: the includes sorted by what the
+    importer does with them, in file order; a structural include comes with its catalog
+    type (found with or without `` Lights``), and the rest (base station, fiducials) are
+    dropped. Raises ``AutosearchError`` naming every type missing from the catalog, or
+    when the file has no structural include at all."""
     structural: list[tuple[Include, TileType]] = []
     missing: set[str] = set()
     blockers, barriers, artifacts = [], [], []
@@ -93,59 +113,77 @@ def build_layout(
         )
     if not structural:
         raise AutosearchError(f"SubT world {source!r} has no tiles (only non-structural includes): pass a SubT world .sdf")
+    return structural, blockers, barriers, artifacts
 
-    # openings in world coordinates, then which blockers close them
+
+def _world_openings(inc: Include, tt: TileType) -> np.ndarray:
+    """float64 (K, 3) the openings (x, y, z) of ``tt`` at the pose of ``inc`` (yaw only:
+    roll and pitch are ignored, as everywhere in the importer)."""
+    c, s = math.cos(inc.yaw), math.sin(inc.yaw)
+    conns = tt.connections
+    wx = inc.x + c * conns[:, 0] - s * conns[:, 1]
+    wy = inc.y + s * conns[:, 0] + c * conns[:, 1]
+    return np.column_stack([wx, wy, inc.z + conns[:, 2]])
+
+
+def _xy_distances(openings: np.ndarray, bxyz: np.ndarray) -> np.ndarray:
+    """float64 (K, B) horizontal distance from each opening (float64 (K, 3)) to each
+    blocker (float64 (B, 3))."""
+    return np.hypot(bxyz[None, :, 0] - openings[:, 0, None], bxyz[None, :, 1] - openings[:, 1, None])
+
+
+def _blocked_openings(structural: Sequence[tuple[Include, TileType]], blockers: Sequence[Include]) -> list[np.ndarray]:
+    """Per structural tile, bool (K,): which of its openings a blocker closes.
+
+    A blocker closes the openings (of every tile) at the opening point nearest to it,
+    when that point is within ``BLOCKER_XY_TOL_M`` horizontally, and only those whose z
+    lies within ``BLOCKER_DZ_M`` of the blocker's: a blocker closes its own storey.
+    """
     bxyz = np.array([[b.x, b.y, b.z] for b in blockers], dtype=np.float64).reshape(-1, 3)
-    # each blocker's nearest opening point (over all tiles): it closes the openings there
-    nearest = np.full(len(bxyz), np.inf)
-    for inc, tt in structural:
-        if len(bxyz) and len(tt.connections):
-            c, s = math.cos(inc.yaw), math.sin(inc.yaw)
-            wx = inc.x + c * tt.connections[:, 0] - s * tt.connections[:, 1]
-            wy = inc.y + s * tt.connections[:, 0] + c * tt.connections[:, 1]
-            d = np.hypot(bxyz[None, :, 0] - wx[:, None], bxyz[None, :, 1] - wy[:, None])
-            nearest = np.minimum(nearest, d.min(axis=0))
-    tiles: list[PlacedTile] = []
-    for inc, tt in structural:
-        c, s = math.cos(inc.yaw), math.sin(inc.yaw)
-        conns = tt.connections
-        blocked = np.zeros(len(conns), dtype=bool)
-        if len(bxyz) and len(conns):
-            wx = inc.x + c * conns[:, 0] - s * conns[:, 1]
-            wy = inc.y + s * conns[:, 0] + c * conns[:, 1]
-            wz = inc.z + conns[:, 2]
-            dxy = np.hypot(bxyz[None, :, 0] - wx[:, None], bxyz[None, :, 1] - wy[:, None])
-            dz = bxyz[None, :, 2] - wz[:, None]
-            at_point = (dxy <= BLOCKER_XY_TOL_M) & (dxy <= nearest[None, :] + SAME_POINT_M)
-            blocked = (at_point & (dz >= BLOCKER_DZ_M[0]) & (dz <= BLOCKER_DZ_M[1])).any(axis=1)
-        tiles.append(place_tile(inc, tt, blocked, resolution))
+    placed = [_world_openings(inc, tt) if len(bxyz) and len(tt.connections) else None for inc, tt in structural]
+    nearest = np.full(len(bxyz), np.inf)  # (B,): each blocker's nearest opening point, over all tiles
+    for ops in placed:
+        if ops is not None:
+            nearest = np.minimum(nearest, _xy_distances(ops, bxyz).min(axis=0))
+    blocked = []
+    for (_, tt), ops in zip(structural, placed):
+        if ops is None:
+            blocked.append(np.zeros(len(tt.connections), dtype=bool))
+            continue
+        dxy = _xy_distances(ops, bxyz)
+        dz = bxyz[None, :, 2] - ops[:, 2, None]
+        at_point = (dxy <= BLOCKER_XY_TOL_M) & (dxy <= nearest[None, :] + SAME_POINT_M)
+        blocked.append((at_point & (dz >= BLOCKER_DZ_M[0]) & (dz <= BLOCKER_DZ_M[1])).any(axis=1))
+    return blocked
 
-    # which openings face another tile's opening (diagnostic: the rest are open ends)
+
+def _match_openings(tiles: Sequence[PlacedTile]) -> None:
+    """Mark each opening ``matched`` that faces another tile's opening within
+    ``MATCH_TOL_M`` (a diagnostic: the rest are open ends)."""
     ops = [(i, o) for i, t in enumerate(tiles) for o in t.openings]
-    if ops:
-        xy = np.array([[o.x, o.y] for _, o in ops])
-        owner = np.array([i for i, _ in ops])
-        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-        near = (d <= MATCH_TOL_M) & (owner[:, None] != owner[None, :])
-        for (_, o), m in zip(ops, near.any(axis=1)):
-            o.matched = bool(m)
+    if not ops:
+        return
+    xy = np.array([[o.x, o.y] for _, o in ops])
+    owner = np.array([i for i, _ in ops])
+    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    near = (d <= MATCH_TOL_M) & (owner[:, None] != owner[None, :])
+    for (_, o), m in zip(ops, near.any(axis=1)):
+        o.matched = bool(m)
 
-    used = {tt.name: tt for _, tt in structural}
-    guessed = sorted(n for n, tt in used.items() if tt.guessed)
-    extended = sorted(
-        n
-        for n, tt in used.items()
-        if len(tt.connections)
-        and (
-            tt.connections[:, 0].min() < tt.footprint[0] - 1e-9
-            or tt.connections[:, 0].max() > tt.footprint[1] + 1e-9
-            or tt.connections[:, 1].min() < tt.footprint[2] - 1e-9
-            or tt.connections[:, 1].max() > tt.footprint[3] + 1e-9
-        )
+
+def _openings_outside_footprint(tt: TileType) -> bool:
+    """Whether an opening of ``tt`` lies outside its catalog footprint (beyond 1e-9 m of
+    rounding), so that ``place_tile`` grows the tile's extent to contain it."""
+    conns = tt.connections
+    if not len(conns):
+        return False
+    x0, x1, y0, y1 = tt.footprint
+    return bool(
+        conns[:, 0].min() < x0 - 1e-9
+        or conns[:, 0].max() > x1 + 1e-9
+        or conns[:, 1].min() < y0 - 1e-9
+        or conns[:, 1].max() > y1 + 1e-9
     )
-    tilted = sorted({inc.name for inc, _ in structural if abs(inc.roll) > 1e-3 or abs(inc.pitch) > 1e-3})
-    staging = next((t for t in tiles if t.name == STAGING_NAME), None)
-    return Layout(list(includes), tiles, staging, blockers, barriers, artifacts, guessed, extended, tilted, _seams(tiles))
 
 
 def _seams(tiles: Sequence[PlacedTile]) -> list[Rect]:
