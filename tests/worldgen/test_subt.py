@@ -11,6 +11,7 @@ import hashlib
 import json
 import math
 import urllib.parse
+from types import SimpleNamespace
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from toolkit.errors import AutosearchError
 from toolkit.worldgen.constants import FREE, OCCUPIED
 from toolkit.worldgen.subt import check_dot, import_subt
 from toolkit.worldgen.subt.catalog import TileType
+from toolkit.worldgen.subt.importer import _world_kind
 from toolkit.worldgen.subt.layout import _blocked_openings, _openings_outside_footprint
 from toolkit.worldgen.subt.sdf import Include
 
@@ -366,3 +368,20 @@ def test_openings_outside_footprint():
     assert _openings_outside_footprint(_tile_type("past y", [[0.0, 10.5, 0.0]]))
     assert _openings_outside_footprint(_tile_type("past x", [[-4.5, 0.0, 0.0]]))
     assert not _openings_outside_footprint(_tile_type("none", []))
+
+
+def test_world_kind_from_the_staging_area_else_the_most_tiles():
+    # Tiles only need a family and the staging area a type: literal stand-ins.
+    def layout(staging_type, families):
+        staging = None if staging_type is None else SimpleNamespace(type=staging_type, family="tunnel")
+        tiles = [SimpleNamespace(family=f) for f in families] + ([staging] if staging else [])
+        return SimpleNamespace(staging=staging, tiles=tiles)
+
+    # A known staging area decides, whatever the tiles: "subt_tunnel_staging_area" is
+    # tunnel family (its name does not start with "Urban").
+    assert _world_kind(layout("subt_tunnel_staging_area", ["urban"] * 3)) == "subt-tunnel"
+    assert _world_kind(layout("Urban Starting Area", ["tunnel"] * 3)) == "subt-urban"
+    # Otherwise the majority of the tiles; a tie is urban, and the (tunnel-family)
+    # staging area is not counted, else the second would be tunnel.
+    assert _world_kind(layout(None, ["tunnel", "tunnel", "urban"])) == "subt-tunnel"
+    assert _world_kind(layout("Test Room", ["tunnel", "urban"])) == "subt-urban"

@@ -85,13 +85,7 @@ def import_subt(
     includes = parse_sdf(raw, str(sdf_path))
     layout = build_layout(includes, catalog, res, str(sdf_path))
     grid, origin = rasterise(layout, res, str(sdf_path))
-
-    dot_path = sdf_path.with_suffix(".dot")
-    dot: dict[str, Any] | None = None
-    if dot_path.is_file():
-        vertices, edges = parse_dot(dot_path)
-        dot = check_layout(grid, res, origin, layout, vertices, edges).as_dict()
-
+    dot = _check_dot_graph(sdf_path, grid, res, origin, layout)
     try:
         start, start_source = _start(layout, grid, res, origin)
     except AutosearchError:
@@ -100,28 +94,72 @@ def import_subt(
             "check the catalog footprints or use a finer --resolution"
         ) from None
     name = name if name is not None else sdf_path.stem
-    st_type = layout.staging.type if layout.staging is not None else ""
-    families = [t.family for t in layout.tiles if t is not layout.staging]
-    if st_type in STAGING_SPAWN_M:
-        kind = "subt-urban" if tile_family(st_type) == "urban" else "subt-tunnel"
-    else:
-        kind = "subt-urban" if families.count("urban") >= families.count("tunnel") else "subt-tunnel"
-
-    drawn = World(grid=grid, resolution=res, origin=origin, start=start, name=name, kind=kind)
-    free_before = drawn.free_area_m2
+    drawn = World(grid=grid, resolution=res, origin=origin, start=start, name=name, kind=_world_kind(layout))
     kept = keep_reachable(drawn)
     reachable = kept.free_area_m2
     artifacts, placement = place_artifacts(layout.artifacts, kept)
+    provenance = _provenance(
+        sdf_path, raw, catalog_raw, layout,
+        dot=dot, start_source=start_source, placement=placement,
+        free_drawn=drawn.free_area_m2, free_kept=reachable,
+    )
+    difficulty = float(min(1.0, reachable / DIFFICULTY_AREA_M2))
+    return dataclasses.replace(kept, difficulty=round(difficulty, 4), provenance=provenance, artifacts=artifacts)
 
+
+def _check_dot_graph(
+    sdf_path: Path, grid: np.ndarray, res: float, origin: tuple[float, float], layout: Layout
+) -> dict[str, Any] | None:
+    """The check of the ``.dot`` tile graph beside ``sdf_path`` against the uint8 (H, W)
+    ``grid`` (``DotCheck.as_dict``), or None when the world has no ``.dot`` file."""
+    dot_path = sdf_path.with_suffix(".dot")
+    if not dot_path.is_file():
+        return None
+    vertices, edges = parse_dot(dot_path)
+    return check_layout(grid, res, origin, layout, vertices, edges).as_dict()
+
+
+def _world_kind(layout: Layout) -> str:
+    """``subt-urban`` or ``subt-tunnel``: the staging area's family when it is a known
+    one, else the family most tiles belong to (ties urban)."""
+    st_type = layout.staging.type if layout.staging is not None else ""
+    if st_type in STAGING_SPAWN_M:
+        return "subt-urban" if tile_family(st_type) == "urban" else "subt-tunnel"
+    families = [t.family for t in layout.tiles if t is not layout.staging]
+    return "subt-urban" if families.count("urban") >= families.count("tunnel") else "subt-tunnel"
+
+
+def _opening_counts(layout: Layout) -> dict[str, int]:
+    """How many openings the tiles have, how many blockers close, and how many lead
+    nowhere (neither closed nor facing another tile's opening)."""
     openings = [o for t in layout.tiles for o in t.openings]
+    return {
+        "total": len(openings),
+        "blocked": sum(o.blocked for o in openings),
+        "open_ends": sum(not o.blocked and not o.matched for o in openings),
+    }
+
+
+#: What every SubT import draws schematically, whatever the world.
+_SCHEMATIC = (
+    "wall meshes unavailable: tiles drawn from catalog footprints and openings",
+    "interiors schematic: rooms are open boxes, corridors are bands from the tile origin to each axial opening",
+    "floors projected: all z levels drawn on one 2-D map (stairs, ramps and shafts are flat floor)",
+    f"walls {WALL_M:g} m thick between touching tiles; corridor bands at most "
+    f"{2 * BAND_HALF_WIDTH_CAP_M['urban'] - WALL_M:g} m (urban) / "
+    f"{2 * BAND_HALF_WIDTH_CAP_M['tunnel'] - WALL_M:g} m (tunnel) wide; side doors {2 * DOOR_HALF_WIDTH_M:g} m wide",
+)
+
+
+def _approximations(
+    layout: Layout, counts: dict[str, int], dot: dict[str, Any] | None, dot_name: str, placement: dict[str, Any]
+) -> list[str]:
+    """The provenance's ``approximate``: one sentence per way this world's map departs
+    from the real course, so a reader of a result knows what it was measured on
+    (``counts``: ``_opening_counts``)."""
     approximate = [
-        "wall meshes unavailable: tiles drawn from catalog footprints and openings",
-        "interiors schematic: rooms are open boxes, corridors are bands from the tile origin to each axial opening",
-        "floors projected: all z levels drawn on one 2-D map (stairs, ramps and shafts are flat floor)",
-        f"walls {WALL_M:g} m thick between touching tiles; corridor bands at most "
-        f"{2 * BAND_HALF_WIDTH_CAP_M['urban'] - WALL_M:g} m (urban) / "
-        f"{2 * BAND_HALF_WIDTH_CAP_M['tunnel'] - WALL_M:g} m (tunnel) wide; side doors {2 * DOOR_HALF_WIDTH_M:g} m wide",
-        f"blocked openings: {sum(o.blocked for o in openings)} of {len(openings)} closed by Tunnel Tile Blockers "
+        *_SCHEMATIC,
+        f"blocked openings: {counts['blocked']} of {counts['total']} closed by Tunnel Tile Blockers "
         "(no opening carved)",
     ]
     if layout.guessed_types:
@@ -132,7 +170,7 @@ def import_subt(
         length, width = JERSEY_BARRIER_SIZE_M
         approximate.append(f"{len(layout.barriers)} Jersey barriers drawn as occupied {length:g} x {width:g} m boxes")
     if dot is None:
-        approximate.append(f"no .dot tile graph beside the .sdf ({dot_path.name}): the check that every graph edge "
+        approximate.append(f"no .dot tile graph beside the .sdf ({dot_name}): the check that every graph edge "
                            "is joined in the free space was skipped")
     if layout.tilted:
         approximate.append("roll and pitch ignored for: " + ", ".join(layout.tilted))
@@ -150,28 +188,41 @@ def import_subt(
             f"{len(dot['unlisted_joins'])} tile pairs joined in 2-D that the .dot graph does not join "
             "(storeys stacked or overhanging at one place, projected): see dot_check.unlisted_joins"
         )
-    provenance: dict[str, Any] = {
+    return approximate
+
+
+def _provenance(
+    sdf_path: Path,
+    raw: bytes,
+    catalog_raw: bytes,
+    layout: Layout,
+    *,
+    dot: dict[str, Any] | None,
+    start_source: str,
+    placement: dict[str, Any],
+    free_drawn: float,
+    free_kept: float,
+) -> dict[str, Any]:
+    """The imported world's provenance: where the file came from (and the hashes of it
+    and the catalog), what was approximated, what the layout holds, and how much free
+    area the cut to the reachable region (``free_drawn`` to ``free_kept`` m²) dropped."""
+    counts = _opening_counts(layout)
+    return {
         "source": f"osrf/subt subt_ign/worlds/{sdf_path.name}",
         "licence": "Apache-2.0",
         "sha256": hashlib.sha256(raw).hexdigest(),
         "catalog_sha256": hashlib.sha256(catalog_raw).hexdigest(),
         "importer": "subt",
         "label": "SubT layouts, schematic interiors",
-        "approximate": approximate,
+        "approximate": _approximations(layout, counts, dot, sdf_path.with_suffix(".dot").name, placement),
         "tiles": sum(1 for t in layout.tiles if t is not layout.staging),
-        "staging": st_type,
+        "staging": layout.staging.type if layout.staging is not None else "",
         "start": start_source,
-        "openings": {
-            "total": len(openings),
-            "blocked": sum(o.blocked for o in openings),
-            "open_ends": sum(not o.blocked and not o.matched for o in openings),
-        },
+        "openings": counts,
         "artifacts": [{"type": a.type, "x": a.x, "y": a.y, "z": a.z} for a in layout.artifacts],
         "artifact_placement": placement,
         "dot_check": dot,
-        "free_m2_drawn": free_before,
-        "free_m2_dropped": free_before - reachable,
+        "free_m2_drawn": free_drawn,
+        "free_m2_dropped": free_drawn - free_kept,
         "difficulty": f"reachable free area / {DIFFICULTY_AREA_M2:g} m2, clipped to [0, 1]",
     }
-    difficulty = float(min(1.0, reachable / DIFFICULTY_AREA_M2))
-    return dataclasses.replace(kept, difficulty=round(difficulty, 4), provenance=provenance, artifacts=artifacts)
