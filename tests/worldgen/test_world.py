@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 
 from toolkit.errors import AutosearchError
-from toolkit.worldgen.world import World, disc_fits, disc_footprint, keep_reachable, nearest_start
+from toolkit.worldgen.world import (
+    World,
+    _nearest_marked_pose,
+    disc_fits,
+    disc_footprint,
+    keep_reachable,
+    nearest_start,
+    point_on,
+)
 
 
 def box(h, w, wall=1):
@@ -119,3 +127,24 @@ def test_grid_is_read_only():
     w = World(box(10, 10), 0.5, (0, 0), (2.25, 2.25, 0))
     with pytest.raises(ValueError):
         w.grid[0, 0] = 0
+
+
+def test_point_on_a_marked_cell_and_off_the_grid():
+    # 0.5 m cells, lower-left corner at (1, -2): (2.2, -1.4) is column floor(1.2 / 0.5) = 2,
+    # row floor(0.6 / 0.5) = 1. (0.9, -1.4) is column -1: off the grid, not the last column.
+    mask = np.zeros((4, 4), bool)
+    mask[1, 2] = mask[1, 3] = True
+    assert point_on(mask, 0.5, (1.0, -2.0), 2.2, -1.4)
+    assert not point_on(mask, 0.5, (1.0, -2.0), 2.2, -0.9)  # row 2, unmarked
+    assert not point_on(mask, 0.5, (1.0, -2.0), 0.9, -1.4)
+    assert not point_on(mask, 0.5, (1.0, -2.0), 3.1, -1.4)  # column 4: past the east edge
+
+
+def test_nearest_marked_pose_keeps_the_point_or_takes_the_first_nearest_centre():
+    mask = np.zeros((3, 3), bool)
+    mask[0, 0] = mask[2, 2] = True
+    # The point's own cell (2, 2) is marked: the point itself, as floats.
+    assert _nearest_marked_pose(mask, 1.0, (0.0, 0.0), 2.7, 2.1, 0.5) == (2.7, 2.1, 0.5)
+    # Cell (1, 1) is 2 (squared) from both marked cells: the first in row-major order,
+    # (0, 0), whose centre is (0.5, 0.5).
+    assert _nearest_marked_pose(mask, 1.0, (0.0, 0.0), 1.5, 1.5, 0.5) == (0.5, 0.5, 0.5)

@@ -192,17 +192,16 @@ class World:
             raise AutosearchError(f"{where} kind must be a string and provenance a mapping")
         if self.split not in ("", "train", "test"):
             raise AutosearchError(f"world {self.name!r}: split must be 'train', 'test' or '', got {self.split!r}")
-        r, c = self.cell_of(self.start[0], self.start[1])
-        if not (0 <= r < grid.shape[0] and 0 <= c < grid.shape[1]) or not self.start_fits[r, c]:
+        if not point_on(self.start_fits, self.resolution, self.origin, self.start[0], self.start[1]):
             raise AutosearchError(
                 f"world {self.name!r}: start ({self.start[0]:.2f}, {self.start[1]:.2f}) is not in free space "
                 f"with {ROBOT_RADIUS + START_MARGIN:.2f} m clearance; choose another start "
                 f"(or a map with free space around it)"
             )
         self.artifacts = to_artifacts(self.artifacts, self.name)
+        free = grid == FREE
         for a in self.artifacts:
-            r, c = self.cell_of(a.x, a.y)
-            if not (0 <= r < grid.shape[0] and 0 <= c < grid.shape[1]) or grid[r, c] != FREE:
+            if not point_on(free, self.resolution, self.origin, a.x, a.y):
                 # the camera only ever searches free cells: such an artifact could never be found
                 raise AutosearchError(
                     f"world {self.name!r}: artifact {a.type!r} at ({a.x:.2f}, {a.y:.2f}) is not on a free cell "
@@ -222,10 +221,7 @@ class World:
 
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
         """(row, col) of the cell containing world point (x, y); may lie outside the grid."""
-        return (
-            int(math.floor((y - self.origin[1]) / self.resolution)),
-            int(math.floor((x - self.origin[0]) / self.resolution)),
-        )
+        return _cell_at(self.resolution, self.origin, x, y)
 
     def centre_of(self, row: int, col: int) -> tuple[float, float]:
         """World (x, y) of the centre of cell (row, col)."""
@@ -321,6 +317,33 @@ class World:
         }
 
 
+def _cell_at(resolution: float, origin: tuple[float, float], x: float, y: float) -> tuple[int, int]:
+    """(row, col) of the cell containing world point (x, y) on a grid whose lower-left
+    corner is at ``origin``; may lie outside the grid."""
+    return (int(math.floor((y - origin[1]) / resolution)), int(math.floor((x - origin[0]) / resolution)))
+
+
+def point_on(mask: np.ndarray, resolution: float, origin: tuple[float, float], x: float, y: float) -> bool:
+    """Whether world point (x, y) lies on a cell that ``mask`` (bool (H, W), the grid's
+    cells) marks; a point off the grid lies on none."""
+    r, c = _cell_at(resolution, origin, x, y)
+    return 0 <= r < mask.shape[0] and 0 <= c < mask.shape[1] and bool(mask[r, c])
+
+
+def _nearest_marked_pose(
+    mask: np.ndarray, resolution: float, origin: tuple[float, float], x: float, y: float, yaw: float
+) -> tuple[float, float, float]:
+    """(x, y, yaw) itself when the point lies on a cell ``mask`` (bool (H, W), at least
+    one cell marked) marks, else the centre of the marked cell nearest to the point's
+    cell (first in row-major order among equally near ones)."""
+    if point_on(mask, resolution, origin, x, y):
+        return (float(x), float(y), float(yaw))
+    r0, c0 = _cell_at(resolution, origin, x, y)
+    rows, cols = np.nonzero(mask)
+    i = int(np.argmin((rows - r0) ** 2 + (cols - c0) ** 2))
+    return (origin[0] + (cols[i] + 0.5) * resolution, origin[1] + (rows[i] + 0.5) * resolution, float(yaw))
+
+
 def nearest_start(
     grid: np.ndarray,
     resolution: float,
@@ -343,22 +366,31 @@ def nearest_start(
             f"no free start: no cell leaves {ROBOT_RADIUS + START_MARGIN:.2f} m of clearance for the robot; "
             "the world is too cramped at this resolution (for a map, also check negate and free_thresh)"
         )
-    r0 = math.floor((y - origin[1]) / resolution)
-    c0 = math.floor((x - origin[0]) / resolution)
-    if 0 <= r0 < grid.shape[0] and 0 <= c0 < grid.shape[1] and fits[r0, c0]:
-        return (float(x), float(y), float(yaw))
-    rows, cols = np.nonzero(fits)
-    i = int(np.argmin((rows - r0) ** 2 + (cols - c0) ** 2))
-    return (
-        origin[0] + (cols[i] + 0.5) * resolution,
-        origin[1] + (rows[i] + 0.5) * resolution,
-        float(yaw),
-    )
+    return _nearest_marked_pose(fits, resolution, origin, x, y, yaw)
 
 
 #: Regions within this fraction of the largest one's size count as "as large": the
 #: default start goes to the one of them nearest the preferred point.
 REGION_SIZE_TOLERANCE = 0.1
+
+
+def _largest_regions(grid: np.ndarray, resolution: float, fits: np.ndarray) -> np.ndarray:
+    """Bool (H, W): the cells of the regions ``default_start`` chooses among.
+
+    Regions are the 4-connected cell centres where the robot disc fits (as
+    ``World.reachable``), sized in cells; only those holding a cell of ``fits`` (bool
+    (H, W), the allowed start cells) count, and of those the ones at least (1 -
+    ``REGION_SIZE_TOLERANCE``) as large as the largest.
+    """
+    labels, n = ndimage.label(disc_fits(grid, ROBOT_RADIUS, resolution), structure=_FOUR)
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    sizes[0] = 0
+    has_start = np.zeros(n + 1, bool)
+    has_start[labels[fits]] = True
+    sizes[~has_start] = 0
+    big = sizes >= (1.0 - REGION_SIZE_TOLERANCE) * sizes.max()
+    big[0] = False
+    return big[labels]
 
 
 def default_start(
@@ -382,21 +414,7 @@ def default_start(
     fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, resolution)
     if not fits.any():
         return nearest_start(grid, resolution, origin, x, y, yaw)  # raises its error
-    labels, n = ndimage.label(disc_fits(grid, ROBOT_RADIUS, resolution), structure=_FOUR)
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)
-    sizes[0] = 0
-    has_start = np.zeros(n + 1, bool)
-    has_start[labels[fits]] = True
-    sizes[~has_start] = 0
-    big = sizes >= (1.0 - REGION_SIZE_TOLERANCE) * sizes.max()
-    big[0] = False
-    rows, cols = np.nonzero(fits & big[labels])
-    r0 = math.floor((y - origin[1]) / resolution)
-    c0 = math.floor((x - origin[0]) / resolution)
-    if 0 <= r0 < grid.shape[0] and 0 <= c0 < grid.shape[1] and fits[r0, c0] and big[labels[r0, c0]]:
-        return (float(x), float(y), float(yaw))
-    i = int(np.argmin((rows - r0) ** 2 + (cols - c0) ** 2))
-    return (origin[0] + (cols[i] + 0.5) * resolution, origin[1] + (rows[i] + 0.5) * resolution, float(yaw))
+    return _nearest_marked_pose(fits & _largest_regions(grid, resolution, fits), resolution, origin, x, y, yaw)
 
 
 def reachable_warning(world: World) -> str | None:

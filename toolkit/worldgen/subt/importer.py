@@ -30,7 +30,7 @@ from toolkit.worldgen.subt.layout import Layout, build_layout
 from toolkit.worldgen.subt.raster import paint, rasterise
 from toolkit.worldgen.subt.sdf import parse_sdf
 from toolkit.worldgen.subt.tile import tile_family
-from toolkit.worldgen.world import World, check_resolution, disc_fits, keep_reachable, nearest_start
+from toolkit.worldgen.world import World, check_resolution, disc_fits, keep_reachable, nearest_start, point_on
 
 
 def _start(layout: Layout, grid: np.ndarray, res: float, origin: tuple[float, float]) -> tuple[tuple[float, float, float], str]:
@@ -41,10 +41,8 @@ def _start(layout: Layout, grid: np.ndarray, res: float, origin: tuple[float, fl
     x, y, _z, yaw = st.pose
     dx, dy = STAGING_SPAWN_M.get(st.type, (0.0, 0.0))
     sx, sy = x + math.cos(yaw) * dx - math.sin(yaw) * dy, y + math.sin(yaw) * dx + math.cos(yaw) * dy
-    fits = disc_fits(grid, ROBOT_RADIUS + START_MARGIN, res)
-    r, c = int(math.floor((sy - origin[1]) / res)), int(math.floor((sx - origin[0]) / res))
     what = f"staging area spawn point ({sx:g}, {sy:g})"
-    if 0 <= r < grid.shape[0] and 0 <= c < grid.shape[1] and fits[r, c]:
+    if point_on(disc_fits(grid, ROBOT_RADIUS + START_MARGIN, res), res, origin, sx, sy):
         return (sx, sy, yaw), what
     own = np.zeros(grid.shape, dtype=bool)
     for rect in st.rects:
