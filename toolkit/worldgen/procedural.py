@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-from typing import Any, Callable, ClassVar, Protocol
+from typing import Any, Callable, ClassVar, Protocol, Self
 
 import numpy as np
 from scipy import ndimage
@@ -28,7 +28,14 @@ from scipy import ndimage
 from toolkit.errors import AutosearchError
 from toolkit.worldgen.artifact_sites import ARTIFACT_STREAM, artifact_rng, place_artifacts
 from toolkit.worldgen.artifacts import TUNNEL_TYPES, URBAN_TYPES
-from toolkit.worldgen.constants import FREE, GRID_DTYPE, MAX_GRID_CELLS_PER_SIDE, OCCUPIED, ROBOT_RADIUS
+from toolkit.worldgen.constants import (
+    DEFAULT_RESOLUTION,
+    FREE,
+    GRID_DTYPE,
+    MAX_GRID_CELLS_PER_SIDE,
+    OCCUPIED,
+    ROBOT_RADIUS,
+)
 from toolkit.worldgen.world import World, disc_footprint, keep_reachable, nearest_start
 
 #: Smallest and largest side of a procedural world, metres. Below 40 m a world has no
@@ -135,6 +142,12 @@ def lerp(a: float, b: float, t: float) -> float:
     return a + (b - a) * t
 
 
+def ramp(easy: float, hard: float, difficulty: float, digits: int = 3) -> float:
+    """A knob at ``difficulty``: ``easy`` at 0 to ``hard`` at 1, rounded to ``digits``
+    decimals so that the knobs a world records read as short numbers."""
+    return round(lerp(easy, hard, difficulty), digits)
+
+
 def grid_side(size_m: float, resolution: float) -> int:
     """Cells per side of a square world of ``size_m`` at ``resolution``."""
     return max(int(round(size_m / resolution)), 1)
@@ -225,9 +238,10 @@ class ProceduralGenerator:
 
     A subclass sets ``kind`` and ``REACHABLE_FRACTION_RANGE``, declares the fields
     ``size_m``, ``resolution`` and ``difficulty`` among its knobs, checks its own knobs
-    in :meth:`_check_knobs` and draws the free mask of one layout attempt in
-    :meth:`_draw`; this class checks the common knobs, lists them (:meth:`params`),
-    runs the attempt loop (:meth:`generate`) and records the provenance.
+    in :meth:`_check_knobs`, sets them for a difficulty in :meth:`_knobs_for` and draws
+    the free mask of one layout attempt in :meth:`_draw`; this class checks the common
+    knobs, builds a generator for a difficulty (:meth:`from_difficulty`), lists the knobs
+    (:meth:`params`), runs the attempt loop (:meth:`generate`) and records the provenance.
     """
 
     kind: ClassVar[str]
@@ -254,13 +268,20 @@ class ProceduralGenerator:
         for name in names:
             check_unit(name, getattr(self, name))
 
-    @staticmethod
-    def _check_difficulty_args(difficulty: Any, size_m: Any, resolution: Any) -> tuple[float, float]:
-        """The checked ``(difficulty, size_m)`` of a ``from_difficulty`` call."""
+    @classmethod
+    def from_difficulty(cls, difficulty: float, size_m: float, resolution: float = DEFAULT_RESOLUTION) -> Self:
+        """The generator for ``difficulty`` in [0, 1] on a square of ``size_m`` metres:
+        the knobs of :meth:`_knobs_for` (whose docstring says what harder means), with
+        ``difficulty`` as the label its worlds carry."""
         d = check_difficulty(difficulty)
         size = check_size(size_m)
         check_resolution(resolution, size)
-        return d, size
+        return cls(size_m=size, resolution=float(resolution), difficulty=d, **cls._knobs_for(d, size))
+
+    @staticmethod
+    def _knobs_for(d: float, size: float) -> dict[str, Any]:
+        """The generator's own knobs at the checked difficulty ``d`` on a ``size`` m square."""
+        raise NotImplementedError
 
     def params(self) -> dict[str, Any]:
         """All knobs (JSON-serialisable), without the difficulty label."""

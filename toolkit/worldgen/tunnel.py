@@ -34,14 +34,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from scipy import ndimage
 from skimage import draw
 
 from toolkit.worldgen.constants import DEFAULT_RESOLUTION
-from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, smooth_noise
+from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, ramp, smooth_noise
 
 #: Accepted reachable area / size_m² of a tunnel world (worlds of ``from_difficulty``).
 REACHABLE_FRACTION_RANGE = (0.06, 0.14)
@@ -113,12 +113,10 @@ class TunnelGenerator(ProceduralGenerator):
         check_between("rubble_density", self.rubble_density, 0.0, 50.0, unit="per 1000 m²")
         check_between("fill_fraction", self.fill_fraction, 0.01, 0.3, unit="")
 
-    # --- construction ------------------------------------------------------------
-    @classmethod
-    def from_difficulty(
-        cls, difficulty: float, size_m: float, resolution: float = DEFAULT_RESOLUTION
-    ) -> "TunnelGenerator":
-        """Knobs for ``difficulty`` in [0, 1] on a square of ``size_m`` metres.
+    # --- knobs of a difficulty (``from_difficulty``: ProceduralGenerator) ---------
+    @staticmethod
+    def _knobs_for(d: float, size: float) -> dict[str, Any]:
+        """Knobs for difficulty ``d`` in [0, 1] on a square of ``size`` metres.
 
         Harder means narrower tunnels (3–6 m at 0 down to 2–4 m at 1), denser junctions
         (34 m down to 24 m apart, and at most a quarter of the size), more branching
@@ -126,27 +124,23 @@ class TunnelGenerator(ProceduralGenerator):
         stronger meander and wall roughness, and boulders (0 → 10 per 1000 m²). The target
         floor area grows a little (8 → 10 % of the square).
         """
-        d, size = cls._check_difficulty_args(difficulty, size_m, resolution)
         spacing = min(lerp(34.0, 24.0, d), max(size / 4.0, 14.0))
         width_max = min(lerp(6.0, 4.0, d), (spacing - 2.0) / 2.0)
         width_min = min(lerp(3.0, 2.0, d), width_max)
-        return cls(
-            size_m=size,
-            resolution=float(resolution),
+        return dict(
             width_min_m=round(width_min, 3),
             width_max_m=round(width_max, 3),
             node_spacing_m=round(spacing, 3),
-            straightness=round(lerp(0.75, 0.4, d), 3),
-            branching=round(lerp(0.1, 0.6, d), 3),
-            loop_probability=round(lerp(0.05, 0.3, d), 3),
-            dead_end_probability=round(lerp(0.05, 0.45, d), 3),
-            wiggle=round(lerp(0.05, 0.12, d), 3),
-            roughness_m=round(lerp(0.25, 0.6, d), 3),
+            straightness=ramp(0.75, 0.4, d),
+            branching=ramp(0.1, 0.6, d),
+            loop_probability=ramp(0.05, 0.3, d),
+            dead_end_probability=ramp(0.05, 0.45, d),
+            wiggle=ramp(0.05, 0.12, d),
+            roughness_m=ramp(0.25, 0.6, d),
             cavern_probability=0.5,
             cavern_radius_m=round(min(lerp(6.0, 7.5, d), 0.24 * spacing), 3),
-            rubble_density=round(lerp(0.0, 10.0, d), 3),
-            fill_fraction=round(lerp(0.08, 0.10, d), 4),
-            difficulty=d,
+            rubble_density=ramp(0.0, 10.0, d),
+            fill_fraction=ramp(0.08, 0.10, d, digits=4),
         )
 
     # --- generation (``generate`` and ``params``: ProceduralGenerator) -------------

@@ -53,12 +53,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
-from toolkit.worldgen.constants import DEFAULT_RESOLUTION
-from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, passage_cells
+from toolkit.worldgen.procedural import ProceduralGenerator, check_between, grid_side, lerp, passage_cells, ramp
 from toolkit.worldgen.urban_knobs import UrbanKnobs
 from toolkit.worldgen.urban_lattice import UNIT_M
 from toolkit.worldgen.urban_site import Plan, UrbanLayout, plan_site
@@ -93,12 +92,10 @@ class UrbanGenerator(UrbanKnobs, ProceduralGenerator):
         check_between("clutter_density", self.clutter_density, 0.0, 20.0, unit="per 100 m²")
         check_between("entrances_max", self.entrances_max, 1, 4, unit="")
 
-    # --- construction ------------------------------------------------------------
-    @classmethod
-    def from_difficulty(
-        cls, difficulty: float, size_m: float, resolution: float = DEFAULT_RESOLUTION
-    ) -> "UrbanGenerator":
-        """Knobs for ``difficulty`` in [0, 1] on a square of ``size_m`` metres.
+    # --- knobs of a difficulty (``from_difficulty``: ProceduralGenerator) ---------
+    @staticmethod
+    def _knobs_for(d: float, size: float) -> dict[str, Any]:
+        """Knobs for difficulty ``d`` in [0, 1] on a square of ``size`` metres.
 
         Harder means narrower corridors (3.5 → 2 m) and doorways (2 → 1.5 m), smaller and
         so more rooms (sides 5–14 m → 3.5–9 m: more branching), more extra doorways
@@ -107,29 +104,25 @@ class UrbanGenerator(UrbanKnobs, ProceduralGenerator):
         (0 → 5 pieces per 100 m²). Lots and streets scale with the size (lots 14–36 m to
         30–90 m, streets 6–10 m).
         """
-        d, size = cls._check_difficulty_args(difficulty, size_m, resolution)
         street = float(np.clip(0.04 * size, 6.0, 10.0))
-        return cls(
-            size_m=size,
-            resolution=float(resolution),
-            building_coverage=round(lerp(0.3, 0.34, d), 3),
+        return dict(
+            building_coverage=ramp(0.3, 0.34, d),
             lot_min_m=round(float(np.clip(0.2 * size, 14.0, 36.0)), 3),
             lot_max_m=round(float(np.clip(0.35 * size, 30.0, 90.0)), 3),
             street_gap_m=round(street, 3),
             passage_width_m=round(min(lerp(4.0, 3.0, d), street - 2.0), 3),
-            corridor_width_m=round(lerp(3.5, 2.0, d), 3),
-            cross_corridor_spacing_m=round(lerp(36.0, 24.0, d), 3),
-            room_min_m=round(lerp(5.0, 3.5, d), 3),
-            room_max_m=round(lerp(14.0, 9.0, d), 3),
-            door_width_m=round(lerp(2.0, 1.5, d), 3),
-            extra_door_probability=round(lerp(0.05, 0.35, d), 3),
-            corridor_door_probability=round(lerp(0.8, 0.6, d), 3),
-            hall_probability=round(lerp(0.3, 0.1, d), 3),
-            stairwell_probability=round(lerp(0.1, 0.6, d), 3),
-            clutter_density=round(lerp(0.0, 5.0, d), 3),
+            corridor_width_m=ramp(3.5, 2.0, d),
+            cross_corridor_spacing_m=ramp(36.0, 24.0, d),
+            room_min_m=ramp(5.0, 3.5, d),
+            room_max_m=ramp(14.0, 9.0, d),
+            door_width_m=ramp(2.0, 1.5, d),
+            extra_door_probability=ramp(0.05, 0.35, d),
+            corridor_door_probability=ramp(0.8, 0.6, d),
+            hall_probability=ramp(0.3, 0.1, d),
+            stairwell_probability=ramp(0.1, 0.6, d),
+            clutter_density=ramp(0.0, 5.0, d),
             entrances_max=int(round(lerp(1.0, 3.0, d))),
-            outdoor_loop_probability=round(lerp(0.05, 0.4, d), 3),
-            difficulty=d,
+            outdoor_loop_probability=ramp(0.05, 0.4, d),
         )
 
     # --- generation (``generate`` and ``params``: ProceduralGenerator) -------------
