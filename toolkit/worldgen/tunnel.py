@@ -291,7 +291,7 @@ class _Dig:
         self.area = 0.0
         self.active: list[int] = []  # dug sites growth may resume from
 
-    def dig_adit(self) -> np.ndarray:
+    def open_adit(self) -> np.ndarray:
         """Dig the entrance adit, straight from the west edge to a random site of the
         first lattice column, and return its portal (x, y), where the robot starts."""
         pos, rng = self.lattice.pos, self.rng
@@ -437,7 +437,7 @@ def _grow_network(gen: TunnelGenerator, rng: np.random.Generator) -> TunnelLayou
     """
     lattice = _junction_lattice(gen, rng)
     dig = _Dig(gen, lattice, rng)
-    portal = dig.dig_adit()
+    portal = dig.open_adit()
     dig.grow()
     tunnels = _tunnel_profiles(dig)
     polys, centres = _cavern_chambers(dig.caverns, lattice.pos, gen.size_m, rng)
