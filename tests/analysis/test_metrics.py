@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests.analysis.helpers import eval_run, three_episodes, train_run
-from toolkit.analysis.metrics import (Summary, bound_m2, bound_speed, budget_s, episode_metrics, per_world_summary,
+from toolkit.analysis.metrics import (Summary, bound_m2, bound_speed, budget_s, episode_metrics, eval_summary,
                                       search_rate, search_speed)
 from toolkit.analysis.runs import load_run
 from toolkit.analysis.tables import groups, summary_rows
@@ -82,21 +82,71 @@ def test_summary_of_one_and_none():
     assert Summary.of([]).n == 0 and math.isnan(Summary.of([]).mean)
 
 
-def test_per_world_summary():
-    rows = [
-        {"world": "b", "searched_m2": 10.0, "time_s": 10.0, "coverage": 0.1, "collisions": 0, "exhausted": False,
-         "artifacts_found": 3, "artifacts_total": 20},
-        {"world": "a", "searched_m2": 3.0, "time_s": 1.0, "coverage": 0.5, "collisions": 1, "exhausted": False},
-        {"world": "b", "searched_m2": 40.0, "time_s": 20.0, "coverage": 0.3, "collisions": 1, "exhausted": True,
-         "artifacts_found": 6, "artifacts_total": 20},
-    ]
-    b, a = per_world_summary(rows)  # in order of first appearance
-    # A/T: 10 / 10 = 1 and 40 / 20 = 2 on b; 3 / 1 on a
-    assert b == {"world": "b", "episodes": 2, "speed_mean": 1.5, "speed_max": 2.0,
-                 "coverage_mean": pytest.approx(0.2), "collisions": 1, "exhausted": 1, "artifacts_mean": 4.5,
-                 "artifacts_total": 20}
-    assert a["episodes"] == 1 and a["speed_mean"] == 3.0 and a["collisions"] == 1 and a["exhausted"] == 0
-    assert math.isnan(a["artifacts_mean"]) and a["artifacts_total"] == 0  # rows from before artifacts
+def eval_rows():
+    # world b (tunnel): 10 m^2 in 10 s, 40 m^2 in 20 s; world a (urban): 3 m^2 in 1 s, 7 m^2 in 7 s;
+    # world c (urban): 50 m^2 in 25 s, 30 m^2 in 30 s
+    def row(world, area, t, **kw):
+        return {"world": world, "searched_m2": area, "time_s": t, "coverage": area / 100, "collisions": 0,
+                "exhausted": False, "artifacts_found": 0, "artifacts_total": 0, **kw}
+
+    return [row("b", 10.0, 10.0, artifacts_found=3, artifacts_total=20), row("a", 3.0, 1.0, collisions=1),
+            row("b", 40.0, 20.0, collisions=1, exhausted=True, artifacts_found=6, artifacts_total=20),
+            row("a", 7.0, 7.0), row("c", 50.0, 25.0), row("c", 30.0, 30.0)]
+
+
+def test_eval_summary_per_world_then_pooled():
+    rows = eval_rows()
+    s = eval_summary(rows, {"a": "urban", "b": "tunnel", "c": "urban"})
+    assert [(r["name"], r["pooled"], r["worlds"], r["episodes"]) for r in s] == [
+        ("b", False, 1, 2), ("a", False, 1, 2), ("c", False, 1, 2),
+        ("tunnel", True, 1, 2), ("urban", True, 2, 4), ("all worlds", True, 3, 6)]
+    b, a, c, tunnel, urban, every = s
+    # A/T: b 1 and 2; a 3 and 1; c 2 and 1
+    assert b["speed_mean"] == 1.5 and b["speed_max"] == 2.0 and b["searched_mean"] == 25.0
+    assert b["collisions"] == 1 and b["exhausted"] == 1 and b["artifacts_mean"] == 4.5 and b["artifacts_total"] == 20
+    assert a["searched_mean"] == 5.0 and a["speed_mean"] == 2.0 and a["speed_max"] == 3.0
+    # urban pools a and c: areas 3, 7, 50, 30 -> 22.5 m^2; speeds 3, 1, 2, 1 -> 1.75
+    assert urban["searched_mean"] == 22.5 and urban["speed_mean"] == 1.75 and urban["speed_max"] == 3.0
+    assert urban["collisions"] == 1 and urban["coverage_mean"] == pytest.approx(0.225)
+    assert tunnel["searched_mean"] == b["searched_mean"]
+    # all six: (10 + 40 + 3 + 7 + 50 + 30) / 6 = 23.33 m^2; speeds (1 + 2 + 3 + 1 + 2 + 1) / 6 = 1.667
+    assert every["searched_mean"] == pytest.approx(140 / 6) and every["speed_mean"] == pytest.approx(10 / 6)
+    assert every["collisions"] == 2 and every["exhausted"] == 1
+    # artifacts: found 3, 0, 6, 0, 0, 0 of totals 20, 0, 20, 0, 0, 0 per episode
+    assert every["artifacts_mean"] == 1.5 and every["artifacts_total"] == pytest.approx(40 / 6)
+
+
+def test_eval_summary_without_kinds_and_of_one_world():
+    rows = eval_rows()
+    # no kinds (a bank that is gone) or a single kind: all worlds is the only pooled row
+    for kinds in (None, {"a": "urban", "b": "urban", "c": "urban"}, {"a": "urban", "b": "tunnel"}):
+        names = [r["name"] for r in eval_summary(rows, kinds) if r["pooled"]]
+        assert names == ["all worlds"], kinds
+    one = [r for r in rows if r["world"] == "a"]
+    (a,) = eval_summary(one)  # a single world: its row is the pooled one
+    assert a["name"] == "a" and not a["pooled"]
+    old = [{k: v for k, v in r.items() if not k.startswith("artifacts")} for r in one]
+    (a,) = eval_summary(old)  # rows from before artifacts
+    assert math.isnan(a["artifacts_mean"]) and a["artifacts_total"] == 0
+
+
+def test_print_summary_ends_with_pooled_rows(monkeypatch):
+    from rich.console import Console
+
+    import toolkit.cli.evaluate as cli_eval
+
+    console = Console(record=True, width=200)
+    monkeypatch.setattr(cli_eval, "out", console)
+    cli_eval.print_summary(eval_rows(), "cfe -> runs/x", {"a": "urban", "b": "tunnel", "c": "urban"})
+    lines = [" ".join(line.replace("│", " ").replace("┃", " ").split()) for line in console.export_text().splitlines()]
+    assert "world episodes searched mean (m²) speed mean A/T (m²/s) speed max coverage mean collisions exhausted " \
+           "artifacts mean" in lines
+    assert "b 2 25 1.50 2.00 0.250 1 1 4.5 of 20" in lines
+    # a rule under the worlds, then the pooled rows
+    below = lines.index("c 2 40 1.50 2.00 0.400 0 0 0.0 of 0") + 1
+    assert lines[below].startswith("├") and lines[below + 1] == "tunnel (1 world) 2 25 1.50 2.00 0.250 1 1 4.5 of 20"
+    assert "urban (2 worlds) 4 22 1.75 3.00 0.225 1 0 0.0 of 0" in lines  # 22.5 m^2 to even: 22
+    assert lines[-2] == "all 3 worlds 6 23 1.67 3.00 0.233 2 1 1.5 of 6.7"
 
 
 def test_setting_labels_name_what_differs():

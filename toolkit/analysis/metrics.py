@@ -14,6 +14,9 @@ figure and report of the toolkit.
 - physical bound: a camera of range r on a robot of top speed v searches at most
   π r² + 2 r v T square metres in time T (a disc of radius r swept along a path of
   length v T); methods are reported as a fraction of it and of an oracle planner.
+
+``eval_summary`` is the table 'autosearch eval' prints: per world, then pooled per world
+kind and over all worlds, with the mean searched area A(T_end) beside the speeds.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from toolkit.analysis.bootstrap import mean_interval
+from toolkit.analysis.worldsets import pooled_sets
 
 
 def budget_s(sim: Mapping[str, Any]) -> float:
@@ -144,20 +148,35 @@ class Summary:
         return cls(int(x.size), float(x.mean()), float(x.max()), std, lo, hi)
 
 
-def per_world_summary(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per world (in order of first appearance) of an evaluation's rows: episodes, mean
-    and max search speed (the paper's A/T, m²/s), mean coverage, collisions, exhausted
-    episodes, and the mean artifacts found of the world's total (NaN and 0 for rows
-    without artifact columns)."""
+def eval_summary(rows: Sequence[dict[str, Any]], kinds: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """The summary of an evaluation's rows (``toolkit.evaluate.runner.COLUMNS``): one
+    row per world (in order of first appearance), then, over more than one world, the
+    pooled rows (``worldsets.pooled_sets``: per world kind of ``kinds``, world name ->
+    kind, and all worlds) with ``pooled`` True.
+
+    Each row: ``name``, ``worlds``, ``episodes``, ``searched_mean`` (mean A(T_end), m²:
+    an episode that ends early keeps its area, as the search rate counts it),
+    ``speed_mean`` and ``speed_max`` (the paper's A/T, m²/s), ``coverage_mean``,
+    ``collisions``, ``exhausted``, ``artifacts_mean`` found by the end and
+    ``artifacts_total`` (mean of the worlds' totals per episode; NaN and 0 for rows
+    without artifact columns). Pooled rows pool episodes: every world of an evaluation
+    has the same number.
+    """
+    names = list(dict.fromkeys(r["world"] for r in rows))
+    sets = [(w, [w], False) for w in names]
+    if len(names) > 1:
+        sets += [(name, ws, True) for name, ws in pooled_sets(names, kinds or {})]
     out = []
-    for name in dict.fromkeys(r["world"] for r in rows):
-        sel = [r for r in rows if r["world"] == name]
-        speed = search_speed([r["searched_m2"] for r in sel], [r["time_s"] for r in sel])
+    for name, ws, pooled in sets:
+        sel = [r for r in rows if r["world"] in ws]
+        area = np.array([r["searched_m2"] for r in sel], np.float64)
+        speed = search_speed(area, [r["time_s"] for r in sel])
         out.append({
-            "world": name, "episodes": len(sel), "speed_mean": float(speed.mean()), "speed_max": float(speed.max()),
+            "name": name, "pooled": pooled, "worlds": len(ws), "episodes": len(sel),
+            "searched_mean": float(area.mean()), "speed_mean": float(speed.mean()), "speed_max": float(speed.max()),
             "coverage_mean": float(np.mean([r["coverage"] for r in sel])),
             "collisions": int(sum(r["collisions"] for r in sel)), "exhausted": int(sum(r["exhausted"] for r in sel)),
             "artifacts_mean": float(np.mean([r.get("artifacts_found", np.nan) for r in sel])),
-            "artifacts_total": int(sel[0].get("artifacts_total", 0)),
+            "artifacts_total": float(np.mean([r.get("artifacts_total", 0) for r in sel])),
         })
     return out

@@ -14,18 +14,26 @@ from toolkit.cli.options import (Alpha, AlphaRange, Checkpoint, Envs, Force, Max
 from toolkit.errors import AutosearchError
 
 
-def print_summary(rows: list[dict], title: str) -> None:
-    """The per-world table of an evaluation's rows."""
-    from toolkit.analysis.metrics import per_world_summary
+def print_summary(rows: list[dict], title: str, kinds: dict[str, str] | None = None) -> None:
+    """The table of an evaluation's rows: per world, then pooled per world kind
+    (``kinds``: world name -> kind) and over all worlds (``analysis.metrics.eval_summary``)."""
+    from toolkit.analysis.metrics import eval_summary
+    from toolkit.analysis.worldsets import set_label
 
     table = Table(title=literal(title))
-    for col in ("world", "episodes", "speed mean (m²/s)", "speed max", "coverage mean", "collisions", "exhausted",
-                "artifacts mean"):
+    for col in ("world", "episodes", "searched mean (m²)", "speed mean A/T (m²/s)", "speed max", "coverage mean",
+                "collisions", "exhausted", "artifacts mean"):
         table.add_column(col, justify="left" if col == "world" else "right")
-    for s in per_world_summary(rows):
-        table.add_row(literal(s["world"]), str(s["episodes"]), f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
+    summary = eval_summary(rows, kinds)
+    for k, s in enumerate(summary):
+        last_world = not s["pooled"] and k + 1 < len(summary) and summary[k + 1]["pooled"]
+        total = s["artifacts_total"]
+        table.add_row(literal(set_label(s["name"], s["worlds"]) if s["pooled"] else s["name"]), str(s["episodes"]),
+                      f"{s['searched_mean']:.0f}", f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
                       f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]),
-                      f"{s['artifacts_mean']:.1f} of {s['artifacts_total']}")
+                      f"{s['artifacts_mean']:.1f} of {total:.0f}" if total == round(total)
+                      else f"{s['artifacts_mean']:.1f} of {total:.1f}",
+                      end_section=last_world, style="bold" if s["pooled"] else None)
     out.print(table)
 
 
