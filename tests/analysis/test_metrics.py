@@ -158,3 +158,28 @@ def test_setting_labels_name_what_differs():
     assert setting_label(b, label_keys([a, b])) == "LiDAR 30 m, random start"
     assert label_keys([a, {**a, "crop_size": 16}]) == ["crop_size"]  # but named when they are all that differs
     assert label_keys([a, a]) == []
+
+
+def test_eval_prints_pooled_rows_per_kind_of_its_bank(tmp_path):
+    """'autosearch eval' passes its bank's world kinds: two worlds of two kinds give a
+    row per kind and one over both, with the mean searched area."""
+    from typer.testing import CliRunner
+
+    from cli import app
+    from tests.evaluate.test_eval import corridor, two_rooms
+    from toolkit.worldgen.bank import WorldBank
+
+    rooms, hall = two_rooms(), corridor()
+    rooms.kind, hall.kind = "urban", "tunnel"
+    WorldBank([rooms, hall]).save(tmp_path / "b.h5")
+    r = CliRunner().invoke(app, ["eval", "--method", "camera-frontier", "--worlds", str(tmp_path / "b.h5"),
+                                 "--episodes", "2", "--envs", "2", "--max-steps", "8", "--threads", "1",
+                                 "--out", str(tmp_path / "run")])
+    assert r.exit_code == 0, r.output
+    rows = load_run(tmp_path / "run", "eval", "test").run.rows()
+    lines = [" ".join(line.replace("│", " ").split()) for line in r.stdout.splitlines()]
+    mean = {w: np.mean([x["searched_m2"] for x in rows if x["world"] == w]) for w in ("rooms", "corridor")}
+    assert any(line.startswith(f"urban (1 world) 2 {mean['rooms']:.0f} ") for line in lines), r.stdout
+    assert any(line.startswith(f"tunnel (1 world) 2 {mean['corridor']:.0f} ") for line in lines), r.stdout
+    every = np.mean([x["searched_m2"] for x in rows])
+    assert any(line.startswith(f"all 2 worlds 4 {every:.0f} ") for line in lines), r.stdout

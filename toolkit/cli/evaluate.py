@@ -86,5 +86,5 @@ def eval(  # noqa: A001 - the command's name
         exc.add_note(f"nothing was written: a run folder is written once all its episodes are done, and "
                      f"{str(out_dir)!r} was left as it was")
         raise
-    print_summary(result.rows, f"{cfg.method} -> {out_dir}")
+    print_summary(result.rows, f"{cfg.method} -> {out_dir}", {w.name: w.kind for w in bank})
     say(f"{result.env_steps:,} env-steps in {result.seconds:.1f} s ({result.env_steps / result.seconds:,.0f} env-steps/s)")
