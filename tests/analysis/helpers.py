@@ -20,13 +20,14 @@ TRAIN_COLUMNS = ("episode", "iteration", "env_steps", "wall_s", "world", "level"
 
 
 def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None = None, seed: int = 0,
-             artifacts: bool = True) -> Path:
+             artifacts: bool = True, config: dict | None = None) -> Path:
     """An evaluation run: ``episodes`` give world, searched_m2, steps (time_s = steps
     dt) and optionally alpha, collisions, coverage, start, ``found_at`` (the steps at
     which artifacts were found) and ``total`` (the world's artifacts); curves rise
     linearly to the final area, count the artifacts found by each step, and are NaN
     after the episode's end. ``artifacts=False`` writes a run as the toolkit did before
-    artifacts (no artifact columns or curves)."""
+    artifacts (no artifact columns or curves). ``config`` adds to the manifest's config
+    (e.g. ``alpha_range``)."""
     sim = {**SIM, **(sim or {})}
     folder.mkdir(parents=True)
     rows, curves = [], np.full((len(episodes), sim["max_steps"] + 1), np.nan, np.float32)
@@ -52,7 +53,8 @@ def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None =
         write_episodes(folder / EPISODES, COLUMNS, rows)
         write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves, "artifacts_found": found})
     write_manifest(folder, {"kind": "eval", "seed": seed, "git_commit": "abc123",
-                            "config": {"method": method, "seed": seed, "sim": sim, "worlds": "no/such/bank.h5"}})
+                            "config": {"method": method, "seed": seed, "sim": sim, "worlds": "no/such/bank.h5",
+                                       **(config or {})}})
     return folder
 
 

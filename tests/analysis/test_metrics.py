@@ -183,3 +183,27 @@ def test_eval_prints_pooled_rows_per_kind_of_its_bank(tmp_path):
     assert any(line.startswith(f"tunnel (1 world) 2 {mean['corridor']:.0f} ") for line in lines), r.stdout
     every = np.mean([x["searched_m2"] for x in rows])
     assert any(line.startswith(f"all 2 worlds 4 {every:.0f} ") for line in lines), r.stdout
+
+
+def test_alpha_settings_are_groups_of_their_own(tmp_path):
+    # CFE at a fixed alpha 0.5 and CFE drawing alpha from U(0.25, 0.75), one simulator
+    # setting: two groups (they were pooled into one), named by their alpha
+    fixed = eval_run(tmp_path / "fixed", "camera-frontier", [{"area": 100.0}, {"area": 60.0}],
+                     config={"alpha_range": [0.5, 0.5]})
+    drawn = eval_run(tmp_path / "drawn", "camera-frontier", [{"area": 40.0, "alpha": 0.3}, {"area": 20.0, "alpha": 0.7}],
+                     config={"alpha_range": [0.25, 0.75]})
+    rnd = eval_run(tmp_path / "rnd", "random", [{"area": 10.0, "alpha": float("nan")}])
+    runs = [load_run(p, "eval", "t") for p in (fixed, drawn, rnd)]
+    assert [r.alpha for r in runs] == [(0.5, 0.5), (0.25, 0.75), None]
+    rows = summary_rows(groups(runs))
+    assert [(r["name"], r["episodes"]) for r in rows] == [("CFE (α 0.5)", 2), ("CFE (α U(0.25, 0.75))", 2),
+                                                          ("random", 1)]
+    assert rows[0]["rate"].mean == pytest.approx(1.6) and rows[1]["rate"].mean == pytest.approx(0.6)
+    # one fixed-alpha run alone: its legend name is the method's, its setting says the alpha
+    from toolkit.analysis.tables import run_setting
+
+    assert summary_rows(groups(runs[:1]))[0]["name"] == "CFE"
+    assert run_setting(runs[0], []) == "α 0.5" and run_setting(runs[2], []) == ""
+    # a method the registry does not know has an alpha where its episodes recorded one
+    plugin = load_run(eval_run(tmp_path / "plugin", "my-planner", [{"area": 5.0, "alpha": 0.2}]), "eval", "t")
+    assert plugin.alpha == (0.2, 0.2)

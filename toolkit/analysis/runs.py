@@ -12,7 +12,10 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from toolkit.errors import AutosearchError
+from toolkit.methods import get_method, method_names
 from toolkit.provenance import file_sha256
 from toolkit.rundir import CURVES, EPISODES, MANIFEST, Run, read_run
 from toolkit.sim.config import with_added
@@ -64,6 +67,23 @@ class AnalysisRun:
         """What tables and legends call the run's method: the label it was run with
         (``eval --label``, e.g. "BC only"), else the method."""
         return str(self.run.manifest.get("label") or self.method)
+
+    @property
+    def alpha(self) -> tuple[float, float] | None:
+        """The run's alpha setting (lo, hi): drawn uniformly per episode, fixed where
+        lo == hi; None for a method without an alpha (the registry says so, or, for a
+        method this toolkit does not know, no episode recorded one)."""
+        if self.method in method_names():
+            if not get_method(self.method).uses_alpha:
+                return None
+        elif not np.isfinite(self.run.columns.get("alpha", np.array([np.nan]))).any():
+            return None
+        given = self.run.manifest.get("config", {}).get("alpha_range")
+        if given is not None:
+            return float(given[0]), float(given[1])
+        a = self.run.columns["alpha"]
+        a = a[np.isfinite(a)]
+        return float(a.min()), float(a.max())
 
     @property
     def worlds(self) -> list[str]:

@@ -65,11 +65,26 @@ def setting_label(sim: dict[str, Any], keys: Sequence[str]) -> str:
     return ", ".join(_label(k, sim.get(k)) for k in keys)
 
 
+def alpha_label(alpha: tuple[float, float] | None) -> str:
+    """"α 0.5" (fixed), "α U(0.25, 0.75)" (drawn per episode), "" (no alpha)."""
+    if alpha is None:
+        return ""
+    lo, hi = alpha
+    return f"α {lo:g}" if lo == hi else f"α U({lo:g}, {hi:g})"
+
+
+def run_setting(r: AnalysisRun, keys: Sequence[str], alpha: bool = True) -> str:
+    """What sets a run apart in a table: the simulator fields ``keys`` and (``alpha``)
+    its alpha; "" when neither."""
+    return ", ".join(x for x in (setting_label(r.sim, keys), alpha_label(r.alpha) if alpha else "") if x)
+
+
 @dataclasses.dataclass
 class Group:
     """The episodes of one method in one setting on one world (runs pooled)."""
 
     method: str
+    """What tables call the runs' method: their label, else the method."""
     world: str
     kind: str
     """World kind from its bank (``subt-urban``, ``tunnel``, ...), "" when unknown."""
@@ -78,6 +93,10 @@ class Group:
     sim: dict[str, Any]
     runs: list[str]
     metrics: EpisodeMetrics
+    base_method: str = ""
+    """The registry's method the runs ran (``method`` may be a label)."""
+    alpha: tuple[float, float] | None = None
+    """The runs' alpha setting (``AnalysisRun.alpha``)."""
 
     @property
     def name(self) -> str:
@@ -86,21 +105,26 @@ class Group:
 
 
 def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
-    """Groups in the order of the runs, then of their worlds."""
+    """Groups in the order of the runs, then of their worlds. Runs of one method at
+    two alpha settings are two groups, whose settings name their alpha."""
     keys = label_keys([r.sim for r in runs])
-    out: dict[tuple[str, str, str], Group] = {}
+    alphas: dict[str, set] = {}
+    for r in runs:
+        alphas.setdefault(r.display, set()).add(r.alpha)
+    out: dict[tuple, Group] = {}
     for r in runs:
         kinds = world_kinds(r)
         m = episode_metrics(r.run.columns, r.sim, r.kind)
+        setting = run_setting(r, keys, alpha=len(alphas[r.display]) > 1)
         for w in r.worlds:
             sel = m.select(m.world == w)
-            k = (r.display, sim_key(r.sim), w)
+            k = (r.display, sim_key(r.sim), r.alpha, w)
             if k in out:
                 g = out[k]
                 g.runs.append(r.label)
                 g.metrics = _concat(g.metrics, sel)
             else:
-                out[k] = Group(r.display, w, kinds.get(w, ""), setting_label(r.sim, keys), r.sim, [r.label], sel)
+                out[k] = Group(r.display, w, kinds.get(w, ""), setting, r.sim, [r.label], sel, r.method, r.alpha)
     return list(out.values())
 
 
