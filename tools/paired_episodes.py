@@ -1,8 +1,8 @@
 """Compare two evaluation runs start by start: where does method A lose to method B?
 
 Both runs must have evaluated the same worlds, seed and starts (e.g. two methods under
-one ``heldout_*.yaml``); their ``episodes.csv`` rows are paired by world and episode
-index. Per kind of world (from the run's world bank; without it, the name up to its
+one ``heldout_*.yaml``); their episodes are paired by world and episode id
+(``toolkit.analysis.pairing``, as the report's paired ratios are). Per kind of world (from the run's world bank; without it, the name up to its
 first digit), it prints the mean searched m² of each, the number of episodes in
 which A searched less than ``--below`` times what B searched from the same start
 ("lost"), and A / B over the other episodes. A mean can hide that a policy matches a
@@ -18,6 +18,8 @@ import re
 import sys
 from collections import defaultdict
 
+from toolkit.analysis.metrics import episode_metrics
+from toolkit.analysis.pairing import pair_episodes
 from toolkit.analysis.runs import AnalysisRun, load_run, world_kinds
 from toolkit.errors import AutosearchError
 
@@ -36,16 +38,14 @@ def group_of(world: str, kinds: dict[str, str]) -> str:
 
 def compare(a: AnalysisRun, b: AnalysisRun, below: float) -> list[tuple]:
     """Per group: (group, episodes, mean A, mean B, lost, A / B over the rest)."""
-    ra = {(r["world"], r["episode"]): r for r in a.run.rows()}
-    rb = {(r["world"], r["episode"]): r for r in b.run.rows()}
-    if ra.keys() != rb.keys():
-        raise AutosearchError("the runs evaluated different worlds or episodes: pair runs of one evaluation config")
-    if any(ra[k].get("seed") != rb[k].get("seed") for k in ra):
-        raise AutosearchError("the runs used different seeds, so their starts differ: evaluate both with one seed")
+    ma, mb = (episode_metrics(r.run.columns, r.sim) for r in (a, b))
+    p = pair_episodes(ma, mb)
+    if not p:
+        raise AutosearchError(f"the runs cannot be paired: {p.reason}: pair runs of one evaluation config and seed")
     kinds = world_kinds(a)
     pairs = defaultdict(list)
-    for k in sorted(ra):
-        pairs[group_of(k[0], kinds)].append((float(ra[k]["searched_m2"]), float(rb[k]["searched_m2"])))
+    for w, x, y in zip(ma.world[p.a], ma.area[p.a], mb.area[p.b]):
+        pairs[group_of(str(w), kinds)].append((float(x), float(y)))
     rows = []
     for g, ab in sorted(pairs.items()):
         lost = [x < below * y for x, y in ab]

@@ -86,6 +86,9 @@ class EpisodeMetrics:
     them: training runs, runs from before artifacts)."""
     artifacts_total: np.ndarray
     """float (n,) artifacts of the episode's world (NaN where not recorded)."""
+    seed: np.ndarray
+    """int64 (n,) the run's seed of each episode (-1 where episodes.csv has no seed
+    column: training runs): pairs episodes of two methods."""
 
     def select(self, mask: np.ndarray) -> EpisodeMetrics:
         return EpisodeMetrics(**{f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)})
@@ -122,7 +125,8 @@ def episode_metrics(columns: Mapping[str, np.ndarray], sim: Mapping[str, Any], k
         alpha=alpha, area=area, duration=duration, speed=search_speed(area, duration),
         rate=search_rate(area, budget), coverage=np.asarray(columns["coverage"], np.float64), collided=collided,
         speed_bound=area / bound_m2(r, v, duration), rate_bound=area / bound_m2(r, v, budget), start=start,
-        artifacts=found, artifacts_total=total)
+        artifacts=found, artifacts_total=total,
+        seed=np.asarray(columns["seed"], np.int64) if "seed" in columns else np.full(n, -1, np.int64))
 
 
 @dataclasses.dataclass(frozen=True)

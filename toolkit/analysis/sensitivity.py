@@ -23,7 +23,8 @@ from toolkit.analysis.figures import check_figure_out, colour, new_figure, save_
 from toolkit.analysis.metrics import Summary
 from toolkit.analysis.paper import PAPER
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance
-from toolkit.analysis.tables import Group, groups, paired, ratio, sim_key, varying_keys
+from toolkit.analysis.pairing import pair_episodes
+from toolkit.analysis.tables import Group, concat, groups, paired_ratio, sim_key, varying_keys
 from toolkit.errors import AutosearchError
 
 METHODS = ("camera-frontier", "map-frontier")
@@ -55,19 +56,15 @@ def sensitivity_cells(runs: Sequence[AnalysisRun], metric: str = "rate") -> list
         if len(worlds) > 1:
             sets.append((ALL, "all", worlds))
         for name, level, ws in sets:
-            cfe = [by[(lidar, w, METHODS[0])].metrics for w in ws]
-            mfe = [by[(lidar, w, METHODS[1])].metrics for w in ws]
-            a = np.concatenate([getattr(m, attr) for m in cfe])
-            b = np.concatenate([getattr(m, attr) for m in mfe])
-            sa = np.concatenate([m.world for m in cfe])
-            sb = np.concatenate([m.world for m in mfe])
-            pair = all(paired(x, y) for x, y in zip(cfe, mfe))
+            cfe = concat([by[(lidar, w, METHODS[0])].metrics for w in ws])
+            mfe = concat([by[(lidar, w, METHODS[1])].metrics for w in ws])
+            a, b = getattr(cfe, attr), getattr(mfe, attr)
             cells.append({
                 "lidar_range": lidar[0], "lidar_beams": lidar[1], "set": name, "level": level, "worlds": ws,
                 "kind": kind[ws[0]] if level == "world" else name,
-                "cfe": Summary.of(a, sa), "mfe": Summary.of(b, sb),
-                "collided": (int(sum(m.collided.sum() for m in cfe)), int(sum(m.collided.sum() for m in mfe))),
-                **ratio(a, b, pair, sa, sb)})
+                "cfe": Summary.of(a, cfe.world), "mfe": Summary.of(b, mfe.world),
+                "collided": (int(cfe.collided.sum()), int(mfe.collided.sum())),
+                **paired_ratio(a, b, pair_episodes(cfe, mfe), cfe.world, mfe.world)})
     if not cells:
         raise AutosearchError("no world has both a camera-frontier and a map-frontier run with the same LiDAR")
     return cells

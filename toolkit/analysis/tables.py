@@ -17,6 +17,7 @@ import numpy as np
 
 from toolkit.analysis.bootstrap import ratio_interval
 from toolkit.analysis.metrics import EpisodeMetrics, Summary, budget_s, bound_speed, episode_metrics
+from toolkit.analysis.pairing import Pairing, pair_episodes
 from toolkit.analysis.runs import AnalysisRun, short, world_kinds
 
 #: Simulator fields an oracle planner does not use (it plans on the ground truth and
@@ -122,22 +123,16 @@ def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
             if k in out:
                 g = out[k]
                 g.runs.append(r.label)
-                g.metrics = _concat(g.metrics, sel)
+                g.metrics = concat([g.metrics, sel])
             else:
                 out[k] = Group(r.display, w, kinds.get(w, ""), setting, r.sim, [r.label], sel, r.method, r.alpha)
     return list(out.values())
 
 
-def _concat(a: EpisodeMetrics, b: EpisodeMetrics) -> EpisodeMetrics:
-    return EpisodeMetrics(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
-                             for f in dataclasses.fields(a)})
-
-
-def paired(a: EpisodeMetrics, b: EpisodeMetrics) -> bool:
-    """True when episode k of ``a`` and ``b`` is the same episode: same world, episode
-    index and recorded start pose (two methods run with one seed)."""
-    return (len(a) == len(b) and bool(np.all(a.world == b.world)) and bool(np.all(a.episode == b.episode))
-            and bool(np.all(np.isfinite(a.start))) and bool(np.allclose(a.start, b.start)))
+def concat(parts: Sequence[EpisodeMetrics]) -> EpisodeMetrics:
+    """The episodes of ``parts`` (at least one) in order, as one EpisodeMetrics."""
+    return EpisodeMetrics(**{f.name: np.concatenate([getattr(m, f.name) for m in parts])
+                             for f in dataclasses.fields(parts[0])})
 
 
 def oracle_for(g: Group, all_groups: Sequence[Group]) -> Group | None:
@@ -158,6 +153,15 @@ def ratio(a: np.ndarray, b: np.ndarray, pair: bool, strata_a=None, strata_b=None
     return {"ratio": value, "lo": lo, "hi": hi, "paired": pair}
 
 
+def paired_ratio(a: np.ndarray, b: np.ndarray, pairing: Pairing, strata_a=None, strata_b=None) -> dict[str, Any]:
+    """:func:`ratio` of the per-episode values ``a`` and ``b`` of two runs: paired
+    where ``pairing`` pairs their episodes, else unpaired (``strata_a``, ``strata_b``:
+    labels kept fixed in every resample, e.g. the episodes' worlds)."""
+    if pairing:
+        return ratio(a[pairing.a], b[pairing.b], True, None if strata_a is None else np.asarray(strata_a)[pairing.a])
+    return ratio(a, b, False, strata_a, strata_b)
+
+
 def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
     """Per group: episodes, search speed (A/T) and search rate (A/T_budget) as
     ``Summary``, mean coverage, episodes with a collision, fraction of the physical
@@ -176,7 +180,7 @@ def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
             "coverage": float(m.coverage.mean()), "collided": int(m.collided.sum()),
             "speed_bound": float(m.speed_bound.mean()), "rate_bound": float(m.rate_bound.mean()),
             "bound_speed_budget": float(bound_speed(g.sim["camera_range"], g.sim["v_max"], budget)),
-            "oracle": None if o is None else ratio(m.rate, o.metrics.rate, paired(m, o.metrics)),
+            "oracle": None if o is None else paired_ratio(m.rate, o.metrics.rate, pair_episodes(m, o.metrics)),
             "artifacts": Summary.of(m.artifacts[np.isfinite(m.artifacts)]),
             "artifacts_total": int(np.nanmax(m.artifacts_total)) if np.isfinite(m.artifacts_total).any() else 0,
         })
