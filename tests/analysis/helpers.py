@@ -10,6 +10,7 @@ import numpy as np
 
 from toolkit.evaluate.runner import COLUMNS
 from toolkit.evaluate.rundir import write_curves
+from toolkit.provenance import file_sha256
 from toolkit.rundir import CURVES, EPISODES, write_episodes, write_manifest
 from toolkit.sim.config import SimConfig
 
@@ -20,14 +21,14 @@ TRAIN_COLUMNS = ("episode", "iteration", "env_steps", "wall_s", "world", "level"
 
 
 def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None = None, seed: int = 0,
-             artifacts: bool = True, config: dict | None = None) -> Path:
+             artifacts: bool = True, config: dict | None = None, bank: Path | None = None) -> Path:
     """An evaluation run: ``episodes`` give world, searched_m2, steps (time_s = steps
     dt) and optionally alpha, collisions, coverage, start, ``found_at`` (the steps at
     which artifacts were found) and ``total`` (the world's artifacts); curves rise
     linearly to the final area, count the artifacts found by each step, and are NaN
     after the episode's end. ``artifacts=False`` writes a run as the toolkit did before
     artifacts (no artifact columns or curves). ``config`` adds to the manifest's config
-    (e.g. ``alpha_range``)."""
+    (e.g. ``alpha_range``); ``bank`` is the world bank it records (its worlds' kinds)."""
     sim = {**SIM, **(sim or {})}
     folder.mkdir(parents=True)
     rows, curves = [], np.full((len(episodes), sim["max_steps"] + 1), np.nan, np.float32)
@@ -53,8 +54,9 @@ def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None =
         write_episodes(folder / EPISODES, COLUMNS, rows)
         write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves, "artifacts_found": found})
     write_manifest(folder, {"kind": "eval", "seed": seed, "git_commit": "abc123",
-                            "config": {"method": method, "seed": seed, "sim": sim, "worlds": "no/such/bank.h5",
-                                       **(config or {})}})
+                            **({"world_bank_sha256": file_sha256(bank)} if bank else {}),
+                            "config": {"method": method, "seed": seed, "sim": sim,
+                                       "worlds": str(bank) if bank else "no/such/bank.h5", **(config or {})}})
     return folder
 
 
@@ -81,3 +83,14 @@ def three_episodes() -> list[dict]:
     collision after 1 s (2 steps); 75 m² in 50 s."""
     return [{"area": 100.0, "alpha": 0.3}, {"area": 20.0, "steps": 2, "collisions": 1, "alpha": 0.6},
             {"area": 75.0, "alpha": 0.9}]
+
+
+def bank_of(path: Path, kinds: dict[str, str]) -> Path:
+    """A world bank of tiny worlds named and of the kinds ``kinds`` (name -> kind)."""
+    from toolkit.worldgen.bank import WorldBank
+    from toolkit.worldgen.world import World
+
+    grid = np.ones((8, 8), np.uint8)
+    grid[1:-1, 1:-1] = 0
+    WorldBank([World(grid, 0.5, (0.0, 0.0), (1.0, 1.0, 0.0), name=n, kind=k) for n, k in kinds.items()]).save(path)
+    return path

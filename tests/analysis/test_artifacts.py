@@ -40,7 +40,9 @@ def test_metrics_and_tables_read_artifacts(tmp_path):
 def test_found_vs_time_median_band_and_held_early_ends(tmp_path):
     runs = load_runs([eval_run(tmp_path / "cfe", "camera-frontier", CFE), eval_run(tmp_path / "rnd", "random", RND)],
                      "eval", "test")
-    (cfe, rnd), = artifact_data(runs).values()
+    data = artifact_data(runs)
+    (cfe, rnd), = data["worlds"].values()
+    assert data["notes"] == []  # one world, one setting
     assert cfe["total"] == 4 and cfe["t"][-1] == 50.0
     # at step 9 the four counts are 1, 0, 4, 0 (sorted 0, 0, 1, 4): median 0.5; numpy's
     # linear quartiles at positions 0.75 and 2.25: 0 and 1 + 0.25 * 3 = 1.75

@@ -98,3 +98,27 @@ def test_real_eval_runs_end_to_end(tmp_path):
     assert r.exit_code == 0, r.output
     text = (tmp_path / "R.md").read_text()
     assert "| rooms |" in text and "](R_fig7.png)" in text and "](R_compare0.png)" in text
+
+
+def test_mixed_world_sets_are_said_and_views_chosen(tmp_path):
+    # CFE on procedural-like worlds beside MFE on SubT-like ones: said, in every output
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier", [{"world": "tunnel100", "area": 100.0}])
+    mfe = eval_run(tmp_path / "mfe", "map-frontier", [{"world": "urban_circuit_01", "area": 50.0}],
+                   sim={"max_steps": 200})
+    said = (f"note: the runs ran on different worlds ({cfe} on tunnel100; {mfe} on urban_circuit_01): compare them "
+            "only where they share worlds")
+    budgets = f"note: the runs have different episode budgets (50 s: {cfe}; 100 s: {mfe}): their areas"
+    for cmd in ("fig7", "compare"):
+        r = run("plot", cmd, cfe, mfe, "--out", tmp_path / f"{cmd}.png")
+        assert r.exit_code == 0, r.output
+        assert said in r.stdout and budgets in r.stdout, r.stdout
+        assert json.loads((tmp_path / f"{cmd}.json").read_text())["notes"][0] == said[len("note: "):]
+    # rates: CFE 100 m^2 / 50 s = 2; MFE 50 m^2 / 100 s = 0.5; one panel per world (two worlds)
+    r = run("plot", "compare", cfe, mfe, "--out", tmp_path / "c2.png")
+    assert "tunnel100: CFE (100 steps) 2.00 m²/s" in r.stdout and "urban_circuit_01: MFE (200 steps) 0.50" in r.stdout
+    one_line_error(run("plot", "compare", cfe, mfe, "--view", "pooled", "--out", tmp_path / "c3.png"),
+                   "pooling them over all worlds would set one method's worlds beside another's")
+    one_line_error(run("plot", "compare", cfe, "--view", "kinds", "--out", tmp_path / "c3.png"), "--view 'kinds'")
+    assert not list(tmp_path.glob("c3.*"))
+    r = run("plot", "compare", cfe, "--view", "pooled", "--out", tmp_path / "c4.png")
+    assert r.exit_code == 0 and "all worlds (1 world): CFE 2.00 m²/s" in r.stdout, r.output

@@ -34,16 +34,19 @@ def test_fig7_bins_and_sidecar(tmp_path):
     out = tmp_path / "f" / "fig7.png"
     out.parent.mkdir()
     data = plot_fig7([cfe, mfe], out)
-    d = data["camera-frontier"]
+    d = data["methods"]["camera-frontier"]
     assert d["n"][3] == 2 and d["mean"][3] == 3.0 and d["n"][6] == 1 and d["mean"][6] == 1.0
     assert np.isnan(d["lo"][6])  # one episode: no interval
-    assert d["overall_mean"] == pytest.approx(350 / 150) and data["map-frontier"]["mean"][9] == pytest.approx(1.2)
+    assert d["overall_mean"] == pytest.approx(350 / 150) and data["methods"]["map-frontier"]["mean"][9] == pytest.approx(1.2)
     assert out.stat().st_size > 10_000 and out.with_suffix(".pdf").read_bytes()[:4] == b"%PDF"
     side = json.loads(out.with_suffix(".json").read_text())
     assert [i["path"] for i in side["inputs"]] == [str(cfe), str(mfe)]
     assert side["inputs"][0]["sha256"]["episodes.csv"] == file_sha256(cfe / "episodes.csv")
     assert side["inputs"][0]["sha256"]["manifest.json"] == file_sha256(cfe / "manifest.json")
-    assert side["paper_mean"] == {"camera-frontier": 2.38, "map-frontier": 1.01}
+    # world "w", 100 steps: not the paper's Fig. 7, so its means are not drawn, and the figure says why
+    assert side["paper_mean"] is None and not data["paper"]
+    assert side["notes"] == ["the paper's means are not drawn: its Fig. 7 is of urban_circuit_practice_03 under its "
+                             "protocol, and these runs are not"]
     assert sorted(p.name for p in out.parent.iterdir()) == ["fig7.json", "fig7.pdf", "fig7.png"]  # no temp files
 
 
@@ -74,7 +77,8 @@ def test_compare_holds_the_last_area(tmp_path):
                                                      {"area": 50.0}])
     b = eval_run(tmp_path / "b", "random", [{"area": 10.0, "steps": 10}])
     data = plot_compare([a, b], tmp_path / "c.png")
-    cfe, rnd = data["w"]
+    assert data["view"] == "world" and data["notes"] == []
+    cfe, rnd = data["panels"]["w"]
     np.testing.assert_allclose(cfe["rate"], [2.0, 0.4, 1.0])
     # at the end: areas 100, 20 (held after the crash), 50 -> median 50; quartiles 35 and 75
     assert cfe["median"][-1] == 50.0 and cfe["q25"][-1] == 35.0 and cfe["q75"][-1] == 75.0
@@ -147,3 +151,82 @@ def test_fig8_single_panel_keeps_title_and_legend_inside(tmp_path):
     for artist in (fig.legends[0], fig._suptitle):
         ext = artist.get_window_extent(renderer)
         assert ext.x0 >= box.x0 - 1 and ext.x1 <= box.x1 + 1, type(artist).__name__
+
+
+def test_fig7_beside_the_paper_on_its_world_and_protocol(tmp_path):
+    # the paper's world, 1000 steps of 0.5 s from the world's start (helpers' SIM but the budget)
+    paper = {"max_steps": 1000}
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier", [{"world": "urban_circuit_practice_03", "area": 1000.0}],
+                   sim=paper)
+    mfe = eval_run(tmp_path / "mfe", "map-frontier", [{"world": "urban_circuit_practice_03", "area": 500.0}], sim=paper)
+    data = plot_fig7([cfe, mfe], tmp_path / "f.png")
+    assert data["paper"] and data["notes"] == []
+    assert json.loads((tmp_path / "f.json").read_text())["paper_mean"] == {"camera-frontier": 2.38,
+                                                                          "map-frontier": 1.01}
+    # MFE from random starts: not the protocol; and on another world
+    for name, kw in (("rs", {"sim": {**paper, "random_start": True}}), ("other", {"sim": paper})):
+        world = "urban_circuit_01" if name == "other" else "urban_circuit_practice_03"
+        m = eval_run(tmp_path / name, "map-frontier", [{"world": world, "area": 500.0}], **kw)
+        data = plot_fig7([cfe, m], tmp_path / f"{name}.png")
+        assert not data["paper"] and json.loads((tmp_path / f"{name}.json").read_text())["paper_mean"] is None
+        assert any("differ" in n for n in data["notes"]), data["notes"]
+
+
+def test_compare_pools_many_worlds_per_kind_and_all(tmp_path):
+    from tests.analysis.helpers import bank_of
+
+    kinds = {**{f"t{k}": "tunnel" for k in range(4)}, **{f"u{k}": "urban" for k in range(4)}}
+    bank = bank_of(tmp_path / "b.h5", kinds)
+    # CFE: 50 m^2 on every tunnel (rate 1 m^2/s over 50 s) and 100 and 150 on each urban world (2, 3)
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier",
+                   [{"world": w, "area": a} for w in kinds for a in ((50.0, 50.0) if w[0] == "t" else (100.0, 150.0))],
+                   bank=bank)
+    rnd = eval_run(tmp_path / "rnd", "random", [{"world": w, "area": 5.0} for w in kinds for _ in range(2)], bank=bank)
+    data = plot_compare([cfe, rnd], tmp_path / "c.png")  # 8 worlds: pooled by default
+    assert data["view"] == "pooled" and list(data["panels"]) == ["tunnel (4 worlds)", "urban (4 worlds)",
+                                                                 "all 8 worlds"]
+    (c, r), = [data["panels"]["urban (4 worlds)"]]
+    assert c["group"].name == "CFE" and len(c["rate"]) == 8 and c["rate"].mean() == 2.5 and r["rate"].mean() == 0.1
+    (c, r), = [data["panels"]["all 8 worlds"]]
+    assert c["rate"].mean() == pytest.approx(1.75) and c["worlds"] == list(kinds)
+    # the final area: 50 (x 8) and 100, 150 (x 4 each): median 75, upper quartile 112.5
+    assert c["median"][-1] == 75.0 and c["q25"][-1] == 50.0 and c["q75"][-1] == 112.5
+    side = json.loads((tmp_path / "c.json").read_text())
+    assert side["view"] == "pooled" and side["notes"] == []
+    s = side["panels"]["tunnel (4 worlds)"][0]
+    assert (s["name"], s["episodes"], s["rate_mean"], s["searched_mean"]) == ("CFE", 8, 1.0, 50.0)
+    assert side["panels"]["all 8 worlds"][0]["rate_mean"] == pytest.approx(1.75)
+    # asked for: a panel per world
+    data = plot_compare([cfe, rnd], tmp_path / "w.png", view="world")
+    assert list(data["panels"]) == list(kinds) and data["panels"]["u0"][0]["rate"].tolist() == [2.0, 3.0]
+    # few worlds are per world by default, pooled when asked (one kind: all worlds only)
+    two = eval_run(tmp_path / "two", "camera-frontier", [{"world": "a", "area": 50.0}, {"world": "b", "area": 150.0}])
+    assert list(plot_compare([two], tmp_path / "t.png")["panels"]) == ["a", "b"]
+    pooled = plot_compare([two], tmp_path / "p.png", view="pooled")
+    assert list(pooled["panels"]) == ["all 2 worlds"] and pooled["panels"]["all 2 worlds"][0]["rate"].mean() == 2.0
+
+
+def test_compare_never_pools_different_worlds_side_by_side(tmp_path):
+    from tests.analysis.helpers import bank_of
+
+    kinds = {**{f"t{k}": "tunnel" for k in range(4)}, **{f"s{k}": "subt-urban" for k in range(3)}}
+    bank = bank_of(tmp_path / "b.h5", kinds)
+    cfe = eval_run(tmp_path / "cfe", "camera-frontier", [{"world": f"t{k}", "area": 50.0} for k in range(4)], bank=bank)
+    mfe = eval_run(tmp_path / "mfe", "map-frontier", [{"world": f"s{k}", "area": 100.0} for k in range(3)], bank=bank)
+    data = plot_compare([cfe, mfe], tmp_path / "c.png")
+    # each kind holds one method's worlds; over all worlds CFE's tunnels would stand beside MFE's SubT
+    assert list(data["panels"]) == ["tunnel (4 worlds)", "subt-urban (3 worlds)"]
+    assert data["notes"] == [
+        f"the runs ran on different worlds ({cfe} on 4 worlds: tunnel; {mfe} on 3 worlds: subt-urban): compare them "
+        "only where they share worlds",
+        "no pooled panel of all worlds: the runs ran on different worlds there ('plot compare --view world' shows "
+        "each world)"]
+    assert json.loads((tmp_path / "c.json").read_text())["notes"] == data["notes"]
+    # without kinds (the bank is gone) nothing can be pooled: a panel per world, said so; pooled is refused
+    cfe2 = eval_run(tmp_path / "cfe2", "camera-frontier", [{"world": f"t{k}", "area": 50.0} for k in range(4)])
+    mfe2 = eval_run(tmp_path / "mfe2", "map-frontier", [{"world": f"s{k}", "area": 100.0} for k in range(3)])
+    data = plot_compare([cfe2, mfe2], tmp_path / "d.png")
+    assert data["view"] == "world" and len(data["panels"]) == 7 and "one panel per world" in data["notes"][-1]
+    with pytest.raises(AutosearchError, match="pooling them over all worlds would set one method's worlds beside"):
+        plot_compare([cfe2, mfe2], tmp_path / "e.png", view="pooled")
+    assert not list(tmp_path.glob("e.*"))

@@ -200,10 +200,12 @@ def test_alpha_settings_are_groups_of_their_own(tmp_path):
                                                           ("random", 1)]
     assert rows[0]["rate"].mean == pytest.approx(1.6) and rows[1]["rate"].mean == pytest.approx(0.6)
     # one fixed-alpha run alone: its legend name is the method's, its setting says the alpha
-    from toolkit.analysis.tables import run_setting
+    from toolkit.analysis.tables import describe_setting
 
     assert summary_rows(groups(runs[:1]))[0]["name"] == "CFE"
-    assert run_setting(runs[0], []) == "α 0.5" and run_setting(runs[2], []) == ""
+    assert describe_setting(runs[0].sim, runs[0].alpha, []) == "α 0.5"
+    assert describe_setting(runs[0].sim, runs[0].alpha, ["max_steps"]) == "100 steps, α 0.5"
+    assert describe_setting(runs[2].sim, runs[2].alpha, []) == ""
     # a method the registry does not know has an alpha where its episodes recorded one
     plugin = load_run(eval_run(tmp_path / "plugin", "my-planner", [{"area": 5.0, "alpha": 0.2}]), "eval", "t")
     assert plugin.alpha == (0.2, 0.2)

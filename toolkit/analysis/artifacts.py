@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from toolkit.analysis.comparable import differences
 from toolkit.analysis.compare import hold_last
-from toolkit.analysis.figures import check_figure_out, colour, new_figure, save_figure
+from toolkit.analysis.figures import check_figure_out, colour, draw_notes, new_figure, save_figure
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance
 from toolkit.analysis.tables import groups
 from toolkit.errors import AutosearchError
@@ -25,9 +26,10 @@ from toolkit.errors import AutosearchError
 REPORT_TIMES_S = (60.0, 120.0, 250.0, 500.0)
 
 
-def artifact_data(runs: Sequence[AnalysisRun]) -> dict[str, list[dict[str, Any]]]:
-    """Per world with artifacts: per group, its curves' median and quartiles against
-    time, the world's total and the counts found by the end."""
+def artifact_data(runs: Sequence[AnalysisRun]) -> dict[str, Any]:
+    """``{"worlds": {world: [item]}, "notes": [sentence]}``: per world with artifacts,
+    per group, its curves' median and quartiles against time, the world's total and the
+    counts found by the end; ``notes``: what differs among the runs."""
     for r in runs:
         if "artifacts_found" not in r.run.curves or "artifacts_total" not in r.run.columns:
             raise AutosearchError(f"{r.label!r} has no artifacts_found curves: it was written before artifacts were "
@@ -52,10 +54,11 @@ def artifact_data(runs: Sequence[AnalysisRun]) -> dict[str, list[dict[str, Any]]
     if not data:
         raise AutosearchError("none of these runs' worlds has artifacts: plot artifacts needs worlds that carry "
                               "them (the shipped banks of this version do)")
-    return data
+    return {"worlds": data, "notes": differences(runs)}
 
 
-def draw_artifacts(data: dict[str, list[dict[str, Any]]]):
+def draw_artifacts(data: dict[str, Any]):
+    notes, data = data["notes"], data["worlds"]
     worlds = list(data)
     cols = min(3, len(worlds))
     rows = -(-len(worlds) // cols)
@@ -82,22 +85,23 @@ def draw_artifacts(data: dict[str, list[dict[str, Any]]]):
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(worlds):]:
         ax.axis("off")
+    draw_notes(fig, notes)
     return fig
 
 
-def sidecar(data: dict[str, list[dict[str, Any]]], runs: Sequence[AnalysisRun]) -> dict[str, Any]:
+def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun]) -> dict[str, Any]:
     def at(d: dict[str, Any], key: str) -> dict[str, float]:
         t = d["t"]
         return {f"{s:g}": float(d[key][int(np.argmin(np.abs(t - s)))])
                 for s in sorted({*(s for s in REPORT_TIMES_S if s <= t[-1]), float(t[-1])})}
 
     return {"figure": "artifacts", "metric": "artifacts found (curves.h5 artifacts_found); median and quartiles",
-            "inputs": [run_provenance(r) for r in runs],
+            "inputs": [run_provenance(r) for r in runs], "notes": data["notes"],
             "worlds": {w: [{"name": d["group"].name, "runs": d["group"].runs, "episodes": int(len(d["final"])),
                             "total": d["total"], "final_mean": float(np.mean(d["final"])),
                             "final_median": float(np.median(d["final"])),
                             "median_at_s": at(d, "median"), "mean_at_s": at(d, "mean")} for d in items]
-                       for w, items in data.items()}}
+                       for w, items in data["worlds"].items()}}
 
 
 def plot_artifacts(paths: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False) -> dict[str, Any]:

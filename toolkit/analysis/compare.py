@@ -1,6 +1,8 @@
-"""The head-to-head comparison: per world, the distribution of the search rate of every
-method (box plots) and the searched area against time (median and interquartile band of
-``curves.h5`` ``searched_m2``) under the physical bound π r² + 2 r v t.
+"""The head-to-head comparison: per world, or pooled per world kind and over all worlds
+(the default beyond ``worldsets.AUTO_WORLDS`` worlds), the distribution of the search
+rate of every method (box plots) and the searched area against time (median and
+interquartile band of ``curves.h5`` ``searched_m2``) under the physical bound
+π r² + 2 r v t.
 
 Curves hold NaN after an episode's end; here an episode that ended early keeps its last
 area to the end of the budget, as the search rate counts it.
@@ -8,6 +10,7 @@ area to the end of the budget, as the search rate counts it.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import os
 from collections.abc import Sequence
@@ -16,10 +19,12 @@ from typing import Any
 import numpy as np
 from matplotlib.axes import Axes
 
-from toolkit.analysis.figures import check_figure_out, colour, new_figure, save_figure
+from toolkit.analysis.comparable import differences
+from toolkit.analysis.figures import check_figure_out, colour, draw_notes, new_figure, save_figure
 from toolkit.analysis.metrics import bound_m2
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance
-from toolkit.analysis.tables import Group, groups
+from toolkit.analysis.tables import Group, concat, groups, sim_key
+from toolkit.analysis.worldsets import AUTO_WORLDS, pooled_sets, set_label
 from toolkit.errors import AutosearchError
 
 
@@ -59,24 +64,86 @@ def curve_groups(runs: Sequence[AnalysisRun]) -> list[tuple[Group, np.ndarray, f
     return out
 
 
-def compare_data(runs: Sequence[AnalysisRun]) -> dict[str, Any]:
-    """Per world: per group, the search rates and the median and quartiles of the area."""
-    data: dict[str, list[dict[str, Any]]] = {}
-    for g, curves, dt in curve_groups(runs):
-        t = np.arange(curves.shape[1]) * dt
-        q25, q50, q75 = np.nanquantile(curves, [0.25, 0.5, 0.75], axis=0)
-        data.setdefault(g.world, []).append({
-            "group": g, "rate": g.metrics.rate, "t": t, "median": q50, "q25": q25, "q75": q75,
-            "bound": bound_m2(g.sim["camera_range"], g.sim["v_max"], t)})
-    return data
+#: Panels: one per world, or pooled (per world kind and over all worlds); "auto" is per
+#: world up to ``worldsets.AUTO_WORLDS`` worlds, else pooled.
+VIEWS = ("auto", "world", "pooled")
 
 
-def draw_compare(data: dict[str, list[dict[str, Any]]]):
-    worlds = list(data)
-    fig = new_figure(11.0, 2.7 * len(worlds) + 0.4)
-    axes = fig.subplots(len(worlds), 2, squeeze=False, width_ratios=[1, 1.4])
-    for (box, curve), world in zip(axes, worlds):
-        items = data[world]
+def compare_data(runs: Sequence[AnalysisRun], view: str = "auto") -> dict[str, Any]:
+    """The figure's panels: ``{"view": "world" | "pooled", "panels": {name: [item]},
+    "notes": [sentence]}``, an item per group of the panel with its search rates and the
+    median and quartiles of its area against time.
+
+    A pooled panel pools each method and setting over the panel's worlds, and is drawn
+    only where every group in it ran the same worlds (else it would set one method's
+    worlds beside another's): such a panel is left out with a note; when none is left,
+    "pooled" is refused and "auto" draws a panel per world.
+    """
+    if view not in VIEWS:
+        raise AutosearchError(f"--view {view!r} is not one of {', '.join(VIEWS)}")
+    per_world = curve_groups(runs)
+    worlds = list(dict.fromkeys(g.world for g, _, _ in per_world))
+    notes = differences(runs)
+    if view == "world" or (view == "auto" and len(worlds) <= AUTO_WORLDS):
+        return {"view": "world", "panels": _per_world(per_world), "notes": notes}
+    panels: dict[str, list[dict[str, Any]]] = {}
+    mixed = []
+    for name, ws in pooled_sets(worlds, {g.world: g.kind for g, _, _ in per_world}):
+        keyed: dict[tuple, list] = {}
+        for g, curves, dt in per_world:
+            if g.world in ws:
+                keyed.setdefault((g.method, sim_key(g.sim), g.alpha), []).append((g, curves, dt))
+        covered = {frozenset(g.world for g, _, _ in parts) for parts in keyed.values()}
+        if len(covered) > 1:
+            mixed.append(name)
+            continue
+        label = set_label(name, len(next(iter(covered))))
+        panels[label] = [_item(*_pool(parts, name)) for parts in keyed.values()]
+    what = " and ".join(mixed)
+    if not panels and view == "auto":
+        notes.append(f"one panel per world: the runs ran on different worlds, and pooling them over {what} would set "
+                     "one method's worlds beside another's")
+        return {"view": "world", "panels": _per_world(per_world), "notes": notes}
+    if not panels:
+        raise AutosearchError(f"the runs ran on different worlds, so pooling them over {what} would set one "
+                              "method's worlds beside another's: give runs of one world set, or --view world")
+    if mixed:
+        notes.append(f"no pooled panel of {what}: the runs ran on different worlds there ('plot compare --view "
+                     "world' shows each world)")
+    return {"view": "pooled", "panels": panels, "notes": notes}
+
+
+def _per_world(per_world: list[tuple[Group, np.ndarray, float]]) -> dict[str, list[dict[str, Any]]]:
+    panels: dict[str, list[dict[str, Any]]] = {}
+    for g, curves, dt in per_world:
+        panels.setdefault(g.world, []).append(_item(g, curves, dt))
+    return panels
+
+
+def _pool(parts: list[tuple[Group, np.ndarray, float]], name: str) -> tuple[Group, np.ndarray, float]:
+    """One method and setting's groups on several worlds as one (its world: ``name``)."""
+    g = parts[0][0]
+    width = max(c.shape[1] for _, c, _ in parts)
+    curves = np.concatenate([np.pad(c, ((0, 0), (0, width - c.shape[1])), mode="edge") for _, c, _ in parts])
+    runs = list(dict.fromkeys(label for p, _, _ in parts for label in p.runs))
+    pooled = dataclasses.replace(g, world=name, kind="", runs=runs, metrics=concat([p.metrics for p, _, _ in parts]))
+    return pooled, curves, parts[0][2]
+
+
+def _item(g: Group, curves: np.ndarray, dt: float) -> dict[str, Any]:
+    t = np.arange(curves.shape[1]) * dt
+    q25, q50, q75 = np.nanquantile(curves, [0.25, 0.5, 0.75], axis=0)
+    return {"group": g, "rate": g.metrics.rate, "t": t, "median": q50, "q25": q25, "q75": q75,
+            "worlds": list(dict.fromkeys(g.metrics.world.tolist())),
+            "bound": bound_m2(g.sim["camera_range"], g.sim["v_max"], t)}
+
+
+def draw_compare(data: dict[str, Any]):
+    panels = data["panels"]
+    fig = new_figure(11.0, 2.7 * len(panels) + 0.4)
+    axes = fig.subplots(len(panels), 2, squeeze=False, width_ratios=[1, 1.4])
+    for (box, curve), world in zip(axes, panels):
+        items = panels[world]
         bp = box.boxplot([d["rate"] for d in items], widths=0.6, patch_artist=True, showmeans=True,
                          meanprops={"marker": "D", "markersize": 4, "markerfacecolor": "w"},
                          medianprops={"color": "k"}, **_HORIZONTAL)
@@ -106,22 +173,28 @@ def draw_compare(data: dict[str, list[dict[str, Any]]]):
         curve.set_title(f"{world}: searched area, median and interquartile band", fontsize=8)
         curve.legend(fontsize=6, loc="upper left")
         curve.grid(alpha=0.3)
+    draw_notes(fig, data["notes"])
     return fig
 
 
-def plot_compare(paths: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False) -> dict[str, Any]:
+def plot_compare(paths: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False,
+                 view: str = "auto") -> dict[str, Any]:
     """``autosearch plot compare``: check the outputs, read the runs, draw, write."""
+    if view not in VIEWS:
+        raise AutosearchError(f"--view {view!r} is not one of {', '.join(VIEWS)}")
     check_figure_out(out, force, inputs=paths)
     runs = load_runs(paths, "eval", "plot compare")
-    data = compare_data(runs)
+    data = compare_data(runs, view)
     save_figure(draw_compare(data), out, sidecar(data, runs))
     return data
 
 
-def sidecar(data: dict[str, list[dict[str, Any]]], runs: Sequence[AnalysisRun]) -> dict[str, Any]:
+def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun]) -> dict[str, Any]:
     return {"figure": "compare", "metric": "search rate A(T_end)/T_budget; area median and quartiles",
-            "inputs": [run_provenance(r) for r in runs],
-            "worlds": {w: [{"name": d["group"].name, "runs": d["group"].runs, "episodes": int(len(d["rate"])),
-                            "rate_mean": float(np.mean(d["rate"])), "rate_median": float(np.median(d["rate"])),
+            "view": data["view"], "notes": data["notes"], "inputs": [run_provenance(r) for r in runs],
+            "panels": {p: [{"name": d["group"].name, "runs": d["group"].runs, "worlds": d["worlds"],
+                            "episodes": int(len(d["rate"])), "rate_mean": float(np.mean(d["rate"])),
+                            "rate_median": float(np.median(d["rate"])),
+                            "searched_mean": float(np.mean(d["group"].metrics.area)),
                             "final_area_median": float(d["median"][-1])} for d in items]
-                       for w, items in data.items()}}
+                       for p, items in data["panels"].items()}}

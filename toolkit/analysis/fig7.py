@@ -1,6 +1,7 @@
 """Fig. 7 of the paper: search speed against alpha for Camera (CFE) and Map (MFE)
 Frontier Exploration: every episode a point, means of alpha bins with bootstrap
-intervals, the paper's means as dashed references, the physical bound dotted."""
+intervals, the paper's means as dashed references where the runs are comparable with
+them (all on the paper's world under its protocol), the physical bound dotted."""
 
 from __future__ import annotations
 
@@ -11,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from toolkit.analysis.bootstrap import mean_interval
-from toolkit.analysis.figures import check_figure_out, colour, json_floats, new_figure, save_figure
+from toolkit.analysis.comparable import differences
+from toolkit.analysis.figures import check_figure_out, colour, draw_notes, json_floats, new_figure, save_figure
 from toolkit.analysis.metrics import bound_speed, budget_s, episode_metrics
-from toolkit.analysis.paper import PAPER
+from toolkit.analysis.paper import PAPER, PAPER_WORLD, protocol_differences
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance, short
 from toolkit.errors import AutosearchError
 
@@ -29,9 +31,12 @@ def check_metric(metric: str) -> tuple[str, str]:
     return METRICS[metric]
 
 
-def fig7_data(runs: Sequence[AnalysisRun], bins: int = 10, metric: str = "speed") -> dict[str, dict[str, Any]]:
-    """Per method (runs pooled): alpha and metric per episode, and per alpha bin (equal
-    bins over [0, 1]) episodes, mean and interval (NaN for bins of fewer than 2)."""
+def fig7_data(runs: Sequence[AnalysisRun], bins: int = 10, metric: str = "speed") -> dict[str, Any]:
+    """``{"methods": {method: ...}, "paper": bool, "notes": [sentence]}``: per method
+    (runs pooled), alpha and metric per episode, and per alpha bin (equal bins over
+    [0, 1]) episodes, mean and interval (NaN for bins of fewer than 2). ``paper``: the
+    runs are comparable with the paper's Fig. 7 (all on its world, under its protocol),
+    so its means are drawn beside ours; ``notes``: what differs among the runs."""
     attr, _ = check_metric(metric)
     if bins < 1:
         raise AutosearchError(f"--bins must be at least 1, got {bins}")
@@ -62,14 +67,19 @@ def fig7_data(runs: Sequence[AnalysisRun], bins: int = 10, metric: str = "speed"
                        "overall_max": float(value.max()),
                        "bound": float(np.mean([bound_speed(r.sim["camera_range"], r.sim["v_max"], budget_s(r.sim))
                                                for r in mine]))}
-    return out
+    paper = all(r.worlds == [PAPER_WORLD] and not protocol_differences(r.sim) for r in runs)
+    notes = differences(runs)
+    if not paper and metric == "speed":
+        notes.append(f"the paper's means are not drawn: its Fig. 7 is of {PAPER_WORLD} under its protocol, and these "
+                     "runs are not")
+    return {"methods": out, "paper": paper, "notes": notes}
 
 
-def draw_fig7(data: dict[str, dict[str, Any]], metric: str = "speed"):
+def draw_fig7(data: dict[str, Any], metric: str = "speed"):
     _, ylabel = check_metric(metric)
     fig = new_figure(7.0, 4.4)
     ax = fig.add_subplot()
-    for method, d in data.items():
+    for method, d in data["methods"].items():
         c = colour(method)
         ax.scatter(d["alpha"], d["value"], s=9, alpha=0.35, color=c, linewidths=0)
         centres = (d["edges"][:-1] + d["edges"][1:]) / 2
@@ -78,14 +88,14 @@ def draw_fig7(data: dict[str, dict[str, Any]], metric: str = "speed"):
         ax.errorbar(centres[ok], d["mean"][ok], yerr=np.nan_to_num(yerr[:, ok]), color=c, marker="o", ms=4,
                     capsize=3, lw=1.5, label=f"{short(method)} ours: mean {d['overall_mean']:.2f}, "
                                              f"n = {len(d['value'])} (bins: mean, 95 % CI)")
-        if metric == "speed":
+        if metric == "speed" and data["paper"]:
             ax.axhline(PAPER[method][0], color=c, ls="--", lw=1.2,
                        label=f"{short(method)} paper: mean {PAPER[method][0]:.2f}")
-    bounds = {round(d["bound"], 3) for d in data.values()}
+    bounds = {round(d["bound"], 3) for d in data["methods"].values()}
     if len(bounds) == 1:
         b = bounds.pop()
         ax.axhline(b, color="k", ls=":", lw=1, label=f"physical bound over the budget: {b:.2f}")
-    worlds = sorted({w for d in data.values() for w in d["worlds"]})
+    worlds = sorted({w for d in data["methods"].values() for w in d["worlds"]})
     ax.set_xlabel("alpha (weight of path cost; 1 - alpha on utility)")
     ax.set_ylabel(ylabel)
     ax.set_xlim(-0.02, 1.02)
@@ -94,11 +104,12 @@ def draw_fig7(data: dict[str, dict[str, Any]], metric: str = "speed"):
     ax.set_title(f"Fig. 7: {ylabel.split(' (')[0]} vs alpha  ·  {where}", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(alpha=0.3)
+    draw_notes(fig, data["notes"])
     return fig
 
 
 def plot_fig7(paths: Sequence[str | os.PathLike], out: str | os.PathLike, bins: int = 10, metric: str = "speed",
-              force: bool = False) -> dict[str, dict[str, Any]]:
+              force: bool = False) -> dict[str, Any]:
     """``autosearch plot fig7``: check the outputs, read the runs, draw, write."""
     check_metric(metric)
     check_figure_out(out, force, inputs=paths)
@@ -108,13 +119,13 @@ def plot_fig7(paths: Sequence[str | os.PathLike], out: str | os.PathLike, bins: 
     return data
 
 
-def sidecar(data: dict[str, dict[str, Any]], runs: Sequence[AnalysisRun], metric: str) -> dict[str, Any]:
+def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun], metric: str) -> dict[str, Any]:
+    methods = data["methods"]
     return {
-        "figure": "fig7", "metric": metric, "inputs": [run_provenance(r) for r in runs],
-        "paper_mean": {m: PAPER[m][0] for m in data},
+        "figure": "fig7", "metric": metric, "inputs": [run_provenance(r) for r in runs], "notes": data["notes"],
+        "paper_mean": {m: PAPER[m][0] for m in methods} if data["paper"] else None,
         "bins": {m: {"edges": d["edges"].tolist(), "n": d["n"].tolist(), "mean": json_floats(d["mean"]),
-                     "lo": json_floats(d["lo"]), "hi": json_floats(d["hi"])} for m, d in data.items()},
-        "mean": {m: d["overall_mean"] for m, d in data.items()},
-        "max": {m: d["overall_max"] for m, d in data.items()},
+                     "lo": json_floats(d["lo"]), "hi": json_floats(d["hi"])} for m, d in methods.items()},
+        "mean": {m: d["overall_mean"] for m, d in methods.items()},
+        "max": {m: d["overall_max"] for m, d in methods.items()},
     }
-

@@ -17,14 +17,15 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from toolkit.analysis.figures import check_figure_out, colour, json_floats, new_figure, save_figure
+from toolkit.analysis.comparable import differences
 from toolkit.analysis.fig7 import check_metric
+from toolkit.analysis.figures import check_figure_out, colour, draw_notes, json_floats, new_figure, save_figure
 from toolkit.analysis.metrics import bound_speed, budget_s, episode_metrics
 from toolkit.analysis.paper import PAPER
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance, short
+from toolkit.analysis.worldsets import ALL, AUTO_WORLDS
 from toolkit.errors import AutosearchError
 
-ALL = "all worlds"
 #: Colours of training runs (apart from the methods' colours of the references).
 PAPER_BUDGET_S = 500.0  # the paper's 1000 steps of 0.5 s
 RUN_COLOURS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:cyan", "k")
@@ -50,10 +51,9 @@ def rolling_max(x, window: int) -> np.ndarray:
 
 
 #: Panels: one per world, one per curriculum level, or only all worlds; "auto" is
-#: per world up to ``AUTO_WORLDS`` worlds, else per level (a curriculum over dozens of
+#: per world up to ``worldsets.AUTO_WORLDS`` worlds, else per level (a curriculum over dozens of
 #: worlds would need dozens of panels).
 PANELS = ("auto", "world", "level", "all")
-AUTO_WORLDS = 6
 
 
 def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (), window: int = 1000,
@@ -108,8 +108,9 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
                 d["coverage"][key] = (len(have), len(ws))
     bounds = {round(float(bound_speed(r.sim["camera_range"], r.sim["v_max"], budget_s(r.sim))), 6) for r in runs}
     budgets = {budget_s(r.sim) for r in runs}
-    return {"budget": budgets.pop() if len(budgets) == 1 else None, "series": series, "worlds": worlds, "panels": panel_list, "by": by, "references": refs,
-            "window": window, "metric": metric, "bound": bounds.pop() if len(bounds) == 1 else None}
+    return {"budget": budgets.pop() if len(budgets) == 1 else None, "series": series, "worlds": worlds,
+            "panels": panel_list, "by": by, "references": refs, "window": window, "metric": metric,
+            "bound": bounds.pop() if len(bounds) == 1 else None, "notes": differences([*runs, *references])}
 
 
 def _order(key: str):
@@ -160,6 +161,7 @@ def draw_fig8(data: dict[str, Any]):
     fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=ncols)
     fig.suptitle(f"Fig. 8: {ylabel.split(' (')[0]} during training (trailing window of {data['window']} episodes)",
                  fontsize=10)
+    draw_notes(fig, data["notes"])
     return fig
 
 
@@ -183,5 +185,6 @@ def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun], refs: Sequence[An
                     for w, s in per.items()} for label, per in data["series"].items()}
     return {"figure": "fig8", "metric": data["metric"], "window": data["window"],
             "inputs": [run_provenance(r) for r in runs], "references": [run_provenance(r) for r in refs],
-            "panels": data["by"], "reference_means": {k: v["panel"] for k, v in data["references"].items()},
+            "panels": data["by"], "notes": data["notes"],
+            "reference_means": {k: v["panel"] for k, v in data["references"].items()},
             "final": last, "paper_drl_mean": PAPER["ppo"][0]}

@@ -20,6 +20,8 @@ from toolkit.rundir import atomic_path, check_output
 COLOURS = {"camera-frontier": "tab:blue", "map-frontier": "tab:orange", "oracle-camera-frontier": "tab:green",
            "oracle-map-frontier": "tab:olive", "random": "tab:gray", "ppo": "tab:red"}
 DPI = 110
+#: Font size of the notes on a figure (points).
+NOTE_PT = 7
 
 
 def colour(method: str, k: int = 0) -> str:
@@ -52,6 +54,21 @@ def new_figure(width: float, height: float):
     fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
+
+
+def draw_notes(fig, notes: Sequence[str]) -> None:
+    """Write ``notes`` (sentences: what differs among the runs drawn) at the top of
+    ``fig``, in a band the layout keeps free."""
+    if not notes:
+        return
+    import textwrap
+
+    width = int(fig.get_figwidth() * 72 / (NOTE_PT * 0.55))  # characters a line: about 0.55 em each
+    lines = [line for n in notes for line in textwrap.wrap(f"Note: {n[0].upper()}{n[1:]}.", width)]
+    band = (len(lines) * NOTE_PT * 1.35 + 6) / 72 / fig.get_figheight()
+    fig.get_layout_engine().set(rect=(0, 0, 1, 1 - band))
+    fig.text(0.01, 1 - 3 / 72 / fig.get_figheight(), "\n".join(lines), ha="left", va="top", fontsize=NOTE_PT,
+             color="darkred")
 
 
 def save_figure(fig, out: str | os.PathLike, sidecar: dict[str, Any]) -> tuple[Path, Path, Path]:

@@ -26,7 +26,7 @@ from toolkit.analysis.figures import check_figure_out, save_figure
 from toolkit.analysis.metrics import Summary, episode_metrics
 from toolkit.analysis.paper import DRL_MAX_NOTE, PAPER, PAPER_BOUND, PAPER_WHERE
 from toolkit.analysis.runs import AnalysisRun, load_run, run_provenance, short
-from toolkit.analysis.tables import groups, label_keys, run_setting, setting_label, sim_key, summary_rows
+from toolkit.analysis.tables import describe_setting, groups, label_keys, setting_label, sim_key, summary_rows
 from toolkit.errors import AutosearchError
 from toolkit.provenance import git_commit
 from toolkit.rundir import atomic_path, check_output, read_run
@@ -286,7 +286,7 @@ def _provenance(runs: Sequence[AnalysisRun], keys: Sequence[str]) -> list[str]:
     body = []
     for r in runs:
         p = run_provenance(r)
-        body.append([p["path"], p["kind"], short(p["method"]), run_setting(r, keys) or "–", str(p["episodes"]),
+        body.append([p["path"], p["kind"], short(p["method"]), describe_setting(r.sim, r.alpha, keys) or "–", str(p["episodes"]),
                      str(p["seed"]), str(p["git_commit"]), p["sha256"]["episodes.csv"], p["sha256"]["manifest.json"]])
     out = ["", "## Provenance", ""]
     out += _table(["run", "kind", "method", "setting", "episodes", "seed", "git commit", "SHA-256 episodes.csv",

@@ -25,11 +25,11 @@ from toolkit.analysis.paper import PAPER
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance
 from toolkit.analysis.pairing import pair_episodes
 from toolkit.analysis.tables import Group, concat, groups, paired_ratio, sim_key, varying_keys
+from toolkit.analysis.worldsets import ALL
 from toolkit.errors import AutosearchError
 
 METHODS = ("camera-frontier", "map-frontier")
 PAPER_RATIO = PAPER["camera-frontier"][0] / PAPER["map-frontier"][0]
-ALL = "all worlds"
 
 
 #: The simulator fields the study varies; runs must agree on every other one.

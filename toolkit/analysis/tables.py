@@ -74,10 +74,11 @@ def alpha_label(alpha: tuple[float, float] | None) -> str:
     return f"α {lo:g}" if lo == hi else f"α U({lo:g}, {hi:g})"
 
 
-def run_setting(r: AnalysisRun, keys: Sequence[str], alpha: bool = True) -> str:
-    """What sets a run apart in a table: the simulator fields ``keys`` and (``alpha``)
-    its alpha; "" when neither."""
-    return ", ".join(x for x in (setting_label(r.sim, keys), alpha_label(r.alpha) if alpha else "") if x)
+def describe_setting(sim: dict[str, Any], alpha: tuple[float, float] | None, keys: Sequence[str],
+                     with_alpha: bool = True) -> str:
+    """What sets a run apart in a table: the simulator fields ``keys`` of ``sim`` and
+    (``with_alpha``) its alpha; "" when neither."""
+    return ", ".join(x for x in (setting_label(sim, keys), alpha_label(alpha) if with_alpha else "") if x)
 
 
 @dataclasses.dataclass
@@ -116,7 +117,7 @@ def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
     for r in runs:
         kinds = world_kinds(r)
         m = episode_metrics(r.run.columns, r.sim, r.kind)
-        setting = run_setting(r, keys, alpha=len(alphas[r.display]) > 1)
+        setting = describe_setting(r.sim, r.alpha, keys, with_alpha=len(alphas[r.display]) > 1)
         for w in r.worlds:
             sel = m.select(m.world == w)
             k = (r.display, sim_key(r.sim), r.alpha, w)

@@ -28,4 +28,6 @@ def pooled_sets(worlds: Sequence[str], kinds: Mapping[str, str]) -> list[tuple[s
 
 def set_label(name: str, worlds: int) -> str:
     """How tables and panels name a pooled set: "all 18 worlds", "tunnel (9 worlds)"."""
-    return f"all {worlds} worlds" if name == ALL else f"{name} ({worlds} world{'s' if worlds != 1 else ''})"
+    if name == ALL and worlds > 1:
+        return f"all {worlds} worlds"
+    return f"{name} ({worlds} world{'s' if worlds != 1 else ''})"

@@ -19,6 +19,11 @@ FigureOut = Annotated[Path, typer.Option("--out", help="PNG to write; a PDF and 
 Metric = Annotated[str, typer.Option(help="speed: the paper's A/T; rate: A(T_end)/T_budget (early ends keep their area).")]
 
 
+def _notes(notes: list[str]) -> None:
+    for n in notes:
+        say(f"note: {n}")
+
+
 def _written(out: Path) -> None:
     say(f"wrote {out}, {out.with_suffix('.pdf')}, {out.with_suffix('.json')}")
 
@@ -34,9 +39,10 @@ def fig7(runs: EvalRuns, out: FigureOut, bins: Annotated[int, typer.Option(help=
     from toolkit.analysis.runs import short
 
     data = plot_fig7(runs, out, bins, metric, force)
-    for method, d in data.items():
+    for method, d in data["methods"].items():
         say(f"{short(method)}: {len(d['value'])} episodes, mean {d['overall_mean']:.2f}, max {d['overall_max']:.2f} "
             f"m²/s ({metric})")
+    _notes(data["notes"])
     _written(out)
 
 
@@ -62,21 +68,27 @@ def fig8(runs: Annotated[list[Path], typer.Argument(help="Training run folders (
     for label, per in data["series"].items():
         s = per[ALL]
         say(f"{label}: {s['episode'].size} episodes, last rolling mean {s['mean'][-1]:.2f} m²/s ({metric})")
+    _notes(data["notes"])
     _written(out)
 
 
 @command(plot)
-def compare(runs: EvalRuns, out: FigureOut, force: Force = False) -> None:
-    """Per world: search-rate distribution of every method and area-vs-time curves.
+def compare(runs: EvalRuns, out: FigureOut,
+            view: Annotated[str, typer.Option(help="Panels: world (one per world), pooled (per world kind and all "
+                                                   "worlds), or auto (per world up to 6 worlds, else pooled).")]
+            = "auto",
+            force: Force = False) -> None:
+    """Per world or pooled: search-rate distribution of every method and area-vs-time curves.
 
     Example: autosearch plot compare runs/cfe runs/mfe runs/oracle runs/random --out compare.png
     """
     from toolkit.analysis.compare import plot_compare
 
-    data = plot_compare(runs, out, force)
-    for world, items in data.items():
-        say(f"{world}: " + ", ".join(f"{d['group'].name} {float(d['rate'].mean()):.2f}" for d in items)
+    data = plot_compare(runs, out, force, view)
+    for panel, items in data["panels"].items():
+        say(f"{panel}: " + ", ".join(f"{d['group'].name} {float(d['rate'].mean()):.2f}" for d in items)
             + " m²/s (mean search rate)")
+    _notes(data["notes"])
     _written(out)
 
 
@@ -89,9 +101,10 @@ def artifacts(runs: EvalRuns, out: FigureOut, force: Force = False) -> None:
     from toolkit.analysis.artifacts import plot_artifacts
 
     data = plot_artifacts(runs, out, force)
-    for world, items in data.items():
+    for world, items in data["worlds"].items():
         say(f"{world}: " + ", ".join(f"{d['group'].name} {float(d['final'].mean()):.1f}" for d in items)
             + f" of {items[0]['total']} artifacts (mean found by the end)")
+    _notes(data["notes"])
     _written(out)
 
 
