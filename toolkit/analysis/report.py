@@ -23,10 +23,14 @@ from toolkit.analysis import fig8 as fig8_mod
 from toolkit.analysis import sensitivity as sens_mod
 from toolkit.analysis.bootstrap import LEVEL, RESAMPLES, SEED
 from toolkit.analysis.figures import check_figure_out, save_figure
-from toolkit.analysis.metrics import Summary, episode_metrics
-from toolkit.analysis.paper import DRL_MAX_NOTE, PAPER, PAPER_BOUND, PAPER_WHERE
-from toolkit.analysis.runs import AnalysisRun, load_run, run_provenance, short
-from toolkit.analysis.tables import describe_setting, groups, label_keys, setting_label, sim_key, summary_rows
+from toolkit.analysis.comparable import describe_worlds, differences
+from toolkit.analysis.metrics import Summary, budget_s, episode_metrics
+from toolkit.analysis.pairing import pair_episodes
+from toolkit.analysis.paper import DRL_MAX_NOTE, PAPER, PAPER_BOUND, PAPER_WHERE, PAPER_WORLD, protocol_differences
+from toolkit.analysis.runs import AnalysisRun, load_run, run_provenance, short, world_kinds
+from toolkit.analysis.tables import (Group, alpha_label, describe_setting, groups, label_keys, paired_ratio,
+                                     setting_label, sim_key, summary_rows)
+from toolkit.methods import get_method, method_names
 from toolkit.errors import AutosearchError
 from toolkit.provenance import git_commit
 from toolkit.rundir import atomic_path, check_output, read_run
@@ -74,12 +78,12 @@ def plan(evals: Sequence[AnalysisRun], trains: Sequence[AnalysisRun]) -> dict[st
     """Which figures the report draws, from which runs."""
     frontier = [r for r in evals if r.method in fig7_mod.METHODS]
     p: dict[str, Any] = {}
-    # Fig. 7 on the first setting that has both frontier methods (the paper's protocol
-    # when given first).
-    for rs in _by_setting(frontier).values():
-        if {r.method for r in rs} == set(fig7_mod.METHODS):
-            p["fig7"] = rs
-            break
+    # Fig. 7 on a setting that has both frontier methods: the paper's world and protocol
+    # where given, else the first.
+    both = [rs for rs in _by_setting(frontier).values() if {r.method for r in rs} == set(fig7_mod.METHODS)]
+    if both:
+        p["fig7"] = next((rs for rs in both if all(r.worlds == [PAPER_WORLD] and not protocol_differences(r.sim)
+                                                   for r in rs)), both[0])
     # The LiDAR study: a setting (LiDAR aside) with both methods at two LiDARs or more.
     def lidar(r: AnalysisRun) -> tuple:
         return tuple(r.sim[k] for k in sens_mod.VARIED)
@@ -89,7 +93,10 @@ def plan(evals: Sequence[AnalysisRun], trains: Sequence[AnalysisRun]) -> dict[st
         if len(both) >= 2:
             p["sensitivity"] = [r for r in rs if lidar(r) in both]
             break
-    p["compare"] = [rs for rs in _by_setting(evals).values() if len({r.method for r in rs}) >= 2]
+    # Head to head: every setting with two methods or more, of the runs with curves.
+    curved = [r for r in evals if "searched_m2" in r.run.curves]
+    p["compare"] = [rs for rs in _by_setting(curved).values() if len({r.method for r in rs}) >= 2]
+    p["no_curves"] = [r for r in evals if r not in curved]
     # Artifacts found over time: every setting whose runs all scored artifacts on a world that has some.
     p["artifacts"] = [rs for rs in _by_setting(evals).values()
                       if all(_has_artifacts(r) for r in rs) and any(_artifact_total(r) > 0 for r in rs)]
@@ -120,21 +127,22 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
 
     written: list[Path] = []
     keys = label_keys([r.sim for r in evals + trains])
-    lines = _head(evals, trains)
+    lines = _head(evals, trains) + _comparability(evals + trains)
     all_groups = groups(evals)
     rows = summary_rows(all_groups)
-    # Beside the paper: the setting of Fig. 7 (the paper's protocol when given), else all.
-    ref = sim_key(p["fig7"][0].sim) if "fig7" in p else None
-    lines += _paper_table([r for g, r in zip(all_groups, rows) if ref is None or sim_key(g.sim) == ref], trains,
-                          setting_label(p["fig7"][0].sim, keys) if "fig7" in p else "")
+    lines += _paper_table(all_groups, rows, evals, trains, keys)
     lines += _metrics_table(rows)
+    lines += _paired_section(evals, keys)
     if "fig7" in p:
         data = fig7_mod.fig7_data(p["fig7"])
         written += save_figure(fig7_mod.draw_fig7(data), figs["fig7"], fig7_mod.sidecar(data, p["fig7"], "speed"))
+        dashed = ("Dashed: the paper's means." if data["paper"] else
+                  f"The paper's means are not drawn: its Fig. 7 is of {PAPER_WORLD} under its protocol, and these "
+                  "runs are not.")
         lines += ["", "## Fig. 7: search speed vs alpha", "",
                   f"Runs: {', '.join(r.label for r in p['fig7'])} "
-                  f"({setting_label(p['fig7'][0].sim, keys) or 'one setting'}). Dashed: the paper's means.", "",
-                  f"![Fig. 7]({figs['fig7'].name})"]
+                  f"({setting_label(p['fig7'][0].sim, keys) or 'one setting'}). {dashed}", *_notes(data["notes"]),
+                  "", f"![Fig. 7]({figs['fig7'].name})"]
     if "sensitivity" in p:
         cells = sens_mod.sensitivity_cells(p["sensitivity"])
         written += save_figure(sens_mod.draw_sensitivity(cells), figs["sensitivity"],
@@ -144,15 +152,21 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
         data = compare_mod.compare_data(rs)
         f = figs[f"compare{k}"]
         written += save_figure(compare_mod.draw_compare(data), f, compare_mod.sidecar(data, rs))
+        view = "a panel per world" if data["view"] == "world" else "pooled per world kind and over all worlds"
         lines += ["", f"## Head to head: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
-                  f"Runs: {', '.join(r.label for r in rs)}.", "", f"![Head to head]({f.name})"]
+                  f"Runs: {', '.join(r.label for r in rs)}; {view}.", *_notes(data["notes"]), "",
+                  f"![Head to head]({f.name})"]
+    if p["no_curves"]:
+        lines += ["", f"No head-to-head figure of {', '.join(r.label for r in p['no_curves'])}: no curves.h5 (the "
+                      "area-vs-time curves 'autosearch eval' writes)."]
     for k, rs in enumerate(p["artifacts"]):
         data = artifacts_mod.artifact_data(rs)
         f = figs[f"artifacts{k}"]
         written += save_figure(artifacts_mod.draw_artifacts(data), f, artifacts_mod.sidecar(data, rs))
         lines += ["", f"## Artifacts found over time: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
                   "The SubT Challenge's score: artifacts whose cells the camera searched, median and interquartile "
-                  f"band per method. Runs: {', '.join(r.label for r in rs)}.", "", f"![Artifacts found]({f.name})"]
+                  f"band per method. Runs: {', '.join(r.label for r in rs)}.", *_notes(data["notes"]), "",
+                  f"![Artifacts found]({f.name})"]
     if "fig8" in p:
         t, refs = p["fig8"]
         data = fig8_mod.fig8_data(t, refs, window=min(1000, max(len(r.run) for r in t)))
@@ -195,32 +209,130 @@ def _head(evals, trains) -> list[str]:
 LAST_TRAINING = 50_000
 
 
-def _paper_table(rows: list[dict[str, Any]], trains, setting: str) -> list[str]:
+def _paper_table(all_groups: Sequence[Group], rows: list[dict[str, Any]], evals: Sequence[AnalysisRun],
+                 trains: Sequence[AnalysisRun], keys: Sequence[str]) -> list[str]:
+    """The paper's figures, and ours where they are comparable: runs on the paper's
+    world under its protocol. Every method given has a row: one the paper did not run
+    says so, one without a comparable run says why."""
+    here = [(g, r) for g, r in zip(all_groups, rows) if g.world == PAPER_WORLD and not protocol_differences(g.sim)]
+    given = list(dict.fromkeys([r.method for r in evals] + ["ppo"] * bool(trains)))
     body = []
-    for method, (mean, mx) in PAPER.items():
-        mine = [r for r in rows if r["method"] == method]
-        body.append([f"**{short(method)}, paper**", PAPER_WHERE[method], f"{mean:.2f}", f"{mx:.2f}", "–", "–"])
-        for r in mine:
-            where = r["world"]
-            body.append([f"{short(method)}, ours", where, _ci(r["speed"]), _f(r["speed"].max), _ci(r["rate"]),
-                         str(r["episodes"])])
+    for method in list(PAPER) + [m for m in given if m not in PAPER]:
+        if method in PAPER:
+            mean, mx = PAPER[method]
+            body.append([f"**{short(method)}, paper**", PAPER_WHERE[method], _paper_alpha(method), f"{mean:.2f}",
+                         f"{mx:.2f}", "–", "–"])
+        tag = "" if method in PAPER else " (not in the paper)"
+        mine = [(g, r) for g, r in here if g.base_method == method]
+        for g, r in mine:
+            body.append([f"{short(g.method)}, ours{tag}", g.world,
+                         describe_setting(g.sim, g.alpha, keys) or "–", _ci(r["speed"]), _f(r["speed"].max),
+                         _ci(r["rate"]), str(r["episodes"])])
         if method == "ppo":
             for t in trains:  # the paper's DRL figure is a training average: ours likewise
                 m = episode_metrics(t.run.columns, t.sim, "train")
                 m = m.select(np.argsort(m.episode, kind="stable")[-LAST_TRAINING:])
-                ws = t.worlds
-                body.append([f"{short(method)}, ours (training)", f"{t.label}: last {len(m):,} episodes, "
-                             f"{', '.join(ws) if len(ws) <= 3 else f'{len(ws)} worlds'}", _ci(Summary.of(m.speed)), _f(float(m.speed.max())),
-                             _ci(Summary.of(m.rate)), str(len(m))])
-            if not mine and not trains:
-                body.append([f"{short(method)}, ours", "no run of a trained policy given", "–", "–", "–", "–"])
+                body.append([f"{short(method)}, ours (training)",
+                             f"{t.label}: last {len(m):,} episodes, {describe_worlds(t.worlds, world_kinds(t))}",
+                             setting_label(t.sim, protocol_differences(t.sim)) or "–", _ci(Summary.of(m.speed)),
+                             _f(float(m.speed.max())), _ci(Summary.of(m.rate)), str(len(m))])
+            if trains:
+                continue
+        if not mine:
+            body.append([f"{short(method)}, ours{tag}", _why_not_here(method, evals), "–", "–", "–", "–", "–"])
     out = ["", "## Ours beside the paper", "",
-           "Search speed A/T (the paper's metric) and search rate over the budget, m²/s; mean [95 % CI]"
-           + (f"; our runs of the Fig. 7 setting ({setting}), every other setting in the next table." if setting
-              else "."), ""]
-    out += _table(["method", "world", "A/T mean", "A/T max", "rate mean", "episodes"], body)
+           f"Search speed A/T (the paper's metric) and search rate over the budget, m²/s; mean [95 % CI]. The paper's "
+           f"figures were measured on Urban Circuit Practice 03 under its protocol, so ours stand beside them only "
+           f"from runs on {PAPER_WORLD} (its SubT layout, schematic interiors) under that protocol: "
+           f"{PROTOCOL}.", ""]
+    out += _table(["method", "world", "setting", "A/T mean", "A/T max", "rate mean", "episodes"], body)
+    away = _left_out(evals)
+    if away:
+        out += ["", "Not comparable with the paper's figures, so not in this table (every metric is in the next): "
+                + "; ".join(away) + "."]
+    if trains:
+        out += ["", "The paper's DRL figure is a training average on its three urban worlds (RobLearn), which are not "
+                "public; ours (training) averages our training run's last episodes on its own worlds: indicative, "
+                "not the same worlds."]
     out += ["", f"Note: {DRL_MAX_NOTE}."]
     return out
+
+
+#: The paper's protocol in words (``paper.PAPER_SIM``).
+PROTOCOL = ("1000 steps of 0.5 s from the world's start, a 5 m camera of 90°, a 100 m LiDAR and a 0.35 m robot; "
+            "the setting column gives each run's alpha (the paper drew it per episode: CFE U(0.25, 0.75), "
+            "MFE U(0, 1))")
+
+
+def _paper_alpha(method: str) -> str:
+    return (alpha_label(get_method(method).paper_alpha) or "–") if method in method_names() else "–"
+
+
+def _why_not_here(method: str, evals: Sequence[AnalysisRun]) -> str:
+    mine = [r for r in evals if r.method == method]
+    if not mine:
+        return "no run given"
+    on = [r for r in mine if PAPER_WORLD in r.worlds]
+    if not on:
+        return f"no run on {PAPER_WORLD}: see the next table"
+    return (f"run on {PAPER_WORLD} with {setting_label(on[0].sim, protocol_differences(on[0].sim))}, not the "
+            "paper's protocol: see the next table")
+
+
+def _left_out(evals: Sequence[AnalysisRun]) -> list[str]:
+    """Each evaluation run none of whose episodes the paper table shows, and why."""
+    out = []
+    for r in evals:
+        if PAPER_WORLD not in r.worlds:
+            out.append(f"{r.label} ({short(r.display)} on {describe_worlds(r.worlds, world_kinds(r))})")
+        elif protocol_differences(r.sim):
+            out.append(f"{r.label} ({short(r.display)} with {setting_label(r.sim, protocol_differences(r.sim))})")
+    return out
+
+
+def _paired_section(evals: Sequence[AnalysisRun], keys: Sequence[str]) -> list[str]:
+    """The paired ratio of the mean searched area of every two evaluation runs that ran
+    the same episodes (``pairing.pair_episodes``) with the same budget."""
+    if len(evals) < 2:
+        return []
+    metrics = [episode_metrics(r.run.columns, r.sim) for r in evals]
+    body = []
+    for i, (a, ma) in enumerate(zip(evals, metrics)):
+        for b, mb in zip(evals[i + 1:], metrics[i + 1:]):
+            p = pair_episodes(ma, mb)
+            if not p or budget_s(a.sim) != budget_s(b.sim):
+                continue
+            r = paired_ratio(ma.area, mb.area, p, ma.world)
+            body.append([_run_name(a, keys), _run_name(b, keys), str(len(set(ma.world.tolist()))), str(len(p.a)),
+                         _f(float(ma.area.mean()), 0), _f(float(mb.area.mean()), 0),
+                         f"{_f(r['ratio'])} [{_f(r['lo'])}, {_f(r['hi'])}]"])
+    out = ["", "## Paired comparisons", ""]
+    if not body:
+        return out + ["No two of the evaluation runs ran the same episodes (the same worlds, seed, episode ids and "
+                      "start poses, with one budget), so there is no paired ratio: evaluate the methods under one "
+                      "config and seed for one."]
+    out += ["Runs that ran the same episodes (the same worlds, seed, episode ids and start poses, with one budget): "
+            "mean searched area A(T_end) of each (m²; an episode that ends early keeps its area) and their ratio "
+            "A / B, [95 % CI] of a paired bootstrap stratified by world (each episode resampled with its pair, so the "
+            "start-to-start variation leaves the interval).", ""]
+    return out + _table(["run A", "run B", "worlds", "episodes", "A searched (m²)", "B searched (m²)", "A / B"], body)
+
+
+def _run_name(r: AnalysisRun, keys: Sequence[str]) -> str:
+    setting = describe_setting(r.sim, r.alpha, keys)
+    return f"{short(r.display)}{f' ({setting})' if setting else ''}: {r.label}"
+
+
+def _comparability(runs: Sequence[AnalysisRun]) -> list[str]:
+    notes = differences(runs)
+    if not notes:
+        return []
+    return ["", "## What differs among these runs", ""] + [f"- {n[0].upper()}{n[1:]}." for n in notes]
+
+
+def _notes(notes: Sequence[str]) -> list[str]:
+    """A figure's notes as paragraphs of its section."""
+    return [line for n in notes for line in ("", f"Note: {n[0].upper()}{n[1:]}.")]
 
 
 def _metrics_table(rows: list[dict[str, Any]]) -> list[str]:
