@@ -7,7 +7,9 @@ folder is expected or the reverse, or ``force`` would replace something that is 
 kind of output the command writes.
 
 Files are written by :func:`atomic_path` (a temporary file beside the target, fsynced,
-then one rename), so an interrupted command leaves either no file or the old one.
+then one rename), so an interrupted command leaves either no file or the old one; an
+output of several files (a figure's PNG, PDF and sidecar, a report and its figures) by
+:func:`atomic_files`, all of them or none.
 Folders are built under a temporary name beside the target and swapped in by
 :func:`replace_dir` only when complete: the old output is renamed to ``.NAME.old``, the
 new one into place, the old one removed. An interrupted swap is repaired by the next
@@ -212,26 +214,96 @@ def check_creatable(folder: str | os.PathLike, option: str) -> Path:
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; rename it onto ``path`` on success.
 
-    On any exception the temporary file is removed and ``path`` is left as it was.
+    On any exception the temporary file is removed and ``path`` is left as it was
+    (:func:`atomic_files` of one file).
     """
-    path = check_output(path, folder=False, force=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with atomic_files([path]) as tmp:
+        yield tmp[Path(path)]
+
+
+@contextlib.contextmanager
+def atomic_files(paths: Sequence[str | os.PathLike]) -> Iterator[dict[Path, Path]]:
+    """Write the files ``paths`` (an output of several files: a figure's PNG, PDF and
+    sidecar; a report and its figures) together or not at all.
+
+    Yields {target: a temporary file beside it} for the block to write. When the block
+    ends without error, the temporaries are fsynced and swapped in; on any error they
+    are removed and every target is left as it was. With several files, each target's
+    old file is kept aside (a hard link, else a copy) until all are in place, and put
+    back if a rename fails: a failure never leaves a mix of new and old files, and
+    never deletes what the user had.
+    """
+    targets = [check_output(p, folder=False, force=True) for p in paths]
+    if len({t.resolve() for t in targets}) != len(targets):
+        raise ValueError(f"atomic_files: a path is given twice in {[str(t) for t in targets]}")
+    tmps: dict[Path, Path] = {}
+    try:
+        for t in targets:
+            tmps[t] = _temporary(t)
+        yield dict(tmps)
+        for tmp in tmps.values():
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+        _swap_in(tmps)
+    except BaseException as exc:
+        for tmp in tmps.values():
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        by_tmp = {str(tmp): t for t, tmp in tmps.items()}
+        _name_the_output(exc, by_tmp.get(str(getattr(exc, "filename", None)), targets[0] if targets else Path()))
+        raise
+
+
+def _temporary(path: Path, suffix: str = ".tmp") -> Path:
+    """A new empty file beside ``path``, hidden, with the mode a plain open() gives."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
-    tmp_path = Path(tmp)
     # mkstemp makes the file private (0600); give it the mode a plain open() would.
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    return Path(tmp)
+
+
+def _swap_in(tmps: dict[Path, Path]) -> None:
+    """Rename every temporary onto its target; with several, all or none."""
+    if len(tmps) == 1:
+        ((target, tmp),) = tmps.items()
+        os.replace(tmp, target)
+        return
+    kept: dict[Path, Path] = {}
+    swapped: list[Path] = []
     try:
-        yield tmp_path
-        with open(tmp_path, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp_path, path)
-    except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
-        _name_the_output(exc, path)
+        for target in tmps:
+            if target.exists():
+                kept[target] = _keep(target)
+        for target, tmp in tmps.items():
+            os.replace(tmp, target)
+            swapped.append(target)
+    except BaseException:
+        for target in swapped:  # put back what was there (or nothing, where nothing was)
+            if target in kept:
+                os.replace(kept.pop(target), target)
+            else:
+                target.unlink()
+        for old in kept.values():
+            old.unlink()
         raise
+    for old in kept.values():
+        with contextlib.suppress(FileNotFoundError):
+            old.unlink()
+
+
+def _keep(path: Path) -> Path:
+    """The old file at ``path`` kept aside, beside it: a hard link (the file stays in
+    place), else a copy."""
+    old = _temporary(path, ".old")
+    old.unlink()
+    try:
+        os.link(path, old)
+    except OSError:
+        shutil.copy2(path, old)
+    return old
 
 
 def replace_dir(tmp: Path, path: Path) -> None:

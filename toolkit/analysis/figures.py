@@ -1,5 +1,6 @@
-"""Writing a figure: PNG and PDF of the same stem and a sidecar JSON of its inputs, each
-file atomic (``toolkit.rundir.atomic_path``), every refusal checked before work.
+"""Writing a figure: PNG and PDF of the same stem and a sidecar JSON of its inputs,
+written together or not at all (``toolkit.rundir.atomic_files``), every refusal checked
+before work.
 
 Figures are ``matplotlib.figure.Figure`` objects drawn on the Agg canvas: no pyplot, no
 global state, no display needed.
@@ -9,12 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from toolkit.errors import AutosearchError
-from toolkit.rundir import atomic_path, check_output
+from toolkit.rundir import atomic_files, check_output
 
 #: Colours per method, the same in every figure.
 COLOURS = {"camera-frontier": "tab:blue", "map-frontier": "tab:orange", "oracle-camera-frontier": "tab:green",
@@ -72,15 +73,24 @@ def draw_notes(fig, notes: Sequence[str]) -> None:
 
 
 def save_figure(fig, out: str | os.PathLike, sidecar: dict[str, Any]) -> tuple[Path, Path, Path]:
-    """Write ``out`` (PNG), its PDF and its JSON sidecar, each atomically."""
+    """Write ``out`` (PNG), its PDF and its JSON sidecar, all three or none
+    (``toolkit.rundir.atomic_files``)."""
+    paths = figure_paths(out)
+    with atomic_files(paths) as tmp:
+        write_figure(fig, out, sidecar, tmp)
+    return paths
+
+
+def write_figure(fig, out: str | os.PathLike, sidecar: dict[str, Any],
+                 tmp: Mapping[Path, Path]) -> tuple[Path, Path, Path]:
+    """Write the figure files of ``out`` into their temporaries ``tmp`` of an
+    ``atomic_files`` block that holds them (a report writes its figures and itself in
+    one); return the three targets."""
     png, pdf, side = figure_paths(out)
-    with atomic_path(png) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI)
+    fig.savefig(tmp[png], format="png", dpi=DPI)
     # No creation date in the PDF: the same runs give the same bytes.
-    with atomic_path(pdf) as tmp:
-        fig.savefig(tmp, format="pdf", metadata={"CreationDate": None})
-    with atomic_path(side) as tmp:
-        tmp.write_text(json.dumps(sidecar, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    fig.savefig(tmp[pdf], format="pdf", metadata={"CreationDate": None})
+    tmp[side].write_text(json.dumps(sidecar, indent=2, sort_keys=True, allow_nan=False) + "\n")
     return png, pdf, side
 
 

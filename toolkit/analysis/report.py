@@ -2,8 +2,10 @@
 metric per method x world x setting, the figures (written beside the report, linked)
 and the provenance of every input.
 
-Figures are written first and the report last, each file atomically, so a report never
-links a figure that is missing; every output path is checked before any is written.
+The report and its figures are written together or not at all
+(``toolkit.rundir.atomic_files``): a report never links a missing figure, and a failing
+``--force`` leaves the old report and its figures as they were. Every output path is
+checked before any work.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from toolkit.analysis import fig7 as fig7_mod
 from toolkit.analysis import fig8 as fig8_mod
 from toolkit.analysis import sensitivity as sens_mod
 from toolkit.analysis.bootstrap import LEVEL, RESAMPLES, SEED
-from toolkit.analysis.figures import check_figure_out, save_figure
+from toolkit.analysis.figures import check_figure_out, figure_paths, write_figure
 from toolkit.analysis.comparable import describe_worlds, differences
 from toolkit.analysis.metrics import Summary, budget_s, episode_metrics
 from toolkit.analysis.pairing import pair_episodes
@@ -33,7 +35,7 @@ from toolkit.analysis.tables import (Group, alpha_label, describe_setting, group
 from toolkit.methods import get_method, method_names
 from toolkit.errors import AutosearchError
 from toolkit.provenance import git_commit
-from toolkit.rundir import atomic_path, check_output, read_run
+from toolkit.rundir import atomic_files, check_output, read_run
 
 
 def _f(x: float | None, digits: int = 2) -> str:
@@ -125,17 +127,33 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
     for f in figs.values():
         check_figure_out(f, force, inputs=paths)
 
+    # Every figure and the report in one set: all written, or none (a failing --force keeps the old report whole).
+    targets = [f for fig in figs.values() for f in figure_paths(fig)] + [out]
+    with atomic_files(targets) as tmp:
+        keys = label_keys([r.sim for r in evals + trains])
+        lines = _head(evals, trains) + _comparability(evals + trains)
+        all_groups = groups(evals)
+        rows = summary_rows(all_groups)
+        lines += _paper_table(all_groups, rows, evals, trains, keys)
+        lines += _metrics_table(rows)
+        lines += _paired_section(evals, keys)
+        figure_lines, written = _figures(p, figs, keys, tmp)
+        lines += figure_lines
+        lines += _provenance(evals + trains, keys)
+        tmp[out].write_text("\n".join(lines) + "\n")
+    written.append(out)
+    return written
+
+
+def _figures(p: dict[str, Any], figs: dict[str, Path], keys: Sequence[str],
+             tmp: dict[Path, Path]) -> tuple[list[str], list[Path]]:
+    """Draw the planned figures into their temporaries ``tmp``; return the report's
+    sections that link them and the figure files."""
+    lines: list[str] = []
     written: list[Path] = []
-    keys = label_keys([r.sim for r in evals + trains])
-    lines = _head(evals, trains) + _comparability(evals + trains)
-    all_groups = groups(evals)
-    rows = summary_rows(all_groups)
-    lines += _paper_table(all_groups, rows, evals, trains, keys)
-    lines += _metrics_table(rows)
-    lines += _paired_section(evals, keys)
     if "fig7" in p:
         data = fig7_mod.fig7_data(p["fig7"])
-        written += save_figure(fig7_mod.draw_fig7(data), figs["fig7"], fig7_mod.sidecar(data, p["fig7"], "speed"))
+        written += write_figure(fig7_mod.draw_fig7(data), figs["fig7"], fig7_mod.sidecar(data, p["fig7"], "speed"), tmp)
         dashed = ("Dashed: the paper's means." if data["paper"] else
                   f"The paper's means are not drawn: its Fig. 7 is of {PAPER_WORLD} under its protocol, and these "
                   "runs are not.")
@@ -145,13 +163,13 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
                   "", f"![Fig. 7]({figs['fig7'].name})"]
     if "sensitivity" in p:
         cells = sens_mod.sensitivity_cells(p["sensitivity"])
-        written += save_figure(sens_mod.draw_sensitivity(cells), figs["sensitivity"],
-                               sens_mod.sidecar(cells, p["sensitivity"], "rate"))
+        written += write_figure(sens_mod.draw_sensitivity(cells), figs["sensitivity"],
+                               sens_mod.sidecar(cells, p["sensitivity"], "rate"), tmp)
         lines += sensitivity_section(cells, figs["sensitivity"].name)
     for k, rs in enumerate(p["compare"]):
         data = compare_mod.compare_data(rs)
         f = figs[f"compare{k}"]
-        written += save_figure(compare_mod.draw_compare(data), f, compare_mod.sidecar(data, rs))
+        written += write_figure(compare_mod.draw_compare(data), f, compare_mod.sidecar(data, rs), tmp)
         view = "a panel per world" if data["view"] == "world" else "pooled per world kind and over all worlds"
         lines += ["", f"## Head to head: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
                   f"Runs: {', '.join(r.label for r in rs)}; {view}.", *_notes(data["notes"]), "",
@@ -162,7 +180,7 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
     for k, rs in enumerate(p["artifacts"]):
         data = artifacts_mod.artifact_data(rs)
         f = figs[f"artifacts{k}"]
-        written += save_figure(artifacts_mod.draw_artifacts(data), f, artifacts_mod.sidecar(data, rs))
+        written += write_figure(artifacts_mod.draw_artifacts(data), f, artifacts_mod.sidecar(data, rs), tmp)
         lines += ["", f"## Artifacts found over time: {setting_label(rs[0].sim, keys) or 'all runs'}", "",
                   "The SubT Challenge's score: artifacts whose cells the camera searched, median and interquartile "
                   f"band per method. Runs: {', '.join(r.label for r in rs)}.", *_notes(data["notes"]), "",
@@ -170,16 +188,12 @@ def write_report(paths: Sequence[str | os.PathLike], out: str | os.PathLike, for
     if "fig8" in p:
         t, refs = p["fig8"]
         data = fig8_mod.fig8_data(t, refs, window=min(1000, max(len(r.run) for r in t)))
-        written += save_figure(fig8_mod.draw_fig8(data), figs["fig8"], fig8_mod.sidecar(data, t, refs))
+        written += write_figure(fig8_mod.draw_fig8(data), figs["fig8"], fig8_mod.sidecar(data, t, refs), tmp)
         lines += ["", "## Fig. 8: search speed during training", "",
                   f"Runs: {', '.join(r.label for r in t)}; references: "
                   f"{', '.join(r.label for r in refs) or 'none'}. {DRL_MAX_NOTE[0].upper()}{DRL_MAX_NOTE[1:]}.", "",
                   f"![Fig. 8]({figs['fig8'].name})"]
-    lines += _provenance(evals + trains, keys)
-    with atomic_path(out) as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
-    written.append(out)
-    return written
+    return lines, written
 
 
 def _has_artifacts(r: AnalysisRun) -> bool:
