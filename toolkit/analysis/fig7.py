@@ -31,6 +31,15 @@ def check_metric(metric: str) -> tuple[str, str]:
     return METRICS[metric]
 
 
+#: The most alpha bins: a bin of 0.001 already holds no episode of most runs.
+MAX_BINS = 1000
+
+
+def check_bins(bins: int) -> None:
+    if not 1 <= bins <= MAX_BINS:
+        raise AutosearchError(f"--bins must be 1 to {MAX_BINS} (equal bins of alpha over [0, 1]), got {bins}")
+
+
 def fig7_data(runs: Sequence[AnalysisRun], bins: int = 10, metric: str = "speed") -> dict[str, Any]:
     """``{"methods": {method: ...}, "paper": bool, "notes": [sentence]}``: per method
     (runs pooled), alpha and metric per episode, and per alpha bin (equal bins over
@@ -38,8 +47,7 @@ def fig7_data(runs: Sequence[AnalysisRun], bins: int = 10, metric: str = "speed"
     runs are comparable with the paper's Fig. 7 (all on its world, under its protocol),
     so its means are drawn beside ours; ``notes``: what differs among the runs."""
     attr, _ = check_metric(metric)
-    if bins < 1:
-        raise AutosearchError(f"--bins must be at least 1, got {bins}")
+    check_bins(bins)
     edges = np.linspace(0.0, 1.0, bins + 1)
     out: dict[str, dict[str, Any]] = {}
     for method in METHODS:
@@ -112,6 +120,7 @@ def plot_fig7(paths: Sequence[str | os.PathLike], out: str | os.PathLike, bins: 
               force: bool = False) -> dict[str, Any]:
     """``autosearch plot fig7``: check the outputs, read the runs, draw, write."""
     check_metric(metric)
+    check_bins(bins)
     check_figure_out(out, force, inputs=paths)
     runs = load_runs(paths, "eval", "plot fig7", methods=METHODS)
     data = fig7_data(runs, bins, metric)

@@ -32,8 +32,10 @@ RUN_COLOURS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:cyan", "k"
 
 
 def rolling_mean(x, window: int) -> np.ndarray:
-    """Mean of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    """Mean of x[max(0, i - window + 1) .. i] for every i (float64 (n,)); a window
+    longer than x is x's length (the same means)."""
     x = np.asarray(x, np.float64)
+    window = min(window, max(x.size, 1))
     c = np.concatenate([[0.0], np.cumsum(x)])
     i = np.arange(1, x.size + 1)
     lo = np.maximum(0, i - window)
@@ -41,13 +43,20 @@ def rolling_mean(x, window: int) -> np.ndarray:
 
 
 def rolling_max(x, window: int) -> np.ndarray:
-    """Max of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    """Max of x[max(0, i - window + 1) .. i] for every i (float64 (n,)); a window
+    longer than x is x's length (the same maxima)."""
     x = np.asarray(x, np.float64)
     if x.size == 0:
         return x
+    window = min(window, x.size)
     # A centred filter shifted by origin to end at i; 'nearest' pads with x[0], which
     # lies in every window that the padding reaches, so the start is exact.
     return maximum_filter1d(x, size=window, origin=(window - 1) // 2, mode="nearest") if window > 1 else x.copy()
+
+
+def check_window(window: int) -> None:
+    if window < 1:
+        raise AutosearchError(f"--window must be at least 1, got {window}")
 
 
 #: Panels: one per world, one per curriculum level, or only all worlds; "auto" is
@@ -62,10 +71,15 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
     numbers and the rolling mean and max of the metric; per reference method and panel:
     the mean of its per-world means over the worlds trained on in that panel."""
     attr, _ = check_metric(metric)
-    if window < 1:
-        raise AutosearchError(f"--window must be at least 1, got {window}")
+    check_window(window)
     if panels not in PANELS:
         raise AutosearchError(f"--panels {panels!r} is not one of {', '.join(PANELS)}")
+    notes = differences([*runs, *references])
+    longest = max(len(r.run) for r in runs)
+    if window > longest:  # the same curves: name the window they are of
+        notes.append(f"the window of {window:,} episodes is longer than the longest run: it is cut to that run's "
+                     f"{longest:,} episodes, which draws the same curves")
+        window = longest
     loaded = []
     for r in runs:
         m = episode_metrics(r.run.columns, r.sim, "train")
@@ -110,7 +124,7 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
     budgets = {budget_s(r.sim) for r in runs}
     return {"budget": budgets.pop() if len(budgets) == 1 else None, "series": series, "worlds": worlds,
             "panels": panel_list, "by": by, "references": refs, "window": window, "metric": metric,
-            "bound": bounds.pop() if len(bounds) == 1 else None, "notes": differences([*runs, *references])}
+            "bound": bounds.pop() if len(bounds) == 1 else None, "notes": notes}
 
 
 def _order(key: str):
@@ -170,6 +184,7 @@ def plot_fig8(paths: Sequence[str | os.PathLike], out: str | os.PathLike, window
               panels: str = "auto") -> dict:
     """``autosearch plot fig8``: check the outputs, read the runs, draw, write."""
     check_metric(metric)
+    check_window(window)
     if panels not in PANELS:
         raise AutosearchError(f"--panels {panels!r} is not one of {', '.join(PANELS)}")
     check_figure_out(out, force, inputs=[*paths, *references])

@@ -1,5 +1,6 @@
 """Run folders as the analysis needs them: read and checked once (kind, method, the
-columns and simulator settings the metrics use), labelled, with their provenance.
+columns and simulator settings the metrics use, and every value they hold:
+``checks``), labelled, with their provenance.
 
 Every refusal is one ``AutosearchError`` line naming the run and what to give instead.
 """
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from toolkit.analysis.checks import check_columns, check_curves, check_sim
 from toolkit.errors import AutosearchError
 from toolkit.methods import get_method, method_names
 from toolkit.provenance import file_sha256
@@ -114,7 +116,11 @@ def load_run(path: str | os.PathLike, kind: str, command: str, methods: Collecti
     if not isinstance(sim, dict) or any(k not in sim for k in SIM_KEYS):
         raise AutosearchError(f"{label!r}: {MANIFEST} lacks config.sim with {', '.join(SIM_KEYS)}: rerun the command "
                               "that made it")
-    return AnalysisRun(run, label, with_added(sim))  # a run from before a setting existed had its old value
+    sim = with_added(sim)  # a run from before a setting existed had its old value
+    check_sim(sim, label)
+    check_columns(run, kind, sim, label)
+    check_curves(run, sim, label)
+    return AnalysisRun(run, label, sim)
 
 
 def load_runs(paths: Sequence[str | os.PathLike], kind: str, command: str,
