@@ -2,11 +2,12 @@
 
 Both runs must have evaluated the same worlds, seed and starts (e.g. two methods under
 one ``heldout_*.yaml``); their episodes are paired by world and episode id
-(``toolkit.analysis.pairing``, as the report's paired ratios are). Per kind of world (from the run's world bank; without it, the name up to its
-first digit), it prints the mean searched m² of each, the number of episodes in
-which A searched less than ``--below`` times what B searched from the same start
-("lost"), and A / B over the other episodes. A mean can hide that a policy matches a
-planner on most starts and fails on a few:
+(``toolkit.analysis.pairing``, as the report's paired ratios are). Per kind of world
+(from the run's world bank; without it, the name up to its first digit), it prints the
+mean searched m² of each, the number of episodes in which A searched less than
+``--below`` times what B searched from the same start ("lost"), and A / B over the
+other episodes. A mean can hide that a policy matches a planner on most starts and
+fails on a few:
 
     python tools/paired_episodes.py runs/ppo_test runs/cfe_test
 """

@@ -118,8 +118,9 @@ def check_curves(run: Run, sim: dict[str, Any], label: str) -> None:
             bad = np.isinf(arr) | (arr < 0)
         if bad.any():
             row, step = (int(v) for v in np.argwhere(bad)[0])
-            raise AutosearchError(f"{label!r}: {CURVES} {name} row {row + 1} step {step} holds {float(arr[row, step]):g}, "
-                                  f"not a non-negative number; {REPAIR}")
+            value = float(arr[row, step])
+            raise AutosearchError(f"{label!r}: {CURVES} {name} row {row + 1} step {step} holds {value:g}, not a "
+                                  f"non-negative number; {REPAIR}")
 
 
 def _numbers(column: np.ndarray, name: str, label: str) -> np.ndarray:

@@ -57,6 +57,11 @@ def new_figure(width: float, height: float):
     return fig
 
 
+def sentence(text: str) -> str:
+    """A note (a clause, as ``comparable.differences`` gives them) as a sentence."""
+    return f"{text[0].upper()}{text[1:]}."
+
+
 def draw_notes(fig, notes: Sequence[str]) -> None:
     """Write ``notes`` (sentences: what differs among the runs drawn) at the top of
     ``fig``, in a band the layout keeps free."""
@@ -65,7 +70,7 @@ def draw_notes(fig, notes: Sequence[str]) -> None:
     import textwrap
 
     width = int(fig.get_figwidth() * 72 / (NOTE_PT * 0.55))  # characters a line: about 0.55 em each
-    lines = [line for n in notes for line in textwrap.wrap(f"Note: {n[0].upper()}{n[1:]}.", width)]
+    lines = [line for n in notes for line in textwrap.wrap(f"Note: {sentence(n)}", width)]
     band = (len(lines) * NOTE_PT * 1.35 + 6) / 72 / fig.get_figheight()
     fig.get_layout_engine().set(rect=(0, 0, 1, 1 - band))
     fig.text(0.01, 1 - 3 / 72 / fig.get_figheight(), "\n".join(lines), ha="left", va="top", fontsize=NOTE_PT,

@@ -24,7 +24,7 @@ from toolkit.analysis import fig7 as fig7_mod
 from toolkit.analysis import fig8 as fig8_mod
 from toolkit.analysis import sensitivity as sens_mod
 from toolkit.analysis.bootstrap import LEVEL, RESAMPLES, SEED
-from toolkit.analysis.figures import check_figure_out, figure_paths, write_figure
+from toolkit.analysis.figures import check_figure_out, figure_paths, sentence, write_figure
 from toolkit.analysis.comparable import describe_worlds, differences
 from toolkit.analysis.metrics import Summary, budget_s, episode_metrics
 from toolkit.analysis.pairing import pair_episodes
@@ -191,7 +191,7 @@ def _figures(p: dict[str, Any], figs: dict[str, Path], keys: Sequence[str],
         written += write_figure(fig8_mod.draw_fig8(data), figs["fig8"], fig8_mod.sidecar(data, t, refs), tmp)
         lines += ["", "## Fig. 8: search speed during training", "",
                   f"Runs: {', '.join(r.label for r in t)}; references: "
-                  f"{', '.join(r.label for r in refs) or 'none'}. {DRL_MAX_NOTE[0].upper()}{DRL_MAX_NOTE[1:]}.", "",
+                  f"{', '.join(r.label for r in refs) or 'none'}. {sentence(DRL_MAX_NOTE)}", "",
                   f"![Fig. 8]({figs['fig8'].name})"]
     return lines, written
 
@@ -341,12 +341,12 @@ def _comparability(runs: Sequence[AnalysisRun]) -> list[str]:
     notes = differences(runs)
     if not notes:
         return []
-    return ["", "## What differs among these runs", ""] + [f"- {n[0].upper()}{n[1:]}." for n in notes]
+    return ["", "## What differs among these runs", ""] + [f"- {sentence(n)}" for n in notes]
 
 
 def _notes(notes: Sequence[str]) -> list[str]:
     """A figure's notes as paragraphs of its section."""
-    return [line for n in notes for line in ("", f"Note: {n[0].upper()}{n[1:]}.")]
+    return [line for n in notes for line in ("", f"Note: {sentence(n)}")]
 
 
 def _metrics_table(rows: list[dict[str, Any]]) -> list[str]:
@@ -412,8 +412,9 @@ def _provenance(runs: Sequence[AnalysisRun], keys: Sequence[str]) -> list[str]:
     body = []
     for r in runs:
         p = run_provenance(r)
-        body.append([p["path"], p["kind"], short(p["method"]), describe_setting(r.sim, r.alpha, keys) or "–", str(p["episodes"]),
-                     str(p["seed"]), str(p["git_commit"]), p["sha256"]["episodes.csv"], p["sha256"]["manifest.json"]])
+        body.append([p["path"], p["kind"], short(p["method"]), describe_setting(r.sim, r.alpha, keys) or "–",
+                     str(p["episodes"]), str(p["seed"]), str(p["git_commit"]), p["sha256"]["episodes.csv"],
+                     p["sha256"]["manifest.json"]])
     out = ["", "## Provenance", ""]
     out += _table(["run", "kind", "method", "setting", "episodes", "seed", "git commit", "SHA-256 episodes.csv",
                    "SHA-256 manifest.json"], body)
