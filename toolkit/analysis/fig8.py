@@ -17,22 +17,25 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from toolkit.analysis.figures import check_figure_out, colour, json_floats, new_figure, save_figure
+from toolkit.analysis.comparable import differences
 from toolkit.analysis.fig7 import check_metric
+from toolkit.analysis.figures import check_figure_out, colour, draw_notes, json_floats, new_figure, save_figure
 from toolkit.analysis.metrics import bound_speed, budget_s, episode_metrics
 from toolkit.analysis.paper import PAPER
 from toolkit.analysis.runs import AnalysisRun, load_runs, run_provenance, short
+from toolkit.analysis.worldsets import ALL, AUTO_WORLDS
 from toolkit.errors import AutosearchError
 
-ALL = "all worlds"
 #: Colours of training runs (apart from the methods' colours of the references).
 PAPER_BUDGET_S = 500.0  # the paper's 1000 steps of 0.5 s
 RUN_COLOURS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:cyan", "k")
 
 
 def rolling_mean(x, window: int) -> np.ndarray:
-    """Mean of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    """Mean of x[max(0, i - window + 1) .. i] for every i (float64 (n,)); a window
+    longer than x is x's length (the same means)."""
     x = np.asarray(x, np.float64)
+    window = min(window, max(x.size, 1))
     c = np.concatenate([[0.0], np.cumsum(x)])
     i = np.arange(1, x.size + 1)
     lo = np.maximum(0, i - window)
@@ -40,20 +43,26 @@ def rolling_mean(x, window: int) -> np.ndarray:
 
 
 def rolling_max(x, window: int) -> np.ndarray:
-    """Max of x[max(0, i - window + 1) .. i] for every i (float64 (n,))."""
+    """Max of x[max(0, i - window + 1) .. i] for every i (float64 (n,)); a window
+    longer than x is x's length (the same maxima)."""
     x = np.asarray(x, np.float64)
     if x.size == 0:
         return x
+    window = min(window, x.size)
     # A centred filter shifted by origin to end at i; 'nearest' pads with x[0], which
     # lies in every window that the padding reaches, so the start is exact.
     return maximum_filter1d(x, size=window, origin=(window - 1) // 2, mode="nearest") if window > 1 else x.copy()
 
 
+def check_window(window: int) -> None:
+    if window < 1:
+        raise AutosearchError(f"--window must be at least 1, got {window}")
+
+
 #: Panels: one per world, one per curriculum level, or only all worlds; "auto" is
-#: per world up to ``AUTO_WORLDS`` worlds, else per level (a curriculum over dozens of
+#: per world up to ``worldsets.AUTO_WORLDS`` worlds, else per level (a curriculum over dozens of
 #: worlds would need dozens of panels).
 PANELS = ("auto", "world", "level", "all")
-AUTO_WORLDS = 6
 
 
 def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (), window: int = 1000,
@@ -62,10 +71,15 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
     numbers and the rolling mean and max of the metric; per reference method and panel:
     the mean of its per-world means over the worlds trained on in that panel."""
     attr, _ = check_metric(metric)
-    if window < 1:
-        raise AutosearchError(f"--window must be at least 1, got {window}")
+    check_window(window)
     if panels not in PANELS:
         raise AutosearchError(f"--panels {panels!r} is not one of {', '.join(PANELS)}")
+    notes = differences([*runs, *references])
+    longest = max(len(r.run) for r in runs)
+    if window > longest:  # the same curves: name the window they are of
+        notes.append(f"the window of {window:,} episodes is longer than the longest run: it is cut to that run's "
+                     f"{longest:,} episodes, which draws the same curves")
+        window = longest
     loaded = []
     for r in runs:
         m = episode_metrics(r.run.columns, r.sim, "train")
@@ -108,8 +122,9 @@ def fig8_data(runs: Sequence[AnalysisRun], references: Sequence[AnalysisRun] = (
                 d["coverage"][key] = (len(have), len(ws))
     bounds = {round(float(bound_speed(r.sim["camera_range"], r.sim["v_max"], budget_s(r.sim))), 6) for r in runs}
     budgets = {budget_s(r.sim) for r in runs}
-    return {"budget": budgets.pop() if len(budgets) == 1 else None, "series": series, "worlds": worlds, "panels": panel_list, "by": by, "references": refs,
-            "window": window, "metric": metric, "bound": bounds.pop() if len(bounds) == 1 else None}
+    return {"budget": budgets.pop() if len(budgets) == 1 else None, "series": series, "worlds": worlds,
+            "panels": panel_list, "by": by, "references": refs, "window": window, "metric": metric,
+            "bound": bounds.pop() if len(bounds) == 1 else None, "notes": notes}
 
 
 def _order(key: str):
@@ -160,6 +175,7 @@ def draw_fig8(data: dict[str, Any]):
     fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=ncols)
     fig.suptitle(f"Fig. 8: {ylabel.split(' (')[0]} during training (trailing window of {data['window']} episodes)",
                  fontsize=10)
+    draw_notes(fig, data["notes"])
     return fig
 
 
@@ -168,6 +184,7 @@ def plot_fig8(paths: Sequence[str | os.PathLike], out: str | os.PathLike, window
               panels: str = "auto") -> dict:
     """``autosearch plot fig8``: check the outputs, read the runs, draw, write."""
     check_metric(metric)
+    check_window(window)
     if panels not in PANELS:
         raise AutosearchError(f"--panels {panels!r} is not one of {', '.join(PANELS)}")
     check_figure_out(out, force, inputs=[*paths, *references])
@@ -183,5 +200,6 @@ def sidecar(data: dict[str, Any], runs: Sequence[AnalysisRun], refs: Sequence[An
                     for w, s in per.items()} for label, per in data["series"].items()}
     return {"figure": "fig8", "metric": data["metric"], "window": data["window"],
             "inputs": [run_provenance(r) for r in runs], "references": [run_provenance(r) for r in refs],
-            "panels": data["by"], "reference_means": {k: v["panel"] for k, v in data["references"].items()},
+            "panels": data["by"], "notes": data["notes"],
+            "reference_means": {k: v["panel"] for k, v in data["references"].items()},
             "final": last, "paper_drl_mean": PAPER["ppo"][0]}

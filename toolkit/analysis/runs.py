@@ -1,5 +1,6 @@
 """Run folders as the analysis needs them: read and checked once (kind, method, the
-columns and simulator settings the metrics use), labelled, with their provenance.
+columns and simulator settings the metrics use, and every value they hold:
+``checks``), labelled, with their provenance.
 
 Every refusal is one ``AutosearchError`` line naming the run and what to give instead.
 """
@@ -12,7 +13,11 @@ from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from toolkit.analysis.checks import check_columns, check_curves, check_sim
 from toolkit.errors import AutosearchError
+from toolkit.methods import get_method, method_names
 from toolkit.provenance import file_sha256
 from toolkit.rundir import CURVES, EPISODES, MANIFEST, Run, read_run
 from toolkit.sim.config import with_added
@@ -66,6 +71,23 @@ class AnalysisRun:
         return str(self.run.manifest.get("label") or self.method)
 
     @property
+    def alpha(self) -> tuple[float, float] | None:
+        """The run's alpha setting (lo, hi): drawn uniformly per episode, fixed where
+        lo == hi; None for a method without an alpha (the registry says so, or, for a
+        method this toolkit does not know, no episode recorded one)."""
+        if self.method in method_names():
+            if not get_method(self.method).uses_alpha:
+                return None
+        elif not np.isfinite(self.run.columns.get("alpha", np.array([np.nan]))).any():
+            return None
+        given = self.run.manifest.get("config", {}).get("alpha_range")
+        if given is not None:
+            return float(given[0]), float(given[1])
+        a = self.run.columns["alpha"]
+        a = a[np.isfinite(a)]
+        return float(a.min()), float(a.max())
+
+    @property
     def worlds(self) -> list[str]:
         """World names in order of first appearance."""
         return list(dict.fromkeys(self.run.columns["world"].tolist()))
@@ -94,7 +116,11 @@ def load_run(path: str | os.PathLike, kind: str, command: str, methods: Collecti
     if not isinstance(sim, dict) or any(k not in sim for k in SIM_KEYS):
         raise AutosearchError(f"{label!r}: {MANIFEST} lacks config.sim with {', '.join(SIM_KEYS)}: rerun the command "
                               "that made it")
-    return AnalysisRun(run, label, with_added(sim))  # a run from before a setting existed had its old value
+    sim = with_added(sim)  # a run from before a setting existed had its old value
+    check_sim(sim, label)
+    check_columns(run, kind, sim, label)
+    check_curves(run, sim, label)
+    return AnalysisRun(run, label, sim)
 
 
 def load_runs(paths: Sequence[str | os.PathLike], kind: str, command: str,

@@ -17,6 +17,7 @@ import numpy as np
 
 from toolkit.analysis.bootstrap import ratio_interval
 from toolkit.analysis.metrics import EpisodeMetrics, Summary, budget_s, bound_speed, episode_metrics
+from toolkit.analysis.pairing import Pairing, pair_episodes
 from toolkit.analysis.runs import AnalysisRun, short, world_kinds
 
 #: Simulator fields an oracle planner does not use (it plans on the ground truth and
@@ -65,11 +66,27 @@ def setting_label(sim: dict[str, Any], keys: Sequence[str]) -> str:
     return ", ".join(_label(k, sim.get(k)) for k in keys)
 
 
+def alpha_label(alpha: tuple[float, float] | None) -> str:
+    """"α 0.5" (fixed), "α U(0.25, 0.75)" (drawn per episode), "" (no alpha)."""
+    if alpha is None:
+        return ""
+    lo, hi = alpha
+    return f"α {lo:g}" if lo == hi else f"α U({lo:g}, {hi:g})"
+
+
+def describe_setting(sim: dict[str, Any], alpha: tuple[float, float] | None, keys: Sequence[str],
+                     with_alpha: bool = True) -> str:
+    """What sets a run apart in a table: the simulator fields ``keys`` of ``sim`` and
+    (``with_alpha``) its alpha; "" when neither."""
+    return ", ".join(x for x in (setting_label(sim, keys), alpha_label(alpha) if with_alpha else "") if x)
+
+
 @dataclasses.dataclass
 class Group:
     """The episodes of one method in one setting on one world (runs pooled)."""
 
     method: str
+    """What tables call the runs' method: their label, else the method."""
     world: str
     kind: str
     """World kind from its bank (``subt-urban``, ``tunnel``, ...), "" when unknown."""
@@ -78,6 +95,10 @@ class Group:
     sim: dict[str, Any]
     runs: list[str]
     metrics: EpisodeMetrics
+    base_method: str = ""
+    """The registry's method the runs ran (``method`` may be a label)."""
+    alpha: tuple[float, float] | None = None
+    """The runs' alpha setting (``AnalysisRun.alpha``)."""
 
     @property
     def name(self) -> str:
@@ -86,34 +107,33 @@ class Group:
 
 
 def groups(runs: Sequence[AnalysisRun]) -> list[Group]:
-    """Groups in the order of the runs, then of their worlds."""
+    """Groups in the order of the runs, then of their worlds. Runs of one method at
+    two alpha settings are two groups, whose settings name their alpha."""
     keys = label_keys([r.sim for r in runs])
-    out: dict[tuple[str, str, str], Group] = {}
+    alphas: dict[str, set] = {}
+    for r in runs:
+        alphas.setdefault(r.display, set()).add(r.alpha)
+    out: dict[tuple, Group] = {}
     for r in runs:
         kinds = world_kinds(r)
         m = episode_metrics(r.run.columns, r.sim, r.kind)
+        setting = describe_setting(r.sim, r.alpha, keys, with_alpha=len(alphas[r.display]) > 1)
         for w in r.worlds:
             sel = m.select(m.world == w)
-            k = (r.display, sim_key(r.sim), w)
+            k = (r.display, sim_key(r.sim), r.alpha, w)
             if k in out:
                 g = out[k]
                 g.runs.append(r.label)
-                g.metrics = _concat(g.metrics, sel)
+                g.metrics = concat([g.metrics, sel])
             else:
-                out[k] = Group(r.display, w, kinds.get(w, ""), setting_label(r.sim, keys), r.sim, [r.label], sel)
+                out[k] = Group(r.display, w, kinds.get(w, ""), setting, r.sim, [r.label], sel, r.method, r.alpha)
     return list(out.values())
 
 
-def _concat(a: EpisodeMetrics, b: EpisodeMetrics) -> EpisodeMetrics:
-    return EpisodeMetrics(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
-                             for f in dataclasses.fields(a)})
-
-
-def paired(a: EpisodeMetrics, b: EpisodeMetrics) -> bool:
-    """True when episode k of ``a`` and ``b`` is the same episode: same world, episode
-    index and recorded start pose (two methods run with one seed)."""
-    return (len(a) == len(b) and bool(np.all(a.world == b.world)) and bool(np.all(a.episode == b.episode))
-            and bool(np.all(np.isfinite(a.start))) and bool(np.allclose(a.start, b.start)))
+def concat(parts: Sequence[EpisodeMetrics]) -> EpisodeMetrics:
+    """The episodes of ``parts`` (at least one) in order, as one EpisodeMetrics."""
+    return EpisodeMetrics(**{f.name: np.concatenate([getattr(m, f.name) for m in parts])
+                             for f in dataclasses.fields(parts[0])})
 
 
 def oracle_for(g: Group, all_groups: Sequence[Group]) -> Group | None:
@@ -134,6 +154,15 @@ def ratio(a: np.ndarray, b: np.ndarray, pair: bool, strata_a=None, strata_b=None
     return {"ratio": value, "lo": lo, "hi": hi, "paired": pair}
 
 
+def paired_ratio(a: np.ndarray, b: np.ndarray, pairing: Pairing, strata_a=None, strata_b=None) -> dict[str, Any]:
+    """:func:`ratio` of the per-episode values ``a`` and ``b`` of two runs: paired
+    where ``pairing`` pairs their episodes, else unpaired (``strata_a``, ``strata_b``:
+    labels kept fixed in every resample, e.g. the episodes' worlds)."""
+    if pairing:
+        return ratio(a[pairing.a], b[pairing.b], True, None if strata_a is None else np.asarray(strata_a)[pairing.a])
+    return ratio(a, b, False, strata_a, strata_b)
+
+
 def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
     """Per group: episodes, search speed (A/T) and search rate (A/T_budget) as
     ``Summary``, mean coverage, episodes with a collision, fraction of the physical
@@ -152,7 +181,7 @@ def summary_rows(all_groups: Sequence[Group]) -> list[dict[str, Any]]:
             "coverage": float(m.coverage.mean()), "collided": int(m.collided.sum()),
             "speed_bound": float(m.speed_bound.mean()), "rate_bound": float(m.rate_bound.mean()),
             "bound_speed_budget": float(bound_speed(g.sim["camera_range"], g.sim["v_max"], budget)),
-            "oracle": None if o is None else ratio(m.rate, o.metrics.rate, paired(m, o.metrics)),
+            "oracle": None if o is None else paired_ratio(m.rate, o.metrics.rate, pair_episodes(m, o.metrics)),
             "artifacts": Summary.of(m.artifacts[np.isfinite(m.artifacts)]),
             "artifacts_total": int(np.nanmax(m.artifacts_total)) if np.isfinite(m.artifacts_total).any() else 0,
         })

@@ -28,13 +28,14 @@ class EvalResult:
     """Per-episode rows (dicts keyed by ``COLUMNS``), sorted by world (bank order) and
     episode, and curves: float32 (E, T + 1) searched m² (``curves``) and artifacts found
     (``artifact_curves``) after reset and after each step, NaN after the episode's end;
-    row i of each is episode i."""
+    row i of each is episode i; ``kinds``: world name -> kind, for pooled summaries."""
 
     rows: list[dict]
     curves: np.ndarray
     env_steps: int
     seconds: float
     artifact_curves: np.ndarray | None = None
+    kinds: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
 class CurveRecorder(Observer):
@@ -105,4 +106,5 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
                           make_policy=make_policy, observers=[curves], on_episode=row)
     order = sorted(rows, key=lambda j: (j % len(bank), j))
     return EvalResult([rows[j] for j in order], np.array([curves.done[j] for j in order]), result.env_steps,
-                      result.seconds, np.array([curves.done_artifacts[j] for j in order]))
+                      result.seconds, np.array([curves.done_artifacts[j] for j in order]),
+                      {w.name: w.kind for w in bank})
