@@ -1,7 +1,9 @@
-"""A categorical distribution for rsl-rl (which has none): RobLearn's 7 discrete actions.
+"""Categorical distributions for rsl-rl (which has none): RobLearn's 7 discrete
+actions, and a masked categorical over a variable set of candidates (the learned
+frontier selector's choice of waypoint).
 
 rsl-rl stores sampled actions as float ``[N, A]``; here ``A = 1`` and the value is the
-action index as a float. ``log_prob`` casts it back to an index.
+index as a float. ``log_prob`` casts it back to an index.
 """
 
 from __future__ import annotations
@@ -84,3 +86,83 @@ class CategoricalDistribution(Distribution):
 class _ArgmaxOutput(nn.Module):
     def forward(self, mlp_output: torch.Tensor) -> torch.Tensor:
         return mlp_output.argmax(dim=-1, keepdim=True).float()
+
+
+class MaskedCategoricalDistribution(Distribution):
+    """A categorical over up to ``num_candidates`` choices, some of which are padding.
+
+    The model's output is ``[N, 2K]``: the K logits, then the K mask values (1 a real
+    candidate, 0 padding). Padding gets probability 0 (its logit the dtype's most
+    negative number, finite so that stored parameters and KL terms stay finite), so it
+    is never sampled, chosen or counted in the entropy; every row must hold at least one
+    real candidate. Stored actions are the chosen index as a float ``[N, 1]``.
+
+    Args:
+        output_dim: the action dimension rsl-rl stores, 1 (the index).
+        num_candidates: K, the candidates a decision shows at most.
+    """
+
+    def __init__(self, output_dim: int, num_candidates: int) -> None:
+        super().__init__(output_dim)
+        if output_dim != 1:
+            raise ValueError(f"a chosen candidate is one index: output_dim must be 1, got {output_dim}")
+        self.num_candidates = int(num_candidates)
+        self._distribution: Categorical | None = None
+        Categorical.set_default_validate_args(False)
+
+    @staticmethod
+    def masked_logits(output: torch.Tensor) -> torch.Tensor:
+        """[..., K] logits with padding at the dtype's most negative number, from the
+        model's [..., 2K] output."""
+        k = output.shape[-1] // 2
+        return output[..., :k].masked_fill(output[..., k:] < 0.5, torch.finfo(output.dtype).min)
+
+    def update(self, mlp_output: torch.Tensor) -> None:
+        self._distribution = Categorical(logits=self.masked_logits(mlp_output))
+
+    def sample(self) -> torch.Tensor:
+        return self._distribution.sample().unsqueeze(-1).float()  # type: ignore[union-attr]
+
+    def deterministic_output(self, mlp_output: torch.Tensor) -> torch.Tensor:
+        """The most likely real candidate, as a float index [N, 1]."""
+        return self.masked_logits(mlp_output).argmax(dim=-1, keepdim=True).float()
+
+    def as_deterministic_output_module(self) -> nn.Module:
+        return _MaskedArgmaxOutput()
+
+    @property
+    def input_dim(self) -> int:
+        return 2 * self.num_candidates
+
+    @property
+    def mean(self) -> torch.Tensor:
+        """The probability of the most likely candidate (for logging; not an action)."""
+        return self._distribution.probs.max(dim=-1, keepdim=True).values  # type: ignore[union-attr]
+
+    @property
+    def std(self) -> torch.Tensor:
+        """1 minus that probability: how spread the choice is (rsl-rl logs its mean as
+        ``Policy/mean_std``)."""
+        return 1.0 - self.mean
+
+    @property
+    def entropy(self) -> torch.Tensor:
+        return self._distribution.entropy()  # type: ignore[union-attr]
+
+    @property
+    def params(self) -> tuple[torch.Tensor, ...]:
+        return (self._distribution.logits,)  # type: ignore[union-attr]
+
+    def log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
+        return self._distribution.log_prob(outputs.squeeze(-1).round().long())  # type: ignore[union-attr]
+
+    def kl_divergence(self, old_params: tuple[torch.Tensor, ...], new_params: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return torch.distributions.kl_divergence(Categorical(logits=old_params[0]), Categorical(logits=new_params[0]))
+
+    def init_mlp_weights(self, mlp: nn.Module) -> None:
+        """The selector's pointer head starts near-uniform (``selector`` does it)."""
+
+
+class _MaskedArgmaxOutput(nn.Module):
+    def forward(self, output: torch.Tensor) -> torch.Tensor:
+        return MaskedCategoricalDistribution.masked_logits(output).argmax(dim=-1, keepdim=True).float()
