@@ -87,14 +87,21 @@ class RolloutResult:
     """The simulator, as the rollout left it."""
 
 
+def place_episode(sim: BatchSim, slot: int, episode: int, seed: int) -> None:
+    """Make ``slot``'s next reset begin episode ``episode`` of a run of ``seed``: on
+    world ``episode`` mod W, with that episode's own simulator stream."""
+    sim.next_world[slot] = episode % len(sim.store)
+    sim.rng[slot] = episode_states(seed, [episode], SIM_STREAM)[0]
+
+
 class _Slots:
     """Which episode each env slot runs: slots take the run's next episode as they
     finish (the simulator's reset hook sets its world and random stream), and go idle
     when none is left; the policy and observers hear of each start."""
 
-    def __init__(self, episodes: Sequence[int], seed: int, worlds: int):
+    def __init__(self, episodes: Sequence[int], seed: int):
         self.todo = deque(int(j) for j in episodes)
-        self.seed, self.worlds = seed, worlds
+        self.seed = seed
         self.episode = np.full(0, -1, np.int64)
         self.starting: list[tuple[int, int]] = []
 
@@ -107,8 +114,7 @@ class _Slots:
                 continue
             j = self.todo.popleft()
             self.episode[i] = j
-            sim.next_world[i] = j % self.worlds
-            sim.rng[i] = episode_states(self.seed, [j], SIM_STREAM)[0]
+            place_episode(sim, int(i), j, self.seed)
             self.starting.append((int(i), j))
 
     def begin(self, policy: Policy, observers: Sequence[Observer], obs: dict[str, np.ndarray], sim: BatchSim) -> None:
@@ -165,7 +171,7 @@ def run_episodes(
         step_limit: stop after this many steps (unfinished episodes are not reported:
             for ``view --steps``).
     """
-    slots = _Slots(episodes, seed, len(bank))
+    slots = _Slots(episodes, seed)
     if not slots.todo:
         raise AutosearchError("no episodes to run")
     n = min(int(envs), len(slots.todo))
