@@ -165,7 +165,7 @@ def test_counts_beyond_what_fits_are_refused(bank, tmp_path, no_work):
     one_line_error(run("eval", "--worlds", bank, "--episodes", 5_000_000, "--max-steps", 100_000,
                        "--out", tmp_path / "r"), "would need about")
     one_line_error(run("collect", "--worlds", bank, "--episodes", 100, "--envs", 60_000, "--max-steps", 1_000_000,
-                       "--out", tmp_path / "c"), "would need about")
+                       "--out", tmp_path / "c-v0"), "would need about")
     one_line_error(run("view", bank, "--world", "roomA", "--seed", -1, "--out", tmp_path / "v.png"),
                    "must be non-negative")
     assert list(tmp_path.iterdir()) == [bank]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -23,17 +24,45 @@ def file_sha256(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
+def _git(*args: str) -> str | None:
+    """The output of ``git ARGS`` in the toolkit's checkout, or None (no git, not a
+    checkout, a setting that is not there)."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return done.stdout.strip()
+
+
 def git_commit() -> str | None:
     """The checkout's commit (with ``-dirty`` when tracked files changed), or None
     outside a git checkout or without git."""
-    root = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True)
-    except (OSError, subprocess.CalledProcessError):
+    head = _git("rev-parse", "HEAD")
+    dirty = _git("status", "--porcelain", "--untracked-files=no")
+    if head is None or dirty is None:
         return None
-    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    return head + ("-dirty" if dirty else "")
+
+
+#: A remote as git prints it: https://host/owner/repo(.git), ssh://git@host/owner/repo, git@host:owner/repo.
+_REMOTE = re.compile(r"(?:https?://(?:[^@/]+@)?|ssh://(?:[^@/]+@)?|[^@/:]+@)([^/:]+)[:/](.+?)(?:\.git)?/?")
+
+
+def code_permalink(commit: str | None) -> str | None:
+    """A browsable URL of the code at ``commit`` from the checkout's ``origin`` remote,
+    or None where there is none to give: no remote, a local one, or a commit with
+    uncommitted changes (the code that ran is at no URL)."""
+    url = _git("remote", "get-url", "origin")
+    m = _REMOTE.fullmatch(url or "")
+    if not m or not commit or commit.endswith("-dirty"):
+        return None
+    return f"https://{m[1]}/{m[2]}/tree/{commit}"
+
+
+def git_identity() -> tuple[str | None, str | None]:
+    """(name, email) from git's ``user.name`` and ``user.email`` (None where unset)."""
+    return _git("config", "user.name") or None, _git("config", "user.email") or None
 
 
 def package_versions(names: tuple[str, ...] = PACKAGES) -> dict[str, str]:

@@ -195,13 +195,20 @@ def test_cli_collect(bank_file, tmp_path):
     one_line_error(runner.invoke(app, args), "already exists")
     assert runner.invoke(app, args + ["--force"]).exit_code == 0
     one_line_error(runner.invoke(app, args[:-2] + ["--shard", "2/2", "--force"]), "give I/M with 0 <= I < M")
-    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x"), "--method", "teleport"]),
+    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x-v0"), "--method", "teleport"]),
                    "unknown method")
-    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x"), "--alpha", "0.5", "--alpha-range",
+    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x-v0"), "--alpha", "0.5", "--alpha-range",
                                        "0", "1"]), "not both")
-    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x"), "--worlds", str(bank_file),
+    one_line_error(runner.invoke(app, ["collect", "--out", str(tmp_path / "x-v0"), "--worlds", str(bank_file),
                                        "--world", "atlantis"]), "'atlantis' not in")
-    assert not (tmp_path / "x").exists()
+    assert not (tmp_path / "x-v0").exists()
+    # a folder without -vN once became id NAME-v0 silently, and broke 'minari list' of its root
+    small = ["collect", "--method", "random", "--worlds", str(bank_file), "--episodes", "1", "--envs", "1"]
+    one_line_error(runner.invoke(app, small + ["--out", str(tmp_path / "cfe-small")]),
+                   "dataset folder 'cfe-small' must be named NAME-vN, e.g. cfe-small-v0")
+    one_line_error(runner.invoke(app, small + ["--out", str(tmp_path / "cfe-v0"), "--dataset-id", "lab/cfe-v1"]),
+                   "needs its folder named cfe-v1")
+    assert not (tmp_path / "cfe-small").exists() and not (tmp_path / "cfe-v0").exists()
 
 
 def test_cli_collect_counts_episodes_per_world_as_eval_does(bank_file, tmp_path):

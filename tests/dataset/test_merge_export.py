@@ -27,9 +27,9 @@ runner = CliRunner()
 def shards(tmp_path_factory, bank_file):
     """The CFE run of the session fixture, collected as two shards with other --envs."""
     root = tmp_path_factory.mktemp("shards")
-    collect_to(root / "s0", bank_file, shard=(0, 2), envs=2)
-    collect_to(root / "s1", bank_file, shard=(1, 2), envs=1)
-    return root / "s0", root / "s1"
+    collect_to(root / "s0-v0", bank_file, shard=(0, 2), envs=2)
+    collect_to(root / "s1-v0", bank_file, shard=(1, 2), envs=1)
+    return root / "s0-v0", root / "s1-v0"
 
 
 def test_merged_shards_equal_one_run(shards, cfe_dataset, tmp_path):
@@ -46,6 +46,8 @@ def test_merged_shards_equal_one_run(shards, cfe_dataset, tmp_path):
     assert meta["dataset_id"] == "autosearch/m-v0" and meta["total_steps"] == 120
     assert meta["collection"]["complete"] is True and meta["collection"]["shards_of_one_run"] is True
     assert [s["shard"] for s in meta["collection"]["merged_from"]] == [[1, 2], [0, 2]]
+    # one env collected them all: its env_spec stays (recover_environment rebuilds it)
+    assert meta["env_spec"] == json.loads((cfe_dataset / "data/metadata.json").read_text())["env_spec"]
 
 
 def test_a_shard_from_before_pooled_crops_merges_with_a_new_one(shards, cfe_dataset, tmp_path):
@@ -65,38 +67,39 @@ def test_a_shard_from_before_pooled_crops_merges_with_a_new_one(shards, cfe_data
 
 def test_merge_refuses_overlap_mismatch_and_existing(shards, bank_file, tmp_path):
     with pytest.raises(AutosearchError, match="given twice"):
-        merge_datasets([shards[0], shards[0]], tmp_path / "x")
-    collect_to(tmp_path / "again", bank_file, shard=(0, 2), envs=3)
+        merge_datasets([shards[0], shards[0]], tmp_path / "x-v0")
+    collect_to(tmp_path / "again-v0", bank_file, shard=(0, 2), envs=3)
     with pytest.raises(AutosearchError, match="episode_index 0 is in both"):
-        merge_datasets([shards[0], tmp_path / "again"], tmp_path / "x")
-    collect_to(tmp_path / "short", bank_file, episodes=2, sim=SIM.__class__(**{**SIM.to_dict(), "max_steps": 10,
+        merge_datasets([shards[0], tmp_path / "again-v0"], tmp_path / "x-v0")
+    collect_to(tmp_path / "short-v0", bank_file, episodes=2, sim=SIM.__class__(**{**SIM.to_dict(), "max_steps": 10,
                                                                              "crop_scales": (1, 2)}))
     with pytest.raises(AutosearchError, match="sim_config differ: max_steps=20 vs 10"):
-        merge_datasets([shards[0], tmp_path / "short"], tmp_path / "x")
+        merge_datasets([shards[0], tmp_path / "short-v0"], tmp_path / "x-v0")
     with pytest.raises(AutosearchError, match="is the input"):
         merge_datasets([shards[0], shards[1]], shards[1])
     # a folder holding the sources: --force would delete them
     one_line_error(runner.invoke(app, ["dataset", "merge", str(shards[0]), "--out", str(shards[1].parent)]),
                    "holds the input")
-    assert not (tmp_path / "x").exists()
+    assert not (tmp_path / "x-v0").exists()
 
 
 def test_merge_of_other_banks_remaps_worlds(cfe_dataset, tmp_path):
     bank2 = tmp_path / "other.h5"
     WorldBank([corridor("tunnel"), two_rooms("rooms")]).save(bank2)  # another bank: rooms is world 1 there
-    collect_to(tmp_path / "b", bank2, method="random", episodes=4, envs=2, seed=9)
-    res = merge_datasets([cfe_dataset, tmp_path / "b"], tmp_path / "m-v0")
+    collect_to(tmp_path / "b-v0", bank2, method="random", episodes=4, envs=2, seed=9)
+    res = merge_datasets([cfe_dataset, tmp_path / "b-v0"], tmp_path / "m-v0")
     assert res.episodes == 10 and not res.shards_of_one_run
     assert validate(tmp_path / "m-v0").ok
     meta = json.loads((tmp_path / "m-v0/data/metadata.json").read_text())
     names = [(w["name"], w["bank"]) for w in meta["worlds"]]
     assert names == [("rooms", 0), ("corridor", 0), ("tunnel", 1), ("rooms", 1)]
     assert meta["policy"]["method"] == "mixed" and meta["seed"] is None
+    assert "env_spec" not in meta  # two banks: no one env reproduces them
     for ep in read_all(tmp_path / "m-v0"):
         w = meta["worlds"][int(ep.infos["world"][0])]
         assert w["name"] == ep.attrs["world"] and np.all(ep.infos["world"] == ep.infos["world"][0])
     merged = read_all(tmp_path / "m-v0")
-    for a, b in zip(merged[6:], read_all(tmp_path / "b")):
+    for a, b in zip(merged[6:], read_all(tmp_path / "b-v0")):
         assert np.array_equal(a.observations["map"], b.observations["map"]) and a.attrs["seed"] == 9
 
 

@@ -102,7 +102,27 @@ BROKEN = {
     "jpeg": (lambda p: edit_meta(p, jpeg_encoding=True), "jpeg_encoding must be false"),
     "id attribute": (lambda p: edit_h5(p, lambda fh: fh["episode_3"].attrs.__setitem__("id", 9)),
                      "episode_3: attribute id is 9, must be 3"),
+    "env_spec not JSON": (lambda p: edit_meta(p, env_spec="{"), "env_spec is not a Gymnasium EnvSpec as JSON"),
+    "env_spec of other sim": (lambda p: edit_meta(p, env_spec=spec_with(p, sim={"max_steps": 99})),
+                              "env_spec's sim settings differ from sim_config"),
+    "env_spec of other worlds": (lambda p: edit_meta(p, env_spec=spec_with(p, world_names=["corridor"])),
+                                 "env_spec's world_names differ from the metadata's worlds"),
+    "made by minari.combine_datasets": (lambda p: edit_meta(p, format=None, combined_datasets=["a/b-v0", "a/c-v0"]),
+                                        "join the datasets with 'autosearch dataset merge a/b-v0 a/c-v0 --out"),
 }
+
+
+def spec_with(path, **kwargs):
+    """The dataset's env_spec JSON with ``kwargs`` replaced."""
+    spec = json.loads(json.loads((path / "data/metadata.json").read_text())["env_spec"])
+    spec["kwargs"].update(kwargs)
+    return json.dumps(spec)
+
+
+def test_a_dataset_from_before_env_spec_is_valid(cfe_copy):
+    edit_meta(cfe_copy, env_spec=None)
+    report = validate(cfe_copy)
+    assert report.ok and report.episodes == 6
 
 
 def test_good_dataset_is_valid(cfe_dataset):

@@ -159,8 +159,13 @@ def test_spaces_have_true_bounds():
 
 def test_dataset_ids():
     assert schema.parse_dataset_id("autosearch/cfe-v3") == ("autosearch", "cfe", 3)
-    assert schema.default_dataset_id("cfe-v2") == "autosearch/cfe-v2"
-    assert schema.default_dataset_id("my run") == "autosearch/my_run-v0"
+    assert schema.folder_dataset_id("cfe-v2") == "autosearch/cfe-v2"
+    assert schema.folder_dataset_id("cfe-v2", "lab/cfe-v2") == "lab/cfe-v2"
+    # a folder without -vN breaks Minari's listing of every dataset beside it: refused
+    with pytest.raises(AutosearchError, match=r"'my run' must be named NAME-vN, e.g. my_run-v0"):
+        schema.folder_dataset_id("my run")
+    with pytest.raises(AutosearchError, match=r"'lab/cfe-v1' needs its folder named cfe-v1, not 'cfe-v2'"):
+        schema.folder_dataset_id("cfe-v2", "lab/cfe-v1")
     with pytest.raises(AutosearchError, match="namespace/name-vN"):
         schema.parse_dataset_id("cfe")
 

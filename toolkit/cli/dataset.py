@@ -17,7 +17,8 @@ from toolkit.errors import AutosearchError
 
 @command()
 def collect(
-    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create (e.g. datasets/cfe-v0).")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create, named NAME-vN (e.g. datasets/cfe-v0): "
+                                                         "Minari reads the dataset's id from it.")],
     method: Method = "camera-frontier",
     alpha: Alpha = None,
     alpha_range: AlphaRange = None,
@@ -40,7 +41,8 @@ def collect(
         help="A frontier guide (camera-frontier or map-frontier) run beside --method; its values at every "
              "observation are stored as infos/guide, for the warm start of a guided policy (train_guided.yaml). "
              "The config's guide: mapping gives its other settings.")] = None,
-    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN, its name-vN the folder's (default "
+                                                           "autosearch/<folder name>).")] = None,
     description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
     author: Annotated[Optional[list[str]], typer.Option(help="Author (repeatable), shown by 'minari list'.")] = None,
     beams: Beams = None,
@@ -154,15 +156,17 @@ def dataset_validate(
 
 @command(dataset_app, "merge")
 def dataset_merge(
-    sources: Annotated[list[Path], typer.Argument(help="Dataset folders (e.g. shards).")],
-    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create.")],
-    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN (default autosearch/<folder name>).")] = None,
+    sources: Annotated[list[Path], typer.Argument(help="Dataset folders (e.g. shards), or Minari ids under "
+                                                       "MINARI_DATASETS_PATH.")],
+    out_dir: Annotated[Path, typer.Option("--out", help="Dataset folder to create, named NAME-vN.")],
+    dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN, its name-vN the folder's (default "
+                                                           "autosearch/<folder name>).")] = None,
     description: Annotated[Optional[str], typer.Option(help="Human description (default: the sources').")] = None,
     force: Force = False,
 ) -> None:
     """Join datasets (shards of one run in the run's order) into one, by copy.
 
-    Example: autosearch dataset merge shards/cfe-0 shards/cfe-1 --out datasets/cfe-v0
+    Example: autosearch dataset merge shards/cfe-s0-v0 shards/cfe-s1-v0 --out datasets/cfe-v0
     """
     from toolkit.dataset.merge import merge_datasets
     from toolkit.dataset.reader import RolloutReader

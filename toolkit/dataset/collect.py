@@ -158,9 +158,10 @@ def collect(cfg: CollectConfig, bank: WorldBank | None, out: str | os.PathLike, 
     """
     t0 = time.perf_counter()
     out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
+    meta = load_metadata(locate(out)) if resume and is_dataset(out) else None
+    dataset_id = schema.folder_dataset_id(out.name, cfg.dataset_id) if meta is None else None
     check_collect_memory(cfg)
     todo = list(cfg.episode_range)
-    meta = load_metadata(locate(out)) if resume and is_dataset(out) else None
     if meta is not None:
         problem = _resume_problem(meta, cfg)
         if problem:
@@ -179,7 +180,6 @@ def collect(cfg: CollectConfig, bank: WorldBank | None, out: str | os.PathLike, 
         todo = [j for j in todo if j not in done]
     else:
         resumed_from = None
-        dataset_id = cfg.dataset_id or schema.default_dataset_id(out.name)
         writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
     if on_plan is not None:
         on_plan(len(todo), writer.total_episodes)

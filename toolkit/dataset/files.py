@@ -44,10 +44,14 @@ class DatasetFiles:
 
 
 def locate(path: str | os.PathLike) -> DatasetFiles:
-    """The dataset at ``path`` (its folder, or that folder's ``data/``)."""
+    """The dataset at ``path`` (its folder, or that folder's ``data/``, or a Minari
+    dataset id under Minari's root)."""
     path = Path(path)
+    if not path.exists() and schema.is_dataset_id(str(path)) and (schema.minari_root() / path).exists():
+        path = schema.minari_root() / path  # a Minari id, as minari.load_dataset takes it
     if not path.exists():
-        raise AutosearchError(f"dataset folder {str(path)!r} not found: check the path")
+        raise AutosearchError(f"dataset folder {str(path)!r} not found: check the path (or give a dataset id "
+                              "namespace/name-vN under MINARI_DATASETS_PATH)")
     if not path.is_dir():
         raise AutosearchError(f"{str(path)!r} is a file, not a dataset folder: {_HOW}")
     if path.name == schema.DATA_DIR and (path / schema.METADATA_FILE).is_file():
@@ -74,6 +78,11 @@ def load_metadata(files: DatasetFiles) -> dict[str, Any]:
 def check_format(meta: dict[str, Any], files: DatasetFiles) -> None:
     fmt, version = meta.get("format"), meta.get("format_version")
     where = str(files.root)
+    if fmt is None and isinstance(meta.get("combined_datasets"), list):
+        ids = " ".join(map(str, meta["combined_datasets"]))
+        raise AutosearchError(f"{where!r} was made by minari.combine_datasets, which keeps neither autosearch's metadata "
+                              "(simulator settings, worlds, episode attributes) nor the compression: join the "
+                              f"datasets with 'autosearch dataset merge {ids} --out FOLDER/NAME-vN' instead")
     if fmt is None:
         raise AutosearchError(f"{where!r} has no 'format' in its metadata: it was not written by autosearch "
                               f"(autosearch reads {schema.FORMAT} datasets; open other Minari datasets with minari)")

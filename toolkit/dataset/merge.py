@@ -27,7 +27,7 @@ from toolkit.dataset.validate import check_episode
 from toolkit.dataset.writer import LIBVER, check_folder, create_array
 from toolkit.errors import AutosearchError
 from toolkit.h5file import new_hdf5
-from toolkit.provenance import git_commit, package_versions
+from toolkit.provenance import code_permalink, git_commit, package_versions
 from toolkit.rundir import output_dir
 from toolkit.sim.config import with_added
 
@@ -93,11 +93,12 @@ def merge_datasets(sources: Sequence[str | os.PathLike], out: str | os.PathLike,
         if len(set(roots)) != len(roots):
             raise AutosearchError("the same dataset folder is given twice: merge each source once")
         check_folder(out, force, inputs=roots)
+        dataset_id = schema.folder_dataset_id(out.name, dataset_id)
         check_compatible(readers)
         one_run = len(readers) > 1 and len({_run_key(r.metadata) for r in readers}) == 1
         plan = _plan(readers, one_run)
         worlds, banks, remaps = _merge_worlds(readers)
-        meta = _metadata(readers, out, dataset_id, description, one_run, plan, worlds, banks)
+        meta = _metadata(readers, dataset_id, description, one_run, plan, worlds, banks)
         size = sum(r.files.main.stat().st_size for r in readers) + (1 << 20)
         with output_dir(out) as tmp:
             files = DatasetFiles(tmp)
@@ -183,14 +184,11 @@ def _merge_worlds(readers: Sequence[RolloutReader]):
     return worlds, banks, remaps
 
 
-def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds, banks) -> dict[str, Any]:
-
+def _metadata(readers, dataset_id, description, one_run, plan, worlds, banks) -> dict[str, Any]:
     metas = [r.metadata for r in readers]
     base = dict(metas[0])
     same = lambda key: all(m.get(key) == metas[0].get(key) for m in metas)  # noqa: E731
-    if dataset_id is not None:
-        schema.parse_dataset_id(dataset_id)
-    base["dataset_id"] = dataset_id or schema.default_dataset_id(out.name)
+    base["dataset_id"] = dataset_id
     base["minari_version"] = schema.MINARI_VERSION
     sources = [{"dataset_id": m.get("dataset_id"), "path": str(r.files.root), "episodes": m.get("total_episodes"),
                 "seed": m.get("seed"), "method": (m.get("policy") or {}).get("method"),
@@ -206,7 +204,10 @@ def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds
     base["info_fields"] = {k: v for k, v in (base.get("info_fields") or {}).items()
                            if all(k in (m.get("info_fields") or {}) for m in metas)}
     base["guide"] = base.get("guide") if "guide" in base["info_fields"] else None
-    base["author"] = sorted({a for m in metas for a in (m.get("author") or [])})
+    for key in ("author", "author_email"):
+        base[key] = sorted({a for m in metas for a in (m.get(key) or [])})
+    if not same("env_spec"):  # no one env reproduces them all (other worlds or settings)
+        base.pop("env_spec", None)
     c0 = metas[0].get("collection") or {}
     if one_run:
         planned = c0.get("episodes_planned")
@@ -222,5 +223,8 @@ def _metadata(readers, out: Path, dataset_id, description, one_run, plan, worlds
         f"merge of {len(metas)} datasets: " + "; ".join(str(m.get("description", m.get("dataset_id"))) for m in metas))
     commit = git_commit()
     base["packages"], base["git_commit"] = package_versions(), commit
-    base["code_permalink"] = f"autosearch {base['packages'].get('autosearch', '?')}, git {commit or 'unknown'}"
+    base.pop("code_permalink", None)
+    link = code_permalink(commit)
+    if link:
+        base["code_permalink"] = link
     return base

@@ -1,5 +1,6 @@
-"""The metadata of a new collection: Minari's keys, ours, and a description written
-from the settings."""
+"""The metadata of a new collection: Minari's keys (with the ``env_spec`` that
+``recover_environment`` builds the env from), ours, and a description written from the
+settings."""
 
 from __future__ import annotations
 
@@ -9,8 +10,9 @@ from typing import Any
 
 from toolkit.dataset import schema
 from toolkit.dataset.config import CollectConfig
+from toolkit.gym_spec import env_spec_json
 from toolkit.methods import method_source
-from toolkit.provenance import file_sha256, git_commit, package_versions
+from toolkit.provenance import code_permalink, file_sha256, git_commit, git_identity, package_versions
 from toolkit.settings import to_plain
 from toolkit.worldgen.bank import WorldBank
 
@@ -24,6 +26,16 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
     return (f"{cfg.method} rollouts{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
+
+
+def credits(authors, commit: str | None) -> dict[str, Any]:
+    """Minari's ``author``, ``author_email`` and ``code_permalink``: the authors given,
+    else git's user (name and email); the permalink only where the code has a URL
+    (``minari show`` prints it as a link; a dataset without one leaves it out)."""
+    name, email = git_identity()
+    authors, emails = (list(authors), []) if authors else ([name] if name else [], [email] if email else [])
+    link = code_permalink(commit)
+    return {"author": authors, "author_email": emails, **({"code_permalink": link} if link else {})}
 
 
 def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:
@@ -41,9 +53,8 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
         "format_version": schema.FORMAT_VERSION,
         "description": cfg.description or _description(cfg, bank),
         "algorithm_name": cfg.method,
-        "author": list(cfg.author),
-        "author_email": [],
-        "code_permalink": f"autosearch {versions.get('autosearch', '?')}, git {commit or 'unknown'}",
+        **credits(cfg.author, commit),
+        "env_spec": env_spec_json(cfg.worlds, bank.names, cfg.sim),
         "sim_config": cfg.sim.to_dict(),
         "policy": {
             "method": cfg.method,

@@ -31,7 +31,9 @@ codes' true bounds (high 2 for the map, 1 or 200 for searched, not 255) and
 from __future__ import annotations
 
 import json
+import os
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -180,6 +182,15 @@ def space_arrays(space: dict[str, Any]) -> tuple[np.dtype, tuple[int, ...], np.n
 
 
 # --- dataset ids -------------------------------------------------------------------------------
+def is_dataset_id(text: str) -> bool:
+    return bool(_ID.match(text))
+
+
+def minari_root() -> Path:
+    """Where Minari keeps local datasets: ``MINARI_DATASETS_PATH``, else ~/.minari/datasets."""
+    return Path(os.environ.get("MINARI_DATASETS_PATH") or Path.home() / ".minari" / "datasets")
+
+
 def parse_dataset_id(dataset_id: str) -> tuple[str, str, int]:
     """(namespace, name, version) of an id 'namespace/name-vN'."""
     m = _ID.match(dataset_id or "")
@@ -188,8 +199,20 @@ def parse_dataset_id(dataset_id: str) -> tuple[str, str, int]:
     return m["ns"], m["name"], int(m["version"])
 
 
-def default_dataset_id(folder_name: str, namespace: str = "autosearch") -> str:
-    """``namespace/<folder>`` when the folder is named 'name-vN', else ``namespace/<folder>-v0``."""
-    name = re.sub(r"[^A-Za-z0-9_.-]", "_", folder_name) or "rollouts"
-    candidate = f"{namespace}/{name}"
-    return candidate if _ID.match(candidate) else f"{candidate}-v0"
+def folder_dataset_id(folder_name: str, dataset_id: str | None = None, namespace: str = "autosearch") -> str:
+    """The id of a new dataset in a folder named ``folder_name``: ``dataset_id``, or by
+    default ``namespace/<folder>``. Refused unless the folder is named as the id's
+    ``name-vN``: Minari finds a dataset by its folder, and ``minari list`` fails on a
+    folder without a version."""
+    if dataset_id is not None:
+        _, name, version = parse_dataset_id(dataset_id)
+        if folder_name != f"{name}-v{version}":
+            raise AutosearchError(f"dataset id {dataset_id!r} needs its folder named {name}-v{version}, not "
+                                  f"{folder_name!r} (Minari finds datasets by folder): use --out .../{name}-v{version}")
+        return dataset_id
+    candidate = f"{namespace}/{folder_name}"
+    if not _ID.match(candidate):
+        name = re.sub(r"[^A-Za-z0-9_.-]", "_", folder_name) or "rollouts"
+        raise AutosearchError(f"dataset folder {folder_name!r} must be named NAME-vN, e.g. {name}-v0: it is the "
+                              "dataset's Minari id, and 'minari list' fails on a folder without a version")
+    return candidate

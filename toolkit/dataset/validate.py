@@ -7,7 +7,9 @@ differs from the dataset id). Files are opened read-only; nothing is ever modifi
 
 Rules: a dataset folder with data/metadata.json and data/main_data.hdf5; our format and
 version; every metadata key Minari needs, of the right type and value; spaces that
-parse and equal those of the recorded simulator config; ``episode_0 .. episode_{K-1}``
+parse and equal those of the recorded simulator config; an ``env_spec``, where there is
+one (datasets collected before it was recorded have none), naming the search env with
+the recorded simulator config and worlds; ``episode_0 .. episode_{K-1}``
 present and readable, attributes ``id`` (= k), ``total_steps`` (= N) and ``seed``;
 observations for exactly the space's keys with N + 1 rows, actions, rewards,
 terminations and truncations with N rows, infos with N + 1 rows, each of the declared
@@ -23,6 +25,7 @@ equal to the file's.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import re
 from pathlib import Path
@@ -34,7 +37,8 @@ import numpy as np
 from toolkit.dataset import schema
 from toolkit.dataset.files import data_size_mb, load_metadata, locate
 from toolkit.errors import AutosearchError
-from toolkit.sim.config import SimConfig
+from toolkit.gym_spec import ENTRY_POINT, ENV_ID
+from toolkit.sim.config import SimConfig, with_added
 
 _EPISODE = re.compile(r"^episode_(\d+)$")
 
@@ -160,10 +164,40 @@ def _check_metadata(meta: dict[str, Any], root: Path, problems: _Problems, notes
                          f"({_space_summary(space)} vs {_space_summary(expected(config))})")
             space = expected(config)  # check the episodes against what the simulator made
         spaces.append(space)
+    if "env_spec" in meta:
+        problem = _env_spec_problem(meta["env_spec"], config, meta.get("worlds"))
+        if problem:
+            problems.add(problem)
     if spaces[0] is not None and spaces[0]["type"] != "Dict":
         problems.add("metadata observation_space must be a Dict space")
         spaces[0] = None
     return spaces[0], spaces[1]
+
+
+def _env_spec_problem(text: Any, config: SimConfig | None, worlds: Any) -> str | None:
+    """Why metadata ``env_spec`` would not rebuild the env the data came from (None:
+    it would, or the sim config is too broken to tell)."""
+    try:
+        spec = json.loads(text) if isinstance(text, str) else None
+    except json.JSONDecodeError:
+        spec = None
+    if not isinstance(spec, dict) or not isinstance(spec.get("kwargs"), dict):
+        return ("metadata env_spec is not a Gymnasium EnvSpec as JSON (Minari's recover_environment reads it): "
+                "re-collect, or remove the key")
+    if spec.get("id") != ENV_ID or spec.get("entry_point") != ENTRY_POINT:
+        return f"metadata env_spec names {spec.get('id')!r} at {spec.get('entry_point')!r}, not {ENV_ID} at {ENTRY_POINT}"
+    kwargs = spec["kwargs"]
+    if config is not None:
+        try:
+            same = SimConfig.from_dict(with_added(kwargs.get("sim"))) == config
+        except (AutosearchError, TypeError):
+            same = False
+        if not same:
+            return "metadata env_spec's sim settings differ from sim_config: the env it builds is not the data's"
+    names = [w.get("name") for w in worlds] if isinstance(worlds, list) else None
+    if names is not None and kwargs.get("world_names") != names:
+        return "metadata env_spec's world_names differ from the metadata's worlds: the env it builds is not the data's"
+    return None
 
 
 def _space_summary(space: dict[str, Any]) -> str:
