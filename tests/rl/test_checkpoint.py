@@ -35,7 +35,7 @@ def test_round_trip_and_resume_twice_gives_identical_parameters(banks, tmp_path,
     t = quiet_trainer(cfg, run)
     t.train(1)
     ckpt = load_checkpoint(run / "checkpoints" / "latest.pt")
-    assert ckpt["iteration"] == 1 and ckpt["env_steps"] == 8 * 8
+    assert ckpt["iter"] == 1 and ckpt["infos"]["env_steps"] == 8 * 8
     assert torch.equal(ckpt["actor_state_dict"]["mlp.0.weight"], t.alg.actor.state_dict()["mlp.0.weight"])
     resumed = []
     for _ in range(2):
@@ -97,3 +97,58 @@ def test_a_checkpoint_from_before_pooled_crops_counts_as_point_sampled():
     check_spec(ckpt, POLICY_SIM)
     with pytest.raises(AutosearchError, match=r"crop_pooling=False \(checkpoint\) vs True \(here\)"):
         check_spec(ckpt, dataclasses.replace(POLICY_SIM, crop_pooling=True))
+
+
+def as_version_1(ckpt: dict, path) -> None:
+    """Save ``ckpt`` as checkpoints were written before the rsl-rl names: ``iteration``
+    and the counters at the top."""
+    old = {k: v for k, v in ckpt.items() if k not in ("iter", "infos", "path")}
+    torch.save({**old, "format_version": 1, "iteration": ckpt["iter"], **ckpt["infos"]}, path)
+
+
+def test_rsl_rl_loads_our_checkpoint_and_learns_on(banks, tmp_path):
+    import copy
+
+    from rsl_rl.runners import OnPolicyRunner
+
+    from toolkit.rl.env import SearchVecEnv
+    from toolkit.sim.batch import BatchSim
+    from toolkit.sim.config import SimConfig
+    from toolkit.worldgen.bank import WorldBank
+
+    cfg = tiny_config(banks, iterations=2)
+    run = tmp_path / "run"
+    run.mkdir()
+    t = quiet_trainer(cfg, run)
+    t.train(2)
+    path = run / "checkpoints" / "latest.pt"
+    saved = load_checkpoint(path)
+    # a runner built from the saved config, as an rsl-rl user builds one
+    sim = BatchSim(WorldBank.load(saved["config"]["worlds"]), SimConfig.from_dict(saved["config"]["sim"]), num_envs=4)
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = OnPolicyRunner(SearchVecEnv(sim), copy.deepcopy(saved["rsl_rl"]), log_dir=None)
+        infos = runner.load(str(path))
+    assert runner.current_learning_iteration == 2
+    assert infos == {"env_steps": 2 * 8 * 8, "episodes": t.episodes, "wall_s": pytest.approx(t.wall_s)}
+    assert torch.equal(params_of(runner.alg), params(t))
+    assert runner.alg.learning_rate == pytest.approx(t.alg.learning_rate)
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner.learn(1)  # rsl-rl's convention: one more
+    assert runner.current_learning_iteration == 2 and not torch.equal(params_of(runner.alg), params(t))
+
+
+def params_of(alg):
+    return torch.cat([p.detach().flatten() for p in list(alg.actor.parameters()) + list(alg.critic.parameters())])
+
+
+def test_a_version_1_checkpoint_still_resumes(banks, tmp_path):
+    cfg = tiny_config(banks, iterations=3)
+    run = tmp_path / "run"
+    run.mkdir()
+    t = quiet_trainer(cfg, run)
+    t.train(1)
+    as_version_1(load_checkpoint(run / "checkpoints" / "latest.pt"), tmp_path / "v1.pt")
+    old = load_checkpoint(tmp_path / "v1.pt")
+    assert old["iter"] == 1 and old["infos"] == {"env_steps": 64, "episodes": t.episodes, "wall_s": t.wall_s}
+    r = quiet_trainer(cfg, None, resume=old, log=False)
+    assert (r.iteration, r.env_steps, r.episodes) == (1, 64, t.episodes) and torch.equal(params(r), params(t))

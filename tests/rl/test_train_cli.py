@@ -128,6 +128,54 @@ def test_resume_continues_the_run(trained, tmp_path):
     assert after.manifest["iterations"] == 6 and len(after) > before
     assert after.columns["episode"].tolist() == list(range(len(after)))
     assert after.columns["iteration"].max() >= 3
+    # TensorBoard: every iteration once, the one resumed from kept; rsl-rl's names there too
+    scalars = tensorboard_scalars(copy)
+    assert scalars["Loss/learning_rate"] == [1, 2, 3, 4, 5, 6]
+    for tag in ("Train/mean_reward", "Train/mean_episode_length", "Policy/mean_std", "Perf/total_fps"):
+        assert tag in scalars, tag
+    assert scalars["Policy/mean_std"] == [1, 2, 3, 4, 5, 6]
+
+
+def tensorboard_scalars(run) -> dict:
+    """Tag -> steps of the run's TensorBoard scalars, as TensorBoard reads them."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(run / "tb"))
+    ea.Reload()
+    return {tag: [e.step for e in ea.Scalars(tag)] for tag in ea.Tags()["scalars"]}
+
+
+def test_resume_from_an_older_checkpoint_drops_the_later_events(trained, tmp_path):
+    # as a run killed after logging iteration 2 but before checkpointing it
+    _, run = trained
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    shutil.copy(copy / "checkpoints" / "model_000001.pt", copy / "checkpoints" / "latest.pt")
+    r = runner.invoke(app, ["train", "--resume", str(copy), "--iterations", "3", "--threads", "1",
+                            "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    assert tensorboard_scalars(copy)["Loss/learning_rate"] == [1, 2, 3]
+
+
+def test_a_checkpoint_written_before_the_rsl_rl_names_works_everywhere(trained, banks, tmp_path):
+    from tests.rl.test_checkpoint import as_version_1
+    from toolkit.rl.checkpoint import load_checkpoint
+
+    _, run = trained
+    proc, _ = banks
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    as_version_1(load_checkpoint(copy / "checkpoints" / "latest.pt"), copy / "checkpoints" / "latest.pt")
+    assert torch.load(copy / "checkpoints" / "latest.pt", weights_only=True)["iteration"] == 2
+    r = runner.invoke(app, ["eval", "--method", "ppo", "--checkpoint", str(copy), "--worlds", str(proc), "--world",
+                            "easy_a", "--episodes", "2", "--envs", "2", "--out", str(tmp_path / "ev")])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["export-policy", str(copy), "--out", str(tmp_path / "p.onnx")])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["train", "--resume", str(copy), "--iterations", "3", "--threads", "1",
+                            "--torch-threads", "1"])
+    assert r.exit_code == 0, r.output
+    assert "finished: 3 iterations" in r.stdout and load_checkpoint(copy)["iter"] == 3
 
 
 def test_bad_options(trained, banks, tmp_path):

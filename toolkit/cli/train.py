@@ -34,7 +34,9 @@ def check_device(device: str) -> None:
 def train(
     out_dir: Annotated[Optional[Path], typer.Option("--out", help="Run folder to create (e.g. runs/ppo).")] = None,
     config: Annotated[Optional[Path], typer.Option(help="Training config, e.g. data/configs/train_default.yaml.")] = None,
-    iterations: Annotated[Optional[int], typer.Option(help="PPO iterations (with --resume: the total to reach).")] = None,
+    iterations: Annotated[Optional[int], typer.Option(
+        help="PPO iterations of the whole run: with --resume, the total to reach, counting those done (not N more, "
+             "as rsl-rl's learn(N) counts).")] = None,
     envs: Annotated[Optional[int], typer.Option(help="Environments stepped together.")] = None,
     seed: Seed = None,
     warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start.")] = None,
@@ -79,7 +81,7 @@ def train(
         check_train_out(cfg, out_dir, force)
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
     with train_progress() as bar:
-        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iteration"]) if ckpt else 0, info="")
+        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
 
         def on_iteration(s) -> None:
             speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"

@@ -4,9 +4,15 @@
 A checkpoint is a dict of tensors and plain values: ``format`` / ``format_version``,
 ``config`` (the resolved TrainConfig), ``rsl_rl`` (the runner dict), ``obs_shapes``,
 ``actor_state_dict``, ``critic_state_dict``, ``optimizer_state_dict``,
-``learning_rate``, the counters ``iteration``, ``env_steps``, ``episodes``,
-``wall_s``, the curriculum's levels and random stream, and torch's and numpy's
-random states.
+``learning_rate``, ``iter`` (iterations done) and ``infos`` (the counters
+``env_steps``, ``episodes``, ``wall_s``), the curriculum's levels and random stream, and
+torch's random state.
+
+The keys rsl-rl's ``OnPolicyRunner.save`` writes are there under its names, so an
+rsl-rl user loads the file with ``OnPolicyRunner.load`` into a runner built from
+``rsl_rl`` (it sets ``current_learning_iteration`` to ``iter`` and returns ``infos``;
+its ``learn(n)`` then runs n more iterations). Version 1 files (``iteration`` and the
+counters at the top) are read as version 2.
 """
 
 from __future__ import annotations
@@ -23,7 +29,11 @@ from toolkit.errors import AutosearchError
 from toolkit.rundir import atomic_path
 
 FORMAT = "autosearch.checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: Versions this toolkit reads (1: before the rsl-rl names ``iter`` and ``infos``).
+READS = (1, 2)
+#: The counters a checkpoint keeps in ``infos``.
+COUNTERS = ("env_steps", "episodes", "wall_s")
 LATEST = "latest.pt"
 
 
@@ -60,9 +70,12 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise AutosearchError(f"{str(path)!r} is not an autosearch checkpoint (no format {FORMAT!r}; a plain rsl-rl "
                               "file?): give one written by 'autosearch train'")
-    if data.get("format_version") != FORMAT_VERSION:
+    if data.get("format_version") not in READS:
         raise AutosearchError(f"{str(path)!r} is checkpoint version {data.get('format_version')!r}; this toolkit reads "
-                              f"version {FORMAT_VERSION}")
+                              f"versions {', '.join(map(str, READS))}")
+    if data["format_version"] == 1:
+        data["iter"] = data.pop("iteration", 0)
+        data["infos"] = {k: data.pop(k) for k in COUNTERS if k in data}
     for key in ("config", "rsl_rl", "obs_shapes", "actor_state_dict"):
         if key not in data:
             raise AutosearchError(f"{str(path)!r} has no {key!r}: the checkpoint is incomplete")

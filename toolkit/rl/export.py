@@ -44,7 +44,7 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
     inputs, outputs = [LIDAR, CROPS, STATE], ["action"]
     info = {"inputs": {k: list(obs[k].shape[1:]) for k in (LIDAR, CROPS, STATE)},
             "output": [1] if sim.discrete_actions else [2], "sim_config": sim.to_dict(),
-            "checkpoint_iteration": int(ckpt.get("iteration", 0)), "guide": to_plain(guide) if guide.enabled else None}
+            "checkpoint_iteration": int(ckpt["iter"]), "guide": to_plain(guide) if guide.enabled else None}
     if actor.is_recurrent:
         shape = module.memory_shape(1)
         example += (torch.zeros(shape),)

@@ -126,7 +126,7 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
         folder.mkdir(exist_ok=True)
     else:
         folder = out
-        _truncate_episodes(folder / EPISODES, int(resume["episodes"]))
+        _truncate_episodes(folder / EPISODES, int(resume["infos"]["episodes"]))
     try:
         trainer = Trainer(cfg, folder, device=device, resume=resume)
         write_manifest(folder, _manifest(cfg, "running", trainer, argv))
@@ -135,7 +135,9 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
         bc = None
         if resume is None and cfg.warm_start.dataset:
             bc = warm_start(trainer, cfg, folder, on_bc)
-        writer = SummaryWriter(log_dir=str(folder / "tb"), purge_step=trainer.iteration or None)
+        # a resumed run drops the events logged after its checkpoint (steps > iteration):
+        # the checkpoint's own iteration stays
+        writer = SummaryWriter(log_dir=str(folder / "tb"), purge_step=trainer.iteration + 1 if resume else None)
         status = "interrupted"
         try:
             trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration, writer=writer)

@@ -18,6 +18,7 @@ import copy
 import dataclasses
 import os
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -61,6 +62,13 @@ class IterationStats:
     level: float
     """Mean curriculum level of the envs."""
     losses: dict[str, float]
+    mean_reward: float = float("nan")
+    """rsl-rl's ``Train/mean_reward``: mean return (the rewards PPO saw) of the last 100
+    episodes that ended, staggered ones included (NaN before the first)."""
+    mean_episode_length: float = float("nan")
+    """rsl-rl's ``Train/mean_episode_length``: their mean length in steps."""
+    mean_std: float = float("nan")
+    """rsl-rl's ``Policy/mean_std``: the mean spread of the action distribution."""
 
 
 def multi_gpu() -> dict | None:
@@ -98,10 +106,11 @@ class Trainer:
             torch.cuda.set_device(self.gpu["local_rank"])
         self.log = self.log and rank == 0  # one rank writes the run folder
         self.device = device
-        self.iteration = int(resume["iteration"]) if resume else 0
-        self.env_steps = int(resume["env_steps"]) if resume else 0
-        self.episodes = int(resume["episodes"]) if resume else 0
-        self.wall_s = float(resume["wall_s"]) if resume else 0.0
+        counters = resume["infos"] if resume else {}
+        self.iteration = int(resume["iter"]) if resume else 0
+        self.env_steps = int(counters.get("env_steps", 0))
+        self.episodes = int(counters.get("episodes", 0))
+        self.wall_s = float(counters.get("wall_s", 0.0))
         # every rank and every resume point gets its own streams
         seed = int(np.random.SeedSequence([cfg.seed, rank, self.iteration]).generate_state(1, np.uint32)[0])
         torch.manual_seed(seed)
@@ -128,6 +137,10 @@ class Trainer:
             self.alg.broadcast_parameters()
         self.obs_shapes = {k: list(v.shape[1:]) for k, v in self.env.get_observations().items()}
         self._rows: list[dict] = []
+        self._return = np.zeros(cfg.envs)
+        self._length = np.zeros(cfg.envs, np.int64)
+        self.recent: deque[tuple[float, int]] = deque(maxlen=100)
+        """(return, length) of the last 100 episodes that ended, as rsl-rl's logger keeps them."""
 
     # --- state ---------------------------------------------------------------------------
     def load_weights(self, ckpt: dict[str, Any], optimizer: bool = False, critic: bool = True) -> None:
@@ -147,7 +160,7 @@ class Trainer:
             "config": self.cfg.to_dict(), "rsl_rl": self.rl_cfg, "obs_shapes": self.obs_shapes,
             "actor_state_dict": self.alg.actor.state_dict(), "critic_state_dict": self.alg.critic.state_dict(),
             "optimizer_state_dict": self.alg.optimizer.state_dict(), "learning_rate": float(self.alg.learning_rate),
-            "iteration": self.iteration, "env_steps": self.env_steps, "episodes": self.episodes, "wall_s": self.wall_s,
+            "iter": self.iteration, "infos": {"env_steps": self.env_steps, "episodes": self.episodes, "wall_s": self.wall_s},
             "curriculum": self.curriculum.state(), "torch_rng": torch.get_rng_state(),
         }
 
@@ -192,6 +205,7 @@ class Trainer:
                 obs, rewards, dones, extras = env.step(actions.to("cpu"))
                 sim_s += time.perf_counter() - ts
                 alg.process_env_step(obs, rewards, dones, extras)
+                self._count_returns(rewards, dones)
                 self.env_steps += env.num_envs
                 if env.finished:
                     done_records += env.finished
@@ -199,6 +213,15 @@ class Trainer:
                     env.finished = []
             alg.compute_returns(obs)
         return sim_s, done_records
+
+    def _count_returns(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
+        self._return += rewards.cpu().numpy()
+        self._length += 1
+        ended = dones.cpu().numpy().astype(bool)
+        if ended.any():
+            self.recent.extend(zip(self._return[ended].tolist(), self._length[ended].tolist()))
+            self._return[ended] = 0.0
+            self._length[ended] = 0
 
     def run_iteration(self) -> IterationStats:
         env, alg = self.env, self.alg
@@ -219,7 +242,10 @@ class Trainer:
             iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes, wall_s=self.wall_s,
             steps_per_s=steps / (t2 - t0), sim_s=sim_s, inference_s=t1 - t0 - sim_s, update_s=t2 - t1,
             search_speed=mean("search_speed"), search_rate=mean("search_rate"), collisions=mean("collision"),
-            level=float(self.curriculum.level.mean()), losses=losses)
+            level=float(self.curriculum.level.mean()), losses=losses,
+            mean_reward=float(np.mean([r for r, _ in self.recent])) if self.recent else float("nan"),
+            mean_episode_length=float(np.mean([n for _, n in self.recent])) if self.recent else float("nan"),
+            mean_std=float(alg.get_policy().output_std.detach().mean()))
 
     def train(self, iterations: int, on_iteration: Callable[[IterationStats], None] | None = None,
               writer=None) -> list[IterationStats]:
@@ -259,6 +285,14 @@ class Trainer:
         writer.add_scalar("Perf/steps_per_s", s.steps_per_s, it)
         for key in ("sim_s", "inference_s", "update_s"):
             writer.add_scalar(f"Perf/{key}", getattr(s, key), it)
+        # rsl-rl's own names, where its users (and their dashboards) look
+        writer.add_scalar("Perf/total_fps", int(s.steps_per_s), it)
+        writer.add_scalar("Perf/collection_time", s.sim_s + s.inference_s, it)
+        writer.add_scalar("Perf/learning_time", s.update_s, it)
+        writer.add_scalar("Policy/mean_std", s.mean_std, it)
+        if self.recent:
+            writer.add_scalar("Train/mean_reward", s.mean_reward, it)
+            writer.add_scalar("Train/mean_episode_length", s.mean_episode_length, it)
         for key in ("search_speed", "search_rate", "collisions"):
             if np.isfinite(getattr(s, key)):
                 writer.add_scalar(f"Episode/{key}", getattr(s, key), it)
