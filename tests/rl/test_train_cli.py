@@ -85,31 +85,38 @@ def test_eval_view_collect_and_export_the_policy(trained, banks, tmp_path):
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["collect", *base, "--episodes", "2", "--envs", "2", "--out", str(tmp_path / "ppo-v0")])
     assert r.exit_code == 0, r.output
-    # export: the TorchScript module gives the actor's deterministic action
+    # export: the TorchScript module, fed the Gymnasium observation as it is, acts as --method ppo
     r = runner.invoke(app, ["export-policy", ckpt, "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
     assert r.exit_code == 0, r.output
+    assert "without a safety stop" in r.stdout
     module = torch.jit.load(str(tmp_path / "p.pt"))
     info = json.loads((tmp_path / "p.pt.json").read_text())
-    assert info["inputs"] == {"lidar": [16], "crops": [4, 8, 8], "state": [3]} and info["output"] == [2]
-    x = (torch.rand(5, 16), torch.rand(5, 4, 8, 8), torch.rand(5, 3))
-    from toolkit.rl.checkpoint import load_checkpoint
-    from toolkit.rl.env import observation_buffer
-    from toolkit.rl.method import build_actor
-    from toolkit.sim.config import SimConfig
+    assert {k: v["shape"] for k, v in info["inputs"].items()} == {
+        "last_action": ["batch", 2], "lidar": ["batch", 16], "map": ["batch", 2, 8, 8], "searched": ["batch", 2, 8, 8],
+        "time": ["batch", 1]}
+    assert info["output"]["shape"] == ["batch", 2] and info["safety_stop"] is False
+    from toolkit.gym_env import SearchVectorEnv
+    from toolkit.rl.method import PPOPolicy
+    from toolkit.worldgen.bank import WorldBank
 
-    ck = load_checkpoint(ckpt)
-    td = observation_buffer(SimConfig.from_dict(ck["config"]["sim"]), 5)
-    td["lidar"], td["crops"], td["state"] = x
-    actor = build_actor(ck, td, 2)
-    with torch.no_grad():
-        assert torch.allclose(module(*x), actor(td), atol=1e-5)
+    env = SearchVectorEnv(WorldBank.load(proc, names=["easy_a"]), SIM, num_envs=3, seed=0)
+    policy = PPOPolicy(env.sim, ckpt)
+    obs, _ = env.reset()
+    for _ in range(5):
+        expected = policy.act(env.sim.obs, env.sim)
+        with torch.no_grad():
+            action = module(*(torch.from_numpy(obs[k]) for k in info["inputs"])).numpy()
+        assert np.abs(action - expected).max() <= 1e-5
+        obs, *_ = env.step(action)
     r = runner.invoke(app, ["export-policy", ckpt, "--out", str(tmp_path / "p.onnx")])
     assert r.exit_code == 0, r.output
     import onnx
 
     model = onnx.load(str(tmp_path / "p.onnx"))
     onnx.checker.check_model(model)
-    assert [i.name for i in model.graph.input] == ["lidar", "crops", "state"]
+    assert [i.name for i in model.graph.input] == ["last_action", "lidar", "map", "searched", "time"]
+    assert "Gymnasium env autosearch/Search-v0" in model.doc_string and "(v m/s, w rad/s)" in model.doc_string
+    assert json.loads(model.metadata_props[0].value)["sim_config"]["lidar_beams"] == 16
 
 
 def test_resume_continues_the_run(trained, tmp_path):
@@ -246,19 +253,28 @@ def test_a_recurrent_policy_trains_evaluates_and_exports(trained, banks, tmp_pat
     # export: memory in, memory out
     r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
     assert r.exit_code == 0, r.output
-    assert "memory in and out [1, 'batch', 8]" in r.output
+    assert "(memory: zeros at an episode's start)" in r.output
     info = json.loads((tmp_path / "p.pt.json").read_text())
     assert info["memory"] == [1, "batch", 8]
     module = torch.jit.load(str(tmp_path / "p.pt"))
-    action, memory = module(torch.rand(2, 16), torch.rand(2, 4, 8, 8), torch.rand(2, 3), torch.zeros(1, 2, 8))
-    assert action.shape == (2, 2) and memory.shape == (1, 2, 8) and memory.abs().sum() > 0
+    action, memory = module(*gym_observation(3), torch.zeros(1, 3, 8))
+    assert action.shape == (3, 2) and memory.shape == (1, 3, 8) and memory.abs().sum() > 0
     r = runner.invoke(app, ["export-policy", str(run), "--out", str(tmp_path / "p.onnx")])
     assert r.exit_code == 0, r.output
     import onnx
 
     graph = onnx.load(str(tmp_path / "p.onnx")).graph
-    assert [i.name for i in graph.input] == ["lidar", "crops", "state", "memory"]
+    assert [i.name for i in graph.input] == ["last_action", "lidar", "map", "searched", "time", "memory"]
     assert [o.name for o in graph.output] == ["action", "memory_out"]
+
+
+def gym_observation(n: int) -> tuple[torch.Tensor, ...]:
+    """``n`` observations of the tiny SIM as the Gymnasium env gives them (after reset)."""
+    from toolkit.gym_env import SearchVectorEnv
+    from tests.rl.conftest import room
+
+    obs, _ = SearchVectorEnv([room("a")], SIM, num_envs=n).reset()
+    return tuple(torch.from_numpy(obs[k]) for k in ("last_action", "lidar", "map", "searched", "time"))
 
 
 def test_a_guided_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
@@ -281,9 +297,9 @@ def test_a_guided_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
     r = runner.invoke(app, ["export-policy", str(run), "--format", "torchscript", "--out", str(tmp_path / "p.pt")])
     assert r.exit_code == 0, r.output
     info = json.loads((tmp_path / "p.pt.json").read_text())
-    assert info["inputs"]["state"] == [7] and info["guide"]["method"] == "camera-frontier"
+    assert info["inputs"]["guide"]["shape"] == ["batch", 4] and info["guide"]["method"] == "camera-frontier"
     module = torch.jit.load(str(tmp_path / "p.pt"))
-    assert module(torch.rand(2, 16), torch.rand(2, 4, 8, 8), torch.rand(2, 7)).shape == (2, 2)
+    assert module(*gym_observation(2), torch.rand(2, 4)).shape == (2, 2)
     # trained before the guide's clearance existed: with the planners' 0.02, in eval and on resume
     from toolkit.rl.checkpoint import load_checkpoint
     from toolkit.rl.method import checkpoint_guide

@@ -107,11 +107,19 @@ def export_policy(
     checkpoint: Annotated[Path, typer.Argument(help="Checkpoint (.pt) or training run folder.")],
     out_file: Annotated[Path, typer.Option("--out", help="File to write (.onnx or .pt).")],
     fmt: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
+    safety_stop: Annotated[Optional[bool], typer.Option(
+        "--safety-stop/--no-safety-stop",
+        help="Put the LiDAR safety stop in the file (as --method ppo-safe), or drop it from a policy trained behind "
+             "it. Default: the stop where the policy was trained with one (as --method ppo).")] = None,
     force: Force = False,
 ) -> None:
     """Export the deterministic policy to run outside this toolkit (e.g. on a ROS robot):
-    inputs lidar [N, beams], crops [N, C, S, S], state [N, 3]; output the action. A
-    recurrent policy also takes its memory and returns the next (zeros at an episode's start).
+    its inputs are the observation as the Gymnasium env returns it and datasets store it
+    (last_action, lidar, map and searched as uint8 codes, time; a guided policy's guide),
+    its output the action the env takes, (v m/s, w rad/s), safety stop included where the
+    policy has one. A recurrent policy also takes its memory and returns the next (zeros at
+    an episode's start). The file's doc_string and metadata (ONNX) or JSON sidecar
+    (TorchScript) say the same.
 
     Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
     """
@@ -121,6 +129,9 @@ def export_policy(
     if fmt not in ("onnx", "torchscript"):
         raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
     check_output(out_file, force=force, folder=False, inputs=[checkpoint])
-    info = run_export(checkpoint, out_file, fmt)
-    memory = f"; memory in and out {info['memory']} (zeros at an episode's start)" if "memory" in info else ""
-    say(f"wrote {out_file} ({fmt}): inputs {info['inputs']}, output {info['output']}{memory}")
+    info = run_export(checkpoint, out_file, fmt, safety_stop)
+    inputs = ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in info["inputs"].items())
+    memory = " (memory: zeros at an episode's start)" if info["memory"] else ""
+    stop = "with the safety stop" if info["safety_stop"] else "without a safety stop"
+    say(f"wrote {out_file} ({fmt}): inputs {inputs}{memory}; output action {info['output']['shape']} "
+        f"{info['output']['meaning']}, {stop}")

@@ -1,15 +1,13 @@
 """Export a trained policy (ONNX or TorchScript) for use outside this toolkit.
 
-The exported module takes the policy groups of ``toolkit.sim.observation``: ``lidar``
-[N, beams], ``crops`` [N, 2K, S, S] and ``state`` [N, 3 + G] (float32 simulator values,
-not a dataset's codes: ``observation.decode`` and ``observation.groups`` turn a stored
-observation into them; a policy trained with a frontier guide takes its G values, which
-the caller computes as ``toolkit.frontier.guide`` documents) and returns the deterministic
-action: [N, 2] in [-1, 1]² (v = v_min + (a0 + 1) / 2 (v_max - v_min), w = a1 w_max) or
-[N, 1] the index of a discrete action. A recurrent policy also takes and returns its
-``memory`` (float32 [layers, N, hidden] for a GRU, [2 * layers, N, hidden] for an LSTM;
-zeros at an episode's start); the caller keeps it between steps. The file's metadata
-(ONNX) or a JSON sidecar (TorchScript) repeats this with the simulator settings.
+The file takes the observation as a Gymnasium env (``toolkit.gym_env``) returns it and
+a dataset stores it, and returns the action the simulator takes, safety stop included
+where the policy has one (``toolkit.rl.exported`` says how): feed it what the env gives,
+step the env with what it returns. A policy trained behind the safety stop keeps it
+(``safety=False`` drops it, on request only); ``safety=True`` adds it to another (as
+``--method ppo-safe`` runs). The file says all this: ONNX in its ``doc_string`` and its
+metadata ``autosearch`` (JSON), TorchScript in a JSON sidecar, with the simulator
+settings.
 """
 
 from __future__ import annotations
@@ -20,47 +18,46 @@ from pathlib import Path
 
 import torch
 
+from toolkit.errors import AutosearchError
 from toolkit.rl.checkpoint import load_checkpoint
 from toolkit.rl.env import observation_buffer
+from toolkit.rl.exported import MEMORY, ObservationPolicy
 from toolkit.rl.method import build_actor, checkpoint_guide
 from toolkit.rundir import atomic_path
 from toolkit.settings import to_plain
+from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
-from toolkit.sim.observation import CROPS, LIDAR, STATE
+from toolkit.sim.safety import SafetyStop
 
 
-#: Name of a recurrent policy's memory input (its output: ``memory_out``).
-MEMORY = "memory"
-
-
-def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str) -> dict:
+def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str, safety: bool | None = None) -> dict:
+    """Write the policy of ``checkpoint`` to ``out`` (``fmt`` onnx or torchscript) and
+    return what the file records; ``safety`` None: the stop where it was trained with one."""
     ckpt = load_checkpoint(checkpoint)
     sim = SimConfig.from_dict(ckpt["config"]["sim"])
+    trained_safe = bool(ckpt["config"].get("safety_stop", False))
+    safe = trained_safe if safety is None else safety
+    if safe and sim.discrete_actions:
+        raise AutosearchError("the safety stop filters (v, w): a policy of discrete actions has none to export; "
+                              "leave out --safety-stop")
     guide = checkpoint_guide(ckpt)
-    obs = observation_buffer(sim, 1, guide_dim=guide.dim)
-    actor = build_actor(ckpt, obs, 1 if sim.discrete_actions else 2)
-    module = actor.as_onnx().eval()
-    example = (obs[LIDAR], obs[CROPS], obs[STATE])
-    inputs, outputs = [LIDAR, CROPS, STATE], ["action"]
-    info = {"inputs": {k: list(obs[k].shape[1:]) for k in (LIDAR, CROPS, STATE)},
-            "output": [1] if sim.discrete_actions else [2], "sim_config": sim.to_dict(),
-            "checkpoint_iteration": int(ckpt["iter"]), "guide": to_plain(guide) if guide.enabled else None}
-    if actor.is_recurrent:
-        shape = module.memory_shape(1)
-        example += (torch.zeros(shape),)
-        inputs.append(MEMORY)
-        outputs.append(MEMORY + "_out")
-        info["memory"] = [shape[0], "batch", shape[2]]
+    actor = build_actor(ckpt, observation_buffer(sim, 1, guide_dim=guide.dim), 1 if sim.discrete_actions else 2)
+    module = ObservationPolicy(actor.as_onnx().eval(), sim, guide.enabled, SafetyStop(sim) if safe else None).eval()
+    example = _example(module, sim, guide.dim)
+    outputs = ["action"] + ([MEMORY + "_out"] if module.recurrent else [])
+    info = _info(module, example, sim, ckpt, guide, safe, trained_safe)
     out = Path(out)
     with atomic_path(out) as tmp:
         if fmt == "onnx":
-            axes = {k: {0: "batch"} for k in (LIDAR, CROPS, STATE, "action")}
-            axes.update({k: {1: "batch"} for k in (MEMORY, MEMORY + "_out") if k in inputs + outputs})
-            torch.onnx.export(module, example, str(tmp), input_names=inputs, output_names=outputs,
+            axes = {k: {1 if k == MEMORY else 0: "batch"} for k in module.names}
+            axes.update({"action": {0: "batch"}, MEMORY + "_out": {1: "batch"}} if module.recurrent else
+                        {"action": {0: "batch"}})
+            torch.onnx.export(module, example, str(tmp), input_names=module.names, output_names=outputs,
                               dynamic_axes=axes, opset_version=18, dynamo=False)
             import onnx
 
             model = onnx.load(str(tmp))
+            model.doc_string = info["doc"]
             entry = model.metadata_props.add()
             entry.key, entry.value = "autosearch", json.dumps(info)
             onnx.save(model, str(tmp))
@@ -70,3 +67,40 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
         with atomic_path(out.with_suffix(out.suffix + ".json")) as tmp:
             tmp.write_text(json.dumps(info, indent=1))
     return info
+
+
+def _example(module: ObservationPolicy, sim: SimConfig, guide_dim: int) -> tuple[torch.Tensor, ...]:
+    """Zero inputs of batch 2 (a batch of 1 would let the tracer fold the batch axis)."""
+    fields = observation.fields(sim, stored=True)
+    shapes = {k: (f.shape, getattr(torch, f.dtype)) for k, f in fields.items()}
+    shapes[observation.GUIDE] = ((guide_dim,), torch.float32)
+    if module.recurrent:
+        shapes[MEMORY] = (module.policy.memory_shape(2), torch.float32)
+    return tuple(torch.zeros(shapes[k][0] if k == MEMORY else (2, *shapes[k][0]), dtype=shapes[k][1])
+                 for k in module.names)
+
+
+def _info(module: ObservationPolicy, example, sim: SimConfig, ckpt: dict, guide, safe: bool, trained_safe: bool) -> dict:
+    inputs = {k: {"shape": ["batch", *x.shape[1:]] if k != MEMORY else [x.shape[0], "batch", x.shape[2]],
+                  "dtype": str(x.dtype).removeprefix("torch.")} for k, x in zip(module.names, example)}
+    action = ({"shape": ["batch"], "dtype": "int64", "meaning": "index of the discrete action (toolkit.sim.constants."
+               "DISCRETE_ACTIONS)"} if sim.discrete_actions else
+              {"shape": ["batch", 2], "dtype": "float32", "meaning": f"(v m/s, w rad/s), v in [{sim.v_min:g}, "
+               f"{sim.v_max:g}], w in [-{sim.w_max:g}, {sim.w_max:g}]"})
+    levels = observation.crop_levels(sim.crop_pooling)
+    stop = ("the LiDAR safety stop is applied (the policy was trained behind it)" if safe and trained_safe else
+            "the LiDAR safety stop is applied (added at export, as --method ppo-safe)" if safe else
+            "no safety stop (dropped at export: the policy was trained behind one)" if trained_safe else
+            "no safety stop")
+    doc = (f"autosearch search policy (checkpoint iteration {int(ckpt['iter'])}). Inputs: the observation as the "
+           f"Gymnasium env autosearch/Search-v0 returns it and datasets store it: "
+           + ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in inputs.items())
+           + f"; map and searched are uint8 codes (value x {levels['map']} and x {levels['searched']}), the rest "
+           "float32 as observed" + ("; guide: the frontier guide's values (toolkit.frontier.guide)" if guide.enabled
+                                    else "") + ("; memory: zeros at an episode's start, then memory_out"
+                                                if module.recurrent else "")
+           + f". Output action: {action['meaning']}, what the env steps with; {stop}.")
+    return {"inputs": inputs, "output": action, "crop_levels": levels, "safety_stop": safe,
+            "trained_with_safety_stop": trained_safe, "sim_config": sim.to_dict(),
+            "checkpoint_iteration": int(ckpt["iter"]), "guide": to_plain(guide) if guide.enabled else None,
+            "memory": inputs[MEMORY]["shape"] if module.recurrent else None, "doc": doc}
