@@ -237,3 +237,12 @@ def test_bad_settings_are_one_line(bank_file, settings, message):
     with pytest.raises(AutosearchError, match=message) as err:
         gym.make_vec("autosearch/Search-v0", num_envs=1, **kwargs)
     assert "\n" not in str(err.value)
+
+
+def test_the_single_env_renders_rgb_frames(bank_file):
+    env = gym.make("autosearch/Search-v0", worlds=bank_file, world_names=["a"], sim=SIM, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (20, 20, 3)  # one pixel per cell of the 20 x 20 room
+    with pytest.raises(AutosearchError, match="the vector env does not render"):
+        gym.make_vec("autosearch/Search-v0", num_envs=2, worlds=bank_file, render_mode="rgb_array")

@@ -82,6 +82,9 @@ class _SimEnv:
     """What both envs share: the settings, the simulator, spaces and encoding."""
 
     def _build(self, worlds, sim, world_names, split, seed, num_envs: int, reset_hook, settings: dict) -> None:
+        if settings.pop("render_mode", None) is not None:  # libraries pass render_mode=None
+            raise AutosearchError(f"{ENV_ID}: the vector env does not render: leave render_mode out (gym.make's "
+                                  "single env renders rgb_array frames; 'autosearch view' draws episodes)")
         cfg, given = env_config(worlds, world_names=world_names, split=split, sim=sim, seed=seed, **settings)
         if given is not None and (world_names or split):
             raise AutosearchError(f"{ENV_ID}: world_names and split choose worlds of a bank file; with worlds given "
@@ -194,13 +197,29 @@ class SearchEnv(_SimEnv, gym.Env):
     """One search env (the arguments of ``SearchVectorEnv``, one robot, no autoreset:
     call ``reset`` after an episode ends)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, worlds=None, sim=None, seed: int | None = None, reset_hook=None, world_names=None, split=None,
-                 **settings):
+                 render_mode: str | None = None, **settings):
+        if render_mode not in (None, "rgb_array"):
+            raise AutosearchError(f"{ENV_ID} render_mode {render_mode!r}: use rgb_array (or leave it out)")
         self._build(worlds, sim, world_names, split, seed, 1, reset_hook, settings)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": 1.0 / self.config.dt}
         self.observation_space, self.action_space = self._space
         self._ended = True
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: uint8 (H, W, 3), the world, the searched
+        cells, the robot and its last scan (as ``autosearch view`` draws them)."""
+        if self.render_mode is None:
+            return None
+        from toolkit.sim.render import compose_frame
+
+        sim, c = self.sim, self.config
+        beams = 2 * np.pi * np.arange(c.lidar_beams) / c.lidar_beams
+        return compose_frame(self.worlds[int(sim.world[0])], sim.layer(0, "searched"), sim.pose[0].tolist(),
+                             sim.obs["lidar"][0] * c.lidar_range, beams, robot_radius=c.robot_radius)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
