@@ -21,8 +21,18 @@ def quiet_trainer(*args, **kw):
 
 
 def params(trainer):
+    """Every parameter of a Trainer's (or an rsl-rl runner's) actor and critic, joined."""
     return torch.cat([p.detach().flatten() for p in list(trainer.alg.actor.parameters())
                       + list(trainer.alg.critic.parameters())])
+
+
+def trained(banks, tmp_path, iterations: int):
+    """A Trainer after ``iterations`` iterations in run folder tmp_path/run."""
+    run = tmp_path / "run"
+    run.mkdir()
+    t = quiet_trainer(tiny_config(banks, iterations=3), run)
+    t.train(iterations)
+    return t, run
 
 
 @pytest.mark.parametrize("model", [ModelConfig(), ModelConfig(rnn="gru", rnn_hidden_dim=16),
@@ -116,11 +126,7 @@ def test_rsl_rl_loads_our_checkpoint_and_learns_on(banks, tmp_path):
     from toolkit.sim.config import SimConfig
     from toolkit.worldgen.bank import WorldBank
 
-    cfg = tiny_config(banks, iterations=2)
-    run = tmp_path / "run"
-    run.mkdir()
-    t = quiet_trainer(cfg, run)
-    t.train(2)
+    t, run = trained(banks, tmp_path, 2)
     path = run / "checkpoints" / "latest.pt"
     saved = load_checkpoint(path)
     # a runner built from the saved config, as an rsl-rl user builds one
@@ -130,25 +136,17 @@ def test_rsl_rl_loads_our_checkpoint_and_learns_on(banks, tmp_path):
         infos = runner.load(str(path))
     assert runner.current_learning_iteration == 2
     assert infos == {"env_steps": 2 * 8 * 8, "episodes": t.episodes, "wall_s": pytest.approx(t.wall_s)}
-    assert torch.equal(params_of(runner.alg), params(t))
+    assert torch.equal(params(runner), params(t))
     assert runner.alg.learning_rate == pytest.approx(t.alg.learning_rate)
     with contextlib.redirect_stdout(io.StringIO()):
         runner.learn(1)  # rsl-rl's convention: one more
-    assert runner.current_learning_iteration == 2 and not torch.equal(params_of(runner.alg), params(t))
-
-
-def params_of(alg):
-    return torch.cat([p.detach().flatten() for p in list(alg.actor.parameters()) + list(alg.critic.parameters())])
+    assert runner.current_learning_iteration == 2 and not torch.equal(params(runner), params(t))
 
 
 def test_a_version_1_checkpoint_still_resumes(banks, tmp_path):
-    cfg = tiny_config(banks, iterations=3)
-    run = tmp_path / "run"
-    run.mkdir()
-    t = quiet_trainer(cfg, run)
-    t.train(1)
+    t, run = trained(banks, tmp_path, 1)
     as_version_1(load_checkpoint(run / "checkpoints" / "latest.pt"), tmp_path / "v1.pt")
     old = load_checkpoint(tmp_path / "v1.pt")
     assert old["iter"] == 1 and old["infos"] == {"env_steps": 64, "episodes": t.episodes, "wall_s": t.wall_s}
-    r = quiet_trainer(cfg, None, resume=old, log=False)
+    r = quiet_trainer(t.cfg, None, resume=old, log=False)
     assert (r.iteration, r.env_steps, r.episodes) == (1, 64, t.episodes) and torch.equal(params(r), params(t))
