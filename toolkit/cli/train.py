@@ -34,7 +34,9 @@ def check_device(device: str) -> None:
 def train(
     out_dir: Annotated[Optional[Path], typer.Option("--out", help="Run folder to create (e.g. runs/ppo).")] = None,
     config: Annotated[Optional[Path], typer.Option(help="Training config, e.g. data/configs/train_default.yaml.")] = None,
-    iterations: Annotated[Optional[int], typer.Option(help="PPO iterations (with --resume: the total to reach).")] = None,
+    iterations: Annotated[Optional[int], typer.Option(
+        help="PPO iterations of the whole run: with --resume, the total to reach, counting those done (not N more, "
+             "as rsl-rl's learn(N) counts).")] = None,
     envs: Annotated[Optional[int], typer.Option(help="Environments stepped together.")] = None,
     seed: Seed = None,
     warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start.")] = None,
@@ -79,7 +81,7 @@ def train(
         check_train_out(cfg, out_dir, force)
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
     with train_progress() as bar:
-        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iteration"]) if ckpt else 0, info="")
+        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
 
         def on_iteration(s) -> None:
             speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
@@ -105,11 +107,19 @@ def export_policy(
     checkpoint: Annotated[Path, typer.Argument(help="Checkpoint (.pt) or training run folder.")],
     out_file: Annotated[Path, typer.Option("--out", help="File to write (.onnx or .pt).")],
     fmt: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
+    safety_stop: Annotated[Optional[bool], typer.Option(
+        "--safety-stop/--no-safety-stop",
+        help="Put the LiDAR safety stop in the file (as --method ppo-safe), or drop it from a policy trained behind "
+             "it. Default: the stop where the policy was trained with one (as --method ppo).")] = None,
     force: Force = False,
 ) -> None:
     """Export the deterministic policy to run outside this toolkit (e.g. on a ROS robot):
-    inputs lidar [N, beams], crops [N, C, S, S], state [N, 3]; output the action. A
-    recurrent policy also takes its memory and returns the next (zeros at an episode's start).
+    its inputs are the observation as the Gymnasium env returns it and datasets store it
+    (last_action, lidar, map and searched as uint8 codes, time; a guided policy's guide),
+    its output the action the env takes, (v m/s, w rad/s), safety stop included where the
+    policy has one. A recurrent policy also takes its memory and returns the next (zeros at
+    an episode's start). The file's doc_string and metadata (ONNX) or JSON sidecar
+    (TorchScript) say the same.
 
     Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
     """
@@ -119,6 +129,9 @@ def export_policy(
     if fmt not in ("onnx", "torchscript"):
         raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
     check_output(out_file, force=force, folder=False, inputs=[checkpoint])
-    info = run_export(checkpoint, out_file, fmt)
-    memory = f"; memory in and out {info['memory']} (zeros at an episode's start)" if "memory" in info else ""
-    say(f"wrote {out_file} ({fmt}): inputs {info['inputs']}, output {info['output']}{memory}")
+    info = run_export(checkpoint, out_file, fmt, safety_stop)
+    inputs = ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in info["inputs"].items())
+    memory = " (memory: zeros at an episode's start)" if info["memory"] else ""
+    stop = "with the safety stop" if info["safety_stop"] else "without a safety stop"
+    say(f"wrote {out_file} ({fmt}): inputs {inputs}{memory}; output action {info['output']['shape']} "
+        f"{info['output']['meaning']}, {stop}")
