@@ -11,7 +11,9 @@ A policy drives all envs of a ``BatchSim`` at once:
   ``sim.active`` False are ignored.
 - ``episode_info(env_ids)``: figures of episodes that just ended, asked before those
   envs begin again: ``EPISODE_INFO`` fields (alpha, NaN without one; planning
-  decisions; whether the method ran out of goals).
+  decisions; whether the method ran out of goals) and, where a method has it,
+  ``map_complete`` (it ran out of goals because its map holds no frontier, the paper's
+  stopping rule of map frontier; False where not given).
 - ``overlays(env, sim)``: what a renderer should draw for one env (a planner's path
   and waypoint), empty for methods with nothing to show.
 
@@ -31,6 +33,8 @@ from toolkit.sim.rng import fill_uniform
 
 #: Per-episode figures every policy reports (columns of episodes.csv).
 EPISODE_INFO = ("alpha", "decisions", "exhausted")
+#: Per-episode figures a policy may report, and their value where it does not.
+OPTIONAL_EPISODE_INFO = {"map_complete": False}
 
 
 class Policy(Protocol):

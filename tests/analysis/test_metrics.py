@@ -89,9 +89,12 @@ def eval_rows():
         return {"world": world, "searched_m2": area, "time_s": t, "coverage": area / 100, "collisions": 0,
                 "exhausted": False, "artifacts_found": 0, "artifacts_total": 0, **kw}
 
-    return [row("b", 10.0, 10.0, artifacts_found=3, artifacts_total=20), row("a", 3.0, 1.0, collisions=1),
-            row("b", 40.0, 20.0, collisions=1, exhausted=True, artifacts_found=6, artifacts_total=20),
-            row("a", 7.0, 7.0), row("c", 50.0, 25.0), row("c", 30.0, 30.0)]
+    return [row("b", 10.0, 10.0, artifacts_found=3, artifacts_total=20, end_reason="time"),
+            row("a", 3.0, 1.0, collisions=1, end_reason="collision"),
+            row("b", 40.0, 20.0, collisions=1, exhausted=True, artifacts_found=6, artifacts_total=20,
+                end_reason="collision"),
+            row("a", 7.0, 7.0, end_reason="time"), row("c", 50.0, 25.0, end_reason="time"),
+            row("c", 30.0, 30.0, end_reason="map complete")]
 
 
 def test_eval_summary_per_world_then_pooled():
@@ -140,13 +143,15 @@ def test_print_summary_ends_with_pooled_rows(monkeypatch):
     cli_eval.print_summary(eval_rows(), "cfe -> runs/x", {"a": "urban", "b": "tunnel", "c": "urban"})
     lines = [" ".join(line.replace("│", " ").replace("┃", " ").split()) for line in console.export_text().splitlines()]
     assert "world episodes searched mean (m²) speed mean A/T (m²/s) speed max coverage mean collisions exhausted " \
-           "artifacts mean" in lines
-    assert "b 2 25 1.50 2.00 0.250 1 1 4.5 of 20" in lines
+           "artifacts mean ended by" in lines
+    assert "b 2 25 1.50 2.00 0.250 1 1 4.5 of 20 time 1, collision 1" in lines
     # a rule under the worlds, then the pooled rows
-    below = lines.index("c 2 40 1.50 2.00 0.400 0 0 0.0 of 0") + 1
-    assert lines[below].startswith("├") and lines[below + 1] == "tunnel (1 world) 2 25 1.50 2.00 0.250 1 1 4.5 of 20"
-    assert "urban (2 worlds) 4 22 1.75 3.00 0.225 1 0 0.0 of 0" in lines  # 22.5 m^2 to even: 22
-    assert lines[-2] == "all 3 worlds 6 23 1.67 3.00 0.233 2 1 1.5 of 6.7"
+    below = lines.index("c 2 40 1.50 2.00 0.400 0 0 0.0 of 0 time 1, map complete 1") + 1
+    assert lines[below].startswith("├")
+    assert lines[below + 1] == "tunnel (1 world) 2 25 1.50 2.00 0.250 1 1 4.5 of 20 time 1, collision 1"
+    # 22.5 m^2 to even: 22
+    assert "urban (2 worlds) 4 22 1.75 3.00 0.225 1 0 0.0 of 0 time 2, map complete 1, collision 1" in lines
+    assert lines[-2] == "all 3 worlds 6 23 1.67 3.00 0.233 2 1 1.5 of 6.7 time 3, map complete 1, collision 2"
 
 
 def test_setting_labels_name_what_differs():

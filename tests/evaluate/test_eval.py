@@ -61,6 +61,17 @@ def test_runner_rows_and_curves(bank_file, method):
             assert np.isnan(row["alpha"]) and row["decisions"] == 0
         else:
             assert 0.2 <= row["alpha"] <= 0.8 and row["decisions"] >= 1 and row["collisions"] == 0
+        # why it ended: a collision cuts the episode short, the time limit does not
+        assert row["end_reason"] == ("collision" if row["collisions"] else "exhausted" if row["exhausted"] else "time")
+        assert (row["end_reason"] == "collision") == (steps < 30)
+
+
+def test_end_reasons_by_hand():
+    from toolkit.evaluate.runner import END_REASONS, end_reason
+
+    assert [end_reason(*f) for f in ((True, True, True), (False, True, True), (False, True, False),
+                                     (False, False, True))] == ["collision", "map complete", "exhausted", "time"]
+    assert END_REASONS == ("time", "exhausted", "map complete", "collision")
 
 
 def test_run_directory_files_and_force(bank_file, tmp_path):

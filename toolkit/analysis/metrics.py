@@ -21,6 +21,8 @@ kind and over all worlds, with the mean searched area A(T_end) beside the speeds
 
 from __future__ import annotations
 
+from collections import Counter
+
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -163,8 +165,9 @@ def eval_summary(rows: Sequence[dict[str, Any]], kinds: Mapping[str, str] | None
     ``speed_mean`` and ``speed_max`` (the paper's A/T, m²/s), ``coverage_mean``,
     ``collisions``, ``exhausted``, ``artifacts_mean`` found by the end and
     ``artifacts_total`` (mean of the worlds' totals per episode; NaN and 0 for rows
-    without artifact columns). Pooled rows pool episodes: every world of an evaluation
-    has the same number.
+    without artifact columns), ``ends``: episodes per ``end_reason`` (those that ended
+    so; empty for runs written before the column). Pooled rows pool episodes: every
+    world of an evaluation has the same number.
     """
     names = list(dict.fromkeys(r["world"] for r in rows))
     sets = [(w, [w], False) for w in names]
@@ -182,5 +185,6 @@ def eval_summary(rows: Sequence[dict[str, Any]], kinds: Mapping[str, str] | None
             "collisions": int(sum(r["collisions"] for r in sel)), "exhausted": int(sum(r["exhausted"] for r in sel)),
             "artifacts_mean": float(np.mean([r.get("artifacts_found", np.nan) for r in sel])),
             "artifacts_total": float(np.mean([r.get("artifacts_total", 0) for r in sel])),
+            "ends": dict(Counter(r["end_reason"] for r in sel if r.get("end_reason"))),
         })
     return out

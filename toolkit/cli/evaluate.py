@@ -22,7 +22,7 @@ def print_summary(rows: list[dict], title: str, kinds: dict[str, str] | None = N
 
     table = Table(title=literal(title))
     for col in ("world", "episodes", "searched mean (m²)", "speed mean A/T (m²/s)", "speed max", "coverage mean",
-                "collisions", "exhausted", "artifacts mean"):
+                "collisions", "exhausted", "artifacts mean", "ended by"):
         table.add_column(col, justify="left" if col == "world" else "right")
     summary = eval_summary(rows, kinds)
     for k, s in enumerate(summary):
@@ -32,9 +32,17 @@ def print_summary(rows: list[dict], title: str, kinds: dict[str, str] | None = N
                       f"{s['searched_mean']:.0f}", f"{s['speed_mean']:.2f}", f"{s['speed_max']:.2f}",
                       f"{s['coverage_mean']:.3f}", str(s["collisions"]), str(s["exhausted"]),
                       f"{s['artifacts_mean']:.1f} of {total:.0f}" if total == round(total)
-                      else f"{s['artifacts_mean']:.1f} of {total:.1f}",
+                      else f"{s['artifacts_mean']:.1f} of {total:.1f}", ended_by(s["ends"]),
                       end_section=last_world, style="bold" if s["pooled"] else None)
     out.print(table)
+
+
+def ended_by(ends: dict[str, int]) -> str:
+    """'time 14, exhausted 2': how many episodes ended for each reason, in
+    ``END_REASONS`` order."""
+    from toolkit.evaluate.runner import END_REASONS
+
+    return ", ".join(f"{r} {ends[r]}" for r in END_REASONS if ends.get(r))
 
 
 @command()

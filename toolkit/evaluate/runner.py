@@ -17,10 +17,23 @@ from toolkit.worldgen.bank import WorldBank
 
 #: Columns of episodes.csv, in order. ``episode`` is the run's episode index j (world
 #: j mod W, random streams j); ``steps`` its length; ``start_*`` its start pose;
-#: ``artifacts_found`` of the world's ``artifacts_total`` by the episode's end.
+#: ``artifacts_found`` of the world's ``artifacts_total`` by the episode's end;
+#: ``end_reason`` one of ``END_REASONS``.
 COLUMNS = ("method", "alpha", "world", "seed", "episode", "steps", "searched_m2", "time_s", "search_speed",
            "coverage", "path_m", "collisions", "decisions", "exhausted", "start_x", "start_y", "start_yaw",
-           "artifacts_found", "artifacts_total")
+           "artifacts_found", "artifacts_total", "end_reason")
+#: Why the robot stopped searching: the time limit; it ran out of goals (exhausted);
+#: its map held no frontier (map frontier's paper rule); it collided.
+END_REASONS = ("time", "exhausted", "map complete", "collision")
+
+
+def end_reason(terminated: bool, exhausted: bool, map_complete: bool) -> str:
+    """The ``END_REASONS`` entry of an episode."""
+    if terminated:
+        return "collision"
+    if exhausted:
+        return "map complete" if map_complete else "exhausted"
+    return "time"
 
 
 @dataclasses.dataclass
@@ -98,6 +111,7 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
             "decisions": int(e.info["decisions"]), "exhausted": bool(e.info["exhausted"]),
             "start_x": e.start[0], "start_y": e.start[1], "start_yaw": e.start[2],
             "artifacts_found": int(s["artifacts_found"]), "artifacts_total": len(bank[e.world].artifacts),
+            "end_reason": end_reason(e.terminated, bool(e.info["exhausted"]), bool(e.info["map_complete"])),
         }
         if on_episode is not None:
             on_episode(r)

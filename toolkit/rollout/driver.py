@@ -24,7 +24,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.methods import build_policy
-from toolkit.policy import EPISODE_INFO, Policy
+from toolkit.policy import EPISODE_INFO, OPTIONAL_EPISODE_INFO, Policy
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.config import SimConfig
 from toolkit.sim.rng import POLICY_STREAM, SIM_STREAM, episode_states
@@ -41,7 +41,8 @@ class EpisodeEnd:
         world: world index (j mod W).
         stats: ``EPISODE_FIELDS`` of the simulator (searched m², coverage, duration s,
             path m, collisions, search speed, world).
-        info: the policy's ``EPISODE_INFO`` (alpha, decisions, exhausted).
+        info: the policy's ``EPISODE_INFO`` (alpha, decisions, exhausted) and
+            ``OPTIONAL_EPISODE_INFO`` (map_complete).
         start: (x, y, yaw) where it started.
         terminated: it ended in a collision (else the time limit).
     """
@@ -137,7 +138,8 @@ def _ends(ids: np.ndarray, slots: _Slots, policy: Policy, sim: BatchSim, starts:
         EpisodeEnd(
             episode=int(slots.episode[i]), slot=int(i), world=int(sim.world[i]),
             stats=dict(zip(EPISODE_FIELDS, sim.episode[i].tolist())),
-            info={f: np.asarray(extra[f])[k].item() for f in EPISODE_INFO},
+            info={**{f: np.asarray(extra[f])[k].item() for f in EPISODE_INFO},
+                  **{f: np.asarray(extra[f])[k].item() if f in extra else v for f, v in OPTIONAL_EPISODE_INFO.items()}},
             start=tuple(starts[i].tolist()), terminated=bool(sim.terminated[i]),
         )
         for k, i in enumerate(ids)
