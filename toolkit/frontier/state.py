@@ -1,6 +1,24 @@
-"""The planners' arrays, grouped: per-world tables, the oracles' fixed maps, per-env
-maps and state, per-thread buffers. Batch axis first; written in place by the kernels
-of ``planner``; built by ``tables``."""
+"""The planners' arrays and settings, grouped as the kernels take them.
+
+Two kinds of group. Made once in Python, batch axis first: the settings (``Params``),
+the per-world tables (``Geometry``), the oracles' fixed maps (``Templates``), the per-env
+maps and state (``EnvMaps``, ``PlannerState``) and the per-thread buffers (``Scratch``),
+built by ``tables`` and ``policy``. Made by a kernel for the kernels it calls, from one
+env's rows of those and of the simulator's groups: its map (``MapView``), its planning
+graph (``PlanGraph``), a search's buffers (``SearchBuffers``), where a plan starts
+(``Start``) and the terms of a choice (``Choice``). What one function needs travels as
+one argument.
+
+The seam with numba. A named tuple is immutable and passed by value: a kernel cannot
+assign a field (``view.rows = 3`` does not compile), and a scalar field is a copy
+that stays fixed for the view's life, so whatever a kernel updates lives in an array
+(a count per env is an (N,) array with the env's index beside it: ``EnvMaps.dirty_n``
+and ``i``). Its array fields are the caller's arrays, not copies: writes through
+them (``graph.label[k] = 0``) reach the caller, which is how the kernels here hand
+back most of their results. A view is made inside the function that uses it, never in the
+body of a ``prange`` loop: numba 0.68 drops writes made through a named tuple's
+fields there, so ``planner.frontier_actions``'s loop only calls ``act_env``.
+"""
 
 from typing import NamedTuple
 
@@ -161,3 +179,144 @@ class PlannerState(NamedTuple):
     """int64 (N,): planning decisions this episode."""
     stats: np.ndarray
     """float64 (N, 4): last decision's candidates, d, u, path length (cells)."""
+
+
+class Params(NamedTuple):
+    """The planner's settings, fixed for a policy's life (``FrontierConfig`` and the
+    simulator's limits; SI units)."""
+
+    method: int
+    """``CAMERA`` or ``MAP``: which frontier the planner goes for."""
+    mode: int
+    """``ROBOT_MAP`` or ``GROUND_TRUTH`` (the oracles)."""
+    replan: float
+    """Replan at least every this many steps."""
+    reach: float
+    """A waypoint counts as reached within this distance, m."""
+    lookahead: float
+    """Path-following lookahead, m."""
+    turn: float
+    """Heading error above which the robot turns in place, rad."""
+    v_max: float
+    w_max: float
+    dt: float
+    deadline_speed: float
+    """Fraction of v_max at which a waypoint's path must be driven ..."""
+    deadline_slack: float
+    """... plus this many steps, or it is blacklisted."""
+    radius: float
+    """The robot's radius, m."""
+    substep: float
+    """The simulator's largest sub-step of a move, in cells."""
+    margin: float
+    """Clearance beyond the radius that the follower's segments keep, m."""
+
+
+class MapView(NamedTuple):
+    """One env's map as the kernels read it: its world's grid and frame, the robot's
+    sensed planes (rows of the simulator's ``Planes``) and the costmap over them (the
+    ground truth's for the oracles, ``mode_gt``)."""
+
+    mode_gt: bool
+    """Cells are free by the ground truth (the oracles), not by the sensed planes."""
+    grids: np.ndarray
+    """uint8: every world's ground truth (``WorldArrays.grids``)."""
+    off: int
+    """Start of this world in ``grids``."""
+    rows: int
+    cols: int
+    res: float
+    """m per cell."""
+    ox: float
+    """x of the grid's lower-left corner, m."""
+    oy: float
+    """y of the grid's lower-left corner, m."""
+    known: np.ndarray
+    """uint64 (words,): cells the LiDAR has seen (tile plane, ``toolkit.sim.bits``)."""
+    occ: np.ndarray
+    """uint64 (words,): cells the LiDAR has seen occupied."""
+    searched: np.ndarray
+    """uint64 (words,): cells the camera has searched."""
+    clear: np.ndarray
+    """float32 (cells,): clearance (``costmap``)."""
+    lethal: float
+    """Cells less clear than this are lethal (``Geometry.lethal``)."""
+    table: np.ndarray
+    """int64: the world's inflation cost table (``costmap.cost_table``)."""
+
+
+class PlanGraph(NamedTuple):
+    """One env's planning graph (``blocks``): the shape of its grid and blocks, and the
+    arrays over them (rows of ``EnvMaps``; the oracles' graph from ``Templates``; at
+    k = 1 the labels alone, the other arrays unused)."""
+
+    rows: int
+    cols: int
+    k: int
+    """Block side, cells."""
+    brows: int
+    bcols: int
+    label: np.ndarray
+    """uint8 (cells,): 1 + component (k > 1), 1 + inflation cost (k = 1), 0 not traversable."""
+    ncomp: np.ndarray
+    """uint8 (blocks,)."""
+    ncost: np.ndarray
+    """uint8 (nodes,)."""
+    mask_e: np.ndarray
+    """uint16 (blocks,)."""
+    mask_n: np.ndarray
+    """uint16 (blocks,)."""
+    cand: np.ndarray
+    """int32 (2 nodes,)."""
+    ucount: np.ndarray
+    """uint16 (2 blocks,)."""
+
+
+class SearchBuffers(NamedTuple):
+    """One search's buffers (a thread's, reused by every search without clearing:
+    ``search``) and the stamp that marks its entries."""
+
+    dist: np.ndarray
+    """int64 (n,): distance, where ``seen == stamp``."""
+    parent: np.ndarray
+    """int64 (n,): predecessor, -1 at a start."""
+    seen: np.ndarray
+    """int64 (n,)."""
+    done: np.ndarray
+    """int64 (n,): settled where ``done == stamp``."""
+    nxt: np.ndarray
+    """int64 (n,): bucket lists of the queue."""
+    prv: np.ndarray
+    """int64 (n,)."""
+    stamp: int
+
+
+class Start(NamedTuple):
+    """Where a plan starts: the robot's cell, and the window about it that an escape
+    from a lethal cell may cross (``search.escape_ok``)."""
+
+    r: int
+    c: int
+    reach: int
+    """Half-width of the window (Chebyshev), cells; -1: no escape (the robot's cell
+    is traversable)."""
+    need: float
+    """Clearance (cells) the window's cells must keep."""
+
+
+class Choice(NamedTuple):
+    """The terms of one choice of waypoint (``candidates.choose``)."""
+
+    alpha: float
+    """Weight of the cost d against the lack of utility 1 - u."""
+    half_widths: np.ndarray
+    """int64 (2R + 1,): the utility disc, in blocks (``Geometry.half_widths``)."""
+    disc_cells: float
+    """Cells in the disc."""
+    min_cost: float
+    """Candidates nearer than this (hundredths of a cell) are skipped."""
+    black: np.ndarray
+    """int64: blacklisted waypoints (``PlannerState.black`` row), the first ``n_black``."""
+    n_black: int
+    black_radius: int
+    """Candidates within this many cells (Chebyshev) of one are skipped."""
