@@ -7,6 +7,8 @@ the project), so a literal's line k is row k.
 
 import numpy as np
 
+from toolkit.frontier.constants import MAX_COMPONENTS
+from toolkit.frontier.state import EnvMaps, MapView, PlanGraph, SearchBuffers
 from toolkit.sim.bits import plane_words, tile_index, unpack_plane
 from toolkit.sim.constants import MAP_FREE, MAP_OCCUPIED, MAP_UNKNOWN
 from toolkit.worldgen.world import World
@@ -46,10 +48,53 @@ def world_from_rows(rows_art: list[str], start, name="w") -> World:
     return World(g, 0.5, (0.0, 0.0), start, name=name)
 
 
-def buffers(cells: int):
-    """dist, parent, order, seen, done, nxt, prv: the scratch arrays of ``dijkstra``,
-    filled with -1 as the policy allocates them."""
-    return tuple(np.full(cells, -1, np.int64) for _ in range(7))
+#: Ground truth for maps the robot plans on itself (robot-map mode never reads it).
+NO_GT = np.zeros(1, np.uint8)
+
+
+def map_view(known, occ, searched, clear, rows, cols, lethal=0.0, table=None, res=0.5) -> MapView:
+    """The ``MapView`` of a hand-made robot map with its origin at (0, 0); ``table``
+    None: no inflation (every cost 0)."""
+    table = np.zeros(1, np.int64) if table is None else table
+    return MapView(False, NO_GT, 0, rows, cols, float(res), 0.0, 0.0, known, occ, searched, clear, float(lethal), table)
+
+
+def plan_graph(rows, cols, k, label=None) -> PlanGraph:
+    """A ``PlanGraph`` of a rows x cols grid in blocks of k: labels ``label`` (default
+    zeros), no components, joins or candidates yet."""
+    bcols, brows = -(-cols // k), -(-rows // k)
+    nb = bcols * brows
+    label = np.zeros(rows * cols, np.uint8) if label is None else label
+    return PlanGraph(rows, cols, k, brows, bcols, label, np.zeros(nb, np.uint8),
+                     np.zeros(MAX_COMPONENTS * nb, np.uint8), np.zeros(nb, np.uint16), np.zeros(nb, np.uint16),
+                     np.full(2 * MAX_COMPONENTS * nb, -1, np.int32), np.zeros(2 * nb, np.uint16))
+
+
+def env_maps(rows, cols, k) -> EnvMaps:
+    """``EnvMaps`` of one env on a rows x cols grid in blocks of k, sized as
+    ``tables.allocate`` sizes them (before ``planner.reset_env``)."""
+    cells, words = rows * cols, plane_words(rows, cols)
+    nb = -(-cols // k) * -(-rows // k)
+    return EnvMaps(
+        clear=np.zeros((1, cells), np.float32), seen_occ=np.zeros((1, words), np.uint64),
+        seen_known=np.zeros((1, words), np.uint64), seen_searched=np.zeros((1, words), np.uint64),
+        label=np.zeros((1, cells), np.uint8), ncomp=np.zeros((1, nb), np.uint8), mask_e=np.zeros((1, nb), np.uint16),
+        mask_n=np.zeros((1, nb), np.uint16), ncost=np.zeros((1, MAX_COMPONENTS * nb), np.uint8),
+        cand=np.full((1, 2 * MAX_COMPONENTS * nb), -1, np.int32), ucount=np.zeros((1, 2 * nb), np.uint16),
+        dirty=np.zeros((1, nb), np.uint8), dirty_list=np.zeros((1, nb), np.int32), dirty_n=np.zeros(1, np.int64),
+        fresh=np.ones(1, bool))
+
+
+def env_graph(em: EnvMaps, rows, cols, k) -> PlanGraph:
+    """The ``PlanGraph`` over env 0's rows of ``em`` (as ``planner.env_views`` makes it)."""
+    return PlanGraph(rows, cols, k, -(-rows // k), -(-cols // k), em.label[0], em.ncomp[0], em.ncost[0], em.mask_e[0],
+                     em.mask_n[0], em.cand[0], em.ucount[0])
+
+
+def buffers(cells: int, stamp: int = 1) -> tuple[SearchBuffers, np.ndarray]:
+    """The ``SearchBuffers`` of a search over ``cells`` entries, filled with -1 as the
+    policy allocates them, at ``stamp``, and an ``order`` array for the graph search."""
+    return SearchBuffers(*(np.full(cells, -1, np.int64) for _ in range(6)), stamp), np.full(cells, -1, np.int64)
 
 
 def clear_of(obstacles: np.ndarray, cap: float) -> np.ndarray:

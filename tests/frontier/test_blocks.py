@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from tests.frontier.maps import F, O, U, clear_of, robot_planes, set_bits
+from tests.frontier.maps import (F, O, U, clear_of, env_graph, env_maps, map_view, plan_graph, robot_planes,
+                                 set_bits)
 from toolkit.frontier.blocks import (build_graph, is_candidate, mark_knowledge, rebuild_dirty,
-                                     rebuild_front, row_bits, utility_cell)
+                                     rebuild_fronts, row_bits, utility_cell)
 from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
-from toolkit.frontier.costmap import cost_table, reset_clearance, stamp_new_obstacles, stamp_offsets
+from toolkit.frontier.costmap import cost_table, stamp_new_obstacles, stamp_offsets
+from toolkit.frontier.planner import reset_env
 from toolkit.sim.bits import popcount, unpack_plane
-
-NONE = np.zeros(1, np.uint8)  # ground truth: robot-map mode never reads it
 
 
 def test_row_bits_and_popcount_against_unpacked_planes():
@@ -47,20 +47,12 @@ class Graph:
             self.clear = clear_of(codes == O, cap)
         self.lethal = lethal
         self.table = np.zeros(1, np.int64)  # no inflation: every cost 0
-        self.label = np.zeros(rows * cols, np.uint8)
-        self.ncomp = np.zeros(nb, np.uint8)
-        self.ncost = np.zeros(MAX_COMPONENTS * nb, np.uint8)
-        self.mask_e = np.zeros(nb, np.uint16)
-        self.mask_n = np.zeros(nb, np.uint16)
-        self.cand = np.full(2 * MAX_COMPONENTS * nb, -1, np.int32)
-        self.ucount = np.zeros(2 * nb, np.uint16)
-        build_graph(k, self.bcols, self.brows, rows, cols, False, NONE, 0, self.known, self.occ, self.searched,
-                    self.clear, lethal, self.table, self.label, self.ncomp, self.ncost, self.mask_e, self.mask_n,
-                    np.zeros(k * k, np.int64))
-        rowbuf = np.zeros((3, k + 2), np.uint64)
-        for b in range(nb):
-            rebuild_front(b, k, self.bcols, rows, cols, self.known, self.occ, self.searched, self.clear, self.label,
-                          self.cand, self.ucount, rowbuf)
+        self.m = map_view(self.known, self.occ, self.searched, self.clear, rows, cols, lethal, self.table)
+        self.g = g = plan_graph(rows, cols, k)
+        self.label, self.ncomp, self.ncost, self.mask_e, self.mask_n = g.label, g.ncomp, g.ncost, g.mask_e, g.mask_n
+        self.cand, self.ucount = g.cand, g.ucount
+        build_graph(self.m, g, np.zeros(k * k, np.int64))
+        rebuild_fronts(self.m, g, np.arange(nb, dtype=np.int32), nb, np.zeros((3, k + 2), np.uint64))
 
     def labels(self):
         return self.label.reshape(self.rows, self.cols)
@@ -182,21 +174,16 @@ def test_incremental_rebuilds_equal_full_ones():
     truth = np.where(rng.random((rows, cols)) < 0.08, O, F).astype(np.uint8)
     codes = np.full((rows, cols), U, np.uint8)
     searched = np.zeros((rows, cols), bool)
-    bcols, brows = -(-cols // k), -(-rows // k)
-    nb = bcols * brows
-    clear = np.zeros(rows * cols, np.float32)
-    reset_clearance(clear, rows, cols, cap)
+    bcols = -(-cols // k)
     dr, dc, d = stamp_offsets(cap)
-    words = ((rows + 7) >> 3) * ((cols + 7) >> 3)
-    seen_occ, seen_known, seen_searched = (np.zeros(words, np.uint64) for _ in range(3))
-    label = np.zeros(rows * cols, np.uint8)
-    ncomp, mask_e, mask_n = np.zeros(nb, np.uint8), np.zeros(nb, np.uint16), np.zeros(nb, np.uint16)
-    ncost, cand = np.zeros(4 * nb, np.uint8), np.full(8 * nb, -1, np.int32)
-    ucount = np.zeros(2 * nb, np.uint16)
-    for b in range(nb):  # nothing known: every cell unsearched and unknown
+    em = env_maps(rows, cols, k)
+    g = env_graph(em, rows, cols, k)
+    reset_env(em, 0, g, True, cap)
+    # nothing known: every cell unsearched and unknown, so each block counts its cells
+    for b in range(g.brows * bcols):
         br, bc = divmod(b, bcols)
-        ucount[2 * b] = ucount[2 * b + 1] = (min(br * k + k, rows) - br * k) * (min(bc * k + k, cols) - bc * k)
-    dirty, dirty_list, dirty_n = np.zeros((1, nb), np.uint8), np.zeros((1, nb), np.int32), np.zeros(1, np.int64)
+        n = (min(br * k + k, rows) - br * k) * (min(bc * k + k, cols) - bc * k)
+        assert g.ucount[2 * b] == g.ucount[2 * b + 1] == n
     table = cost_table(lethal, cap, 3.0, 0.1)
     for _ in range(10):
         r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
@@ -204,17 +191,13 @@ def test_incremental_rebuilds_equal_full_ones():
         codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
         searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
         known, occ = robot_planes(codes)
-        splane = set_bits(searched)
-        stamp_new_obstacles(occ, seen_occ, rows, cols, clear, dr, dc, d, dirty, dirty_list, dirty_n, 0, k, bcols,
-                            int(np.ceil(cap)))
-        mark_knowledge(known, splane, seen_known, seen_searched, rows, cols, k, bcols, dirty, dirty_list, dirty_n, 0)
-        rebuild_dirty(0, True, k, bcols, brows, rows, cols, False, NONE, 0, known, occ, splane, clear, lethal, table,
-                      label, ncomp, ncost, mask_e, mask_n, cand, ucount, dirty, dirty_list, dirty_n,
-                      np.zeros(k * k, np.int64), np.zeros((3, k + 2), np.uint64))
-        assert dirty_n[0] == 0 and not dirty.any()
+        m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
+        stamp_new_obstacles(m, g, em, 0, dr, dc, d, int(np.ceil(cap)))
+        mark_knowledge(m, g, em, 0)
+        rebuild_dirty(m, g, em, 0, True, np.zeros(k * k, np.int64), np.zeros((3, k + 2), np.uint64))
+        assert em.dirty_n[0] == 0 and not em.dirty.any()
         full = Graph(codes, k, searched=searched, lethal=lethal, cap=cap)
-        full.table = table
-        assert np.array_equal(clear, full.clear)
-        assert np.array_equal(label, full.label) and np.array_equal(ncomp, full.ncomp)
-        assert np.array_equal(mask_e, full.mask_e) and np.array_equal(mask_n, full.mask_n)
-        assert np.array_equal(cand, full.cand) and np.array_equal(ucount, full.ucount)
+        assert np.array_equal(m.clear, full.clear)
+        assert np.array_equal(g.label, full.label) and np.array_equal(g.ncomp, full.ncomp)
+        assert np.array_equal(g.mask_e, full.mask_e) and np.array_equal(g.mask_n, full.mask_n)
+        assert np.array_equal(g.cand, full.cand) and np.array_equal(g.ucount, full.ucount)

@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from tests.frontier.maps import F, O, U, buffers, robot_planes, set_bits
+from tests.frontier.maps import F, O, U, buffers, map_view, plan_graph, robot_planes, set_bits
 from toolkit.frontier.blocks import is_candidate, label_cells
 from toolkit.frontier.candidates import choose, disc_count, disc_half_widths, utility_prefix
 from toolkit.frontier.constants import CAMERA, MAP
 from toolkit.frontier.search import graph_dijkstra
+from toolkit.frontier.state import Choice
 
 
 def brute_disc(radius):
@@ -41,7 +42,10 @@ def test_disc_half_widths_match_a_brute_force_disc(radius, expected):
         assert hw[k] == 10 and hw[k + 6] == 8 and hw[k + 8] == 6  # 8² + 6² = 10²
 
 
-NO_COUNTS = np.zeros(0, np.uint16)  # k = 1 counts per cell on the fly
+def cell_prefix(method, known, occ, searched, rows, cols, r0, r1, c0, c1):
+    """``utility_prefix`` at k = 1 (counts per cell on the fly) on a robot map."""
+    m = map_view(known, occ, searched, np.zeros(rows * cols, np.float32), rows, cols)
+    return utility_prefix(method, m, plan_graph(rows, cols, 1), r0, r1, c0, c1)
 
 
 def slow_count(indicator, r, c, radius):
@@ -65,7 +69,7 @@ def test_disc_count_matches_brute_force_everywhere_including_edges(method, radiu
         indicator = codes == U
     hw = disc_half_widths(radius)
     # whole grid as the window
-    pre = utility_prefix(method, 1, known, occ, plane, cols, NO_COUNTS, 0, rows, 0, cols)
+    pre = cell_prefix(method, known, occ, plane, rows, cols, 0, rows, 0, cols)
     assert pre.shape == (rows, cols + 1) and (pre[:, 0] == 0).all()
     assert np.array_equal(pre[:, -1], indicator.sum(1))
     for r in range(rows):
@@ -75,7 +79,7 @@ def test_disc_count_matches_brute_force_everywhere_including_edges(method, radiu
     # builds it): the count must not change
     k = len(hw) // 2
     r0, r1, c0, c1 = max(4 - k, 0), min(9 + k, rows), max(5 - k, 0), min(11 + k, cols)
-    pre = utility_prefix(method, 1, known, occ, plane, cols, NO_COUNTS, r0, r1, c0, c1)
+    pre = cell_prefix(method, known, occ, plane, rows, cols, r0, r1, c0, c1)
     for r in range(4, 9):
         for c in range(5, 11):
             assert disc_count(pre, r0, c0, r, c, hw) == slow_count(indicator, r, c, radius), (r, c)
@@ -85,7 +89,7 @@ def test_disc_count_at_a_corner_by_hand():
     # 5 x 5, all unknown, the plus (R = 1): 5 cells in the middle, 3 at a corner (2
     # outside), 4 on an edge.
     known, occ = robot_planes(np.full((5, 5), U))
-    pre = utility_prefix(MAP, 1, known, occ, set_bits(np.zeros((5, 5), bool)), 5, NO_COUNTS, 0, 5, 0, 5)
+    pre = cell_prefix(MAP, known, occ, set_bits(np.zeros((5, 5), bool)), 5, 5, 0, 5, 0, 5)
     hw = disc_half_widths(1.0)
     assert [disc_count(pre, 0, 0, r, c, hw) for r, c in [(2, 2), (0, 0), (4, 4), (0, 2)]] == [5, 3, 3, 4]
 
@@ -137,21 +141,18 @@ def plan(codes, searched, start, method, alpha, min_cost=200, black=(), black_ra
     rows, cols = codes.shape
     known, occ = robot_planes(codes)
     s = set_bits(np.asarray(searched, bool))
-    clear = np.full(rows * cols, 9.0, np.float32)  # nothing lethal
-    label = np.zeros(rows * cols, np.uint8)
-    label_cells(False, np.zeros(1, np.uint8), 0, known, occ, s, clear, 0.0, np.zeros(1, np.int64), rows, cols, label)
-    dist, parent, order, seen, done, nxt, prv = buffers(rows * cols)
-    e16, e8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
-    n = graph_dijkstra(1, rows, cols, cols, rows, label, clear, np.zeros(1, np.int64), e16, e16, e8,
-                       np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64), 1, dist, parent, order, seen,
-                       done, nxt, prv, 1)
+    m = map_view(known, occ, s, np.full(rows * cols, 9.0, np.float32), rows, cols)  # nothing lethal
+    g = plan_graph(rows, cols, 1)
+    label_cells(m, g.label)
+    sb, order = buffers(rows * cols)
+    n = graph_dijkstra(g, np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64), 1, sb, order)
     hw = disc_half_widths(radius)
     stats = np.zeros(4)
     bl = np.array([r * cols + c for r, c in black] + [0], np.int64)
-    wp, node = choose(method, alpha, 1, known, occ, s, rows, cols, np.zeros(0, np.int32), NO_COUNTS, order, n, dist,
-                      hw, float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius, stats)
+    choice = Choice(float(alpha), hw, float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius)
+    wp, node = choose(method, m, g, order, n, sb.dist, choice, stats)
     assert node == wp  # at k = 1 a node is its cell
-    return (None if wp < 0 else (wp // cols, wp % cols)), stats, dist
+    return (None if wp < 0 else (wp // cols, wp % cols)), stats, sb.dist
 
 
 # Map frontier corridor, row 0 first. Row 1 is a known-free corridor, the robot at

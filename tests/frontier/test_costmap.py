@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.frontier.maps import clear_of, robot_planes, slow_clear
+from tests.frontier.maps import clear_of, env_graph, env_maps, map_view, robot_planes, slow_clear
 from toolkit.frontier.constants import Q_STEPS
 from toolkit.frontier.costmap import (cost_table, point_clear, reset_clearance, stamp_grid, stamp_new_obstacles,
                                       stamp_offsets)
@@ -53,21 +53,26 @@ def test_stamped_clearance_matches_its_definition(cap):
 
 def test_new_obstacles_are_stamped_once_and_mark_their_blocks():
     codes = np.full((16, 16), F, np.uint8)
-    known, occ = robot_planes(codes)
-    seen = np.zeros_like(occ)
-    clear = np.zeros(256, np.float32)
+    em = env_maps(16, 16, 4)
+    clear = em.clear[0]
     reset_clearance(clear, 16, 16, 3.0)
     dr, dc, d = stamp_offsets(3.0)
-    dirty = np.zeros((1, 16), np.uint8)
-    dirty_list = np.zeros((1, 16), np.int32)
-    dirty_n = np.zeros(1, np.int64)
     codes[9, 2] = O  # one obstacle in block (2, 0) of 4 x 4 blocks
     known, occ = robot_planes(codes)
-    assert stamp_new_obstacles(occ, seen, 16, 16, clear, dr, dc, d, dirty, dirty_list, dirty_n, 0, 4, 4, 3) == 1
+    m = map_view(known, occ, np.zeros_like(known), clear, 16, 16)
+    g = env_graph(em, 16, 16, 4)
+    assert stamp_new_obstacles(m, g, em, 0, dr, dc, d, 3) == 1
     assert clear[9 * 16 + 2] == 0 and clear[9 * 16 + 4] == pytest.approx(1.5)
     # blocks within 3 cells of (9, 2): rows 6..12 -> block rows 1..3, cols 0..5 -> 0..1
-    assert sorted(dirty_list[0, :dirty_n[0]].tolist()) == [4, 5, 8, 9, 12, 13]
-    assert stamp_new_obstacles(occ, seen, 16, 16, clear, dr, dc, d, dirty, dirty_list, dirty_n, 0, 4, 4, 3) == 0
+    assert sorted(em.dirty_list[0, :em.dirty_n[0]].tolist()) == [4, 5, 8, 9, 12, 13]
+    assert stamp_new_obstacles(m, g, em, 0, dr, dc, d, 3) == 0
+    # at k = 1 there are no blocks to mark: the clearance alone changes (a fresh env's
+    # maps have seen neither obstacle)
+    codes[3, 12] = O
+    known, occ = robot_planes(codes)
+    em1 = env_maps(16, 16, 1)
+    assert stamp_new_obstacles(m._replace(known=known, occ=occ), env_graph(em1, 16, 16, 1), em1, 0, dr, dc, d, 3) == 2
+    assert clear[3 * 16 + 12] == 0 and em1.dirty_n[0] == 0 and not em1.dirty.any()
 
 
 def test_inflation_costs_by_hand():
@@ -113,6 +118,7 @@ def test_point_clear_matches_brute_force_with_suspects():
     known, occ = robot_planes(codes)
     clear = clear_of(codes == O, 6.0)
     res = 0.1
+    m = map_view(known, occ, np.zeros_like(known), clear, 20, 24, res=res)
 
     def slow(px, py, need, suspects):
         gx, gy = px / res, py / res
@@ -137,6 +143,5 @@ def test_point_clear_matches_brute_force_with_suspects():
         px, py = rng.uniform(0, 2.4), rng.uniform(0, 2.0)
         for need in (0.1, 0.25, 0.4):
             for suspects in (False, True):
-                got = point_clear(px, py, need, 20, 24, res, 0.0, 0.0, False, np.zeros(1, np.uint8), 0, known, occ,
-                                  clear, suspects)
+                got = point_clear(m, px, py, need, suspects)
                 assert got == slow(px, py, need, suspects), (px, py, need, suspects)

@@ -5,19 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from tests.frontier.maps import F, O, U, clear_of, robot_planes
+from tests.frontier.maps import F, O, U, clear_of, map_view, robot_planes
 from tests.frontier.test_policy import begin
+from toolkit.frontier.constants import CAMERA, ROBOT_MAP
 from toolkit.frontier.control import follow, segment_safe
 from toolkit.frontier.policy import FrontierPolicy
+from toolkit.frontier.state import Params
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 from toolkit.sim.bits import pack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.motion import move
 from toolkit.worldgen.world import World
-
-NO_GT = np.zeros(1, np.uint8)
-
 
 def follow_on(codes, res, pose, path_cells, lookahead=1.0):
     """``follow`` on a fully known robot map (codes, row 0 first) for a robot at
@@ -29,8 +28,10 @@ def follow_on(codes, res, pose, path_cells, lookahead=1.0):
     searched = np.zeros_like(known)
     clear = clear_of(codes == O, 0.5 / res)  # the follower needs no farther
     path = np.array([r * cols + c for r, c in path_cells], np.int64)
-    v, w, _ = follow(pose[0], pose[1], pose[2], path, len(path), 0, rows, cols, res, 0.0, 0.0, lookahead, 0.6, 0.6,
-                     1.25, 0.5, 0.25 * res, 0.35, 0.01, False, NO_GT, 0, known, occ, searched, clear)
+    p = Params(method=CAMERA, mode=ROBOT_MAP, replan=10.0, reach=0.5, lookahead=float(lookahead), turn=0.6, v_max=0.6,
+               w_max=1.25, dt=0.5, deadline_speed=0.5, deadline_slack=20.0, radius=0.35, substep=0.25, margin=0.01)
+    v, w, _ = follow(map_view(known, occ, searched, clear, rows, cols, res=res), p, pose[0], pose[1], pose[2], path,
+                     len(path), 0)
     return v, w
 
 
@@ -54,9 +55,9 @@ def test_path_following_keeps_clear_of_a_wall_corner():
     known, occ = robot_planes(codes)
     clear = clear_of(codes == O, 2.0)
     searched = np.zeros_like(known)
-    args = (0.36, 12, 12, 0.5, 0.0, 0.0, False, NO_GT, 0, known, occ, searched, clear)
-    assert segment_safe(3.3, 2.6, 1.75, 3.75, *args)
-    assert not segment_safe(3.3, 2.6, 2.25, 2.75, *args)
+    m = map_view(known, occ, searched, clear, 12, 12)
+    assert segment_safe(m, 3.3, 2.6, 1.75, 3.75, 0.36)
+    assert not segment_safe(m, 3.3, 2.6, 2.25, 2.75, 0.36)
     # Following the path up and round the block (lookahead 2 m): (7, 3) is the farthest
     # point within 2 m ((7, 2) is 2.35 m away), 0.93 rad off a robot facing +y: turn.
     path = [(5, 6), (6, 6), (7, 6), (7, 5), (7, 4), (7, 3), (7, 2)]

@@ -7,47 +7,39 @@ import heapq
 import numpy as np
 import pytest
 
-from tests.frontier.maps import F, O, U, clear_of, robot_planes
-from tests.frontier.test_blocks import NONE, Graph
+from tests.frontier.maps import F, O, U, buffers, clear_of, map_view, plan_graph, robot_planes
+from tests.frontier.test_blocks import Graph
 from toolkit.frontier.blocks import label_cells
 from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
 from toolkit.frontier.costmap import cell_cost, cost_table
 from toolkit.frontier.search import corridor_astar, escape, graph_dijkstra, node_of
-
-
-def buffers(n):
-    return [np.full(n, -1, np.int64) for _ in range(7)]
+from toolkit.frontier.state import Start
 
 
 def fine_labels(codes, lethal, cap, table=None):
-    """Robot planes, clearance and k = 1 labels (1 + inflation cost) of a known map."""
-    table = np.zeros(1, np.int64) if table is None else table
+    """The ``MapView`` and k = 1 labels (1 + inflation cost) of a known map."""
     codes = np.asarray(codes, np.uint8)
     rows, cols = codes.shape
     known, occ = robot_planes(codes)
-    searched = np.zeros_like(known)
-    clear = clear_of(codes == O, cap)
+    m = map_view(known, occ, np.zeros_like(known), clear_of(codes == O, cap), rows, cols, lethal, table)
     label = np.zeros(rows * cols, np.uint8)
-    label_cells(False, NONE, 0, known, occ, searched, clear, lethal, table, rows, cols, label)
-    return known, occ, searched, clear, label
+    label_cells(m, label)
+    return m, label
 
 
 def run_k1(codes, start, lethal=0.0, cap=1.0, table=None, bufs=None, stamp=1):
     """Distances {(r, c): cost} of a k = 1 graph search from ``start``."""
     codes = np.asarray(codes, np.uint8)
     rows, cols = codes.shape
-    table = np.zeros(1, np.int64) if table is None else table
-    _, _, _, clear, label = fine_labels(codes, lethal, cap, table)
-    bufs = buffers(rows * cols) if bufs is None else bufs
-    dist, parent, order, seen, done, nxt, prv = bufs
-    empty16, empty8 = np.zeros(0, np.uint16), np.zeros(0, np.uint8)
-    n = graph_dijkstra(1, rows, cols, cols, rows, label, clear, table, empty16, empty16, empty8,
-                       np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64), 1, dist, parent, order, seen,
-                       done, nxt, prv, stamp)
+    m, label = fine_labels(codes, lethal, cap, table)
+    sb, order = buffers(rows * cols) if bufs is None else bufs
+    sb = sb._replace(stamp=stamp)
+    n = graph_dijkstra(plan_graph(rows, cols, 1, label), np.array([start[0] * cols + start[1]]), np.zeros(1, np.int64),
+                       1, sb, order)
     settled = order[:n].copy()
-    got = {(int(x) // cols, int(x) % cols): int(dist[x]) for x in settled}
-    assert len(got) == n and (seen[settled] == stamp).all() and (done[settled] == stamp).all()
-    return got, settled, dist, parent, label.reshape(rows, cols), clear
+    got = {(int(x) // cols, int(x) % cols): int(sb.dist[x]) for x in settled}
+    assert len(got) == n and (sb.seen[settled] == stamp).all() and (sb.done[settled] == stamp).all()
+    return got, settled, sb.dist, sb.parent, label.reshape(rows, cols), m.clear
 
 
 def slow_dijkstra(label, clear, table, start):
@@ -122,7 +114,7 @@ def test_dijkstra_matches_a_slow_reference_on_random_maps(lethal):
     big = 0
     for case in range(30):
         codes = rng.choice([U, F, O], size=shape, p=[0.12, 0.8, 0.08]).astype(np.uint8)
-        _, _, _, clear, label = fine_labels(codes, lethal, 3.0, table)
+        _, label = fine_labels(codes, lethal, 3.0, table)
         cells = np.argwhere(label.reshape(shape) > 0)
         if not len(cells):
             continue
@@ -145,10 +137,9 @@ def test_block_graph_search_settles_exactly_the_start_component(k):
         g = Graph(codes, k, lethal=1.0, cap=3.0)
         roots = g.components()
         start = next(iter(roots))
-        bufs = buffers(MAX_COMPONENTS * g.brows * g.bcols)
-        n = graph_dijkstra(k, g.rows, g.cols, g.bcols, g.brows, g.label, g.clear, g.table, g.mask_e, g.mask_n,
-                           g.ncost, np.array([start]), np.zeros(1, np.int64), 1, *bufs, 1)
-        dist, parent, order = bufs[0], bufs[1], bufs[2]
+        sb, order = buffers(MAX_COMPONENTS * g.brows * g.bcols)
+        n = graph_dijkstra(g.g, np.array([start]), np.zeros(1, np.int64), 1, sb, order)
+        dist, parent = sb.dist, sb.parent
         settled = set(order[:n].tolist())
         assert settled == {x for x, root in roots.items() if root == roots[start]}
         rank = {x: j for j, x in enumerate(order[:n].tolist())}
@@ -161,20 +152,20 @@ def test_corridor_astar_with_the_whole_grid_is_optimal():
     table = cost_table(1.0, 3.0, 4.0, 0.1)
     for case in range(20):
         codes = rng.choice([U, F, O], size=(12, 15), p=[0.1, 0.82, 0.08]).astype(np.uint8)
-        known, occ, searched, clear, label = fine_labels(codes, 1.0, 3.0, table)
+        m, label = fine_labels(codes, 1.0, 3.0, table)
         lab = label.reshape(codes.shape)
         cells = [tuple(int(v) for v in x) for x in np.argwhere(lab > 0)]
         if len(cells) < 2:
             continue
         start, goal = cells[0], cells[-1]
-        ref = slow_dijkstra(lab, clear, table, start)
+        ref = slow_dijkstra(lab, m.clear, table, start)
         mark = np.ones(label.size, np.int64)  # every node in the corridor
-        g, parent, seen, done, nxt, prv, _ = buffers(label.size)
-        ok = corridor_astar(1, 12, 15, 15, label, clear, table, mark, 1, False, NONE, 0, known, occ, searched, 0.0,
-                            -1, start[0], start[1], goal[0] * 15 + goal[1], g, parent, seen, done, nxt, prv, case + 1)
+        sb, _ = buffers(label.size, case + 1)
+        ok = corridor_astar(m, plan_graph(12, 15, 1, label), Start(start[0], start[1], -1, 0.0), mark, 1,
+                            goal[0] * 15 + goal[1], sb)
         assert ok == (goal in ref)
         if ok:
-            assert g[goal[0] * 15 + goal[1]] == ref[goal]
+            assert sb.dist[goal[0] * 15 + goal[1]] == ref[goal]
 
 
 @pytest.mark.parametrize("k", [3, 5])
@@ -191,10 +182,9 @@ def test_corridor_along_a_graph_path_always_holds_a_fine_path(k):
             continue
         start = cells[rng.integers(len(cells))]
         snode = node_of(start[0] * g.cols + start[1], k, g.cols, g.bcols, g.label)
-        bufs = buffers(MAX_COMPONENTS * g.brows * g.bcols)
-        n = graph_dijkstra(k, g.rows, g.cols, g.bcols, g.brows, g.label, g.clear, g.table, g.mask_e, g.mask_n,
-                           g.ncost, np.array([snode]), np.zeros(1, np.int64), 1, *bufs, 1)
-        reach = set(bufs[2][:n].tolist())
+        sb, order = buffers(MAX_COMPONENTS * g.brows * g.bcols)
+        n = graph_dijkstra(g.g, np.array([snode]), np.zeros(1, np.int64), 1, sb, order)
+        reach = set(order[:n].tolist())
         goals = [x for x in cells if node_of(x[0] * g.cols + x[1], k, g.cols, g.bcols, g.label) in reach]
         goal = goals[rng.integers(len(goals))]
         mark = np.zeros(MAX_COMPONENTS * g.brows * g.bcols, np.int64)
@@ -205,11 +195,10 @@ def test_corridor_along_a_graph_path_always_holds_a_fine_path(k):
                 for cc in range(bc - 1, bc + 2):
                     if 0 <= rr < g.brows and 0 <= cc < g.bcols:
                         mark[(rr * g.bcols + cc) * MAX_COMPONENTS:(rr * g.bcols + cc + 1) * MAX_COMPONENTS] = 7
-            x = bufs[1][x]
-        fb = buffers(g.rows * g.cols)
-        assert corridor_astar(k, g.rows, g.cols, g.bcols, g.label, g.clear, g.table, mark, 7, False, NONE, 0, g.known,
-                              g.occ, g.searched, 0.0, -1, start[0], start[1], goal[0] * g.cols + goal[1], *fb[:6],
-                              1), case
+            x = sb.parent[x]
+        fb, _ = buffers(g.rows * g.cols)
+        assert corridor_astar(g.m, g.g, Start(start[0], start[1], -1, 0.0), mark, 7, goal[0] * g.cols + goal[1],
+                              fb), case
 
 
 def test_escape_from_a_lethal_cell_by_hand():
@@ -223,21 +212,20 @@ def test_escape_from_a_lethal_cell_by_hand():
     rows, cols = 9, 12
     codes = np.full((rows, cols), F, np.uint8)
     codes[0, :] = O
-    known, occ, searched, clear, label = fine_labels(codes, 3.0, 4.0)
+    m, label = fine_labels(codes, 3.0, 4.0)
     lab = label.reshape(rows, cols)
-    assert clear[1 * cols + 5] == 0.5
+    assert m.clear[1 * cols + 5] == 0.5
     assert lab[4:6, 3:9].all() and lab.sum() == 12
-    g, parent, seen, done, nxt, prv, _ = buffers(rows * cols)
+    g = plan_graph(rows, cols, 1, label)
+    sb, _ = buffers(rows * cols)
     seeds, seed_dist = np.zeros(100, np.int64), np.zeros(100, np.int64)
-    n = escape(False, NONE, 0, known, occ, searched, clear, 0.5, rows, cols, 1, 5, 4, 1, cols, label,
-               np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 1, seeds, seed_dist)
+    n = escape(m, g, Start(1, 5, 4, 0.5), sb, seeds, seed_dist)
     got = {divmod(int(s), cols): int(d) for s, d in zip(seeds[:n], seed_dist[:n])}
     assert got[(4, 5)] == 300 and got[(4, 4)] == got[(4, 6)] == 341 and got[(4, 3)] == got[(4, 7)] == 382
     assert len(got) == n and all(lab[x] for x in got)  # each seed once, all traversable
     # within 1 cell of the robot nothing is traversable: no seed
-    assert escape(False, NONE, 0, known, occ, searched, clear, 0.5, rows, cols, 1, 5, 1, 1, cols, label,
-                  np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 2, seeds, seed_dist) == 0
+    assert escape(m, g, Start(1, 5, 1, 0.5), sb._replace(stamp=2), seeds, seed_dist) == 0
     # nor when the cells it may cross must keep 1.6 cells: rows 1 and 2 (0.5, 1.5) do
     # not, and row 3 is not next to it
-    assert escape(False, NONE, 0, known, occ, searched, clear, 1.6, rows, cols, 1, 5, 4, 1, cols, label,
-                  np.zeros(1, np.int64), g, parent, seen, done, nxt, prv, 3, seeds, seed_dist) == 0
+    assert escape(m, g, Start(1, 5, 4, 1.6), sb._replace(stamp=3), seeds, seed_dist) == 0
+

@@ -54,14 +54,15 @@ def is_unknown(known, searched, r, c, tcols):
 
 
 @njit(cache=True, inline="always")
-def traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c):
-    """See the module doc; (r, c) must lie inside the grid."""
-    k = r * cols + c
-    if clear[k] < lethal:
+def traversable(mode_gt, m, r, c):
+    """See the module doc; (r, c) must lie inside the grid of ``m`` (a ``MapView``),
+    planned on by the ground truth where ``mode_gt`` (``m.mode_gt``)."""
+    k = r * m.cols + c
+    if m.clear[k] < m.lethal:
         return False
     if mode_gt:
-        return grids[off + k] == 0
-    return known_free(known, occ, searched, r, c, (cols + 7) >> 3)
+        return m.grids[m.off + k] == 0
+    return known_free(m.known, m.occ, m.searched, r, c, (m.cols + 7) >> 3)
 
 
 @njit(cache=True, inline="always")
@@ -75,15 +76,26 @@ def utility_cell(method, known, occ, searched, r, c, tcols):
 
 
 @njit(cache=True)
-def label_cells(mode_gt, grids, off, known, occ, searched, clear, lethal, table, rows, cols, label):
+def label_cells(m, label):
     """k = 1: ``label`` = 1 + the cell's inflation cost (``costmap.cell_cost``, at most
-    100) on traversable cells, else 0 (every cell): the graph search then reads one
-    byte per cell."""
-    for r in range(rows):
+    100) on traversable cells of ``m`` (a ``MapView``), else 0 (every cell): the graph
+    search then reads one byte per cell."""
+    # A constant mode compiles a loop of its own, free of the test of the mode.
+    if m.mode_gt:
+        _label_cells(True, m, label)
+    else:
+        _label_cells(False, m, label)
+
+
+@njit(cache=True)
+def _label_cells(mode_gt, m, label):
+    cols = m.cols
+    clear = m.clear
+    table = m.table
+    for r in range(m.rows):
         for c in range(cols):
             k = r * cols + c
-            ok = traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c)
-            label[k] = 1 + cell_cost(clear, k, table) if ok else 0
+            label[k] = 1 + cell_cost(clear, k, table) if traversable(mode_gt, m, r, c) else 0
 
 
 @njit(cache=True)
@@ -158,132 +170,152 @@ def _spread(x):
 
 
 @njit(cache=True, inline="always")
-def block_bounds(b, k, bcols, rows, cols):
-    br = b // bcols
-    bc = b - br * bcols
-    return br * k, bc * k, min(br * k + k, rows), min(bc * k + k, cols)
+def block_bounds(g, b):
+    """Rows r0..r1-1, cols c0..c1-1 of block b of graph ``g``: (r0, c0, r1, c1)."""
+    br = b // g.bcols
+    bc = b - br * g.bcols
+    return br * g.k, bc * g.k, min(br * g.k + g.k, g.rows), min(bc * g.k + g.k, g.cols)
 
 
 @njit(cache=True)
-def rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
-                  ncomp, ncost, stack):
-    """Labels, component count and node costs of block b (see the module doc);
-    ``stack`` is int64 scratch of at least k * k entries."""
-    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+def rebuild_graphs(m, g, blocks, count, flags, stack):
+    """Labels, component counts and node costs (see the module doc) of the first
+    ``count`` blocks of ``blocks`` whose ``flags`` hold ``DIRTY_GRAPH``, on map ``m``
+    (a ``MapView``) into graph ``g`` (a ``PlanGraph``), then the join masks that touch
+    them; ``stack`` is int64 scratch of at least k * k entries."""
+    rows, cols, lethal = m.rows, m.cols, m.lethal
+    known, occ, searched, clear, table = m.known, m.occ, m.searched, m.clear, m.table
+    label, ncost, ncomp, mask_e, mask_n = g.label, g.ncost, g.ncomp, g.mask_e, g.mask_n
     tcols = (cols + 7) >> 3
-    n = c1 - c0
-    for r in range(r0, r1):
-        if mode_gt:
-            for c in range(c0, c1):
-                ok = traversable(mode_gt, grids, off, known, occ, searched, clear, lethal, cols, r, c)
-                label[r * cols + c] = 255 if ok else 0  # 255: traversable, not yet labelled
+    for j in range(count):
+        b = blocks[j]
+        if flags[b] & DIRTY_GRAPH == 0:
             continue
-        kf = ((row_bits(known, r, c0, n, rows, cols, tcols) & ~row_bits(occ, r, c0, n, rows, cols, tcols))
-              | row_bits(searched, r, c0, n, rows, cols, tcols))
-        for c in range(c0, c1):
-            free = (kf >> np.uint64(c - c0)) & _U1
-            label[r * cols + c] = 255 if free != 0 and clear[r * cols + c] >= lethal else 0
-    comps = 0
-    for r in range(r0, r1):
-        for c in range(c0, c1):
-            if label[r * cols + c] != 255:
+        r0, c0, r1, c1 = block_bounds(g, b)
+        n = c1 - c0
+        for r in range(r0, r1):
+            if m.mode_gt:
+                for c in range(c0, c1):
+                    label[r * cols + c] = 255 if traversable(True, m, r, c) else 0  # 255: traversable, not yet labelled
                 continue
-            comps += 1
-            lab = comps if comps <= MAX_COMPONENTS else 254  # 254: left out
-            label[r * cols + c] = lab
-            stack[0] = r * cols + c
-            top = 1
-            total = 0
-            n = 0
-            while top > 0:
-                top -= 1
-                kk = stack[top]
-                total += cell_cost(clear, kk, table)
-                n += 1
-                rr = kk // cols
-                cc = kk - rr * cols
-                for m in range(4):
-                    nr = rr + (1 if m == 0 else -1 if m == 1 else 0)
-                    nc = cc + (1 if m == 2 else -1 if m == 3 else 0)
-                    if r0 <= nr < r1 and c0 <= nc < c1 and label[nr * cols + nc] == 255:
-                        label[nr * cols + nc] = lab
-                        stack[top] = nr * cols + nc
-                        top += 1
-            if lab <= MAX_COMPONENTS:
-                ncost[b * MAX_COMPONENTS + lab - 1] = min(total // n, 255)
-    if comps > MAX_COMPONENTS:
+            kf = ((row_bits(known, r, c0, n, rows, cols, tcols) & ~row_bits(occ, r, c0, n, rows, cols, tcols))
+                  | row_bits(searched, r, c0, n, rows, cols, tcols))
+            for c in range(c0, c1):
+                free = (kf >> np.uint64(c - c0)) & _U1
+                label[r * cols + c] = 255 if free != 0 and clear[r * cols + c] >= lethal else 0
+        comps = 0
         for r in range(r0, r1):
             for c in range(c0, c1):
-                if label[r * cols + c] == 254:
-                    label[r * cols + c] = 0
-    ncomp[b] = min(comps, MAX_COMPONENTS)
+                if label[r * cols + c] != 255:
+                    continue
+                comps += 1
+                lab = comps if comps <= MAX_COMPONENTS else 254  # 254: left out
+                label[r * cols + c] = lab
+                stack[0] = r * cols + c
+                top = 1
+                total = 0
+                n = 0
+                while top > 0:
+                    top -= 1
+                    kk = stack[top]
+                    total += cell_cost(clear, kk, table)
+                    n += 1
+                    rr = kk // cols
+                    cc = kk - rr * cols
+                    for d in range(4):
+                        nr = rr + (1 if d == 0 else -1 if d == 1 else 0)
+                        nc = cc + (1 if d == 2 else -1 if d == 3 else 0)
+                        if r0 <= nr < r1 and c0 <= nc < c1 and label[nr * cols + nc] == 255:
+                            label[nr * cols + nc] = lab
+                            stack[top] = nr * cols + nc
+                            top += 1
+                if lab <= MAX_COMPONENTS:
+                    ncost[b * MAX_COMPONENTS + lab - 1] = min(total // n, 255)
+        if comps > MAX_COMPONENTS:
+            for r in range(r0, r1):
+                for c in range(c0, c1):
+                    if label[r * cols + c] == 254:
+                        label[r * cols + c] = 0
+        ncomp[b] = min(comps, MAX_COMPONENTS)
+    for j in range(count):
+        if flags[blocks[j]] & DIRTY_GRAPH:
+            refresh_masks(label, mask_e, mask_n, rows, cols, g.k, g.bcols, g.brows, blocks[j])
 
 
 @njit(cache=True)
-def rebuild_front(b, k, bcols, rows, cols, known, occ, searched, clear, label, cand, ucount, rowbuf):
-    """Candidate waypoints per component and utility counts of block b, the per-cell
-    tests of ``is_candidate`` and ``utility_cell`` done a block row at a time on bit
-    masks (bit j = column c0 - 1 + j; ``rowbuf`` uint64 (3, k + 2) scratch; k <= 60)."""
-    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+def rebuild_fronts(m, g, blocks, count, rowbuf):
+    """Candidate waypoints per component and utility counts of the first ``count``
+    blocks of ``blocks`` of graph ``g`` on map ``m``, the per-cell tests of
+    ``is_candidate`` and ``utility_cell`` done a block row at a time on bit masks (bit
+    j = column c0 - 1 + j; ``rowbuf`` uint64 (3, k + 2) scratch; k <= 60)."""
+    rows, cols = m.rows, m.cols
+    known, occ, searched, clear = m.known, m.occ, m.searched, m.clear
+    label, cand, ucount = g.label, g.cand, g.ucount
     tcols = (cols + 7) >> 3
-    n = c1 - c0
-    w = n + 2
-    inner = ((_U1 << np.uint64(n)) - _U1) << _U1
     # rows r0 - 1 .. r1: searched, unsearched-and-not-known-occupied, unknown (in grid)
     S = rowbuf[0]
     U = rowbuf[1]
     Z = rowbuf[2]
-    for i in range(r1 - r0 + 2):
-        r = r0 - 1 + i
-        kn = row_bits(known, r, c0 - 1, w, rows, cols, tcols)
-        oc = row_bits(occ, r, c0 - 1, w, rows, cols, tcols)
-        se = row_bits(searched, r, c0 - 1, w, rows, cols, tcols)
-        inside = np.uint64(0)
-        if 0 <= r < rows:
-            lo = max(c0 - 1, 0) - (c0 - 1)
-            hi = min(c0 - 1 + w, cols) - (c0 - 1)
-            inside = ((_U1 << np.uint64(hi - lo)) - _U1) << np.uint64(lo)
-        S[i] = se
-        U[i] = ~se & ~(kn & oc) & inside
-        Z[i] = ~kn & ~se & inside
-    base = b * MAX_COMPONENTS
-    for j in range(2 * MAX_COMPONENTS):
-        cand[2 * base + j] = -1
-    count_cam = 0
-    count_map = 0
-    for i in range(1, r1 - r0 + 1):
-        r = r0 + i - 1
-        count_cam += popcount(U[i] & inner)
-        count_map += popcount(Z[i] & inner)
-        t = np.uint64(0)
-        for c in range(c0, c1):
-            if label[r * cols + c] > 0:
-                t |= _U1 << np.uint64(c - c0 + 1)
-        if t == 0:
-            continue
-        ds = _spread(S[i - 1]) | _spread(S[i]) | _spread(S[i + 1])
-        du = _spread(U[i - 1]) | _spread(U[i]) | _spread(U[i + 1])
-        cam = t & ((~S[i] & ds) | (S[i] & du))
-        mp = t & ((Z[i] << _U1) | (Z[i] >> _U1) | Z[i - 1] | Z[i + 1])
-        for m in range(2):
-            bits = cam if m == 0 else mp
-            j = 1
-            while bits != 0 and j <= n:
-                if (bits >> np.uint64(j)) & _U1:
-                    kk = r * cols + c0 + j - 1
-                    slot = 2 * (base + int(label[kk]) - 1) + m
-                    if cand[slot] < 0 or clear[kk] > clear[cand[slot]]:
-                        cand[slot] = kk
-                j += 1
-    ucount[2 * b] = count_cam
-    ucount[2 * b + 1] = count_map
+    for jb in range(count):
+        b = blocks[jb]
+        r0, c0, r1, c1 = block_bounds(g, b)
+        n = c1 - c0
+        w = n + 2
+        inner = ((_U1 << np.uint64(n)) - _U1) << _U1
+        for i in range(r1 - r0 + 2):
+            r = r0 - 1 + i
+            kn = row_bits(known, r, c0 - 1, w, rows, cols, tcols)
+            oc = row_bits(occ, r, c0 - 1, w, rows, cols, tcols)
+            se = row_bits(searched, r, c0 - 1, w, rows, cols, tcols)
+            inside = np.uint64(0)
+            if 0 <= r < rows:
+                lo = max(c0 - 1, 0) - (c0 - 1)
+                hi = min(c0 - 1 + w, cols) - (c0 - 1)
+                inside = ((_U1 << np.uint64(hi - lo)) - _U1) << np.uint64(lo)
+            S[i] = se
+            U[i] = ~se & ~(kn & oc) & inside
+            Z[i] = ~kn & ~se & inside
+        base = b * MAX_COMPONENTS
+        for j in range(2 * MAX_COMPONENTS):
+            cand[2 * base + j] = -1
+        count_cam = 0
+        count_map = 0
+        for i in range(1, r1 - r0 + 1):
+            r = r0 + i - 1
+            count_cam += popcount(U[i] & inner)
+            count_map += popcount(Z[i] & inner)
+            t = np.uint64(0)
+            for c in range(c0, c1):
+                if label[r * cols + c] > 0:
+                    t |= _U1 << np.uint64(c - c0 + 1)
+            if t == 0:
+                continue
+            ds = _spread(S[i - 1]) | _spread(S[i]) | _spread(S[i + 1])
+            du = _spread(U[i - 1]) | _spread(U[i]) | _spread(U[i + 1])
+            cam = t & ((~S[i] & ds) | (S[i] & du))
+            mp = t & ((Z[i] << _U1) | (Z[i] >> _U1) | Z[i - 1] | Z[i + 1])
+            for method in range(2):
+                bits = cam if method == CAMERA else mp
+                j = 1
+                while bits != 0 and j <= n:
+                    if (bits >> np.uint64(j)) & _U1:
+                        kk = r * cols + c0 + j - 1
+                        slot = 2 * (base + int(label[kk]) - 1) + method
+                        if cand[slot] < 0 or clear[kk] > clear[cand[slot]]:
+                            cand[slot] = kk
+                    j += 1
+        ucount[2 * b] = count_cam
+        ucount[2 * b + 1] = count_map
 
 
 @njit(cache=True)
-def edge_mask(b, b2, east, k, bcols, rows, cols, label):
-    """The 16-bit join mask between block b and its east (``east``) or north
-    neighbour b2 (see the module doc)."""
-    r0, c0, r1, c1 = block_bounds(b, k, bcols, rows, cols)
+def edge_mask(label, rows, cols, k, bcols, b, east):
+    """The 16-bit join mask between block b (k x k cells of a rows x cols grid,
+    ``bcols`` blocks a row) and its east (``east``) or north neighbour, from the
+    cells' ``label`` (see the module doc)."""
+    br = b // bcols
+    bc = b - br * bcols
+    r0, c0, r1, c1 = br * k, bc * k, min(br * k + k, rows), min(bc * k + k, cols)
     mask = 0
     if east:
         if c1 >= cols:
@@ -304,25 +336,28 @@ def edge_mask(b, b2, east, k, bcols, rows, cols, label):
     return mask
 
 
-@njit(cache=True)
-def refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n):
-    """Recompute the four join masks that touch block b."""
+@njit(cache=True, inline="always")
+def refresh_masks(label, mask_e, mask_n, rows, cols, k, bcols, brows, b):
+    """Recompute the four join masks that touch block b (``edge_mask``)."""
     br = b // bcols
     bc = b - br * bcols
-    mask_e[b] = edge_mask(b, b + 1, True, k, bcols, rows, cols, label) if bc + 1 < bcols else 0
-    mask_n[b] = edge_mask(b, b + bcols, False, k, bcols, rows, cols, label) if br + 1 < brows else 0
+    mask_e[b] = edge_mask(label, rows, cols, k, bcols, b, True) if bc + 1 < bcols else 0
+    mask_n[b] = edge_mask(label, rows, cols, k, bcols, b, False) if br + 1 < brows else 0
     if bc > 0:
-        mask_e[b - 1] = edge_mask(b - 1, b, True, k, bcols, rows, cols, label)
+        mask_e[b - 1] = edge_mask(label, rows, cols, k, bcols, b - 1, True)
     if br > 0:
-        mask_n[b - bcols] = edge_mask(b - bcols, b, False, k, bcols, rows, cols, label)
+        mask_n[b - bcols] = edge_mask(label, rows, cols, k, bcols, b - bcols, False)
 
 
 @njit(cache=True)
-def mark_knowledge(known, searched, seen_known, seen_searched, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i):
-    """Add to env i's dirty list the blocks of every 8 x 8 tile whose known or searched
-    bits changed since they were last seen (their graph too), and the blocks within one
-    cell of it (a cell's candidate test reads its neighbours), and record the tiles as
-    seen."""
+def mark_knowledge(m, g, em, i):
+    """Add to env i's dirty list (``em``, the ``EnvMaps``) the blocks of ``g`` of every
+    8 x 8 tile of ``m`` whose known or searched bits changed since they were last seen
+    (their graph too), and the blocks within one cell of it (a cell's candidate test
+    reads its neighbours), and record the tiles as seen."""
+    rows, cols, known, searched = m.rows, m.cols, m.known, m.searched
+    seen_known, seen_searched = em.seen_known[i], em.seen_searched[i]
+    dirty, dirty_list, dirty_n = em.dirty[i], em.dirty_list[i], em.dirty_n
     tcols = (cols + 7) >> 3
     trows = (rows + 7) >> 3
     for word in range(trows * tcols):
@@ -332,43 +367,30 @@ def mark_knowledge(known, searched, seen_known, seen_searched, rows, cols, k, bc
         seen_searched[word] = searched[word]
         tr = word // tcols
         tc = word - tr * tcols
-        mark_blocks(tr * 8 - 1, tr * 8 + 8, tc * 8 - 1, tc * 8 + 8, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i,
-                    DIRTY_FRONT)
-        mark_blocks(tr * 8, tr * 8 + 7, tc * 8, tc * 8 + 7, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i,
-                    DIRTY_GRAPH)
+        mark_blocks(dirty, dirty_list, dirty_n, i, g, tr * 8 - 1, tr * 8 + 8, tc * 8 - 1, tc * 8 + 8, DIRTY_FRONT)
+        mark_blocks(dirty, dirty_list, dirty_n, i, g, tr * 8, tr * 8 + 7, tc * 8, tc * 8 + 7, DIRTY_GRAPH)
 
 
 @njit(cache=True)
-def rebuild_dirty(i, graph, k, bcols, brows, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal,
-                  table, label, ncomp, ncost, mask_e, mask_n, cand, ucount, dirty, dirty_list, dirty_n, stack, rowbuf):
-    """Rebuild every block on env i's dirty list (its graph too where flagged, with
-    ``graph``: the oracles' graph is fixed) and empty the list. Returns the blocks
-    rebuilt."""
-    n = dirty_n[i]
+def rebuild_dirty(m, g, em, i, graph, stack, rowbuf):
+    """Rebuild every block of ``g`` on env i's dirty list (``em``; its graph too where
+    flagged, with ``graph``: the oracles' graph is fixed) from map ``m`` and empty the
+    list. Returns the blocks rebuilt."""
+    dirty = em.dirty[i]
+    blocks = em.dirty_list[i]
+    n = em.dirty_n[i]
     if graph:
-        for j in range(n):
-            b = dirty_list[i, j]
-            if dirty[i, b] & DIRTY_GRAPH:
-                rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table,
-                              label, ncomp, ncost, stack)
-        for j in range(n):
-            b = dirty_list[i, j]
-            if dirty[i, b] & DIRTY_GRAPH:
-                refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n)
+        rebuild_graphs(m, g, blocks, n, dirty, stack)
+    rebuild_fronts(m, g, blocks, n, rowbuf)
     for j in range(n):
-        b = dirty_list[i, j]
-        rebuild_front(b, k, bcols, rows, cols, known, occ, searched, clear, label, cand, ucount, rowbuf)
-        dirty[i, b] = 0
-    dirty_n[i] = 0
+        dirty[blocks[j]] = 0
+    em.dirty_n[i] = 0
     return n
 
 
 @njit(cache=True)
-def build_graph(k, bcols, brows, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
-                ncomp, ncost, mask_e, mask_n, stack):
-    """The graph of every block (the oracles' fixed graph of a world; tests)."""
-    for b in range(brows * bcols):
-        rebuild_graph(b, k, bcols, rows, cols, mode_gt, grids, off, known, occ, searched, clear, lethal, table, label,
-                      ncomp, ncost, stack)
-    for b in range(brows * bcols):
-        refresh_masks(b, k, bcols, brows, rows, cols, label, mask_e, mask_n)
+def build_graph(m, g, stack):
+    """The graph ``g`` of every block of map ``m`` (the oracles' fixed graph of a world;
+    tests)."""
+    nb = g.brows * g.bcols
+    rebuild_graphs(m, g, np.arange(nb, dtype=np.int32), nb, np.full(nb, DIRTY_GRAPH, np.uint8), stack)

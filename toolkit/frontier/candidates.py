@@ -35,12 +35,18 @@ def disc_half_widths(radius_cells: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def utility_prefix(method, k, known, occ, searched, cols, ucount, r0, r1, c0, c1):
+def utility_prefix(method, m, g, r0, r1, c0, c1):
     """int32 (r1 - r0, c1 - c0 + 1) row-wise prefix sums of the utility count over
-    block rows r0..r1-1 and columns c0..c1-1 (only the window the candidates' discs
-    touch): per cell (k = 1) the indicator ``utility_cell``, else ``ucount``."""
-    tcols = (cols + 7) >> 3
-    bcols = (cols + k - 1) // k
+    block rows r0..r1-1 and columns c0..c1-1 of graph ``g`` (only the window the
+    candidates' discs touch): per cell of map ``m`` (k = 1) the indicator
+    ``utility_cell``, else ``g.ucount``."""
+    known = m.known
+    occ = m.occ
+    searched = m.searched
+    ucount = g.ucount
+    k = g.k
+    bcols = g.bcols
+    tcols = (m.cols + 7) >> 3
     pre = np.zeros((r1 - r0, c1 - c0 + 1), np.int32)
     for r in range(r0, r1):
         acc = 0
@@ -84,17 +90,31 @@ def node_candidate(method, k, known, occ, searched, rows, cols, cand, node):
 
 
 @njit(cache=True)
-def choose(method, alpha, k, known, occ, searched, rows, cols, cand, ucount, order, settled, dist, half_widths,
-           disc_cells, min_cost, blacklist, n_black, blacklist_radius, out_stats):
-    """(cell, node) of the chosen waypoint among the settled nodes, or (-1, -1) when no
-    candidate is left. ``out_stats`` receives (candidates, chosen d, chosen u)."""
+def choose(method, m, g, order, settled, dist, choice, out_stats):
+    """(cell, node) of the chosen waypoint among the first ``settled`` nodes of the
+    graph search's ``order`` (distances ``dist``) on map ``m`` and graph ``g``, by the
+    terms of ``choice`` (a ``Choice``), or (-1, -1) when no candidate is left.
+    ``out_stats`` receives (candidates, chosen d, chosen u)."""
+    k = g.k
+    rows = m.rows
+    cols = m.cols
+    known = m.known
+    occ = m.occ
+    searched = m.searched
+    cand = g.cand
+    alpha = choice.alpha
+    half_widths = choice.half_widths
+    min_cost = choice.min_cost
+    blacklist = choice.black
+    n_black = choice.n_black
+    blacklist_radius = choice.black_radius
     per = 1 if k == 1 else MAX_COMPONENTS
-    bcols = (cols + k - 1) // k
-    brows = (rows + k - 1) // k
+    bcols = g.bcols
+    brows = g.brows
     rad = half_widths.shape[0] // 2
     cand_cell = np.empty(settled, np.int64)
     cand_node = np.empty(settled, np.int64)
-    m = 0
+    n = 0
     for j in range(settled):
         x = order[j]
         if dist[x] < min_cost:
@@ -113,31 +133,31 @@ def choose(method, alpha, k, known, occ, searched, rows, cols, cand, ucount, ord
                 break
         if black:
             continue
-        cand_cell[m] = cell
-        cand_node[m] = x
-        m += 1
-    out_stats[0] = m
-    if m == 0:
+        cand_cell[n] = cell
+        cand_node[n] = x
+        n += 1
+    out_stats[0] = n
+    if n == 0:
         return -1, -1
     r0, r1, c0, c1 = brows, 0, bcols, 0
-    for j in range(m):
+    for j in range(n):
         b = cand_node[j] // per
         br = b // bcols
         bc = b - br * bcols
         r0, r1, c0, c1 = min(r0, br), max(r1, br), min(c0, bc), max(c1, bc)
     r0, c0 = max(r0 - rad, 0), max(c0 - rad, 0)
     r1, c1 = min(r1 + rad + 1, brows), min(c1 + rad + 1, bcols)
-    pre = utility_prefix(method, k, known, occ, searched, cols, ucount, r0, r1, c0, c1)
+    pre = utility_prefix(method, m, g, r0, r1, c0, c1)
     dmax = 0.0
-    for j in range(m):
+    for j in range(n):
         dmax = max(dmax, dist[cand_node[j]])
     best = -1
     best_f = np.inf
     best_u = 0.0
-    for j in range(m):
+    for j in range(n):
         b = cand_node[j] // per
         br = b // bcols
-        u = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / disc_cells
+        u = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / choice.disc_cells
         d = dist[cand_node[j]] / dmax if dmax > 0 else 0.0
         f = alpha * d + (1.0 - alpha) * (1.0 - u)
         if f < best_f:

@@ -25,10 +25,15 @@ from toolkit.frontier.costmap import point_clear
 
 
 @njit(cache=True)
-def segment_safe(px, py, tx, ty, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, searched, clear):
+def segment_safe(m, px, py, tx, ty, need):
     """True when every sample of the segment (world points (px, py) -> (tx, ty), a
-    quarter cell apart, the start excluded) lies in a free cell and keeps ``need``
-    metres from every obstacle square."""
+    quarter cell apart, the start excluded) lies in a free cell of map ``m`` (a
+    ``MapView``) and keeps ``need`` metres from every obstacle square."""
+    rows = m.rows
+    cols = m.cols
+    res = m.res
+    ox = m.ox
+    oy = m.oy
     length = math.hypot(tx - px, ty - py)
     n = int(math.ceil(length / (0.25 * res)))
     tcols = (cols + 7) >> 3
@@ -40,27 +45,27 @@ def segment_safe(px, py, tx, ty, need, rows, cols, res, ox, oy, mode_gt, grids, 
         c = int(math.floor((x - ox) / res))
         if r < 0 or c < 0 or r >= rows or c >= cols:
             return False
-        if mode_gt:
-            if grids[off + r * cols + c] != 0:
+        if m.mode_gt:
+            if m.grids[m.off + r * cols + c] != 0:
                 return False
-        elif not known_free(known, occ, searched, r, c, tcols):
+        elif not known_free(m.known, m.occ, m.searched, r, c, tcols):
             return False
-        if not point_clear(x, y, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, False):
+        if not point_clear(m, x, y, need, False):
             return False
     return True
 
 
 @njit(cache=True)
-def clearance_at(px, py, limit, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear):
-    """Metres from (px, py) to the nearest obstacle square, or ``limit`` if farther
-    (bisection on ``point_clear`` to a millimetre)."""
-    if point_clear(px, py, limit, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+def clearance_at(m, px, py, limit):
+    """Metres from (px, py) to the nearest obstacle square of ``m``, or ``limit`` if
+    farther (bisection on ``point_clear`` to a millimetre)."""
+    if point_clear(m, px, py, limit, True):
         return limit
     lo = 0.0
     hi = limit
     while hi - lo > 1e-3:
         mid = 0.5 * (lo + hi)
-        if point_clear(px, py, mid, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+        if point_clear(m, px, py, mid, True):
             lo = mid
         else:
             hi = mid
@@ -68,10 +73,10 @@ def clearance_at(px, py, limit, rows, cols, res, ox, oy, mode_gt, grids, off, kn
 
 
 @njit(cache=True)
-def step_safe(px, py, yaw, v, w, dt, max_sub, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear):
+def step_safe(m, px, py, yaw, v, w, dt, max_sub, need):
     """True when every sub-step pose of the simulator's unicycle arc at (v, w) for
     ``dt`` (sub-steps of at most ``max_sub`` metres, as ``toolkit.sim.motion.move``)
-    keeps ``need`` metres from every obstacle square."""
+    keeps ``need`` metres from every obstacle square of ``m``."""
     n = max(1, int(math.ceil(abs(v) * dt / max_sub)))
     h = dt / n
     x = px
@@ -86,20 +91,27 @@ def step_safe(px, py, yaw, v, w, dt, max_sub, need, rows, cols, res, ox, oy, mod
             th1 = th
             nx = x + v * h * math.cos(th)
             ny = y + v * h * math.sin(th)
-        if not point_clear(nx, ny, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, True):
+        if not point_clear(m, nx, ny, need, True):
             return False
         x, y, th = nx, ny, th1
     return True
 
 
 @njit(cache=True)
-def follow(px, py, yaw, path, plen, pos, rows, cols, res, ox, oy, lookahead, turn_threshold, v_max, w_max, dt,
-           max_sub, radius, margin, mode_gt, grids, off, known, occ, searched, clear):
-    """(v, w, new position on the path) for a robot at (px, py, yaw) following the
-    flat cell indices ``path[:plen]``, currently near index ``pos``. Segments keep
-    ``radius + margin`` metres clear of known obstacles; the step keeps ``radius`` plus
-    a millimetre from them and from the unknown cells beside them (or the clearance
-    the robot already has, if less, so it can always back out)."""
+def follow(m, p, px, py, yaw, path, plen, pos):
+    """(v, w, new position on the path) for a robot at (px, py, yaw) on map ``m`` (a
+    ``MapView``) following the flat cell indices ``path[:plen]``, currently near index
+    ``pos``, within the limits of ``p`` (the ``Params``). Segments keep ``p.radius +
+    p.margin`` metres clear of known obstacles; the step keeps ``p.radius`` plus a
+    millimetre from them and from the unknown cells beside them (or the clearance the
+    robot already has, if less, so it can always back out)."""
+    cols = m.cols
+    res = m.res
+    ox = m.ox
+    oy = m.oy
+    v_max = p.v_max
+    dt = p.dt
+    radius = p.radius
     best = pos
     best_d = math.inf
     window = 8 + int(2.0 * v_max * dt / res)  # the robot may pass several cells per step
@@ -116,14 +128,13 @@ def follow(px, py, yaw, path, plen, pos, rows, cols, res, ox, oy, lookahead, tur
     while last + 1 < plen:
         r = path[last + 1] // cols
         c = path[last + 1] - r * cols
-        if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) > lookahead:
+        if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) > p.lookahead:
             break
         last += 1
     for j in range(last, pos, -1):  # the farthest safe one
         r = path[j] // cols
         c = path[j] - r * cols
-        if segment_safe(px, py, ox + (c + 0.5) * res, oy + (r + 0.5) * res, radius + margin, rows, cols, res, ox, oy,
-                        mode_gt, grids, off, known, occ, searched, clear):
+        if segment_safe(m, px, py, ox + (c + 0.5) * res, oy + (r + 0.5) * res, radius + p.margin):
             target = j
             break
     r = path[target] // cols
@@ -132,8 +143,8 @@ def follow(px, py, yaw, path, plen, pos, rows, cols, res, ox, oy, lookahead, tur
     ty = oy + (r + 0.5) * res
     err = math.atan2(ty - py, tx - px) - yaw
     err = math.atan2(math.sin(err), math.cos(err))
-    w = min(max(err / dt, -w_max), w_max)
-    if abs(err) > turn_threshold:
+    w = min(max(err / dt, -p.w_max), p.w_max)
+    if abs(err) > p.turn:
         return 0.0, w, pos
     r = path[plen - 1] // cols
     c = path[plen - 1] - r * cols
@@ -142,11 +153,9 @@ def follow(px, py, yaw, path, plen, pos, rows, cols, res, ox, oy, lookahead, tur
     if v > 0.0:
         need = radius + 1e-3
         tries = 0
-        while not step_safe(px, py, yaw, v, w, dt, max_sub, need, rows, cols, res, ox, oy, mode_gt, grids, off, known,
-                            occ, clear):
+        while not step_safe(m, px, py, yaw, v, w, dt, p.substep * res, need):
             if tries == 0:  # the robot may already be nearer than that: then keep what it has
-                need = max(min(need, clearance_at(px, py, need, rows, cols, res, ox, oy, mode_gt, grids, off, known,
-                                                  occ, clear)), radius)
+                need = max(min(need, clearance_at(m, px, py, need)), radius)
             tries += 1
             v = 0.5 * v if tries < 6 else 0.0
             if v == 0.0:

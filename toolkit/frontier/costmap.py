@@ -108,12 +108,15 @@ def stamp_grid(grids, off, rows, cols, clear, cap, st_dr, st_dc, st_d):
 
 
 @njit(cache=True)
-def stamp_new_obstacles(occ, seen_occ, rows, cols, clear, st_dr, st_dc, st_d, dirty, dirty_list, dirty_n, i, k,
-                        bcols, reach):
-    """Stamp every cell set in ``occ`` but not in ``seen_occ`` (uint64 tile planes), then
-    record it as seen. With ``k`` > 0, blocks (k x k cells, ``bcols`` per row) within
-    ``reach`` cells of a new obstacle are added to env i's dirty list (``dirty`` uint8
-    marks, ``dirty_list`` int32, ``dirty_n`` count). Returns the new obstacles."""
+def stamp_new_obstacles(m, g, em, i, st_dr, st_dc, st_d, reach):
+    """Stamp (offsets ``st_dr``, ``st_dc``, ``st_d``) into ``m.clear`` every cell set in
+    ``m.occ`` but not in env i's ``em.seen_occ`` (uint64 tile planes), then record it as
+    seen. Where the planning graph ``g`` has blocks of k > 1 cells, those within
+    ``reach`` cells of a new obstacle are added to env i's dirty list (``em``, the
+    ``EnvMaps``). Returns the new obstacles."""
+    rows, cols, occ, clear = m.rows, m.cols, m.occ, m.clear
+    seen_occ = em.seen_occ[i]
+    dirty, dirty_list, dirty_n = em.dirty[i], em.dirty_list[i], em.dirty_n
     tcols = (cols + 7) >> 3
     trows = (rows + 7) >> 3
     found = 0
@@ -130,9 +133,9 @@ def stamp_new_obstacles(occ, seen_occ, rows, cols, clear, st_dr, st_dc, st_d, di
                 c = tc * 8 + (bit & 7)
                 stamp(clear, rows, cols, r, c, st_dr, st_dc, st_d)
                 found += 1
-                if k > 0:
-                    mark_blocks(r - reach, r + reach, c - reach, c + reach, rows, cols, k, bcols, dirty, dirty_list,
-                                dirty_n, i, DIRTY_FRONT | DIRTY_GRAPH)
+                if g.k > 1:
+                    mark_blocks(dirty, dirty_list, dirty_n, i, g, r - reach, r + reach, c - reach, c + reach,
+                                DIRTY_FRONT | DIRTY_GRAPH)
     return found
 
 
@@ -142,23 +145,25 @@ DIRTY_FRONT = 1
 DIRTY_GRAPH = 2
 
 
-@njit(cache=True)
-def mark_blocks(r0, r1, c0, c1, rows, cols, k, bcols, dirty, dirty_list, dirty_n, i, flags):
-    """Add the blocks overlapping cells rows r0..r1, cols c0..c1 (clipped) to env i's
-    dirty list (once each) with ``flags``."""
+@njit(cache=True, inline="always")
+def mark_blocks(dirty, dirty_list, dirty_n, i, g, r0, r1, c0, c1, flags):
+    """Add the blocks of graph ``g`` overlapping cells rows r0..r1, cols c0..c1
+    (clipped) to env i's dirty list (its rows of ``EnvMaps.dirty`` (uint8 flags) and
+    ``dirty_list`` (int32), and ``dirty_n``, (N,) counts) once each, with ``flags``."""
+    k = g.k
     r0 = max(r0, 0)
     c0 = max(c0, 0)
-    r1 = min(r1, rows - 1)
-    c1 = min(c1, cols - 1)
+    r1 = min(r1, g.rows - 1)
+    c1 = min(c1, g.cols - 1)
     if r1 < r0 or c1 < c0:
         return
     for br in range(r0 // k, r1 // k + 1):
         for bc in range(c0 // k, c1 // k + 1):
-            b = br * bcols + bc
-            if dirty[i, b] == 0:
-                dirty_list[i, dirty_n[i]] = b
+            b = br * g.bcols + bc
+            if dirty[b] == 0:
+                dirty_list[dirty_n[i]] = b
                 dirty_n[i] += 1
-            dirty[i, b] |= flags
+            dirty[b] |= flags
 
 
 @njit(cache=True, inline="always")
@@ -179,26 +184,32 @@ def _suspect(known, occ, rows, cols, r, c, tcols):
     return False
 
 
-@njit(cache=True)
-def point_clear(px, py, need, rows, cols, res, ox, oy, mode_gt, grids, off, known, occ, clear, suspects):
+# Inlined: the follower calls it for every sample of its segments and sub-steps, and a
+# call passes the whole MapView.
+@njit(cache=True, inline="always")
+def point_clear(m, px, py, need, suspects):
     """True when the disc of ``need`` metres at world point (px, py) overlaps no obstacle
-    square: occupied ground truth with ``mode_gt``; else known-occupied cells, and with
-    ``suspects`` the unknown cells beside them (``_suspect``); outside the grid is
-    occupied.
+    square of map ``m`` (a ``MapView``): occupied ground truth with ``m.mode_gt``; else
+    known-occupied cells, and with ``suspects`` the unknown cells beside them
+    (``_suspect``); outside the grid is occupied.
 
     ``clear`` answers first where it can: the point lies |p - centre| from its cell's
     centre, so it keeps clear - |p - centre| from the obstacles ``clear`` holds (and
     sqrt 2 cells less from the suspects beside them); otherwise the squares within
     ``need`` are tested one by one.
     """
-    gx = (px - ox) / res
-    gy = (py - oy) / res
+    rows = m.rows
+    cols = m.cols
+    res = m.res
+    mode_gt = m.mode_gt
+    gx = (px - m.ox) / res
+    gy = (py - m.oy) / res
     n = need / res
     r = int(math.floor(gy))
     c = int(math.floor(gx))
     if r < 0 or c < 0 or r >= rows or c >= cols:
         return False
-    slack = clear[r * cols + c] - math.hypot(gx - (c + 0.5), gy - (r + 0.5))
+    slack = m.clear[r * cols + c] - math.hypot(gx - (c + 0.5), gy - (r + 0.5))
     if slack - (math.sqrt(2.0) if suspects and not mode_gt else 0.0) >= n:
         return True
     tcols = (cols + 7) >> 3
@@ -212,10 +223,10 @@ def point_clear(px, py, need, rows, cols, res, ox, oy, mode_gt, grids, off, know
             if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                 return False
             if mode_gt:
-                if grids[off + rr * cols + cc] != 0:
+                if m.grids[m.off + rr * cols + cc] != 0:
                     return False
             else:
                 word, mask = tile_index(rr, cc, tcols)
-                if occ[word] & mask or suspects and _suspect(known, occ, rows, cols, rr, cc, tcols):
+                if m.occ[word] & mask or suspects and _suspect(m.known, m.occ, rows, cols, rr, cc, tcols):
                     return False
     return True

@@ -24,16 +24,11 @@ from numba import njit, prange
 
 from toolkit.frontier.blocks import known_free, label_cells, mark_knowledge, rebuild_dirty
 from toolkit.frontier.candidates import choose
-from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAX_COMPONENTS, ORTH, ROBOT_MAP
+from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAX_COMPONENTS, ORTH
 from toolkit.frontier.control import follow
 from toolkit.frontier.costmap import reset_clearance, stamp_new_obstacles
-from toolkit.frontier.search import corridor_astar, escape, graph_dijkstra, node_of
-
-# Indices of the float64 parameter vector (resolution-free scalars; per-world ones
-# are in ``state.Geometry``).
-(Q_REPLAN, Q_REACH, Q_LOOKAHEAD, Q_TURN, Q_VMAX, Q_WMAX, Q_DT, Q_DEADLINE_SPEED, Q_DEADLINE_SLACK, Q_RADIUS,
- Q_SUBSTEP, Q_MARGIN) = range(12)
-N_PARAMS = 12
+from toolkit.frontier.search import buffers, corridor_astar, escape, graph_dijkstra, node_of
+from toolkit.frontier.state import Choice, MapView, PlanGraph, Start
 
 #: Fine paths that fail (never expected: the corridor always holds one) are
 #: blacklisted and the choice repeated this many times.
@@ -48,18 +43,23 @@ def blacklist(i, st, cell):
 
 
 @njit(cache=True)
-def reset_env(i, mode, k, rows, cols, brows, bcols, cap, em):
-    """Start env i's maps afresh: nothing known, so no obstacle but the grid's edge,
-    no traversable cell, and every cell unsearched and unknown."""
+def reset_env(em, i, g, robot_map, cap):
+    """Start env i's maps (``em``, the ``EnvMaps``) afresh for graph ``g``'s grid:
+    nothing known, so no obstacle but the grid's edge (``robot_map``: the oracles keep
+    the ground truth's), no traversable cell, and every cell unsearched and unknown."""
+    rows = g.rows
+    cols = g.cols
+    k = g.k
     words = ((rows + 7) >> 3) * ((cols + 7) >> 3)
-    if mode == ROBOT_MAP:
+    if robot_map:
         reset_clearance(em.clear[i], rows, cols, cap)
         em.seen_occ[i, :words] = 0
     if k > 1:
         em.seen_known[i, :words] = 0
         em.seen_searched[i, :words] = 0
-        nb = brows * bcols
-        if mode == ROBOT_MAP:
+        bcols = g.bcols
+        nb = g.brows * bcols
+        if robot_map:
             em.label[i, :rows * cols] = 0
             em.ncomp[i, :nb] = 0
             em.mask_e[i, :nb] = 0
@@ -76,47 +76,41 @@ def reset_env(i, mode, k, rows, cols, brows, bcols, cap, em):
 
 
 @njit(cache=True)
-def plan_env(i, mode, method, alpha, grids, off, rows, cols, w, geo, known, occ, searched, clear, label, mask_e,
-             mask_n, ncost, cand, ucount, sr, sc, st, scratch):
-    """Plan for env i from cell (sr, sc) with the calling thread's scratch buffers:
-    write the path to the chosen waypoint into ``st.path[i]`` and return (waypoint,
-    path length, path length in cells); waypoint -1 when no candidate is reachable."""
+def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
+    """Plan for env i from cell (sr, sc) of map ``m`` over graph ``g`` (world w of
+    ``geo``) with the calling thread's scratch buffers: write the path to the chosen
+    waypoint into ``st.path[i]`` and return (waypoint, path length, path length in
+    cells); waypoint -1 when no candidate is reachable."""
     tid = numba.get_thread_id()
-    k = geo.k[w]
-    brows = geo.brows[w]
-    bcols = geo.bcols[w]
-    lethal = geo.lethal[w]
-    table = geo.table[geo.tab_off[w]:geo.tab_off[w + 1]]
-    gbuf = scratch.graph[tid]
-    fbuf = scratch.fine[tid]
+    k = g.k
+    cols = g.cols
+    bcols = g.bcols
+    brows = g.brows
+    label = g.label
+    lethal = m.lethal
     seeds = scratch.seeds[tid, 0]
     seed_dist = scratch.seeds[tid, 1]
-    start = sr * cols + sc
-    reach = -1
-    need = lethal
-    if label[start] > 0:
-        seeds[0] = node_of(start, k, cols, bcols, label)
+    cell = sr * cols + sc
+    if label[cell] > 0:
+        start = Start(sr, sc, -1, lethal)
+        seeds[0] = node_of(cell, k, cols, bcols, label)
         seed_dist[0] = 0
         n_seeds = 1
     else:
         # The robot stands where the costmap is lethal (it has just seen a wall near
         # it, or started there): leave through cells at least as clear as its own.
-        reach = geo.reach[w]
-        need = min(lethal, clear[start])
+        start = Start(sr, sc, geo.reach[w], min(lethal, m.clear[cell]))
         scratch.stamps[tid] += 1
-        n_seeds = escape(mode == GROUND_TRUTH, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, k,
-                         bcols, label, table, fbuf[0], fbuf[1], fbuf[2], fbuf[3], fbuf[4], fbuf[5],
-                         scratch.stamps[tid], seeds, seed_dist)
+        n_seeds = escape(m, g, start, buffers(scratch.fine[tid], scratch.stamps[tid]), seeds, seed_dist)
     if n_seeds == 0:
         st.stats[i, 0] = 0
         return -1, 0, 0.0
     scratch.stamps[tid] += 1
-    settled = graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mask_n, ncost, seeds, seed_dist,
-                             n_seeds, gbuf[0], gbuf[1], gbuf[2], gbuf[3], gbuf[4], gbuf[5], gbuf[6],
-                             scratch.stamps[tid])
-    dist = gbuf[0]
-    parent = gbuf[1]
-    order = gbuf[2]
+    gsearch = buffers(scratch.graph[tid], scratch.stamps[tid])
+    order = scratch.graph[tid, 6]
+    settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, order)
+    dist = gsearch.dist
+    parent = gsearch.parent
     hw = geo.half_widths[geo.hw_off[w]:geo.hw_off[w + 1]]
     per = 1 if k == 1 else MAX_COMPONENTS
     found = False
@@ -129,11 +123,12 @@ def plan_env(i, mode, method, alpha, grids, off, rows, cols, w, geo, known, occ,
         # candidate left falls back to map frontiers (unknown space still holds
         # unsearched cells) before it counts as exhausted.
         for attempt in range(4):
-            m = method if attempt < 2 else 1 - method
-            if m == method or method == CAMERA:
-                wp, node = choose(m, alpha, k, known, occ, searched, rows, cols, cand, ucount, order, settled, dist,
-                                  hw, geo.disc_cells[w], geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0,
-                                  st.black[i], st.n_black[i], geo.black_radius[w], st.stats[i])
+            kind = method if attempt < 2 else 1 - method
+            if kind == method or method == CAMERA:
+                choice = Choice(st.alpha[i], hw, geo.disc_cells[w],
+                                geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0, st.black[i], st.n_black[i],
+                                geo.black_radius[w])
+                wp, node = choose(kind, m, g, order, settled, dist, choice, st.stats[i])
             if wp >= 0:
                 break
         if wp < 0:
@@ -154,15 +149,13 @@ def plan_env(i, mode, method, alpha, grids, off, rows, cols, w, geo, known, occ,
                             mark[((br + dr) * bcols + bc + dc) * per + a] = mstamp
             x = parent[x]
         scratch.stamps[tid] += 1
-        if corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode == GROUND_TRUTH, grids, off, known, occ,
-                          searched, need, reach, sr, sc, wp, fbuf[0], fbuf[1], fbuf[2], fbuf[3], fbuf[4], fbuf[5],
-                          scratch.stamps[tid]):
+        if corridor_astar(m, g, start, mark, mstamp, wp, buffers(scratch.fine[tid], scratch.stamps[tid])):
             found = True
             break
         blacklist(i, st, wp)
     if not found:
         return -1, 0, 0.0
-    fparent = fbuf[1]
+    fparent = scratch.fine[tid, 1]
     length = 0
     x = wp
     while x >= 0:
@@ -186,28 +179,62 @@ def plan_env(i, mode, method, alpha, grids, off, rows, cols, w, geo, known, occ,
             break
         n_escape += 1
     st.n_escape[i] = n_escape
-    st.escape_need[i] = need
+    st.escape_need[i] = start.need
     st.stats[i, 3] = cells
     return wp, min(length, cap), cells
 
 
 @njit(parallel=True, cache=True)
-def frontier_actions(mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch):
+def frontier_actions(p, env, ws, planes, geo, tm, em, st, actions, scratch):
     """Fill ``actions`` (N, 2) with each active env's (v, w) and update its planner
-    state ``st`` (``state.PlannerState``) and maps ``em`` (``state.EnvMaps``); ``env``,
-    ``ws`` and ``planes`` are the sim's ``EnvState``, ``WorldArrays`` and ``Planes``,
-    ``geo`` the ``state.Geometry``, ``tm`` the ``state.Templates``.
+    state ``st`` (``state.PlannerState``) and maps ``em`` (``state.EnvMaps``), by the
+    settings ``p`` (``state.Params``); ``env``, ``ws`` and ``planes`` are the sim's
+    ``EnvState``, ``WorldArrays`` and ``Planes``, ``geo`` the ``state.Geometry``, ``tm``
+    the ``state.Templates``.
 
     The loop only calls ``act_env``: inside a parallel loop numba 0.68 drops writes
     made through a named tuple's fields, inside a called function it does not."""
     active = env.active
     for i in prange(active.shape[0]):
         if active[i]:
-            act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch)
+            act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch)
 
 
 @njit(cache=True)
-def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, scratch):
+def env_views(i, p, ws, planes, geo, tm, em, scratch, w):
+    """Env i's map and planning graph on world w (``MapView``, ``PlanGraph``): rows of
+    the sim's ``planes`` and of ``em``, the oracles' from ``tm``. At k = 1 on the robot's
+    map the labels are the calling thread's (``Scratch.label``, set at each plan)."""
+    gt = p.mode == GROUND_TRUTH
+    rows = ws.rows[w]
+    cols = ws.cols[w]
+    k = geo.k[w]
+    if gt:
+        clear = tm.clear[tm.cell_off[w]:tm.cell_off[w + 1]]
+    else:
+        clear = em.clear[i]
+    m = MapView(gt, ws.grids, ws.offset[w], rows, cols, ws.res[w], ws.origin[w, 0], ws.origin[w, 1],
+                planes.known[i], planes.occupied[i], planes.searched[i], clear, geo.lethal[w],
+                geo.table[geo.tab_off[w]:geo.tab_off[w + 1]])
+    if gt:
+        b0 = tm.block_off[w]
+        b1 = tm.block_off[w + 1]
+        label = tm.label[tm.cell_off[w]:tm.cell_off[w + 1]]
+        mask_e = tm.mask_e[b0:b1]
+        mask_n = tm.mask_n[b0:b1]
+        ncost = tm.ncost[MAX_COMPONENTS * b0:MAX_COMPONENTS * b1]
+    else:
+        label = em.label[i] if k > 1 else scratch.label[numba.get_thread_id()]
+        mask_e = em.mask_e[i]
+        mask_n = em.mask_n[i]
+        ncost = em.ncost[i]
+    g = PlanGraph(rows, cols, k, geo.brows[w], geo.bcols[w], label, em.ncomp[i], ncost, mask_e, mask_n, em.cand[i],
+                  em.ucount[i])
+    return m, g
+
+
+@njit(cache=True)
+def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
     """One env's step of ``frontier_actions``."""
     pose = env.pose
     if st.exhausted[i]:
@@ -215,40 +242,31 @@ def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, 
         actions[i, 1] = 0.0
         return
     w = env.world[i]
-    rows = ws.rows[w]
-    cols = ws.cols[w]
-    res = ws.res[w]
-    ox = ws.origin[w, 0]
-    oy = ws.origin[w, 1]
-    off = ws.offset[w]
-    k = geo.k[w]
-    known = planes.known[i]
-    occ = planes.occupied[i]
-    searched = planes.searched[i]
-    gt = mode == GROUND_TRUTH
+    m, g = env_views(i, p, ws, planes, geo, tm, em, scratch, w)
+    rows = m.rows
+    cols = m.cols
+    res = m.res
+    ox = m.ox
+    oy = m.oy
+    gt = m.mode_gt
     if em.fresh[i]:
-        reset_env(i, mode, k, rows, cols, geo.brows[w], geo.bcols[w], geo.cap[w], em)
+        reset_env(em, i, g, not gt, geo.cap[w])
         em.fresh[i] = False
-    if gt:
-        clear = tm.clear[tm.cell_off[w]:tm.cell_off[w + 1]]
-    else:
-        clear = em.clear[i]
+    if not gt:
         # Every step, so that the follower and the path check see each new obstacle.
-        st_a = geo.st_off[w]
-        st_b = geo.st_off[w + 1]
-        stamp_new_obstacles(occ, em.seen_occ[i], rows, cols, clear, geo.st_dr[st_a:st_b], geo.st_dc[st_a:st_b],
-                            geo.st_d[st_a:st_b], em.dirty, em.dirty_list, em.dirty_n, i, k if k > 1 else 0,
-                            geo.bcols[w], geo.dirty_reach[w])
+        a = geo.st_off[w]
+        b = geo.st_off[w + 1]
+        stamp_new_obstacles(m, g, em, i, geo.st_dr[a:b], geo.st_dc[a:b], geo.st_d[a:b], geo.dirty_reach[w])
     px = pose[i, 0]
     py = pose[i, 1]
     sr = min(max(int(math.floor((py - oy) / res)), 0), rows - 1)
     sc = min(max(int(math.floor((px - ox) / res)), 0), cols - 1)
     wp = st.waypoint
-    replan = wp[i] < 0 or st.since_plan[i] >= params[Q_REPLAN]
+    replan = wp[i] < 0 or st.since_plan[i] >= p.replan
     if not replan:
         r = wp[i] // cols
         c = wp[i] - r * cols
-        if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) < params[Q_REACH]:
+        if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) < p.reach:
             replan = True
     if not replan:
         st.deadline[i] -= 1
@@ -256,13 +274,14 @@ def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, 
             blacklist(i, st, wp[i])
             replan = True
     if not replan:
-        lethal = geo.lethal[w]
+        clear = m.clear
         tcols = (cols + 7) >> 3
         stop = min(st.path_pos[i] + geo.recheck[w], st.path_len[i])
         for j in range(st.path_pos[i] + 1, stop):
             cell = st.path[i, j]
-            need = st.escape_need[i] if j < st.n_escape[i] else lethal
-            if clear[cell] < need or not gt and not known_free(known, occ, searched, cell // cols, cell % cols, tcols):
+            need = st.escape_need[i] if j < st.n_escape[i] else m.lethal
+            if clear[cell] < need or not gt and not known_free(m.known, m.occ, m.searched, cell // cols, cell % cols,
+                                                               tcols):
                 replan = True
                 break
     if replan:
@@ -270,36 +289,12 @@ def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, 
         st.since_plan[i] = 0
         st.path_pos[i] = 0
         tid = numba.get_thread_id()
-        if gt:
-            a = tm.cell_off[w]
-            label = tm.label[a:tm.cell_off[w + 1]]
-            b0 = tm.block_off[w]
-            b1 = tm.block_off[w + 1]
-            mask_e = tm.mask_e[b0:b1]
-            mask_n = tm.mask_n[b0:b1]
-            ncost = tm.ncost[MAX_COMPONENTS * b0:MAX_COMPONENTS * b1]
-        elif k > 1:
-            label = em.label[i]
-            mask_e = em.mask_e[i]
-            mask_n = em.mask_n[i]
-            ncost = em.ncost[i]
-        else:
-            label = scratch.label[tid]
-            label_cells(False, ws.grids, off, known, occ, searched, clear, geo.lethal[w],
-                        geo.table[geo.tab_off[w]:geo.tab_off[w + 1]], rows, cols, label)
-            mask_e = em.mask_e[i]
-            mask_n = em.mask_n[i]
-            ncost = em.ncost[i]
-        if k > 1:
-            mark_knowledge(known, searched, em.seen_known[i], em.seen_searched[i], rows, cols, k, geo.bcols[w],
-                           em.dirty, em.dirty_list, em.dirty_n, i)
-            rebuild_dirty(i, not gt, k, geo.bcols[w], geo.brows[w], rows, cols, gt, ws.grids, off, known, occ,
-                          searched, clear, geo.lethal[w], geo.table[geo.tab_off[w]:geo.tab_off[w + 1]], label,
-                          em.ncomp[i], ncost, mask_e, mask_n, em.cand[i], em.ucount[i], em.dirty, em.dirty_list,
-                          em.dirty_n, scratch.stack[tid], scratch.rowbuf[tid])
-        got, length, cells = plan_env(i, mode, method, st.alpha[i], ws.grids, off, rows, cols, w, geo, known, occ,
-                                      searched, clear, label, mask_e, mask_n, ncost, em.cand[i], em.ucount[i], sr, sc,
-                                      st, scratch)
+        if g.k > 1:
+            mark_knowledge(m, g, em, i)
+            rebuild_dirty(m, g, em, i, not gt, scratch.stack[tid], scratch.rowbuf[tid])
+        elif not gt:
+            label_cells(m, g.label)
+        got, length, cells = plan_env(i, p.method, m, g, geo, w, sr, sc, st, scratch)
         changed = got != wp[i]
         wp[i] = got
         st.path_len[i] = length
@@ -309,14 +304,10 @@ def act_env(i, mode, method, params, env, ws, planes, geo, tm, em, st, actions, 
             actions[i, 1] = 0.0
             return
         if changed:  # a periodic replan to the same waypoint keeps its deadline
-            steps = cells * res / (params[Q_DEADLINE_SPEED] * params[Q_VMAX]) / params[Q_DT]
-            st.deadline[i] = int(steps) + int(params[Q_DEADLINE_SLACK])
+            steps = cells * res / (p.deadline_speed * p.v_max) / p.dt
+            st.deadline[i] = int(steps) + int(p.deadline_slack)
     st.since_plan[i] += 1
-    v, om, pos = follow(px, py, pose[i, 2], st.path[i], st.path_len[i], st.path_pos[i], rows, cols, res, ox, oy,
-                        params[Q_LOOKAHEAD], params[Q_TURN], params[Q_VMAX], params[Q_WMAX], params[Q_DT],
-                        params[Q_SUBSTEP] * res, params[Q_RADIUS], params[Q_MARGIN], gt, ws.grids, off, known, occ,
-                        searched, clear)
+    v, om, pos = follow(m, p, px, py, pose[i, 2], st.path[i], st.path_len[i], st.path_pos[i])
     st.path_pos[i] = pos
     actions[i, 0] = v
     actions[i, 1] = om
-

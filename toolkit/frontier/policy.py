@@ -16,7 +16,7 @@ from toolkit.errors import AutosearchError
 from toolkit.frontier import planner
 from toolkit.frontier.config import FrontierConfig  # noqa: F401 (its home for callers)
 from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAP, ROBOT_MAP
-from toolkit.frontier.state import PlannerState, Templates
+from toolkit.frontier.state import Params, PlannerState, Templates
 from toolkit.frontier.tables import allocate, geometry, ground_truth_templates
 from toolkit.policy import BasePolicy
 from toolkit.sim.batch import BatchSim
@@ -67,20 +67,13 @@ class FrontierPolicy(BasePolicy):
             raise AutosearchError("frontier planners drive continuous (v, w) actions: use discrete_actions=False")
         n = sim.num_envs
         self._geo = geo = geometry(sim, config)
-        q = np.zeros(planner.N_PARAMS)
-        q[planner.Q_REPLAN] = config.replan_interval
-        q[planner.Q_REACH] = config.reach
-        q[planner.Q_LOOKAHEAD] = config.lookahead
-        q[planner.Q_TURN] = config.turn_threshold
-        q[planner.Q_VMAX] = sim.config.v_max
-        q[planner.Q_WMAX] = sim.config.w_max
-        q[planner.Q_DT] = sim.config.dt
-        q[planner.Q_DEADLINE_SPEED] = config.deadline_speed
-        q[planner.Q_DEADLINE_SLACK] = config.deadline_slack
-        q[planner.Q_RADIUS] = sim.config.robot_radius
-        q[planner.Q_SUBSTEP] = sim.config.substep_fraction
-        q[planner.Q_MARGIN] = config.clearance / 2
-        self._params = q
+        # float64 throughout (counts too), so that the kernels compile once for any config
+        self._params = Params(
+            method=self._kind, mode=self._mode, replan=float(config.replan_interval), reach=float(config.reach),
+            lookahead=float(config.lookahead), turn=float(config.turn_threshold), v_max=float(sim.config.v_max),
+            w_max=float(sim.config.w_max), dt=float(sim.config.dt), deadline_speed=float(config.deadline_speed),
+            deadline_slack=float(config.deadline_slack), radius=float(sim.config.robot_radius),
+            substep=float(sim.config.substep_fraction), margin=float(config.clearance / 2))
         self.state = PlannerState(
             alpha=np.full(n, np.nan), waypoint=np.full(n, -1, np.int64), path=np.zeros((n, config.path_cap), np.int64),
             path_len=np.zeros(n, np.int64), path_pos=np.zeros(n, np.int64), n_escape=np.zeros(n, np.int64),
@@ -126,8 +119,8 @@ class FrontierPolicy(BasePolicy):
         self._maps.fresh[env_ids] = True  # reset at the env's next step, in the kernel
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
-        planner.frontier_actions(self._mode, self._kind, self._params, sim.env_state, sim.store.arrays, sim.planes,
-                                 self._geo, self._templates, self._maps, self.state, self._actions, self._scratch)
+        planner.frontier_actions(self._params, sim.env_state, sim.store.arrays, sim.planes, self._geo, self._templates,
+                                 self._maps, self.state, self._actions, self._scratch)
         return self._actions
 
     def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:

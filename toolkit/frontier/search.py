@@ -7,9 +7,10 @@ diagonal 141 (sqrt 2 to 0.03 %), each times (1 + q / 100) for the inflation cost
 the cell entered (``costmap``); a block step k times that, with the node's mean cost.
 Integer costs let a ring of buckets replace the heap (Dial's algorithm).
 
-Buffers (one thread's) are reused by every search without clearing: an entry counts
-only where ``seen[x] == stamp`` (else the distance is infinite), ``done[x] == stamp``
-marks settled entries; each search takes a new stamp. Ties settle last-in first.
+Buffers (one thread's, ``state.SearchBuffers``) are reused by every search without
+clearing: an entry counts only where ``seen[x] == stamp`` (else the distance is
+infinite), ``done[x] == stamp`` marks settled entries; each search takes a new stamp.
+Ties settle last-in first.
 
 (The relaxation is written out in each loop: as a shared inlined helper it made the
 searches several times slower under numba 0.68.)
@@ -21,9 +22,15 @@ from numba import njit
 from toolkit.frontier.blocks import known_free
 from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
 from toolkit.frontier.costmap import cell_cost
+from toolkit.frontier.state import SearchBuffers
 
 _DR = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
 _DC = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+@njit(cache=True, inline="always")
+def buffers(rows, stamp):
+    """The ``SearchBuffers`` over the first six rows of int64 (>= 6, n) ``rows`` (dist,
+    parent, seen, done, nxt, prv: a ``Scratch`` buffer) with ``stamp``."""
+    return SearchBuffers(rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], stamp)
 
 
 @njit(cache=True, inline="always")
@@ -139,15 +146,21 @@ def block_neighbours(b, a, bcols, brows, mask_e, mask_n, out_blocks, out_sets):
 
 
 @njit(cache=True)
-def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mask_n, ncost, seeds, seed_dist, n_seeds,
-                   dist, parent, order, seen, done, nxt, prv, stamp):
-    """Distances from the seed nodes over the planning graph; returns the number of
-    nodes settled, listed by distance in ``order``; ``parent`` of a seed is -1.
+def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
+    """Distances over the planning graph ``g`` (a ``PlanGraph``) from the ``n_seeds``
+    seed nodes at their ``seed_dist`` into ``sb`` (``SearchBuffers``); returns the
+    number of nodes settled, listed by distance in ``order``; ``parent`` of a seed is -1.
 
     k = 1: nodes are the traversable cells (``label`` = 1 + inflation cost > 0),
     8-connected, a diagonal only between two traversable side cells. k > 1: node
     ``b * MAX_COMPONENTS + a``, joins from the masks, diagonals as block shortcuts.
     """
+    k = g.k
+    rows = g.rows
+    cols = g.cols
+    bcols = g.bcols
+    label, ncost, mask_e, mask_n = g.label, g.ncost, g.mask_e, g.mask_n
+    dist, parent, seen, done, nxt, prv, stamp = sb
     ring = DIAG * k * 2 + 1
     for j in range(n_seeds):
         ring = max(ring, seed_dist[j] + DIAG * k * 2 + 1)
@@ -177,24 +190,24 @@ def graph_dijkstra(k, rows, cols, bcols, brows, label, clear, table, mask_e, mas
         if k == 1:
             r = x // cols
             c = x - r * cols
-            for m in range(8):
-                rr = r + _DR[m]
-                cc = c + _DC[m]
+            for j in range(8):
+                rr = r + _DR[j]
+                cc = c + _DC[j]
                 if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                     continue
                 y = rr * cols + cc
                 lab = int(label[y])
                 if done[y] == stamp or lab == 0:
                     continue
-                if m >= 4 and (label[r * cols + cc] == 0 or label[rr * cols + c] == 0):
+                if j >= 4 and (label[r * cols + cc] == 0 or label[rr * cols + c] == 0):
                     continue  # no corner cutting
-                step = DIAG if m >= 4 else ORTH
+                step = DIAG if j >= 4 else ORTH
                 nd = d + step + step * (lab - 1) // 100  # label = 1 + cost at k = 1
                 queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
         else:
             b = x // MAX_COMPONENTS
             a = x - b * MAX_COMPONENTS
-            nn = block_neighbours(b, a, bcols, brows, mask_e, mask_n, nb_blocks, nb_sets)
+            nn = block_neighbours(b, a, bcols, g.brows, mask_e, mask_n, nb_blocks, nb_sets)
             for j in range(nn):
                 b2 = nb_blocks[j]
                 diag = b2 != b + 1 and b2 != b - 1 and b2 != b + bcols and b2 != b - bcols
@@ -221,31 +234,36 @@ def node_of(cell, k, cols, bcols, label):
 
 
 @njit(cache=True, inline="always")
-def escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, r, c):
-    """A cell the escape may cross: within ``reach`` cells (Chebyshev) of the start,
-    free (known free, or the ground truth's) and at least ``need`` cells clear."""
-    if abs(r - sr) > reach or abs(c - sc) > reach or r < 0 or c < 0 or r >= rows or c >= cols:
+def escape_ok(m, start, r, c):
+    """A cell of map ``m`` (a ``MapView``) the escape from ``start`` (a ``Start``) may
+    cross: within ``start.reach`` cells (Chebyshev) of it, free (known free, or the
+    ground truth's) and at least ``start.need`` cells clear."""
+    if abs(r - start.r) > start.reach or abs(c - start.c) > start.reach or r < 0 or c < 0 or r >= m.rows \
+            or c >= m.cols:
         return False
-    if clear[r * cols + c] < need:
+    if m.clear[r * m.cols + c] < start.need:
         return False
-    if mode_gt:
-        return grids[off + r * cols + c] == 0
-    return known_free(known, occ, searched, r, c, (cols + 7) >> 3)
+    if m.mode_gt:
+        return m.grids[m.off + r * m.cols + c] == 0
+    return known_free(m.known, m.occ, m.searched, r, c, (m.cols + 7) >> 3)
 
 
 @njit(cache=True)
-def escape(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, k, bcols, label, table,
-           g, parent, seen, done, nxt, prv, stamp, seeds, seed_dist):
-    """From a start cell that is not traversable: Dijkstra over the cells ``escape_ok``
-    lets it cross, stopping at traversable cells, which become the graph search's seeds
-    (their nodes, each once, at its least distance). Returns the number of seeds."""
+def escape(m, g, start, sb, seeds, seed_dist):
+    """From a start cell (``start``, a ``Start``) that is not traversable: Dijkstra
+    (into ``sb``) over the cells of ``m`` that ``escape_ok`` lets it cross, stopping at
+    traversable cells of ``g``, which become the graph search's seeds (their nodes,
+    each once, at its least distance). Returns the number of seeds."""
+    rows, cols, clear, table = m.rows, m.cols, m.clear, m.table
+    label = g.label
+    dist, parent, seen, done, nxt, prv, stamp = sb
     ring = 2 * DIAG * 2 + 1
     head = np.full(ring, -1, np.int64)
-    start = sr * cols + sc
-    seen[start] = stamp
-    g[start] = 0
-    parent[start] = -1
-    _push(head, nxt, prv, start, 0, ring)
+    x0 = start.r * cols + start.c
+    seen[x0] = stamp
+    dist[x0] = 0
+    parent[x0] = -1
+    _push(head, nxt, prv, x0, 0, ring)
     queued = 1
     cur = 0
     n_seeds = 0
@@ -258,42 +276,37 @@ def escape(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, s
         queued -= 1
         done[x] = stamp
         if label[x] > 0:  # traversable: a seed, not crossed further
-            node = node_of(x, k, cols, bcols, label)
+            node = node_of(x, g.k, cols, g.bcols, label)
             j = 0
             while j < n_seeds and seeds[j] != node:
                 j += 1
             if j == n_seeds:
                 seeds[j] = node
-                seed_dist[j] = g[x]
+                seed_dist[j] = dist[x]
                 n_seeds += 1
-            elif g[x] < seed_dist[j]:
-                seed_dist[j] = g[x]
+            elif dist[x] < seed_dist[j]:
+                seed_dist[j] = dist[x]
             continue
         r = x // cols
         c = x - r * cols
-        for m in range(8):
-            rr = r + _DR[m]
-            cc = c + _DC[m]
+        for j in range(8):
+            rr = r + _DR[j]
+            cc = c + _DC[j]
             if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                 continue
             y = rr * cols + cc
             if done[y] == stamp:
                 continue
-            if not (label[y] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows, cols,
-                                              sr, sc, reach, rr, cc)):
+            if not (label[y] > 0 or escape_ok(m, start, rr, cc)):
                 continue
-            if m >= 4:
-                s1 = r * cols + cc
-                s2 = rr * cols + c
-                if not (label[s1] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows,
-                                                   cols, sr, sc, reach, r, cc)):
+            if j >= 4:
+                if not (label[r * cols + cc] > 0 or escape_ok(m, start, r, cc)):
                     continue
-                if not (label[s2] > 0 or escape_ok(mode_gt, grids, off, known, occ, searched, clear, need, rows,
-                                                   cols, sr, sc, reach, rr, c)):
+                if not (label[rr * cols + c] > 0 or escape_ok(m, start, rr, c)):
                     continue
-            step = DIAG if m >= 4 else ORTH
-            nd = g[x] + step + step * cell_cost(clear, y, table) // 100
-            queued += _relax(head, nxt, prv, g, seen, parent, stamp, y, x, nd, 0, ring)
+            step = DIAG if j >= 4 else ORTH
+            nd = dist[x] + step + step * cell_cost(clear, y, table) // 100
+            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
     return n_seeds
 
 
@@ -310,23 +323,27 @@ def corridor_ok(k, cols, bcols, label, mark, mstamp, cell):
 
 
 @njit(cache=True)
-def corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode_gt, grids, off, known, occ, searched,
-                   need, reach, sr, sc, goal, g, parent, seen, done, nxt, prv, stamp):
-    """A* on the fine grid from (sr, sc) to cell ``goal`` through traversable cells
-    whose nodes carry ``mark == mstamp`` (the corridor) and, with ``reach`` >= 0, the
-    escape cells around the start (``escape_ok``). Same moves and costs as the graph
-    at k = 1; the octile distance is the (admissible, consistent) heuristic. True when
-    the goal was reached; ``parent`` then leads back to the start."""
+def corridor_astar(m, g, start, mark, mstamp, goal, sb):
+    """A* (into ``sb``) on the fine grid of ``m`` from ``start`` (a ``Start``) to cell
+    ``goal`` through traversable cells of ``g`` whose nodes carry ``mark == mstamp``
+    (the corridor) and, with ``start.reach`` >= 0, the escape cells around the start
+    (``escape_ok``). Same moves and costs as the graph at k = 1; the octile distance is
+    the (admissible, consistent) heuristic. True when the goal was reached; ``parent``
+    then leads back to the start."""
+    rows, cols, clear, table = m.rows, m.cols, m.clear, m.table
+    k, bcols, label = g.k, g.bcols, g.label
+    dist, parent, seen, done, nxt, prv, stamp = sb
+    escapes = start.reach >= 0
     gr = goal // cols
     gc = goal - gr * cols
     ring = 4 * DIAG + 1  # keys grow by at most a step's cost plus the heuristic's change
     head = np.full(ring, -1, np.int64)
-    start = sr * cols + sc
-    h0 = _octile(sr, sc, gr, gc)
-    seen[start] = stamp
-    g[start] = 0
-    parent[start] = -1
-    _push(head, nxt, prv, start, h0, ring)
+    h0 = _octile(start.r, start.c, gr, gc)
+    x0 = start.r * cols + start.c
+    seen[x0] = stamp
+    dist[x0] = 0
+    parent[x0] = -1
+    _push(head, nxt, prv, x0, h0, ring)
     queued = 1
     cur = h0
     while queued > 0:
@@ -341,27 +358,26 @@ def corridor_astar(k, rows, cols, bcols, label, clear, table, mark, mstamp, mode
             return True
         r = x // cols
         c = x - r * cols
-        for m in range(8):
-            rr = r + _DR[m]
-            cc = c + _DC[m]
+        for j in range(8):
+            rr = r + _DR[j]
+            cc = c + _DC[j]
             if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                 continue
             y = rr * cols + cc
             if done[y] == stamp:
                 continue
-            if not (corridor_ok(k, cols, bcols, label, mark, mstamp, y) or reach >= 0 and escape_ok(
-                    mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, rr, cc)):
+            if not (corridor_ok(k, cols, bcols, label, mark, mstamp, y) or escapes and escape_ok(m, start, rr, cc)):
                 continue
-            if m >= 4:
+            if j >= 4:
                 s1 = r * cols + cc
                 s2 = rr * cols + c
-                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s1) or reach >= 0 and escape_ok(
-                        mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, r, cc)):
+                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s1) or escapes
+                        and escape_ok(m, start, r, cc)):
                     continue
-                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s2) or reach >= 0 and escape_ok(
-                        mode_gt, grids, off, known, occ, searched, clear, need, rows, cols, sr, sc, reach, rr, c)):
+                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s2) or escapes
+                        and escape_ok(m, start, rr, c)):
                     continue
-            step = DIAG if m >= 4 else ORTH
-            nd = g[x] + step + step * cell_cost(clear, y, table) // 100
-            queued += _relax(head, nxt, prv, g, seen, parent, stamp, y, x, nd, _octile(rr, cc, gr, gc), ring)
+            step = DIAG if j >= 4 else ORTH
+            nd = dist[x] + step + step * cell_cost(clear, y, table) // 100
+            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, _octile(rr, cc, gr, gc), ring)
     return False

@@ -18,6 +18,13 @@ them (``graph.label[k] = 0``) reach the caller, which is how the kernels here ha
 back most of their results. A view is made inside the function that uses it, never in the
 body of a ``prange`` loop: numba 0.68 drops writes made through a named tuple's
 fields there, so ``planner.frontier_actions``'s loop only calls ``act_env``.
+``tests/frontier/test_state.py`` checks both sides of the seam.
+
+Its cost: under numba 0.68 a group passed to a function that is not inlined, or an
+array field read inside a loop, takes a reference count per array at every call or
+turn. So kernels read the fields they loop over into locals first, kernels that work
+block by block take the list of blocks rather than being called per block, and the
+small helpers that loops call are inlined or take plain arrays.
 """
 
 from typing import NamedTuple
@@ -131,7 +138,7 @@ class Scratch(NamedTuple):
     fine: np.ndarray
     """int64 (threads, 6, cells): g, parent, seen, done, nxt, prv of the fine searches."""
     graph: np.ndarray
-    """int64 (threads, 7, nodes): dist, parent, order, seen, done, nxt, prv of the graph search."""
+    """int64 (threads, 7, nodes): dist, parent, seen, done, nxt, prv, order of the graph search."""
     mark: np.ndarray
     """int64 (threads, nodes): corridor marks."""
     label: np.ndarray

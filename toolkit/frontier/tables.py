@@ -13,7 +13,7 @@ from toolkit.frontier.candidates import disc_half_widths
 from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.constants import MAX_COMPONENTS, ROBOT_MAP
 from toolkit.frontier.costmap import cost_table, stamp_grid, stamp_offsets
-from toolkit.frontier.state import EnvMaps, Geometry, Scratch, Templates
+from toolkit.frontier.state import EnvMaps, Geometry, MapView, PlanGraph, Scratch, Templates
 from toolkit.sim.batch import BatchSim
 
 
@@ -81,16 +81,17 @@ def ground_truth_templates(sim: BatchSim, geo: Geometry) -> Templates:
         c = clear[cell_off[w]:cell_off[w + 1]]
         a, b = geo.st_off[w], geo.st_off[w + 1]
         stamp_grid(store.grids, off, rows, ncols, c, geo.cap[w], geo.st_dr[a:b], geo.st_dc[a:b], geo.st_d[a:b])
-        table = geo.table[geo.tab_off[w]:geo.tab_off[w + 1]]
+        m = MapView(True, store.grids, off, rows, ncols, float(store.res[w]), float(store.origin[w, 0]),
+                    float(store.origin[w, 1]), none, none, none, c, float(geo.lethal[w]),
+                    geo.table[geo.tab_off[w]:geo.tab_off[w + 1]])
         if k == 1:
-            label_cells(True, store.grids, off, none, none, none, c, geo.lethal[w], table, rows, ncols,
-                        label[cell_off[w]:cell_off[w + 1]])
+            label_cells(m, label[cell_off[w]:cell_off[w + 1]])
             continue
-        build_graph(k, int(geo.bcols[w]), int(geo.brows[w]), rows, ncols, True, store.grids, off, none, none, none, c,
-                    geo.lethal[w], table, label[cell_off[w]:cell_off[w + 1]], np.zeros(blocks[w], np.uint8),
-                    ncost[MAX_COMPONENTS * block_off[w]:MAX_COMPONENTS * block_off[w + 1]],
-                    mask_e[block_off[w]:block_off[w + 1]], mask_n[block_off[w]:block_off[w + 1]],
-                    np.zeros(k * k, np.int64))
+        b0, b1 = block_off[w], block_off[w + 1]
+        g = PlanGraph(rows, ncols, k, int(geo.brows[w]), int(geo.bcols[w]), label[cell_off[w]:cell_off[w + 1]],
+                      np.zeros(blocks[w], np.uint8), ncost[MAX_COMPONENTS * b0:MAX_COMPONENTS * b1], mask_e[b0:b1],
+                      mask_n[b0:b1], np.zeros(0, np.int32), np.zeros(0, np.uint16))
+        build_graph(m, g, np.zeros(k * k, np.int64))
     return Templates(clear, label, cell_off, mask_e, mask_n, ncost, block_off)
 
 
