@@ -12,7 +12,7 @@ from tests.frontier.test_blocks import Graph
 from toolkit.frontier.blocks import label_cells
 from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
 from toolkit.frontier.costmap import cell_cost, cost_table
-from toolkit.frontier.search import corridor_astar, escape, graph_dijkstra, node_of
+from toolkit.frontier.search import corner_free, corridor_astar, escape, graph_dijkstra, neighbour, node_of
 from toolkit.frontier.state import Start
 
 
@@ -229,3 +229,20 @@ def test_escape_from_a_lethal_cell_by_hand():
     # not, and row 3 is not next to it
     assert escape(m, g, Start(1, 5, 4, 1.6), sb._replace(stamp=3), seeds, seed_dist) == 0
 
+
+def test_moves_never_cut_a_corner():
+    # Moves 0..3 along the axes, 4..7 diagonal; diagonal j passes between the axis
+    # moves sides[j] (the cells (r + dr, c) and (r, c + dc)) and needs both open; an
+    # axis move needs nothing of the others.
+    sides = {4: (0, 2), 5: (0, 3), 6: (1, 2), 7: (1, 3)}
+    cols = 10
+    for j, (a, b) in sides.items():
+        rr, cc = divmod(neighbour(5, 5, j, 10, cols), cols)
+        assert neighbour(5, 5, a, 10, cols) == rr * cols + 5 and neighbour(5, 5, b, 10, cols) == 5 * cols + cc
+    for open_ in range(16):
+        for j in range(4):
+            assert corner_free(open_, j)
+        for j, (a, b) in sides.items():
+            assert corner_free(open_, j) == bool((open_ >> a) & (open_ >> b) & 1), (open_, j)
+    assert corner_free(0b0101, 4) and not corner_free(0b0001, 4)  # NE with N and E open; with N alone
+    assert neighbour(0, 9, 4, 10, 10) == -1 and neighbour(0, 9, 0, 10, 10) == 19  # the grid's edge

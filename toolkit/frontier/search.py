@@ -7,13 +7,21 @@ diagonal 141 (sqrt 2 to 0.03 %), each times (1 + q / 100) for the inflation cost
 the cell entered (``costmap``); a block step k times that, with the node's mean cost.
 Integer costs let a ring of buckets replace the heap (Dial's algorithm).
 
+Every search on the fine grid (the graph's at k = 1, the escape, the corridor's A*)
+moves alike: to the 8 neighbours (``neighbour``), a diagonal only where both axis cells
+it passes between may be entered too (no corner cutting, ``corner_free``). Each search
+tests whether it may enter a neighbour once, in move order, and keeps the answers for
+the axis moves as bits, so that the diagonals after them read their side cells there.
+
 Buffers (one thread's, ``state.SearchBuffers``) are reused by every search without
 clearing: an entry counts only where ``seen[x] == stamp`` (else the distance is
 infinite), ``done[x] == stamp`` marks settled entries; each search takes a new stamp.
 Ties settle last-in first.
 
-(The relaxation is written out in each loop: as a shared inlined helper it made the
-searches several times slower under numba 0.68.)
+(The inner loops' helpers take integers and return one: under numba 0.68 a longer
+inlined helper that took the arrays kept reference counts at every call and made the
+searches several times slower, and one that returned a tuple compiled into more
+instructions than the same lines written out.)
 """
 
 import numpy as np
@@ -24,8 +32,40 @@ from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
 from toolkit.frontier.costmap import cell_cost
 from toolkit.frontier.state import SearchBuffers
 
+#: The 8 moves (row, column steps): 0..3 along an axis (north, south, east, west), then
+#: the diagonals 4..7 (NE, NW, SE, SW).
 _DR = np.array([1, -1, 0, 0, 1, 1, -1, -1], dtype=np.int64)
 _DC = np.array([0, 0, 1, -1, 1, -1, 1, -1], dtype=np.int64)
+#: The axis moves (as bits) that each move passes between: N and E for NE, ...; none
+#: for an axis move.
+_SIDES = np.array([0, 0, 0, 0, 0b0101, 0b1001, 0b0110, 0b1010], dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def neighbour(r, c, j, rows, cols):
+    """The flat cell that move j leads to from cell (r, c), -1 outside the grid."""
+    rr = r + _DR[j]
+    cc = c + _DC[j]
+    if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+        return -1
+    return rr * cols + cc
+
+
+@njit(cache=True, inline="always")
+def corner_free(open_, j):
+    """Whether move j may be taken, given bit i of ``open_`` set for each axis move i
+    (0..3) whose cell the search may enter: an axis move always, a diagonal one only
+    when both axis cells it passes between may be entered (no corner cutting)."""
+    return (open_ & _SIDES[j]) == _SIDES[j]
+
+
+@njit(cache=True, inline="always")
+def step_cost(j, q):
+    """Cost of move j into a cell of inflation cost q (hundredths)."""
+    step = DIAG if j >= 4 else ORTH
+    return step + step * q // 100
+
+
 @njit(cache=True, inline="always")
 def buffers(rows, stamp):
     """The ``SearchBuffers`` over the first six rows of int64 (>= 6, n) ``rows`` (dist,
@@ -51,6 +91,26 @@ def _push(head, nxt, prv, x, key, ring):
     if head[b] >= 0:
         prv[head[b]] = x
     head[b] = x
+
+
+@njit(cache=True, inline="always")
+def _seed(head, sb, x, d, key, ring):
+    """Queue x as a start of search ``sb`` at distance d, with queue key ``key``."""
+    sb.seen[x] = sb.stamp
+    sb.dist[x] = d
+    sb.parent[x] = -1
+    _push(head, sb.nxt, sb.prv, x, key, ring)
+
+
+@njit(cache=True, inline="always")
+def _pop(head, nxt, prv, cur, ring):
+    """Take the first entry of the first bucket from key ``cur`` on that holds one (the
+    queue is not empty): (entry, its key)."""
+    while head[cur % ring] < 0:
+        cur += 1
+    x = head[cur % ring]
+    _unlink(head, nxt, prv, x, cur % ring)
+    return x, cur
 
 
 @njit(cache=True, inline="always")
@@ -166,22 +226,14 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
         ring = max(ring, seed_dist[j] + DIAG * k * 2 + 1)
     head = np.full(ring, -1, np.int64)
     for j in range(n_seeds):  # distinct seeds
-        x = seeds[j]
-        seen[x] = stamp
-        dist[x] = seed_dist[j]
-        parent[x] = -1
-        _push(head, nxt, prv, x, seed_dist[j], ring)
+        _seed(head, sb, seeds[j], seed_dist[j], seed_dist[j], ring)
     queued = n_seeds
     cur = 0
     settled = 0
     nb_blocks = np.empty(8, np.int64)
     nb_sets = np.empty(8, np.int64)
     while queued > 0:
-        while head[cur % ring] < 0:
-            cur += 1
-        bk = cur % ring
-        x = head[bk]
-        _unlink(head, nxt, prv, x, bk)
+        x, cur = _pop(head, nxt, prv, cur, ring)
         queued -= 1
         done[x] = stamp
         order[settled] = x
@@ -190,19 +242,18 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
         if k == 1:
             r = x // cols
             c = x - r * cols
+            open_ = 0
             for j in range(8):
-                rr = r + _DR[j]
-                cc = c + _DC[j]
-                if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+                y = neighbour(r, c, j, rows, cols)
+                if y < 0:
                     continue
-                y = rr * cols + cc
                 lab = int(label[y])
-                if done[y] == stamp or lab == 0:
+                if lab == 0:
                     continue
-                if j >= 4 and (label[r * cols + cc] == 0 or label[rr * cols + c] == 0):
-                    continue  # no corner cutting
-                step = DIAG if j >= 4 else ORTH
-                nd = d + step + step * (lab - 1) // 100  # label = 1 + cost at k = 1
+                open_ |= 1 << j
+                if done[y] == stamp or not corner_free(open_, j):
+                    continue
+                nd = d + step_cost(j, lab - 1)  # label = 1 + cost at k = 1
                 queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
         else:
             b = x // MAX_COMPONENTS
@@ -259,20 +310,12 @@ def escape(m, g, start, sb, seeds, seed_dist):
     dist, parent, seen, done, nxt, prv, stamp = sb
     ring = 2 * DIAG * 2 + 1
     head = np.full(ring, -1, np.int64)
-    x0 = start.r * cols + start.c
-    seen[x0] = stamp
-    dist[x0] = 0
-    parent[x0] = -1
-    _push(head, nxt, prv, x0, 0, ring)
+    _seed(head, sb, start.r * cols + start.c, 0, 0, ring)
     queued = 1
     cur = 0
     n_seeds = 0
     while queued > 0:
-        while head[cur % ring] < 0:
-            cur += 1
-        bk = cur % ring
-        x = head[bk]
-        _unlink(head, nxt, prv, x, bk)
+        x, cur = _pop(head, nxt, prv, cur, ring)
         queued -= 1
         done[x] = stamp
         if label[x] > 0:  # traversable: a seed, not crossed further
@@ -289,23 +332,15 @@ def escape(m, g, start, sb, seeds, seed_dist):
             continue
         r = x // cols
         c = x - r * cols
+        open_ = 0
         for j in range(8):
-            rr = r + _DR[j]
-            cc = c + _DC[j]
-            if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+            y = neighbour(r, c, j, rows, cols)
+            if y < 0 or not (label[y] > 0 or escape_ok(m, start, r + _DR[j], c + _DC[j])):
                 continue
-            y = rr * cols + cc
-            if done[y] == stamp:
+            open_ |= 1 << j
+            if done[y] == stamp or not corner_free(open_, j):
                 continue
-            if not (label[y] > 0 or escape_ok(m, start, rr, cc)):
-                continue
-            if j >= 4:
-                if not (label[r * cols + cc] > 0 or escape_ok(m, start, r, cc)):
-                    continue
-                if not (label[rr * cols + c] > 0 or escape_ok(m, start, rr, c)):
-                    continue
-            step = DIAG if j >= 4 else ORTH
-            nd = dist[x] + step + step * cell_cost(clear, y, table) // 100
+            nd = dist[x] + step_cost(j, cell_cost(clear, y, table))
             queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
     return n_seeds
 
@@ -339,45 +374,27 @@ def corridor_astar(m, g, start, mark, mstamp, goal, sb):
     ring = 4 * DIAG + 1  # keys grow by at most a step's cost plus the heuristic's change
     head = np.full(ring, -1, np.int64)
     h0 = _octile(start.r, start.c, gr, gc)
-    x0 = start.r * cols + start.c
-    seen[x0] = stamp
-    dist[x0] = 0
-    parent[x0] = -1
-    _push(head, nxt, prv, x0, h0, ring)
+    _seed(head, sb, start.r * cols + start.c, 0, h0, ring)
     queued = 1
     cur = h0
     while queued > 0:
-        while head[cur % ring] < 0:
-            cur += 1
-        bk = cur % ring
-        x = head[bk]
-        _unlink(head, nxt, prv, x, bk)
+        x, cur = _pop(head, nxt, prv, cur, ring)
         queued -= 1
         done[x] = stamp
         if x == goal:
             return True
         r = x // cols
         c = x - r * cols
+        open_ = 0
         for j in range(8):
-            rr = r + _DR[j]
-            cc = c + _DC[j]
-            if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
+            y = neighbour(r, c, j, rows, cols)
+            if y < 0 or not (corridor_ok(k, cols, bcols, label, mark, mstamp, y)
+                             or escapes and escape_ok(m, start, r + _DR[j], c + _DC[j])):
                 continue
-            y = rr * cols + cc
-            if done[y] == stamp:
+            open_ |= 1 << j
+            if done[y] == stamp or not corner_free(open_, j):
                 continue
-            if not (corridor_ok(k, cols, bcols, label, mark, mstamp, y) or escapes and escape_ok(m, start, rr, cc)):
-                continue
-            if j >= 4:
-                s1 = r * cols + cc
-                s2 = rr * cols + c
-                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s1) or escapes
-                        and escape_ok(m, start, r, cc)):
-                    continue
-                if not (corridor_ok(k, cols, bcols, label, mark, mstamp, s2) or escapes
-                        and escape_ok(m, start, rr, c)):
-                    continue
-            step = DIAG if j >= 4 else ORTH
-            nd = dist[x] + step + step * cell_cost(clear, y, table) // 100
-            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, _octile(rr, cc, gr, gc), ring)
+            nd = dist[x] + step_cost(j, cell_cost(clear, y, table))
+            h = _octile(r + _DR[j], c + _DC[j], gr, gc)
+            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, ring)
     return False
