@@ -88,6 +88,21 @@ def test_inflation_costs_by_hand():
     assert table[20 * Q_STEPS] == 0  # the inflation radius and beyond
 
 
+def test_a_retried_plans_costs_make_the_margin_dear():
+    # The footprint plan: lethal 0.35 m = 7 cells, the planners' margin 7.4 cells, cap 20.
+    # Between them the narrow cost Q_NARROW; from the margin on the same inflation as a
+    # plan at lethal 7.4 (its table), so paths off the narrow cells are unchanged.
+    from toolkit.frontier.costmap import Q_NARROW
+
+    foot = cost_table(7.0, 20.0, 3.0, 0.05, 7.4)
+    plain = cost_table(7.4, 20.0, 3.0, 0.05)
+    assert len(foot) == len(plain) == 20 * Q_STEPS + 1
+    assert foot[int(7.0 * Q_STEPS)] == Q_NARROW == 200 and foot[int(7.39 * Q_STEPS)] == Q_NARROW
+    assert np.array_equal(foot[int(7.4 * Q_STEPS) + 1:], plain[int(7.4 * Q_STEPS) + 1:])
+    assert foot[150] == 74 and foot[20 * Q_STEPS] == 0
+    assert np.array_equal(cost_table(7.4, 20.0, 3.0, 0.05, 7.4), plain)  # no band: the plain table
+
+
 @pytest.mark.parametrize("res, width_m, passable", [
     (0.05, 0.75, True), (0.05, 0.70, False), (0.05, 0.80, True),
     (0.1, 0.9, True), (0.1, 0.8, False),  # 8 cells: no centre keeps 0.37 m from both jambs

@@ -172,10 +172,10 @@ def test_no_collision_round_the_end_of_a_wall(method, alpha):
 def test_exhaustion_in_a_closed_room(method):
     # The 3 x 3 m closet: the map is complete after the first scan (36 beams from
     # (2, 2) cross every cell), so the map frontier has no candidate at step 0; the
-    # camera frontier turns and moves about until no candidate is left (measured: at
-    # step 19 after 5 plans, all 36 free cells searched; 41 and 35 with the earlier
-    # follower). Once exhausted the robot stands still, exactly, for the rest of the
-    # episode.
+    # camera frontier turns and moves about until no candidate is left. Before giving
+    # up each turns once round in place (ceil(2 pi / (1.25 rad/s * 0.5 s)) = 11 steps)
+    # and plans again; then, exhausted, the robot stands still, exactly, for the rest
+    # of the episode.
     steps = 80
     sim = BatchSim([CLOSET], SimConfig(crop_size=0, max_steps=steps), num_envs=1)
     obs = sim.reset()
@@ -183,6 +183,7 @@ def test_exhaustion_in_a_closed_room(method):
     begin(pol)
     first = None
     info = None
+    turns = 0
     for k in range(steps):
         a = pol.act(obs, sim).copy()
         if pol.exhausted[0] and first is None:
@@ -191,22 +192,27 @@ def test_exhaustion_in_a_closed_room(method):
             assert pol.exhausted[0] and a[0, 0] == 0.0 and a[0, 1] == 0.0
         else:
             assert a[0, 0] != 0.0 or a[0, 1] != 0.0
+        turns += pol.state.recovered[0] and a[0, 0] == 0.0 and a[0, 1] == 1.25
         obs, _, term, _, info = sim.step(a)
         assert not term[0]
     assert info["done"][0] and not info["episode"][0, EPISODE_FIELDS.index("collisions")]
     cov = info["episode"][0, COVERAGE]
+    assert turns == 11  # the recovery turn, once
     if method == "map-frontier":
-        assert first == 0 and pol.decisions[0] == 1
+        assert first == 11 and pol.decisions[0] == 2
     else:
-        assert 0 < first < 60 and pol.decisions[0] >= 2 and cov >= 35 / 36
+        assert 11 < first < 70 and pol.decisions[0] >= 3 and cov >= 35 / 36
     ep = pol.episode_info(np.flatnonzero(info["done"]))
     assert ep["exhausted"].tolist() == [True]
+    # map frontier's paper rule: no map frontier left; the camera frontier ran out of both
+    assert ep["map_complete"].tolist() == [method == "map-frontier"]
     assert ep["alpha"].tolist() == [0.5] and ep["decisions"][0] == pol.decisions[0]
     # A new episode starts afresh: counters cleared, replanned.
     begin(pol, episodes=[1])
-    pol.act(obs, sim)
-    assert pol.decisions[0] == 1
-    assert pol.exhausted[0] == (method == "map-frontier")
+    a = pol.act(obs, sim)
+    assert pol.decisions[0] == 1 and not pol.exhausted[0]
+    if method == "map-frontier":  # nothing to plan: the recovery turn begins
+        assert pol.state.recovered[0] and a[0].tolist() == [0.0, 1.25]
 
 
 def hand_state(world, known_free, known_occ, searched):

@@ -29,7 +29,8 @@ def follow_on(codes, res, pose, path_cells, lookahead=1.0):
     clear = clear_of(codes == O, 0.5 / res)  # the follower needs no farther
     path = np.array([r * cols + c for r, c in path_cells], np.int64)
     p = Params(method=CAMERA, mode=ROBOT_MAP, replan=10.0, reach=0.5, lookahead=float(lookahead), turn=0.6, v_max=0.6,
-               w_max=1.25, dt=0.5, deadline_speed=0.5, deadline_slack=20.0, radius=0.35, substep=0.25, margin=0.01)
+               w_max=1.25, dt=0.5, deadline_speed=0.5, deadline_slack=20.0, radius=0.35, substep=0.25, margin=0.01,
+               recovery=True)
     v, w, _ = follow(map_view(known, occ, searched, clear, rows, cols, res=res), p, pose[0], pose[1], pose[2], path,
                      len(path), 0)
     return v, w
@@ -250,3 +251,29 @@ def test_map_frontier_is_exhausted_only_with_no_map_frontier_left():
     assert not (region & unknown_side).any()
     # ... while the camera has left cells unsearched: MFE's known weakness
     assert sim.layer(0, "searched").sum() < np.count_nonzero(L_WORLD.reachable_free)
+
+
+def test_the_follower_aims_through_the_middle_of_a_doorway_it_only_just_fits():
+    # A 0.72 m doorway in a 2 cm wall at 0.02 m cells (36 cells: the middle is a cell
+    # edge, every cell centre 0.35 m or nearer from a jamb). A robot at the doorway's
+    # mouth, 1 cm off the middle: no segment keeps the margin, so the follower takes the
+    # narrow way (disc alone), aims at the middle (within a cell) and slows down.
+    from toolkit.frontier.control import NARROW_SPEED, centred
+
+    res = 0.02
+    rows, cols = 101, 101
+    codes = np.full((rows, cols), F, np.uint8)
+    codes[:, 50] = O
+    lo = (rows - 36) // 2
+    codes[lo:lo + 36, 50] = F
+    middle_y = (lo + 18) * res
+    pose = (50 * res - 0.05, middle_y + 0.01, 0.0)
+    r0 = int(pose[1] / res)
+    path = [(r0, c) for c in range(int(pose[0] / res), 60)]
+    v, w = follow_on(codes, res, pose, path)
+    assert 0.0 < v <= NARROW_SPEED * 0.6 + 1e-12
+    assert w < 0  # towards the middle, below the robot
+    known, occ = robot_planes(codes)
+    m = map_view(known, occ, np.zeros_like(known), clear_of(codes == O, 0.5 / res), rows, cols, res=res)
+    tx, ty = centred(m, pose[0], pose[1], (52 + 0.5) * res, (r0 + 0.5) * res, 0.37)
+    assert abs(ty - middle_y) <= res / 4 + 1e-9

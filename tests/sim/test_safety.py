@@ -18,8 +18,8 @@ def test_cap_by_hand():
     # beams at 0, 90, 180, 270 degrees; only the one ahead (0°) lies in the corridor
     lidar = np.array([[0.1, 0.02, 0.02, 0.02]])  # 1 m ahead
     assert s.travel(lidar)[0] == pytest.approx(1.0 - 0.4)
-    out = s(lidar, np.array([[0.6, 0.3]]))
-    assert out.tolist() == [[0.6, 0.3]] and s.stopped == 0  # the cap, 0.6 m / 0.5 s = 1.2 m/s, leaves it
+    out = s(lidar, np.array([[0.6, 0.0]]))  # straight on (turning, the chord would bring a side beam ahead)
+    assert out.tolist() == [[0.6, 0.0]] and s.stopped == 0  # the cap, 0.6 m / 0.5 s = 1.2 m/s, leaves it
     close = np.array([[0.05, 1.0, 1.0, 0.5]])  # 0.5 m ahead: travel 0.1 m, v <= 0.2 m/s
     out = s(close, np.array([[0.6, 0.0]]))
     assert out[0, 0] == pytest.approx(0.2)
@@ -29,6 +29,24 @@ def test_cap_by_hand():
     lidar[0, 1] = 0.06
     expect = 0.6 * math.cos(math.pi / 6) - math.sqrt(0.4**2 - 0.3**2)
     assert SafetyStop(c12, margin=0.05).travel(lidar)[0] == pytest.approx(expect)
+
+
+def test_an_arc_is_checked_along_its_chord():
+    # 12 beams; a point abeam on the left at 0.38 m: outside the disc (0.35 m), inside
+    # the reach (0.4 m). Straight on it does not count (not ahead). Turning left at
+    # 1 rad/s for 0.5 s, the step's chord points 0.25 rad left of the heading: the point
+    # lies 75.7° off it, 0.368 m aside, and travel is 0.38 cos(75.7°) - sqrt(0.4² -
+    # 0.368²) < 0: the robot may not swing into it. Turning right, it lies behind.
+    c = SimConfig(lidar_beams=12, lidar_range=10.0, robot_radius=0.35)
+    s = SafetyStop(c, margin=0.05)
+    lidar = np.full((1, 12), 1.0)
+    lidar[0, 3] = 0.038  # beam 3: 90°
+    # straight on only the beam dead ahead (10 m) is in the corridor: 10 - 0.4 m
+    assert s.travel(lidar)[0] == pytest.approx(9.6)
+    assert s.travel(lidar, np.array([1.0]))[0] == 0.0
+    assert s.travel(lidar, np.array([-1.0]))[0] > 1.0
+    out = s(lidar, np.array([[0.6, 1.0]]))
+    assert out[0, 0] == 0.0  # stopped (and turned away by the stop's escape rule)
 
 
 def test_a_stopped_robot_turns_to_the_freer_side():

@@ -4,7 +4,7 @@ per-episode figures and searched-area-vs-time and artifacts-found-vs-time curves
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -92,10 +92,11 @@ def check_eval_memory(config: EvalConfig, worlds: int) -> None:
 
 
 def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], None] | None = None,
-             make_policy: Callable[[BatchSim], Policy] | None = None) -> EvalResult:
+             make_policy: Callable[[BatchSim], Policy] | None = None,
+             observers: Sequence[Observer] = ()) -> EvalResult:
     """Run ``config.episodes`` episodes of ``config.method`` on every world of ``bank``
     (those of ``config.shard``; ``make_policy`` overrides the registry's policy, e.g. a
-    network in training)."""
+    network in training; ``observers`` see the rollout beside the curves' recorder)."""
     episodes = config.shard_range(config.episodes * len(bank))
     check_eval_memory(config, len(bank))
     curves = CurveRecorder(config.sim.max_steps)
@@ -117,7 +118,7 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
             on_episode(r)
 
     result = run_episodes(bank, config.sim, episodes, config.seed, config.envs, cfg=config,
-                          make_policy=make_policy, observers=[curves], on_episode=row)
+                          make_policy=make_policy, observers=[curves, *observers], on_episode=row)
     order = sorted(rows, key=lambda j: (j % len(bank), j))
     return EvalResult([rows[j] for j in order], np.array([curves.done[j] for j in order]), result.env_steps,
                       result.seconds, np.array([curves.done_artifacts[j] for j in order]),

@@ -13,10 +13,12 @@ class FrontierConfig:
     ``toolkit.frontier.costmap``."""
 
     clearance: float = 0.02
-    """Cells whose centre lies within robot radius + this of a known obstacle are
-    lethal, m: a doorway is passable when a cell centre in it keeps that distance from
-    both jambs (0.74 m at 0.5 m cells with the paper's robot: the 3 x 3 neighbourhood of
-    a wall cell is lethal)."""
+    """The margin plans keep, m: cells whose centre lies within robot radius + this of a
+    known obstacle are lethal to a plan (0.74 m doorways at 0.5 m cells with the
+    paper's robot: the 3 x 3 neighbourhood of a wall cell is lethal). A preference, not
+    a wall: when a plan finds no candidate keeping it, it is retried where the robot
+    itself fits (radius alone, the simulator's rule; the cells inside the margin dear),
+    so a doorway the robot only just fits stays a way on."""
     inflation_radius: float = 1.0
     """Inflation cost reaches this far from obstacles, m (Nav2's ``inflation_radius``);
     at most the lethal distance: no inflation."""

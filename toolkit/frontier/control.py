@@ -4,7 +4,10 @@ The target is the farthest path point within ``lookahead`` metres (up to the fir
 beyond it) whose straight segment from the robot is safe: every sample, a quarter cell
 apart, lies in a free cell (known free; the ground truth's for the oracles) with the
 robot disc plus a margin clear of every known obstacle (``costmap.point_clear``); at least
-the next path point. With a heading error above ``turn_threshold`` the robot turns in
+the next path point. Where no segment keeps the margin (a doorway the robot only just
+fits), the disc alone is kept, the target moved to the clearest point across the way
+(the doorway's middle, which cell centres may all miss) and the speed capped. With a
+heading error above ``turn_threshold`` the robot turns in
 place; otherwise it drives at up to v_max * cos(error) while turning, never further in
 one step than the target or the path's end. Angular speed e / dt (clipped) would null
 the error in one step.
@@ -13,7 +16,8 @@ Before it is returned, the step is checked: the simulator's own sub-steps of the
 (``toolkit.sim.motion.move``) must keep the disc clear of every obstacle the planner
 knows and of the unknown cells beside them (likely more of the same obstacle: a
 36-beam LiDAR leaves gaps in surfaces at fine resolutions); the speed is halved until
-they do (turning in place moves no part of the disc).
+they do (turning in place moves no part of the disc). A robot so blocked while facing
+its way turns in place, so that the LiDAR maps what it has not seen.
 """
 
 import math
@@ -97,14 +101,67 @@ def step_safe(m, px, py, yaw, v, w, dt, max_sub, need):
     return True
 
 
+#: Fraction of v_max at most through a stretch narrower than the margin: the LiDAR
+#: maps the jambs from more poses, and each checked step is short.
+NARROW_SPEED = 0.5
+
+
+@njit(cache=True)
+def farthest_safe(m, px, py, path, pos, last, fallback, need, narrow_need):
+    """(index, narrow) of the farthest path point in (pos, last] whose segment from
+    the robot keeps ``need`` metres from obstacles (``fallback`` if none); where none
+    does, a doorway the robot only just fits: the farthest that keeps ``narrow_need``,
+    with ``narrow`` True."""
+    cols = m.cols
+    res = m.res
+    for clearance in (need, narrow_need):
+        for j in range(last, pos, -1):
+            r = path[j] // cols
+            c = path[j] - r * cols
+            if segment_safe(m, px, py, m.ox + (c + 0.5) * res, m.oy + (r + 0.5) * res, clearance):
+                return j, clearance != need
+    return fallback, True
+
+
+@njit(cache=True)
+def centred(m, px, py, tx, ty, limit):
+    """The point within a cell of (tx, ty), across the way from the robot at (px, py),
+    that is clearest of the obstacles of ``m`` (up to ``limit`` m): the middle of a
+    doorway whose cell centres all lie off it."""
+    dx = tx - px
+    dy = ty - py
+    n = math.hypot(dx, dy)
+    if n < 1e-9:
+        return tx, ty
+    nx = -dy / n
+    ny = dx / n
+    best = clearance_at(m, tx, ty, limit)
+    bx = tx
+    by = ty
+    for s in range(-4, 5):
+        if s == 0:
+            continue
+        x = tx + 0.25 * s * m.res * nx
+        y = ty + 0.25 * s * m.res * ny
+        cl = clearance_at(m, x, y, limit)
+        if cl > best + 1e-4:
+            best = cl
+            bx = x
+            by = y
+    return bx, by
+
+
 @njit(cache=True)
 def follow(m, p, px, py, yaw, path, plen, pos):
     """(v, w, new position on the path) for a robot at (px, py, yaw) on map ``m`` (a
     ``MapView``) following the flat cell indices ``path[:plen]``, currently near index
     ``pos``, within the limits of ``p`` (the ``Params``). Segments keep ``p.radius +
-    p.margin`` metres clear of known obstacles; the step keeps ``p.radius`` plus a
-    millimetre from them and from the unknown cells beside them (or the clearance the
-    robot already has, if less, so it can always back out)."""
+    p.margin`` metres clear of known obstacles; where none does (a doorway the robot
+    only just fits), ``p.radius`` and a millimetre, driven at ``NARROW_SPEED`` towards the
+    doorway's middle (``centred``). The step keeps ``p.radius`` plus a millimetre from
+    known obstacles and the unknown cells beside them (or the clearance the robot
+    already has, if less, so it can always back out); blocked so, it turns in place to
+    map what it has not seen."""
     cols = m.cols
     res = m.res
     ox = m.ox
@@ -131,16 +188,13 @@ def follow(m, p, px, py, yaw, path, plen, pos):
         if math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py) > p.lookahead:
             break
         last += 1
-    for j in range(last, pos, -1):  # the farthest safe one
-        r = path[j] // cols
-        c = path[j] - r * cols
-        if segment_safe(m, px, py, ox + (c + 0.5) * res, oy + (r + 0.5) * res, radius + p.margin):
-            target = j
-            break
+    target, narrow = farthest_safe(m, px, py, path, pos, last, target, radius + p.margin, radius + 1e-3)
     r = path[target] // cols
     c = path[target] - r * cols
     tx = ox + (c + 0.5) * res
     ty = oy + (r + 0.5) * res
+    if narrow:
+        tx, ty = centred(m, px, py, tx, ty, radius + p.margin)
     err = math.atan2(ty - py, tx - px) - yaw
     err = math.atan2(math.sin(err), math.cos(err))
     w = min(max(err / dt, -p.w_max), p.w_max)
@@ -150,6 +204,8 @@ def follow(m, p, px, py, yaw, path, plen, pos):
     c = path[plen - 1] - r * cols
     remaining = math.hypot(ox + (c + 0.5) * res - px, oy + (r + 0.5) * res - py)
     v = max(min(v_max * math.cos(err), remaining / dt, math.hypot(tx - px, ty - py) / dt), 0.0)
+    if narrow:
+        v = min(v, NARROW_SPEED * v_max)
     if v > 0.0:
         need = radius + 1e-3
         tries = 0
@@ -160,4 +216,8 @@ def follow(m, p, px, py, yaw, path, plen, pos):
             v = 0.5 * v if tries < 6 else 0.0
             if v == 0.0:
                 break
+        if v == 0.0 and abs(w) < 0.25 * p.w_max:
+            # Blocked facing the way on: turn in place, so that the LiDAR maps what it
+            # has not seen (the unknown cells beside a jamb count as obstacle till then).
+            w = p.w_max
     return v, w, pos

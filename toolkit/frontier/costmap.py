@@ -43,15 +43,28 @@ def stamp_offsets(cap_cells: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return dr[keep].astype(np.int64), dc[keep].astype(np.int64), d[keep].astype(np.float32)
 
 
-def cost_table(lethal_cells: float, cap_cells: float, factor_per_m: float, res: float) -> np.ndarray:
-    """int64 (ceil(cap * Q_STEPS) + 1,): the inflation cost q (hundredths) of a cell
-    whose clearance lies in [j, j + 1) / Q_STEPS cells: round(100 exp(-factor (d -
-    lethal))) for lethal <= d < cap (d taken at the bin's lower edge, the dearer end),
-    0 from the cap on. Lethal bins hold 100 (never entered)."""
-    n = int(math.ceil(cap_cells * Q_STEPS)) + 1
+#: Inflation cost (hundredths) of a cell a retried plan may cross, where the robot fits
+#: but nearer a wall than the planners' margin: a step there costs 1 + Q_NARROW / 100
+#: times its length (a label at k = 1 is 1 + the cost, in a byte).
+Q_NARROW = 200
+
+
+def cost_table(lethal_cells: float, cap_cells: float, factor_per_m: float, res: float,
+               margin_cells: float | None = None) -> np.ndarray:
+    """int64 (ceil(max(cap, margin) * Q_STEPS) + 1,): the inflation cost q (hundredths)
+    of a cell whose clearance lies in [j, j + 1) / Q_STEPS cells:
+    round(100 exp(-factor (d - margin))) for margin <= d < cap (d taken at the bin's
+    lower edge, the dearer end), 0 from the cap on; ``margin`` (default the lethal
+    distance) above the lethal distance makes the cells between them cost ``Q_NARROW``
+    (a retried plan at the robot's footprint). Lethal bins hold the cost of the
+    lowest traversable bin (never entered)."""
+    margin = lethal_cells if margin_cells is None else max(margin_cells, lethal_cells)
+    top = max(cap_cells, margin)
+    n = int(math.ceil(top * Q_STEPS)) + 1
     d = np.arange(n) / Q_STEPS
-    q = np.round(100.0 * np.exp(-factor_per_m * res * np.maximum(d - lethal_cells, 0.0)))
-    q[d >= cap_cells] = 0
+    q = np.round(100.0 * np.exp(-factor_per_m * res * np.maximum(d - margin, 0.0)))
+    q[d < margin] = Q_NARROW if margin > lethal_cells else 100
+    q[d >= top] = 0
     return q.astype(np.int64)
 
 

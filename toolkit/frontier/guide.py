@@ -6,8 +6,10 @@ a frontier planner beside the policy, on the robot's own maps (never the ground
 truth), without driving: it replans every ``replan_interval`` steps, when the robot
 has left its path or reached its goal, and never gives a goal up as late (the robot is
 not following it). Its path keeps ``clearance`` beyond the robot's radius from known
-obstacles, more than the planners' own, so that a robot heading along it stays outside
-the safety stop's margin. ``observe`` returns, per env, float32 (N, ``DIM``):
+obstacles where it can, more than the planners' own, so that a robot heading along it
+stays outside the safety stop's margin; where no goal is reachable so, the path keeps
+the robot's footprint alone (``planner``), so the guide never leaves a policy without
+a goal where the robot fits. ``observe`` returns, per env, float32 (N, ``DIM``):
 
 - cos and sin of the bearing, in the robot's frame (0 = ahead, counter-clockwise), of
   the point ``lookahead`` metres along the planned path (the way to the goal, not the
@@ -80,7 +82,8 @@ class GuideConfig:
     path 0.02 m from a wall runs inside the safety stop's margin, and a robot following
     it stalls at corners between the guide's pull and the stop's escape turn; a path
     outside the margin does not (docs/results/2026-12-24-guide-clearance-real-maps.md).
-    Doorways narrower than 2 (radius + clearance) = 1.3 m are closed to the guide."""
+    A preference: beyond doorways narrower than 2 (radius + clearance) = 1.3 m, where
+    no goal is reachable keeping it, the path keeps the robot's footprint alone."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):
@@ -112,7 +115,8 @@ class FrontierGuide:
         planner = dataclasses.replace(frontier or FrontierConfig(), replan_interval=config.replan_interval,
                                       deadline_slack=_NO_DEADLINE, plan_resolution=config.plan_resolution,
                                       clearance=config.clearance)
-        self.planner = FrontierPolicy(sim, config.method, (config.alpha, config.alpha), planner)
+        # the guide drives nothing: no recovery turn, it only plans again
+        self.planner = FrontierPolicy(sim, config.method, (config.alpha, config.alpha), planner, recovery=False)
         n = sim.num_envs
         self.out = np.zeros((n, DIM), np.float32)
         self._rows = np.arange(n)

@@ -5,8 +5,17 @@ the path into an action.
 Replanning happens when there is no waypoint, when it is reached, when a new obstacle
 makes a cell of the path ahead untraversable, every ``replan_interval`` steps, and when
 the waypoint's deadline passes (the waypoint is then blacklisted; a replan that keeps
-the same waypoint keeps its deadline). When no candidate is reachable the env is
-*exhausted*: the robot stops and keeps its score.
+the same waypoint keeps its deadline).
+
+A planner gives up only when the robot truly cannot go on. A plan keeps the planners'
+margin (``FrontierConfig.clearance``) from walls; when it finds no candidate, it is
+retried on a graph of the cells where the robot itself fits (the simulator's own rule:
+the disc at the cell centre overlaps no known obstacle), the cells inside the margin
+dear (``costmap.Q_NARROW``): a doorway the robot only just fits is a way on, taken
+slowly and through its middle (``control.follow``). When that too finds nothing, the
+robot turns once round in place (the LiDAR maps what its scans left unknown about it)
+and plans again; only then is it *exhausted*: it stops and keeps its score
+(``map_complete`` when no frontier of its kind was left, map frontier's paper rule).
 
 A plan: (1) bring the planning graph up to date (``blocks``: the dirty blocks of grids
 finer than the planning resolution; every cell's label at k = 1); (2) seed the graph
@@ -22,9 +31,11 @@ import math
 import numba
 from numba import njit, prange
 
-from toolkit.frontier.blocks import known_free, label_cells, mark_knowledge, rebuild_dirty
+import numpy as np
+
+from toolkit.frontier.blocks import build_graph, known_free, label_cells, mark_knowledge, rebuild_dirty, rebuild_fronts
 from toolkit.frontier.candidates import choose
-from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAX_COMPONENTS, ORTH
+from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAP, MAX_COMPONENTS, ORTH
 from toolkit.frontier.control import follow
 from toolkit.frontier.costmap import reset_clearance, stamp_new_obstacles
 from toolkit.frontier.search import buffers, corridor_astar, escape, graph_dijkstra, node_of
@@ -103,7 +114,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
         scratch.stamps[tid] += 1
         n_seeds = escape(m, g, start, buffers(scratch.fine[tid], scratch.stamps[tid]), seeds, seed_dist)
     if n_seeds == 0:
-        st.stats[i, 0] = 0
+        st.stats[i, 0] = -1  # the robot could not leave its cell: its candidates are unknown
         return -1, 0, 0.0
     scratch.stamps[tid] += 1
     gsearch = buffers(scratch.graph[tid], scratch.stamps[tid])
@@ -184,6 +195,33 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
     return wp, min(length, cap), cells
 
 
+@njit(cache=True)
+def with_lethal(m, lethal, table):
+    """Map ``m`` with another lethal clearance and cost table."""
+    return MapView(m.mode_gt, m.grids, m.off, m.rows, m.cols, m.res, m.ox, m.oy, m.known, m.occ, m.searched, m.clear,
+                   lethal, table)
+
+
+@njit(cache=True)
+def plan_footprint(i, method, m, g, geo, w, sr, sc, st, scratch):
+    """``plan_env`` on a graph of map ``m`` built afresh in the calling thread's
+    buffers (``Scratch.flabel`` ...), of the cells where the robot itself fits
+    (``Geometry.foot``), those nearer a wall than the planners' margin dear
+    (``Geometry.foot_table``); the shape of graph ``g``. Returns what ``plan_env`` does."""
+    tid = numba.get_thread_id()
+    mf = with_lethal(m, geo.foot[w], geo.foot_table[geo.tab_off[w]:geo.tab_off[w + 1]])
+    nb = g.brows * g.bcols
+    gf = PlanGraph(g.rows, g.cols, g.k, g.brows, g.bcols, scratch.flabel[tid, :g.rows * g.cols],
+                   scratch.fncomp[tid, :nb], scratch.fncost[tid, :MAX_COMPONENTS * nb], scratch.fmask_e[tid, :nb],
+                   scratch.fmask_n[tid, :nb], scratch.fcand[tid, :2 * MAX_COMPONENTS * nb], scratch.fucount[tid, :2 * nb])
+    if g.k == 1:
+        label_cells(mf, gf.label)
+    else:
+        build_graph(mf, gf, scratch.stack[tid])
+        rebuild_fronts(mf, gf, np.arange(nb, dtype=np.int32), nb, scratch.rowbuf[tid])
+    return plan_env(i, method, mf, gf, geo, w, sr, sc, st, scratch)
+
+
 @njit(parallel=True, cache=True)
 def frontier_actions(p, env, ws, planes, geo, tm, em, st, actions, scratch):
     """Fill ``actions`` (N, 2) with each active env's (v, w) and update its planner
@@ -241,6 +279,11 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         actions[i, 0] = 0.0
         actions[i, 1] = 0.0
         return
+    if st.recover[i] > 0:  # the recovery turn: once round in place, then plan again
+        st.recover[i] -= 1
+        actions[i, 0] = 0.0
+        actions[i, 1] = p.w_max
+        return
     w = env.world[i]
     m, g = env_views(i, p, ws, planes, geo, tm, em, scratch, w)
     rows = m.rows
@@ -279,7 +322,7 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         stop = min(st.path_pos[i] + geo.recheck[w], st.path_len[i])
         for j in range(st.path_pos[i] + 1, stop):
             cell = st.path[i, j]
-            need = st.escape_need[i] if j < st.n_escape[i] else m.lethal
+            need = st.escape_need[i] if j < st.n_escape[i] else st.path_need[i]
             if clear[cell] < need or not gt and not known_free(m.known, m.occ, m.searched, cell // cols, cell % cols,
                                                                tcols):
                 replan = True
@@ -295,14 +338,25 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         elif not gt:
             label_cells(m, g.label)
         got, length, cells = plan_env(i, p.method, m, g, geo, w, sr, sc, st, scratch)
+        st.path_need[i] = m.lethal
+        if got < 0:  # nothing keeping the margin: where the robot itself fits
+            got, length, cells = plan_footprint(i, p.method, m, g, geo, w, sr, sc, st, scratch)
+            st.path_need[i] = geo.foot[w]
         changed = got != wp[i]
         wp[i] = got
         st.path_len[i] = length
         if got < 0:
-            st.exhausted[i] = True
             actions[i, 0] = 0.0
             actions[i, 1] = 0.0
+            if p.recovery and not st.recovered[i]:
+                st.recovered[i] = True
+                st.recover[i] = int(math.ceil(2.0 * math.pi / (p.w_max * p.dt))) - 1
+                actions[i, 1] = p.w_max
+                return
+            st.exhausted[i] = True
+            st.map_complete[i] = p.method == MAP and st.stats[i, 0] == 0
             return
+        st.recovered[i] = False
         if changed:  # a periodic replan to the same waypoint keeps its deadline
             steps = cells * res / (p.deadline_speed * p.v_max) / p.dt
             st.deadline[i] = int(steps) + int(p.deadline_slack)

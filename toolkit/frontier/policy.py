@@ -56,7 +56,8 @@ class FrontierPolicy(BasePolicy):
         config: planner parameters.
     """
 
-    def __init__(self, sim: BatchSim, method: str, alpha_range=(0.5, 0.5), config: FrontierConfig | None = None):
+    def __init__(self, sim: BatchSim, method: str, alpha_range=(0.5, 0.5), config: FrontierConfig | None = None,
+                 recovery: bool = True):
         if method not in METHODS:
             raise AutosearchError(f"unknown method {method!r}: use one of {', '.join(METHODS)}")
         self.method = method
@@ -73,13 +74,15 @@ class FrontierPolicy(BasePolicy):
             lookahead=float(config.lookahead), turn=float(config.turn_threshold), v_max=float(sim.config.v_max),
             w_max=float(sim.config.w_max), dt=float(sim.config.dt), deadline_speed=float(config.deadline_speed),
             deadline_slack=float(config.deadline_slack), radius=float(sim.config.robot_radius),
-            substep=float(sim.config.substep_fraction), margin=float(config.clearance / 2))
+            substep=float(sim.config.substep_fraction), margin=float(config.clearance / 2), recovery=bool(recovery))
         self.state = PlannerState(
             alpha=np.full(n, np.nan), waypoint=np.full(n, -1, np.int64), path=np.zeros((n, config.path_cap), np.int64),
             path_len=np.zeros(n, np.int64), path_pos=np.zeros(n, np.int64), n_escape=np.zeros(n, np.int64),
-            escape_need=np.zeros(n), since_plan=np.zeros(n, np.int64), deadline=np.zeros(n, np.int64),
-            black=np.zeros((n, config.blacklist_size), np.int64), n_black=np.zeros(n, np.int64),
-            black_next=np.zeros(n, np.int64), exhausted=np.zeros(n, bool), decisions=np.zeros(n, np.int64),
+            escape_need=np.zeros(n), path_need=np.zeros(n), since_plan=np.zeros(n, np.int64),
+            deadline=np.zeros(n, np.int64), black=np.zeros((n, config.blacklist_size), np.int64),
+            n_black=np.zeros(n, np.int64), black_next=np.zeros(n, np.int64), exhausted=np.zeros(n, bool),
+            recover=np.zeros(n, np.int64), recovered=np.zeros(n, bool), map_complete=np.zeros(n, bool),
+            decisions=np.zeros(n, np.int64),
             stats=np.zeros((n, 4)),
         )
         self._actions = np.zeros((n, 2))
@@ -113,9 +116,10 @@ class FrontierPolicy(BasePolicy):
         st.alpha[env_ids] = lo + (hi - lo) * u[:, 0]
         st.waypoint[env_ids] = -1
         for a in (st.path_len, st.path_pos, st.n_escape, st.since_plan, st.deadline, st.n_black, st.black_next,
-                  st.decisions):
+                  st.decisions, st.recover):
             a[env_ids] = 0
-        st.exhausted[env_ids] = False
+        for flag in (st.exhausted, st.recovered, st.map_complete):
+            flag[env_ids] = False
         self._maps.fresh[env_ids] = True  # reset at the env's next step, in the kernel
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
@@ -127,7 +131,7 @@ class FrontierPolicy(BasePolicy):
         """Per-episode figures of the envs that just finished (before they begin again)."""
         st = self.state
         return {"alpha": st.alpha[env_ids].copy(), "decisions": st.decisions[env_ids].copy(),
-                "exhausted": st.exhausted[env_ids].copy()}
+                "exhausted": st.exhausted[env_ids].copy(), "map_complete": st.map_complete[env_ids].copy()}
 
     def overlays(self, env: int, sim: BatchSim) -> list[Overlay]:
         """The remaining path (orange) and the waypoint (blue) of ``env``, in metres."""

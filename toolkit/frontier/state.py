@@ -43,6 +43,9 @@ class Geometry(NamedTuple):
     """int64 (W,): block columns."""
     lethal: np.ndarray
     """float64 (W,): lethal clearance (robot radius + clearance)."""
+    foot: np.ndarray
+    """float64 (W,): the robot's own footprint (its radius): where the simulator lets it
+    go, the lethal clearance of a plan retried when none was found at ``lethal``."""
     cap: np.ndarray
     """float64 (W,): inflation radius (``clear`` is capped there)."""
     reach: np.ndarray
@@ -63,6 +66,9 @@ class Geometry(NamedTuple):
     """int64: inflation cost tables (``costmap.cost_table``), world w's at [tab_off[w], tab_off[w+1])."""
     tab_off: np.ndarray
     """int64 (W + 1,)."""
+    foot_table: np.ndarray
+    """int64: the retried plans' cost tables (``costmap.cost_table`` from the footprint,
+    cells nearer a wall than ``lethal`` dear), at the same offsets as ``table``."""
     half_widths: np.ndarray
     """int64: utility-disc half widths in blocks, world w's at [hw_off[w], hw_off[w+1])."""
     hw_off: np.ndarray
@@ -151,6 +157,20 @@ class Scratch(NamedTuple):
     """int64 (threads, 2, escape window cells): seed nodes and distances."""
     stamps: np.ndarray
     """int64 (threads,)."""
+    flabel: np.ndarray
+    """uint8 (threads, cells): labels of a retried plan's graph (``planner.plan_footprint``)."""
+    fncomp: np.ndarray
+    """uint8 (threads, blocks)."""
+    fmask_e: np.ndarray
+    """uint16 (threads, blocks)."""
+    fmask_n: np.ndarray
+    """uint16 (threads, blocks)."""
+    fncost: np.ndarray
+    """uint8 (threads, nodes)."""
+    fcand: np.ndarray
+    """int32 (threads, 2 nodes)."""
+    fucount: np.ndarray
+    """uint16 (threads, 2 blocks)."""
 
 
 class PlannerState(NamedTuple):
@@ -170,6 +190,9 @@ class PlannerState(NamedTuple):
     """int64 (N,): leading path cells that are an escape (not traversable when planned)."""
     escape_need: np.ndarray
     """float64 (N,): clearance (cells) those cells had to keep."""
+    path_need: np.ndarray
+    """float64 (N,): clearance (cells) the rest of the path had to keep (``lethal``, or
+    the footprint for a retried plan's path)."""
     since_plan: np.ndarray
     """int64 (N,): steps since the last plan."""
     deadline: np.ndarray
@@ -181,7 +204,16 @@ class PlannerState(NamedTuple):
     black_next: np.ndarray
     """int64 (N,): next ring slot."""
     exhausted: np.ndarray
-    """bool (N,): no candidate was left; the robot stops."""
+    """bool (N,): no candidate was reachable, even at the robot's footprint and after a
+    recovery turn; the robot stops."""
+    recover: np.ndarray
+    """int64 (N,): steps of the recovery turn left: a plan found no candidate, so the
+    robot turns once round in place (the LiDAR maps what lies about it) and plans again."""
+    recovered: np.ndarray
+    """bool (N,): a recovery turn was made since the last plan that found a goal."""
+    map_complete: np.ndarray
+    """bool (N,): exhausted with no frontier of the method's kind left in reach (map
+    frontier's paper rule)."""
     decisions: np.ndarray
     """int64 (N,): planning decisions this episode."""
     stats: np.ndarray
@@ -217,6 +249,9 @@ class Params(NamedTuple):
     """The simulator's largest sub-step of a move, in cells."""
     margin: float
     """Clearance beyond the radius that the follower's segments keep, m."""
+    recovery: bool
+    """Turn once round in place before giving up (a planner that drives the robot; a
+    guide's, which drives nothing, only plans again)."""
 
 
 class MapView(NamedTuple):

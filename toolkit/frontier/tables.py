@@ -33,34 +33,37 @@ def _offsets(parts) -> np.ndarray:
 
 def geometry(sim: BatchSim, config: FrontierConfig) -> Geometry:
     """The per-world planning tables of ``sim``'s worlds."""
-    cols = {f: [] for f in ("k", "brows", "bcols", "lethal", "cap", "reach", "dirty_reach", "recheck", "disc_cells",
-                            "min_cost", "black_radius")}
-    drs, dcs, ds, tables, hws = [], [], [], [], []
+    cols = {f: [] for f in ("k", "brows", "bcols", "lethal", "foot", "cap", "reach", "dirty_reach", "recheck",
+                            "disc_cells", "min_cost", "black_radius")}
+    drs, dcs, ds, tables, foot_tables, hws = [], [], [], [], [], []
     radius = sim.config.robot_radius
     for res, rows, ncols in zip(sim.store.res, sim.store.rows, sim.store.cols):
         res = float(res)
         k = block_side(config.plan_resolution, res)
         lethal = (radius + config.clearance) / res
+        foot = radius / res  # where the simulator lets the robot go
         cap = max(config.inflation_radius / res, lethal)
         dr, dc, d = stamp_offsets(cap)
         drs.append(dr)
         dcs.append(dc)
         ds.append(d)
         tables.append(cost_table(lethal, cap, config.cost_scaling_factor, res))
+        foot_tables.append(cost_table(foot, cap, config.cost_scaling_factor, res, lethal))  # as long: cap >= lethal
         hw = disc_half_widths(config.utility_radius / (k * res))
         hws.append(hw)
         for f, v in (("k", k), ("brows", -(-int(rows) // k)), ("bcols", -(-int(ncols) // k)), ("lethal", lethal),
-                     ("cap", cap), ("reach", math.ceil(config.escape_distance / res)),
+                     ("foot", foot), ("cap", cap), ("reach", math.ceil(config.escape_distance / res)),
                      ("dirty_reach", math.ceil(cap)), ("recheck", math.ceil(config.recheck_distance / res)),
                      ("disc_cells", float(2 * hw.sum() + len(hw)) * k * k), ("min_cost", config.min_cost / res),
                      ("black_radius", math.ceil(config.blacklist_radius / res))):
             cols[f].append(v)
     ints = {f: np.array(cols[f], np.int64) for f in ("k", "brows", "bcols", "reach", "dirty_reach", "recheck",
                                                      "black_radius")}
-    floats = {f: np.array(cols[f], np.float64) for f in ("lethal", "cap", "disc_cells", "min_cost")}
+    floats = {f: np.array(cols[f], np.float64) for f in ("lethal", "foot", "cap", "disc_cells", "min_cost")}
     return Geometry(**ints, **floats, st_dr=np.concatenate(drs), st_dc=np.concatenate(dcs),
-                            st_d=np.concatenate(ds), st_off=_offsets(drs), table=np.concatenate(tables),
-                            tab_off=_offsets(tables), half_widths=np.concatenate(hws), hw_off=_offsets(hws))
+                    st_d=np.concatenate(ds), st_off=_offsets(drs), table=np.concatenate(tables),
+                    tab_off=_offsets(tables), foot_table=np.concatenate(foot_tables), half_widths=np.concatenate(hws),
+                    hw_off=_offsets(hws))
 
 
 def ground_truth_templates(sim: BatchSim, geo: Geometry) -> Templates:
@@ -127,5 +130,10 @@ def allocate(sim: BatchSim, geo: Geometry, mode: int, threads: int) -> tuple[Env
         mark=np.full((threads, nodes), -1, np.int64), label=np.zeros((threads, most(cells, ~fine & robot)), np.uint8),
         stack=np.zeros((threads, int((geo.k ** 2).max())), np.int64),
         rowbuf=np.zeros((threads, 3, int(geo.k.max()) + 2), np.uint64), seeds=np.zeros((threads, 2, window), np.int64),
-        stamps=np.zeros(threads, np.int64))
+        stamps=np.zeros(threads, np.int64),
+        flabel=np.zeros((threads, int(cells.max())), np.uint8), fncomp=np.zeros((threads, b_fine), np.uint8),
+        fmask_e=np.zeros((threads, b_fine), np.uint16), fmask_n=np.zeros((threads, b_fine), np.uint16),
+        fncost=np.zeros((threads, MAX_COMPONENTS * b_fine), np.uint8),
+        fcand=np.full((threads, 2 * MAX_COMPONENTS * b_fine), -1, np.int32),
+        fucount=np.zeros((threads, 2 * b_fine), np.uint16))
     return maps, scratch

@@ -34,7 +34,7 @@ class TorchSafetyStop(nn.Module):
     def __init__(self, stop: SafetyStop):
         super().__init__()
         c = stop.config
-        for name in ("_cos", "_sin", "_ahead", "_left", "_right"):
+        for name in ("_angle", "_left", "_right"):
             self.register_buffer(name.strip("_"), torch.as_tensor(getattr(stop, name)))
         self.reach, self.lidar_range, self.dt = float(stop.reach), float(c.lidar_range), float(c.dt)
         self.slow, self.w_max = float(stop.turn_below * c.v_max), float(c.w_max)
@@ -43,13 +43,15 @@ class TorchSafetyStop(nn.Module):
             self.register_buffer(name, torch.tensor(value, dtype=torch.float64))
 
     def forward(self, lidar: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        v, w = actions[:, 0], actions[:, 1]
         d = lidar.double() * self.lidar_range
-        lateral = d * self.sin
-        inside = self.ahead & (lateral < self.reach)
-        allowed = d * self.cos - torch.sqrt(torch.clamp(self.reach**2 - lateral * lateral, min=0.0))
+        angle = self.angle[None, :] - w[:, None] * (0.5 * self.dt)  # from the step's chord
+        cos = torch.cos(angle)
+        lateral = d * torch.abs(torch.sin(angle))
+        inside = (cos > 1e-9) & (lateral < self.reach)
+        allowed = d * cos - torch.sqrt(torch.clamp(self.reach**2 - lateral * lateral, min=0.0))
         travel = torch.where(inside, allowed, self.far).amin(dim=1).clamp(min=0.0)
         cap = travel / self.dt
-        v, w = actions[:, 0], actions[:, 1]
         cut = v > cap
         v = torch.minimum(v, cap)
         stuck = (v < self.slow) & (torch.abs(w) < 0.5 * self.w_max) & cut

@@ -6,9 +6,11 @@ For a beam at angle theta to the heading with range d, the hit point lies at
 (d cos theta, d sin theta) in the robot's frame. A disc of radius R = radius + margin
 centred at (s, 0) touches it when (d cos theta - s)² + (d sin theta)² = R², so the
 robot may travel s < d cos theta - sqrt(R² - (d sin theta)²) towards every point with
-|d sin theta| < R ahead of it: v is capped at that, over dt. Arcs (w != 0) are taken
-as straight within one step; the margin covers the difference at these speeds. Turning
-in place never collides (the robot is a disc).
+|d sin theta| < R ahead of it: v is capped at that, over dt. A step's arc (w != 0) is
+taken as its chord, which points w dt / 2 off the heading: the angles are measured
+from there (measured from the heading, a point abeam that the arc swings into would
+not count); the margin covers the arc's bulge at these speeds. Turning in place never
+collides (the robot is a disc).
 """
 
 from __future__ import annotations
@@ -34,8 +36,7 @@ class SafetyStop:
             raise ValueError("the safety stop filters continuous (v, w) actions")
         b = config.lidar_beams
         angle = 2 * np.pi * np.arange(b) / b
-        self._cos, self._sin = np.cos(angle), np.abs(np.sin(angle))
-        self._ahead = self._cos > 1e-9  # beams exactly abeam are not ahead (cos(pi/2) is 6e-17)
+        self._angle = angle
         self._left = (angle > 0) & (angle < np.pi)
         self._right = angle > np.pi
         self.reach = config.robot_radius + margin
@@ -44,20 +45,24 @@ class SafetyStop:
         self.stopped = 0
         """Steps on which the cap cut the speed (for reports)."""
 
-    def travel(self, lidar: np.ndarray) -> np.ndarray:
-        """float (N,): how far each robot may drive straight ahead, m (lidar: the
-        observation, ranges / lidar_range)."""
+    def travel(self, lidar: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+        """float (N,): how far each robot may drive along its step's chord (straight
+        ahead for ``w`` None or 0), m (lidar: the observation, ranges / lidar_range;
+        w: float (N,) turn rates, rad/s)."""
         d = lidar.astype(np.float64) * self.config.lidar_range
-        lateral = d * self._sin
-        inside = self._ahead & (lateral < self.reach)
-        allowed = d * self._cos - np.sqrt(np.maximum(self.reach**2 - lateral**2, 0.0))
+        off = 0.0 if w is None else np.asarray(w, np.float64)[:, None] * (0.5 * self.config.dt)
+        angle = self._angle[None, :] - off
+        cos = np.cos(angle)
+        lateral = d * np.abs(np.sin(angle))
+        inside = (cos > 1e-9) & (lateral < self.reach)  # beams exactly abeam are not ahead (cos(pi/2) is 6e-17)
+        allowed = d * cos - np.sqrt(np.maximum(self.reach**2 - lateral**2, 0.0))
         return np.where(inside, allowed, np.inf).min(axis=1).clip(min=0.0)
 
     def __call__(self, lidar: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """The filtered (v, w) float (N, 2) (a new array)."""
         c = self.config
         out = np.array(actions, dtype=np.float64, copy=True)
-        cap = self.travel(lidar) / c.dt
+        cap = self.travel(lidar, out[:, 1]) / c.dt
         cut = out[:, 0] > cap
         self.stopped += int(cut.sum())
         out[:, 0] = np.minimum(out[:, 0], cap)
