@@ -1,16 +1,100 @@
 """Output folders and files: every refusal before work starts, atomic replacement,
 repair of an interrupted swap, and reading run folders back."""
 
+import contextlib
 import json
 import os
+import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from toolkit.errors import AutosearchError
 from toolkit.evaluate.rundir import write_curves
-from toolkit.rundir import (RUN_FORMAT, check_output, is_run, output_dir, read_run, recover_swap, write_episodes,
-                            write_manifest)
+from toolkit.rundir import (RUN_FORMAT, building, check_output, is_run, output_dir, owned, read_run, recover_swap,
+                            truncate_episodes, write_episodes, write_manifest)
+
+_HOLD = """
+import sys, time
+from toolkit.rundir import owned
+with owned(sys.argv[1]):
+    print("held", flush=True)
+    time.sleep(120)
+"""
+
+
+@contextlib.contextmanager
+def held_elsewhere(path):
+    """``path`` owned by another process (as a second command would find it); yields its
+    pid, and kills it with SIGKILL at the end (so a lock that outlived it would show)."""
+    proc = subprocess.Popen([sys.executable, "-c", _HOLD, str(path), "--out", str(path)], stdout=subprocess.PIPE,
+                            text=True, cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        yield proc.pid
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+
+def test_an_output_has_one_owner_and_no_stale_lock(tmp_path):
+    out = tmp_path / "run"
+    with held_elsewhere(out) as pid:
+        with pytest.raises(AutosearchError, match=rf"run folder '.*run' is being written by another command \(pid "
+                                                  rf"{pid}: -c .*--out .*run\): wait for it to end"):
+            with owned(out):
+                pass
+    # killed with SIGKILL, its lock went with it: the next writer takes the folder
+    assert (tmp_path / ".run.lock").exists()
+    with owned(out) as path:
+        assert path == out
+        with pytest.raises(AutosearchError, match=rf"being written by another command \(pid {os.getpid()}:"):
+            with owned(out):  # a second writer in the same process is refused as well
+                pass
+    assert list(tmp_path.iterdir()) == []  # a normal exit leaves no lock file
+
+
+def test_building_swaps_in_only_what_has_something_to_keep(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "old.txt").write_text("old")
+    with pytest.raises(KeyboardInterrupt):  # a replacement interrupted: discarded, the old run stays
+        with building(run) as b:
+            assert b.replacing and b.folder != run
+            (b.folder / "new.txt").write_text("new")
+            raise KeyboardInterrupt
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"] and (run / "old.txt").read_text() == "old"
+    with building(run) as b:  # a replacement that ends without keep(): discarded
+        (b.folder / "new.txt").write_text("new")
+    assert sorted(p.name for p in run.iterdir()) == ["old.txt"]
+    with building(run) as b:
+        (b.folder / "new.txt").write_text("new")
+        b.keep()
+    assert sorted(p.name for p in run.iterdir()) == ["new.txt"] and sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    # a new output is written in place; without keep() it goes, with it it stays
+    with pytest.raises(RuntimeError):
+        with building(tmp_path / "new") as b:
+            assert b.folder == tmp_path / "new" and not b.replacing
+            (b.folder / "x").write_text("x")
+            raise RuntimeError
+    assert not (tmp_path / "new").exists()
+    with pytest.raises(RuntimeError):
+        with building(tmp_path / "new") as b:
+            (b.folder / "x").write_text("x")
+            b.keep()
+            raise RuntimeError
+    assert (tmp_path / "new" / "x").read_text() == "x"
+
+
+def test_truncate_episodes_keeps_the_counted_rows(tmp_path):
+    path = tmp_path / "episodes.csv"
+    path.write_text("a,b\n1,2\n3,4\n5,")  # a part-written last row
+    truncate_episodes(path, 2)
+    assert path.read_text() == "a,b\n1,2\n3,4\n"
+    truncate_episodes(path, 1)
+    assert path.read_text() == "a,b\n1,2\n"
 
 
 def test_refusals(tmp_path):

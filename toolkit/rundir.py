@@ -11,11 +11,14 @@ Files are written by :func:`atomic_path` (a temporary file beside the target, fs
 then one rename), so an interrupted command leaves either no file or the old one; an
 output of several files (a figure's PNG, PDF and sidecar, a report and its figures) by
 :func:`atomic_files`, all of them or none.
-Folders are built under a temporary name beside the target and swapped in by
-:func:`replace_dir` only when complete: the old output is renamed to ``.NAME.old``, the
-new one into place, the old one removed. An interrupted swap is repaired by the next
-``check_output`` on that path (the old folder restored if the new one never arrived,
-else deleted), so nothing a user had is lost.
+An output folder has one writer for the command's life: :func:`owned` holds a lock on
+it and refuses a second command at once, naming the holder. Folders are built under a
+temporary name beside the target and swapped in by :func:`replace_dir` only when
+complete (:func:`output_dir`) or, for a long run written as it goes, only once the new
+output has something to keep (:func:`building`): the old output is renamed to
+``.NAME.old``, the new one into place, the old one removed. An interrupted swap is
+repaired by the next ``check_output`` on that path (the old folder restored if the new
+one never arrived, else deleted), so nothing a user had is lost.
 
 A *run folder* (``autosearch eval``, ``autosearch train``) holds ``manifest.json``
 (format ``autosearch.run``: kind, resolved config, command, provenance),
@@ -117,6 +120,130 @@ def locked(path: str | os.PathLike, timeout_s: float = 120.0) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # releases the lock
+
+
+def _lock_file(path: Path) -> Path:
+    return path.with_name(f".{path.name}.lock")
+
+
+def _holder(fd: int) -> str:
+    """Who holds the lock file open at ``fd`` (what it wrote there), in words."""
+    try:
+        who = json.loads(os.pread(fd, 4096, 0).decode())
+        return f"pid {int(who['pid'])}: {who['command']}"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return "another command"  # it has not written its name yet
+
+
+@contextlib.contextmanager
+def owned(path: str | os.PathLike, what: str = "run folder", option: str = "--out") -> Iterator[Path]:
+    """Hold the output ``path`` (a run folder, dataset or study) for the command's
+    life, so that it has one writer: a second command that asks for it is refused at
+    once, in one line naming the holder's pid and command.
+
+    The lock is ``fcntl.flock`` on ``.NAME.lock`` beside the output (the output itself
+    may not exist yet, and ``--force`` swaps it for a new folder). The kernel releases
+    it when its holder ends, however it ends (a SIGKILL included), so a lock is never
+    stale; the file is removed on a normal exit, and one left by a killed command is
+    taken over by the next. Call :func:`check_output` first (it creates the parent
+    folder); the command then checks its output again under the lock, since another
+    writer may have made it meanwhile.
+    """
+    import fcntl
+    import sys
+
+    path = Path(path)
+    lock = _lock_file(path)
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise AutosearchError(f"cannot create the lock {str(lock)!r} for {what} {str(path)!r} "
+                                  f"({exc.strerror}): choose another {option}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _holder(fd)
+            os.close(fd)
+            raise AutosearchError(f"{what} {str(path)!r} is being written by another command ({holder}): wait for "
+                                  f"it to end, or choose another {option}") from None
+        try:  # a holder that ended may have removed the file between our open and flock
+            same = os.path.samestat(os.stat(lock), os.fstat(fd))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else "python"
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps({"pid": os.getpid(), "command": command}).encode(), 0)
+        yield path
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            lock.unlink()  # before the lock goes: a waiting opener sees the file gone and retries
+        os.close(fd)
+
+
+class Build:
+    """An output folder being built over a long run (see :func:`building`).
+
+    Attributes:
+        path: the output.
+        folder: where to write now: ``path``, or a new folder beside it.
+        replacing: an output was there (``folder`` is then the new one beside it).
+    """
+
+    def __init__(self, path: Path, folder: Path, replacing: bool):
+        self.path, self.folder, self.replacing = path, folder, replacing
+        self.kept = False
+
+    def keep(self) -> None:
+        """The new output has something to keep: it stays (or, replacing, is swapped in)."""
+        self.kept = True
+
+
+@contextlib.contextmanager
+def building(path: str | os.PathLike, in_place: bool = False) -> Iterator[Build]:
+    """Build the output folder ``path`` over a long run (training), written as it goes.
+
+    With nothing at ``path`` (or an empty folder), the run writes into ``path`` itself,
+    so that a killed run leaves what it wrote, to be continued. With an output there
+    (``--force``), it writes into a new folder beside it, and the old output stays
+    until the new one is swapped in. Either way the block calls ``keep()`` once the new
+    output has something to keep; when the block ends without (an error or an
+    interrupt came first), what the block wrote is removed and ``path`` is as it was.
+    ``in_place``: continue the output at ``path`` (``--resume``), kept whatever happens.
+    Hold :func:`owned` and call :func:`check_output` first.
+    """
+    path = Path(path)
+    if in_place:
+        build = Build(path, path, replacing=False)
+        build.keep()
+        yield build
+        return
+    replacing = path.is_dir() and any(path.iterdir())
+    created = not path.exists()
+    if replacing:
+        folder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".new", dir=path.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(folder, 0o777 & ~umask)  # mkdtemp makes it private
+    else:
+        folder = path
+        folder.mkdir(exist_ok=True)
+    build = Build(path, folder, replacing)
+    try:
+        yield build
+    finally:
+        if build.kept and replacing:
+            replace_dir(folder, path)
+        elif not build.kept:
+            if replacing or created:
+                shutil.rmtree(folder, ignore_errors=True)
+            else:  # the user's empty folder: empty again
+                for item in folder.iterdir():
+                    _remove(item)
 
 
 def _inside(a: Path, b: Path) -> bool:
@@ -380,6 +507,19 @@ def write_episodes(path: Path, columns: Sequence[str], rows: Sequence[dict[str, 
         if not append:
             writer.writeheader()
         writer.writerows(rows)
+
+
+def truncate_episodes(path: Path, keep: int) -> None:
+    """Keep the header and the first ``keep`` rows of an ``episodes.csv`` (atomic):
+    those its run's counters say were finished, dropping any written after them (a
+    part-written last row included)."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    if len(lines) <= keep + 1 and (not lines or lines[-1].endswith("\n")):
+        return
+    with atomic_path(path) as tmp:
+        tmp.write_text("".join(lines[: keep + 1]))
 
 
 @dataclasses.dataclass
