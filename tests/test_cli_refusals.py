@@ -261,3 +261,24 @@ def test_full_disk_is_one_line_for_every_writer(bank, tmp_path, monkeypatch):
         one_line_error(r, f"the disk is full at '{tmp_path / name}' (No space left on device)")
         assert not (tmp_path / name).exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+# --- a second writer, while the first holds the output ---------------------------------------------------
+def test_a_second_writer_is_refused_at_once(bank, tmp_path, no_work):
+    from tests.test_rundir import held_elsewhere
+
+    commands = {
+        "run": ["eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+        "c-v0": ["collect", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+    }
+    for name, args in commands.items():
+        with held_elsewhere(tmp_path / name) as pid:
+            one_line_error(run(*args, "--out", tmp_path / name), f"is being written by another command (pid {pid}:")
+        assert not (tmp_path / name).exists()
+    # the holders were killed (SIGKILL): their lock files stay, locked by no one, and
+    # the next writer takes each over (and removes it when done)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".c-v0.lock", ".run.lock", "bank.h5"]
+    for name in commands:
+        with rundir.owned(tmp_path / name):
+            pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5"]

@@ -35,6 +35,7 @@ from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig, saved_guide
 from toolkit.provenance import file_sha256, git_commit
+from toolkit.rundir import owned
 from toolkit.rollout.config import FallbackConfig
 from toolkit.rollout.driver import EpisodeEnd, Observer, run_episodes
 from toolkit.settings import from_mapping, to_plain
@@ -156,8 +157,15 @@ def collect(cfg: CollectConfig, bank: WorldBank | None, out: str | os.PathLike, 
     at ``out`` it starts one. ``on_plan(to_run, committed)`` is called before the run.
     ``KeyboardInterrupt`` is re-raised with a note saying what was kept.
     """
+    check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
+    with owned(out, "dataset folder"):  # one writer: a second collect into it is refused at once
+        return _collect(cfg, bank, out, force, on_episode, argv, consolidate, resume, on_plan)
+
+
+def _collect(cfg: CollectConfig, bank: WorldBank | None, out: str | os.PathLike, force: bool, on_episode,
+             argv: list[str] | None, consolidate: bool, resume: bool, on_plan) -> CollectResult:
     t0 = time.perf_counter()
-    out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)
+    out = check_folder(out, force, inputs=[cfg.worlds, cfg.checkpoint], resume=resume)  # again, now that it is ours
     meta = load_metadata(locate(out)) if resume and is_dataset(out) else None
     dataset_id = schema.folder_dataset_id(out.name, cfg.dataset_id) if meta is None else None
     check_collect_memory(cfg)

@@ -24,7 +24,7 @@ import numpy as np
 from toolkit.errors import AutosearchError
 from toolkit.evaluate.rundir import write_curves
 from toolkit.provenance import provenance
-from toolkit.rundir import CURVES, EPISODES, check_output, is_run, output_dir, read_run, write_manifest
+from toolkit.rundir import CURVES, EPISODES, check_output, is_run, output_dir, owned, read_run, write_manifest
 
 #: Manifest entries every shard of one run must share.
 _SAME = ("world_bank_sha256", "checkpoint_sha256", "method_source", "label", "seed")
@@ -83,6 +83,13 @@ def join_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, forc
     """Join the shards' run folders ``paths`` into the run folder ``out``; return it."""
     runs = check_shards(paths)
     out = check_output(out, force=force, inputs=[r.path for r in runs], replaceable=is_run, what="run folder")
+    with owned(out, "run folder"):
+        check_output(out, force=force, inputs=[r.path for r in runs], replaceable=is_run, what="run folder")
+        _join_into(runs, out, argv)
+    return out
+
+
+def _join_into(runs: list, out: Path, argv: list[str] | None) -> None:
     header, rows, curves = None, [], {}
     for r in runs:
         h, body = _rows(r.path)
@@ -119,4 +126,3 @@ def join_shards(paths: Sequence[str | os.PathLike], out: str | os.PathLike, forc
         if joined:
             write_curves(tmp / CURVES, runs[0].dt, joined)
         write_manifest(tmp, manifest)
-    return out

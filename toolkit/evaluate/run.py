@@ -11,6 +11,7 @@ from toolkit.errors import AutosearchError
 from toolkit.evaluate.config import EvalConfig
 from toolkit.evaluate.rundir import check_eval_out, write_run
 from toolkit.evaluate.runner import EvalResult, run_eval
+from toolkit.rundir import owned
 
 
 def check_label(label: str | None) -> None:
@@ -29,6 +30,13 @@ def eval_run(cfg: EvalConfig, out: str | os.PathLike, force: bool = False, label
     saying that nothing was written."""
     check_label(label)
     check_eval_out(out, force, cfg)
+    with owned(out, "run folder"):  # one writer: a second eval into it is refused at once
+        check_eval_out(out, force, cfg)  # again, now that it is ours
+        return _eval_into(cfg, out, force, label, argv, on_plan, on_episode)
+
+
+def _eval_into(cfg: EvalConfig, out: str | os.PathLike, force: bool, label: str | None, argv: list[str] | None,
+               on_plan: Callable[[int], None] | None, on_episode: Callable[[dict], None] | None) -> EvalResult:
     bank = cfg.load_worlds()
     if on_plan is not None:
         on_plan(len(cfg.shard_range(cfg.episodes * len(bank))))
