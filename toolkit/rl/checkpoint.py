@@ -83,6 +83,11 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return data
 
 
+def non_finite(state: dict[str, torch.Tensor]) -> list[str]:
+    """Names of the floating-point tensors of ``state`` holding NaN or infinity."""
+    return [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+
+
 def load_state(module: torch.nn.Module, state: dict[str, torch.Tensor], what: str, path: str) -> None:
     """``module.load_state_dict(state)`` with one line naming what differs."""
     own = module.state_dict()

@@ -13,17 +13,18 @@
 - ``bc.csv``: the behaviour-cloning loss per batch (with a warm start);
 - ``tb/``: TensorBoard logs.
 
-A new run is written in place (a killed run can be resumed); replacing an existing run
-(``force``) builds the new one under a temporary name and swaps it in when it ends.
+The run folder has one writer (``toolkit.rundir.owned``): a second ``train`` (or
+``--resume``) into it is refused at once. A new run is written in place (a killed run
+can be resumed). Replacing an existing run (``force``) builds the new one under a
+temporary name and swaps it in only when it finishes: if it is interrupted or fails,
+it is discarded and the old run stays (``toolkit.rundir.building``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
-import shutil
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,8 @@ from toolkit.frontier.guide import saved_guide
 from toolkit.provenance import file_sha256, provenance
 from toolkit.rl.checkpoint import LATEST, load_checkpoint
 from toolkit.rl.config import TrainConfig
-from toolkit.rundir import EPISODES, atomic_path, check_output, is_run, read_run, replace_dir, write_manifest
+from toolkit.rundir import (EPISODES, Build, atomic_path, building, check_output, is_run, owned, read_run,
+                            truncate_episodes, write_manifest)
 from toolkit.settings import from_mapping
 
 
@@ -103,9 +105,7 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
               device: str = "cpu", argv: list[str] | None = None,
               on_iteration: Callable | None = None, on_bc: Callable | None = None) -> TrainOutcome:
     """Train ``cfg`` into the run folder ``out`` (or continue ``resume``, the latest
-    checkpoint of the run at ``out``)."""
-    from torch.utils.tensorboard import SummaryWriter
-
+    checkpoint of the run at ``out``), holding it for the run's life."""
     from toolkit.rl.trainer import Trainer, multi_gpu
 
     gpu = multi_gpu()
@@ -117,42 +117,68 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
             return TrainOutcome(Path(out), trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s,
                                 "finished")
     out = Path(out)
-    swap = created = False
     if resume is None:
         check_train_out(cfg, out, force)
-        swap = out.exists() and any(out.iterdir())
-        created = not out.exists()
-        folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".new", dir=out.parent)) if swap else out
-        folder.mkdir(exist_ok=True)
-    else:
-        folder = out
-        _truncate_episodes(folder / EPISODES, int(resume["infos"]["episodes"]))
+    with owned(out, "run folder"):
+        if resume is None:  # again, now that it is ours: another command may have written it meanwhile
+            check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
+        else:
+            _check_unchanged(resume)
+        with building(out, in_place=resume is not None) as build:
+            return _train_into(build, cfg, resume, device, argv, on_iteration, on_bc)
+
+
+def _check_unchanged(resume: dict) -> None:
+    """Refuse a resume whose checkpoint was replaced while the run folder was not ours."""
+    now = load_checkpoint(resume["path"])
+    if (now["iter"], now["infos"]) != (resume["iter"], resume["infos"]):
+        raise AutosearchError(f"{resume['path']!r} changed since it was read (another command trained the run on): "
+                              "run the command again")
+
+
+def _train_into(build: Build, cfg: TrainConfig, resume: dict | None, device: str, argv, on_iteration,
+                on_bc) -> TrainOutcome:
+    """The run in ``build.folder``; ``build.keep()`` once it has something to keep: a
+    new run a checkpoint, a replacement only a finished run."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from toolkit.rl.trainer import Diverged, Trainer
+
+    folder, out = build.folder, build.path
+    if resume is not None:
+        truncate_episodes(folder / EPISODES, int(resume["infos"]["episodes"]))
+    trainer = Trainer(cfg, folder, device=device, resume=resume)
+    write_manifest(folder, _manifest(cfg, "running", trainer, argv))
+    with atomic_path(folder / "config.yaml") as tmp:
+        tmp.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    bc = None
+    if resume is None and cfg.warm_start.dataset:
+        bc = warm_start(trainer, cfg, folder, on_bc)
+    # a resumed run drops the events logged after its checkpoint (steps > iteration):
+    # the checkpoint's own iteration stays
+    writer = SummaryWriter(log_dir=str(folder / "tb"), purge_step=trainer.iteration + 1 if resume else None)
+    status = "interrupted"
     try:
-        trainer = Trainer(cfg, folder, device=device, resume=resume)
-        write_manifest(folder, _manifest(cfg, "running", trainer, argv))
-        with atomic_path(folder / "config.yaml") as tmp:
-            tmp.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
-        bc = None
-        if resume is None and cfg.warm_start.dataset:
-            bc = warm_start(trainer, cfg, folder, on_bc)
-        # a resumed run drops the events logged after its checkpoint (steps > iteration):
-        # the checkpoint's own iteration stays
-        writer = SummaryWriter(log_dir=str(folder / "tb"), purge_step=trainer.iteration + 1 if resume else None)
-        status = "interrupted"
-        try:
-            trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration, writer=writer)
-            status = "finished"
-        finally:
-            writer.close()
-            write_manifest(folder, _manifest(cfg, status, trainer, argv))
-            if swap:
-                replace_dir(folder, out)
-    except BaseException:
-        # nothing worth keeping (e.g. a world bank that is missing): the old run stays,
-        # and a folder made here goes
-        if (swap or created) and folder.exists() and not (folder / "checkpoints" / LATEST).exists():
-            shutil.rmtree(folder, ignore_errors=True)
+        trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration, writer=writer)
+        status = "finished"
+    except Diverged as exc:
+        status = "diverged"
+        kept = (f"the new run was discarded and {str(out)!r} left as it was" if build.replacing else
+                f"the run stopped there, {str(out / 'checkpoints' / LATEST)!r} holds iteration {exc.kept}, the last "
+                "finite state")
+        raise AutosearchError(f"training diverged at iteration {exc.iteration}: {exc.what}; {kept}: train again "
+                              "with a lower ppo.learning_rate or ppo.max_grad_norm") from None
+    except KeyboardInterrupt as exc:
+        exc.add_note(f"{str(out)!r} was left as it was; the new run was discarded (run it again to replace the run)"
+                     if build.replacing else
+                     f"{str(out / 'checkpoints' / LATEST)!r} holds iteration {trainer.iteration}, the last one "
+                     f"finished: continue with 'autosearch train --resume {out}'")
         raise
+    finally:
+        writer.close()
+        write_manifest(folder, _manifest(cfg, status, trainer, argv))
+        if status == "finished" or not build.replacing and (folder / "checkpoints" / LATEST).exists():
+            build.keep()
     return TrainOutcome(out, trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s, status, bc)
 
 
@@ -172,12 +198,3 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
     trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)
     trainer.save("bc.pt")
     return result
-
-
-def _truncate_episodes(path: Path, keep: int) -> None:
-    """Keep the header and the first ``keep`` rows: those the checkpoint counted."""
-    if not path.exists():
-        return
-    lines = path.read_text().splitlines(keepends=True)
-    with atomic_path(path) as tmp:
-        tmp.write_text("".join(lines[: keep + 1]))

@@ -10,12 +10,19 @@ Resumption restores parameters, optimiser, normalisers, curriculum levels and it
 stream, counters and torch's random state; the envs restart their episodes (from a
 seed derived from the run's seed and the iteration), so resuming one checkpoint twice
 gives identical parameters.
+
+Every checkpoint holds the state after a finished iteration, and only that: the state
+is copied in memory when an iteration ends (its episodes.csv rows written), and a run
+stopped inside an iteration (Ctrl-C, or a loss or parameter that is not finite) goes
+back to that copy, writes it, and cuts episodes.csv to its rows, so the run continues
+from it as from any checkpoint.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 import time
 from collections import deque
@@ -29,11 +36,11 @@ from rsl_rl.algorithms import PPO
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import FrontierGuide
-from toolkit.rl.checkpoint import LATEST, load_state, save_checkpoint
+from toolkit.rl.checkpoint import LATEST, load_state, non_finite, save_checkpoint
 from toolkit.rl.config import TrainConfig, rsl_rl_config
 from toolkit.rl.curriculum import Curriculum, training_bank
 from toolkit.rl.env import SearchVecEnv
-from toolkit.rundir import write_episodes
+from toolkit.rundir import truncate_episodes, write_episodes
 from toolkit.sim.batch import BatchSim
 
 #: Columns of a training run's episodes.csv (the data of the paper's Fig. 8).
@@ -69,6 +76,21 @@ class IterationStats:
     """rsl-rl's ``Train/mean_episode_length``: their mean length in steps."""
     mean_std: float = float("nan")
     """rsl-rl's ``Policy/mean_std``: the mean spread of the action distribution."""
+
+
+class Diverged(AutosearchError):
+    """Training reached a loss or parameter that is not finite.
+
+    Attributes:
+        iteration: the iteration that produced it.
+        what: what was not finite, in words.
+        kept: the iteration of the state the run went back to (the last finite one).
+    """
+
+    def __init__(self, iteration: int, what: str, kept: int):
+        self.iteration, self.what, self.kept = iteration, what, kept
+        super().__init__(f"training diverged at iteration {iteration}: {what}; the run went back to iteration {kept}, "
+                         "the last finite state")
 
 
 def multi_gpu() -> dict | None:
@@ -164,6 +186,28 @@ class Trainer:
             "curriculum": self.curriculum.state(), "torch_rng": torch.get_rng_state(),
         }
 
+    def restore(self, payload: dict[str, Any]) -> None:
+        """Go back to ``payload`` (a copy of ``payload()`` made when an iteration ended)."""
+        self.load_weights(payload, optimizer=True)
+        self.iteration = int(payload["iter"])
+        counters = payload["infos"]
+        self.env_steps, self.episodes, self.wall_s = (int(counters["env_steps"]), int(counters["episodes"]),
+                                                      float(counters["wall_s"]))
+        self.curriculum.load_state(payload["curriculum"])
+        torch.set_rng_state(payload["torch_rng"])
+
+    def check_finite(self, what: str, losses: dict[str, float] | None = None) -> str | None:
+        """What of the losses and the actor's and critic's state is not finite, in
+        words (None: all finite); ``what`` names the step that made them."""
+        bad = sorted(k for k, v in (losses or {}).items() if not math.isfinite(v))
+        if bad:
+            return f"{what} gave a loss that is not finite ({', '.join(f'{k} {losses[k]}' for k in bad)})"
+        for name, module in (("actor", self.alg.actor), ("critic", self.alg.critic)):
+            tensors = non_finite(module.state_dict())
+            if tensors:
+                return f"{what} left the {name}'s {', '.join(tensors[:3])} not finite (NaN or infinity)"
+        return None
+
     def save(self, name: str | None = None) -> Path | None:
         """``checkpoints/model_<iteration>.pt`` (or ``name``) and ``latest.pt``."""
         if not self.log:
@@ -250,18 +294,29 @@ class Trainer:
     def train(self, iterations: int, on_iteration: Callable[[IterationStats], None] | None = None,
               writer=None) -> list[IterationStats]:
         """Run ``iterations`` iterations (or until ``time_limit_s``), appending to
-        episodes.csv every iteration and checkpointing every ``checkpoint_every``; a
-        Ctrl-C writes a checkpoint of the last finished iteration, then stops."""
+        episodes.csv every iteration and checkpointing every ``checkpoint_every``. A
+        Ctrl-C, or a loss or parameter that is not finite (``Diverged``), stops the run
+        at the last finished iteration (see the module doc) and checkpoints it."""
         history = []
         csv_path = self.run_dir / "episodes.csv" if self.log else None
         target = self.iteration + iterations
+        if self.log and not csv_path.exists():  # a run stopped in its first iteration is still a readable run
+            write_episodes(csv_path, TRAIN_COLUMNS, [])
+        finished = copy.deepcopy(self.payload())
         try:
             while self.iteration < target:
                 stats = self.run_iteration()
+                problem = self.check_finite("the update", stats.losses)
+                if problem is not None:
+                    diverged = self.iteration
+                    self._stop_at(finished)
+                    raise Diverged(diverged, problem, self.iteration)
+                if self.log:
+                    write_episodes(csv_path, TRAIN_COLUMNS, self._rows, append=True)
+                self._rows = []
+                finished = copy.deepcopy(self.payload())  # the iteration has ended, its rows are on disk
                 history.append(stats)
                 if self.log:
-                    write_episodes(csv_path, TRAIN_COLUMNS, self._rows, append=csv_path.exists())
-                    self._rows = []
                     if writer is not None:
                         self.write_scalars(writer, stats)
                     if self.iteration % self.cfg.checkpoint_every == 0:
@@ -271,11 +326,20 @@ class Trainer:
                 if self.cfg.time_limit_s and self.wall_s >= self.cfg.time_limit_s:
                     break
         except KeyboardInterrupt:
-            self.save()
+            self._stop_at(finished)
             raise
         if history and self.iteration % self.cfg.checkpoint_every != 0:
             self.save()
         return history
+
+    def _stop_at(self, finished: dict[str, Any]) -> None:
+        """Go back to the state of the last finished iteration, checkpoint it and cut
+        episodes.csv to its rows."""
+        self.restore(finished)
+        self._rows = []
+        if self.log:
+            self.save()
+            truncate_episodes(self.run_dir / "episodes.csv", self.episodes)
 
     def write_scalars(self, writer, s: IterationStats) -> None:
         it = s.iteration

@@ -1,0 +1,180 @@
+"""Training under hostile use: a second writer, Ctrl-C inside an iteration, an
+interrupted --force, a run that diverges; each case by its exit code, its one line,
+and what is on disk after."""
+
+import csv
+import shutil
+
+import pytest
+import torch
+import yaml
+from typer.testing import CliRunner
+
+from cli import app
+from tests.rl.conftest import SIM
+from tests.test_cli_worlds import one_line_error
+from tests.test_rundir import held_elsewhere
+from toolkit.rl.checkpoint import load_checkpoint, non_finite
+from toolkit.rundir import read_run
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def train(*args):
+    return invoke("train", *args, "--threads", 1, "--torch-threads", 1)
+
+
+def write_config(path, banks, **changes):
+    proc, subt = banks
+    data = {"worlds": str(proc), "subt_worlds": str(subt), "envs": 6, "iterations": 4, "checkpoint_every": 1,
+            "sim": SIM.to_dict(), "ppo": {"num_steps_per_env": 10, "num_mini_batches": 2},
+            "curriculum": {"held_out": []}}
+    for key, value in changes.items():
+        if isinstance(value, dict):
+            data[key] = {**data.get(key, {}), **value}
+        else:
+            data[key] = value
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def config(banks, tmp_path_factory):
+    return write_config(tmp_path_factory.mktemp("cfg") / "tiny.yaml", banks)
+
+
+@pytest.fixture(scope="module")
+def reference(config, tmp_path_factory):
+    """An uninterrupted 4-iteration run, checkpointed every iteration."""
+    run = tmp_path_factory.mktemp("ref") / "run"
+    r = train("--config", config, "--out", run)
+    assert r.exit_code == 0, r.output
+    return run
+
+
+def interrupt_update(monkeypatch, call: int) -> None:
+    """Ctrl-C inside the ``call``-th PPO update of the process, after the update changed
+    the parameters and the optimiser (the worst moment: nothing of it may be saved)."""
+    from rsl_rl.algorithms import PPO
+
+    real, calls = PPO.update, []
+
+    def update(self):
+        out = real(self)
+        calls.append(1)
+        if len(calls) == call:
+            raise KeyboardInterrupt
+        return out
+
+    monkeypatch.setattr(PPO, "update", update)
+
+
+def assert_same_state(a: dict, b: dict) -> None:
+    """Two checkpoints hold the same training state (wall time aside)."""
+    assert a["iter"] == b["iter"]
+    assert {k: v for k, v in a["infos"].items() if k != "wall_s"} == {k: v for k, v in b["infos"].items()
+                                                                       if k != "wall_s"}
+    for part in ("actor_state_dict", "critic_state_dict"):
+        assert a[part].keys() == b[part].keys()
+        different = [k for k in a[part] if not torch.equal(a[part][k], b[part][k])]
+        assert different == [], (part, different)
+    sa, sb = a["optimizer_state_dict"]["state"], b["optimizer_state_dict"]["state"]
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        assert all(torch.equal(torch.as_tensor(sa[k][n]), torch.as_tensor(sb[k][n])) for n in sa[k]), k
+    assert a["learning_rate"] == b["learning_rate"] and a["curriculum"] == b["curriculum"]
+    assert torch.equal(a["torch_rng"], b["torch_rng"])
+
+
+def rows(run) -> list[dict]:
+    """episodes.csv without the wall-clock column."""
+    with open(run / "episodes.csv", newline="") as fh:
+        return [{k: v for k, v in row.items() if k != "wall_s"} for row in csv.DictReader(fh)]
+
+
+# --- Ctrl-C saves the last finished iteration, exactly -------------------------------------------------
+def test_ctrl_c_inside_an_update_saves_the_last_finished_iteration(config, reference, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    interrupt_update(monkeypatch, 3)
+    r = train("--config", config, "--out", run)
+    assert r.exit_code == 130, r.output
+    assert r.stderr.strip().splitlines()[-1] == (
+        f"interrupted: '{run}/checkpoints/latest.pt' holds iteration 2, the last one finished: continue with "
+        f"'autosearch train --resume {run}'")
+    saved = load_checkpoint(run / "checkpoints" / "latest.pt")
+    clean = load_checkpoint(reference / "checkpoints" / "model_000002.pt")
+    assert_same_state(saved, clean)  # not one Adam step, episode or env-step of iteration 3
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["latest.pt", "model_000001.pt",
+                                                                       "model_000002.pt"]
+    m = read_run(run).manifest
+    assert (m["status"], m["iterations"], m["episodes"]) == ("interrupted", 2, clean["infos"]["episodes"])
+    assert rows(run) == rows(reference)[: clean["infos"]["episodes"]]
+    monkeypatch.undo()
+    # resumed to 4, it is the uninterrupted run's iteration 2 resumed to 4
+    other = tmp_path / "other"
+    shutil.copytree(reference, other)
+    shutil.copy(other / "checkpoints" / "model_000002.pt", other / "checkpoints" / "latest.pt")
+    for folder in (run, other):
+        r = train("--resume", folder, "--iterations", 4)
+        assert r.exit_code == 0 and "finished: 4 iterations" in r.stdout, r.output
+    assert_same_state(load_checkpoint(run), load_checkpoint(other))
+    assert rows(run) == rows(other) and [int(x["episode"]) for x in rows(run)] == list(range(len(rows(run))))
+
+
+# --- a run folder has one writer -----------------------------------------------------------------------
+def test_a_second_train_into_a_run_folder_is_refused(config, reference, tmp_path):
+    run = tmp_path / "run"
+    with held_elsewhere(run) as pid:
+        one_line_error(train("--config", config, "--out", run), f"run folder '{run}' is being written by another "
+                                                                 f"command (pid {pid}:")
+        one_line_error(train("--config", config, "--out", run, "--force"), "is being written by another command")
+    assert not run.exists()
+    copy = tmp_path / "copy"
+    shutil.copytree(reference, copy)
+    before = (copy / "manifest.json").read_text()
+    with held_elsewhere(copy):
+        one_line_error(train("--resume", copy, "--iterations", 6), "is being written by another command")
+    assert (copy / "manifest.json").read_text() == before
+
+
+# --- --force swaps in only a finished run ---------------------------------------------------------------
+def test_force_replaces_a_run_only_with_a_finished_one(config, reference, banks, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    interrupt_update(monkeypatch, 2)
+    r = train("--config", config, "--out", run, "--force")
+    assert r.exit_code == 130, r.output
+    assert r.stderr.strip().splitlines()[-1] == (f"interrupted: '{run}' was left as it was; the new run was discarded "
+                                                 "(run it again to replace the run)")
+    monkeypatch.undo()
+    diverging = write_config(tmp_path / "lr.yaml", banks, ppo={"learning_rate": 1e6})
+    one_line_error(train("--config", diverging, "--out", run, "--force"),
+                   f"the new run was discarded and '{run}' left as it was")
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lr.yaml", "run"]  # no new folder left beside it
+    one = write_config(tmp_path / "one.yaml", banks, iterations=1)
+    r = train("--config", one, "--out", run, "--force")
+    assert r.exit_code == 0, r.output
+    assert read_run(run).manifest["iterations"] == 1 and sorted(p.name for p in tmp_path.iterdir()) == [
+        "lr.yaml", "one.yaml", "run"]
+
+
+# --- divergence ----------------------------------------------------------------------------------------------
+def test_a_diverging_run_stops_at_its_last_finite_iteration(banks, tmp_path):
+    run = tmp_path / "run"
+    r = train("--config", write_config(tmp_path / "lr.yaml", banks, ppo={"learning_rate": 1e6}), "--out", run)
+    one_line_error(r, "training diverged at iteration ")
+    line = r.stderr.strip()
+    diverged = int(line.split("training diverged at iteration ")[1].split(":")[0])
+    assert f"holds iteration {diverged - 1}, the last finite state: train again with a lower ppo.learning_rate" in line
+    ckpt = load_checkpoint(run / "checkpoints" / "latest.pt")
+    assert ckpt["iter"] == diverged - 1
+    assert non_finite(ckpt["actor_state_dict"]) == [] and non_finite(ckpt["critic_state_dict"]) == []
+    m = read_run(run).manifest
+    assert (m["status"], m["iterations"]) == ("diverged", diverged - 1)
+    assert len(read_run(run)) == ckpt["infos"]["episodes"]
