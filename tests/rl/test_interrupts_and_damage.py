@@ -1,9 +1,10 @@
-"""Training under hostile use: a second writer, Ctrl-C inside an iteration, an
-interrupted --force, a run that diverges; each case by its exit code, its one line,
-and what is on disk after."""
+"""Training and its checkpoints under hostile use: a second writer, Ctrl-C inside an
+iteration, an interrupted --force, damaged and diverged checkpoints, crafted files;
+each case by its exit code, its one line, and what is on disk after."""
 
 import csv
 import shutil
+import zipfile
 
 import pytest
 import torch
@@ -164,7 +165,7 @@ def test_force_replaces_a_run_only_with_a_finished_one(config, reference, banks,
         "lr.yaml", "one.yaml", "run"]
 
 
-# --- divergence ----------------------------------------------------------------------------------------------
+# --- divergence, damage -----------------------------------------------------------------------------------
 def test_a_diverging_run_stops_at_its_last_finite_iteration(banks, tmp_path):
     run = tmp_path / "run"
     r = train("--config", write_config(tmp_path / "lr.yaml", banks, ppo={"learning_rate": 1e6}), "--out", run)
@@ -178,3 +179,72 @@ def test_a_diverging_run_stops_at_its_last_finite_iteration(banks, tmp_path):
     m = read_run(run).manifest
     assert (m["status"], m["iterations"]) == ("diverged", diverged - 1)
     assert len(read_run(run)) == ckpt["infos"]["episodes"]
+
+
+def nan_actor(src, dst):
+    data = torch.load(src, weights_only=True)
+    data["actor_state_dict"] = {k: torch.full_like(v, float("nan")) if v.is_floating_point() else v
+                                for k, v in data["actor_state_dict"].items()}
+    torch.save(data, dst)
+
+
+def flip_a_weight_byte(src, dst):
+    """``dst``: ``src`` with one byte of its first tensor record changed (its CRC then fails)."""
+    shutil.copy(src, dst)
+    with zipfile.ZipFile(dst) as z:
+        info = next(i for i in z.infolist() if "/data/" in i.filename)
+    with open(dst, "r+b") as fh:
+        fh.seek(info.header_offset + 26)
+        n, m = (int.from_bytes(fh.read(2), "little") for _ in range(2))
+        at = info.header_offset + 30 + n + m + 8
+        fh.seek(at)
+        byte = fh.read(1)
+        fh.seek(at)
+        fh.write(bytes([byte[0] ^ 0x40]))
+
+
+def test_damaged_and_diverged_checkpoints_are_refused_everywhere(reference, banks, tmp_path):
+    proc, _ = banks
+    latest = reference / "checkpoints" / "latest.pt"
+    flip_a_weight_byte(latest, tmp_path / "crc.pt")
+    assert torch.load(tmp_path / "crc.pt", weights_only=True)["format"]  # torch alone reads it without a word
+    nan_actor(latest, tmp_path / "nan.pt")
+    for name, message in (("crc.pt", "fails its checksum (the file changed after it was written)"),
+                          ("nan.pt", "hold NaN or infinity (the training diverged): use an earlier checkpoint")):
+        ckpt = tmp_path / name
+        one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "p.onnx"), message)
+        one_line_error(invoke("eval", "--method", "ppo", "--checkpoint", ckpt, "--worlds", proc, "--episodes", 1,
+                              "--out", tmp_path / "ev"), message)
+        one_line_error(invoke("collect", "--method", "ppo", "--checkpoint", ckpt, "--worlds", proc, "--episodes", 1,
+                              "--out", tmp_path / "c-v0"), message)
+        run = tmp_path / f"run_{name}"
+        shutil.copytree(reference, run)
+        shutil.copy(ckpt, run / "checkpoints" / "latest.pt")
+        one_line_error(train("--resume", run, "--iterations", 6), message)
+        assert read_run(run).manifest["iterations"] == 4
+    assert not any((tmp_path / p).exists() for p in ("p.onnx", "ev", "c-v0"))
+
+
+# --- crafted files ------------------------------------------------------------------------------------------
+def test_crafted_and_foreign_files_are_refused_in_one_line(reference, banks, tmp_path):
+    proc, _ = banks
+    good = torch.load(reference / "checkpoints" / "latest.pt", weights_only=True)
+    torch.save({**good, "config": "hello"}, tmp_path / "cfg.pt")
+    torch.save({**good, "rsl_rl": None}, tmp_path / "rsl.pt")
+    (tmp_path / "raw.pt").write_bytes(__import__("pickle").dumps({"a": 1}, protocol=4))
+    r = invoke("export-policy", reference, "--format", "torchscript", "--out", tmp_path / "ts.pt")
+    assert r.exit_code == 0, r.output
+    cases = (("cfg.pt", "its config is not what 'autosearch train' writes"),
+             ("rsl.pt", "its rsl_rl is not what 'autosearch train' writes"),
+             ("raw.pt", "is not a readable checkpoint"),  # and no torch warning before the line
+             ("ts.pt", "is a TorchScript export (what 'autosearch export-policy' writes), not a training checkpoint"))
+    for name, message in cases:
+        ckpt = tmp_path / name
+        one_line_error(invoke("eval", "--method", "ppo", "--checkpoint", ckpt, "--worlds", proc, "--episodes", 1,
+                              "--out", tmp_path / "ev"), message)
+        one_line_error(invoke("view", proc, "--world", "easy_a", "--policy", "ppo", "--checkpoint", ckpt, "--out",
+                              tmp_path / "v.png"), message)
+        one_line_error(invoke("collect", "--method", "ppo", "--checkpoint", ckpt, "--worlds", proc, "--episodes", 1,
+                              "--out", tmp_path / "c-v0"), message)
+        one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "x.onnx"), message)
+    assert not any((tmp_path / p).exists() for p in ("ev", "v.png", "c-v0", "x.onnx"))

@@ -13,12 +13,19 @@ rsl-rl user loads the file with ``OnPolicyRunner.load`` into a runner built from
 ``rsl_rl`` (it sets ``current_learning_iteration`` to ``iter`` and returns ``infos``;
 its ``learn(n)`` then runs n more iterations). Version 1 files (``iteration`` and the
 counters at the top) are read as version 2.
+
+Reading checks what ``torch.load`` does not: the zip archive's CRCs (torch reads
+records without them, so a flipped bit in a weight loads as a wrong number), the
+kinds of the entries the toolkit reads (a crafted file's ``config`` or ``rsl_rl``
+that is not a mapping), and that the actor's and critic's tensors are finite (a run
+that diverged).
 """
 
 from __future__ import annotations
 
 import os
 import pickle
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -56,8 +63,11 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         path = latest
     if not path.is_file():
         raise AutosearchError(f"checkpoint {str(path)!r} not found: check the path (runs/NAME/checkpoints/latest.pt)")
+    _check_archive(path)
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns before failing on files of other kinds: the error says it
+            warnings.simplefilter("ignore")
+            data = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         if "Unsupported global" in str(exc):  # an object type outside tensors and plain values
             raise AutosearchError(f"{str(path)!r} holds Python objects that autosearch does not unpickle (weights "
@@ -79,8 +89,59 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     for key in ("config", "rsl_rl", "obs_shapes", "actor_state_dict"):
         if key not in data:
             raise AutosearchError(f"{str(path)!r} has no {key!r}: the checkpoint is incomplete")
+    _check_contents(data, path)
     data["path"] = str(path)
     return data
+
+
+def is_torchscript(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a TorchScript archive (what ``torch.jit.save`` writes)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return any(name.endswith("/constants.pkl") for name in archive.namelist())
+    except (zipfile.BadZipFile, OSError):
+        return False
+
+
+def _check_archive(path: Path) -> None:
+    """Refuse a TorchScript export, and an archive a record of which fails its CRC."""
+    if not zipfile.is_zipfile(path):
+        return  # an older torch format, or not torch's: torch.load says which
+    if is_torchscript(path):
+        raise AutosearchError(f"{str(path)!r} is a TorchScript export (what 'autosearch export-policy' writes), not a "
+                              "training checkpoint: give the checkpoint it was exported from")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError):
+        bad = "its zip directory"
+    if bad is not None:
+        raise AutosearchError(f"{str(path)!r} is damaged: {bad.rpartition('/')[2] or bad} fails its checksum (the "
+                              "file changed after it was written): use another checkpoint of the run")
+
+
+def _check_contents(data: dict[str, Any], path: Path) -> None:
+    """Refuse entries of the wrong kind and tensors that are not finite."""
+    shapes = {"config": dict, "rsl_rl": dict, "obs_shapes": dict, "actor_state_dict": dict}
+    wrong = [k for k, kind in shapes.items() if not isinstance(data[k], kind)]
+    if not wrong and not isinstance(data["config"].get("sim"), dict):
+        wrong = ["config.sim"]
+    if not wrong:
+        wrong = [f"rsl_rl.{k}" for k in ("actor", "obs_groups") if not isinstance(data["rsl_rl"].get(k), dict)]
+    if not wrong and not (isinstance(data.get("iter", 0), int) and isinstance(data.get("infos", {}), dict)):
+        wrong = ["iter or infos"]
+    for part in ("actor_state_dict", "critic_state_dict"):
+        state = data.get(part, {})
+        if not wrong and not (isinstance(state, dict) and all(isinstance(v, torch.Tensor) for v in state.values())):
+            wrong = [part]
+    if wrong:
+        raise AutosearchError(f"{str(path)!r}: its {wrong[0]} is not what 'autosearch train' writes (the file was "
+                              "made or edited elsewhere): give a checkpoint written by 'autosearch train'")
+    for part in ("actor_state_dict", "critic_state_dict"):
+        bad = non_finite(data.get(part, {}))
+        if bad:
+            raise AutosearchError(f"{str(path)!r}: the {part.split('_')[0]}'s {', '.join(bad[:3])} hold NaN or "
+                                  "infinity (the training diverged): use an earlier checkpoint of the run")
 
 
 def non_finite(state: dict[str, torch.Tensor]) -> list[str]:
