@@ -1,6 +1,6 @@
 """Training and its checkpoints under hostile use: a second writer, Ctrl-C inside an
-iteration, an interrupted --force, damaged and diverged checkpoints, crafted files;
-each case by its exit code, its one line, and what is on disk after."""
+iteration, an interrupted --force, damaged, diverged and foreign checkpoints, crafted
+files; each case by its exit code, its one line, and what is on disk after."""
 
 import csv
 import shutil
@@ -225,7 +225,7 @@ def test_damaged_and_diverged_checkpoints_are_refused_everywhere(reference, bank
     assert not any((tmp_path / p).exists() for p in ("p.onnx", "ev", "c-v0"))
 
 
-# --- crafted files ------------------------------------------------------------------------------------------
+# --- crafted files and foreign checkpoints ------------------------------------------------------------------
 def test_crafted_and_foreign_files_are_refused_in_one_line(reference, banks, tmp_path):
     proc, _ = banks
     good = torch.load(reference / "checkpoints" / "latest.pt", weights_only=True)
@@ -248,3 +248,16 @@ def test_crafted_and_foreign_files_are_refused_in_one_line(reference, banks, tmp
                               "--out", tmp_path / "c-v0"), message)
         one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "x.onnx"), message)
     assert not any((tmp_path / p).exists() for p in ("ev", "v.png", "c-v0", "x.onnx"))
+
+
+def test_a_foreign_latest_checkpoint_is_not_resumed(config, reference, banks, tmp_path):
+    four = tmp_path / "four"
+    r = train("--config", write_config(tmp_path / "four.yaml", banks, envs=4, iterations=1), "--out", four)
+    assert r.exit_code == 0, r.output
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    shutil.copy(four / "checkpoints" / "latest.pt", run / "checkpoints" / "latest.pt")
+    before = (run / "episodes.csv").read_text()
+    one_line_error(train("--resume", run, "--iterations", 6), "is not this run's checkpoint: its settings differ from "
+                                                             "the run's manifest (envs)")
+    assert (run / "episodes.csv").read_text() == before and read_run(run).manifest["config"]["envs"] == 6

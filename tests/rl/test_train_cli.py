@@ -311,6 +311,9 @@ def test_a_guided_policy_trains_evaluates_and_exports(trained, banks, tmp_path):
     ckpt = load_checkpoint(str(old / "checkpoints" / "latest.pt"))
     del ckpt["config"]["guide"]["clearance"]
     torch.save(ckpt, old / "checkpoints" / "latest.pt")
+    manifest = json.loads((old / "manifest.json").read_text())  # written then too, without the setting
+    del manifest["config"]["guide"]["clearance"]
+    (old / "manifest.json").write_text(json.dumps(manifest))
     assert checkpoint_guide(ckpt).clearance == 0.02
     assert resume_config(old)[0].guide == GuideConfig(method="camera-frontier", clearance=0.02)
 

@@ -81,14 +81,43 @@ def resume_config(run: str | os.PathLike, iterations: int | None = None,
         raise AutosearchError(f"{str(run)!r} is a run of kind {r.kind!r}, not a training run: give a folder written "
                               "by 'autosearch train'")
     ckpt = load_checkpoint(Path(run) / "checkpoints" / LATEST)
-    data = dict(ckpt["config"])
-    if data.get("guide"):  # trained before a guide setting existed: its old value
-        data["guide"] = saved_guide(data["guide"])
+    saved = _settings(ckpt["config"], f"{ckpt['path']} config")
+    own = _settings(r.manifest.get("config"), f"{run} manifest config", strict=False)
+    if own is not None and _totals_aside(own) != _totals_aside(saved):
+        a, b = _totals_aside(own), _totals_aside(saved)
+        keys = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+        raise AutosearchError(f"{ckpt['path']!r} is not this run's checkpoint: its settings differ from the run's "
+                              f"manifest ({', '.join(keys)}): put back the run's own latest.pt (or copy one of its "
+                              "checkpoints/model_*.pt there)")
+    data = saved.to_dict()
     if iterations is not None:
         data["iterations"] = iterations
     if time_limit_s is not None:
         data["time_limit_s"] = time_limit_s
     return from_mapping(TrainConfig, data, f"{run} config"), ckpt
+
+
+def _settings(data: Any, where: str, strict: bool = True) -> TrainConfig | None:
+    """A saved config as a TrainConfig, a setting added since taking its old value
+    (``strict`` False: None where it cannot be read, e.g. a manifest of an old run)."""
+    if not isinstance(data, dict):
+        if strict:
+            raise AutosearchError(f"{where} is not a mapping of settings")
+        return None
+    data = dict(data)
+    if isinstance(data.get("guide"), dict):  # trained before a guide setting existed: its old value
+        data["guide"] = saved_guide(data["guide"])
+    try:
+        return from_mapping(TrainConfig, data, where)
+    except AutosearchError:
+        if strict:
+            raise
+        return None
+
+
+def _totals_aside(cfg: TrainConfig) -> dict[str, Any]:
+    """The settings that make a run what it is: all but the totals ``--resume`` may change."""
+    return {k: v for k, v in cfg.to_dict().items() if k not in ("iterations", "time_limit_s")}
 
 
 def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Path:
