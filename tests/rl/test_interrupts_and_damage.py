@@ -1,6 +1,7 @@
 """Training and its checkpoints under hostile use: a second writer, Ctrl-C inside an
 iteration, an interrupted --force, damaged, diverged and foreign checkpoints, crafted
-files; each case by its exit code, its one line, and what is on disk after."""
+files, impossible settings; each case by its exit code, its one line, and what is on
+disk after."""
 
 import csv
 import shutil
@@ -261,3 +262,36 @@ def test_a_foreign_latest_checkpoint_is_not_resumed(config, reference, banks, tm
     one_line_error(train("--resume", run, "--iterations", 6), "is not this run's checkpoint: its settings differ from "
                                                              "the run's manifest (envs)")
     assert (run / "episodes.csv").read_text() == before and read_run(run).manifest["config"]["envs"] == 6
+
+
+# --- impossible settings ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("section, key, value, message", [
+    ("model", "activation", "banana", "model.activation 'banana': use one of elu, selu"),
+    ("model", "hidden_dims", [], "model.hidden_dims []: give one or more layer widths"),
+    ("model", "hidden_dims", [-5], "model.hidden_dims [-5]: give one or more layer widths, each at least 1"),
+    ("model", "lidar_dense", 0, "model.lidar_dense must be at least 1, got 0"),
+    ("model", "crop_dense", 0, "model.crop_dense must be at least 1, got 0"),
+    ("model", "lidar_channels", [8, 0], "model.lidar_channels [8, 0]: each must be at least 1"),
+    ("model", "init_std", -1.0, "model.init_std must be positive, got -1.0"),
+    ("ppo", "num_mini_batches", 1000, "ppo.num_mini_batches (1,000) must not exceed the rollout's 60 transitions"),
+    ("ppo", "num_steps_per_env", 10 ** 8, "would need about"),
+    ("ppo", "clip_param", -0.2, "ppo.clip_param must be positive, got -0.2"),
+    ("ppo", "max_grad_norm", -1.0, "ppo.max_grad_norm must be positive, got -1.0"),
+    ("ppo", "desired_kl", -0.01, "ppo.desired_kl must be positive, got -0.01"),
+    ("ppo", "entropy_coef", -1.0, "ppo.entropy_coef must be 0 or more, got -1.0"),
+    (None, "envs", 100_000_000, "envs 100,000,000 (--envs) is over the limit of 65,536 environments"),
+])
+def test_impossible_settings_are_refused_before_any_work(banks, tmp_path, section, key, value, message):
+    change = {section: {key: value}} if section else {key: value}
+    one_line_error(train("--config", write_config(tmp_path / "c.yaml", banks, **change), "--out", tmp_path / "run"),
+                   message)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_setting_given_twice_and_envs_beyond_the_cap(config, tmp_path):
+    (tmp_path / "dup.yaml").write_text("envs: 6\n" + config.read_text())
+    one_line_error(train("--config", tmp_path / "dup.yaml", "--out", tmp_path / "run"),
+                   f"training config '{tmp_path / 'dup.yaml'}' sets 'envs' twice (lines 1 and ")
+    one_line_error(train("--config", config, "--envs", 100_000_000, "--out", tmp_path / "run"),
+                   "is over the limit of 65,536 environments")
+    assert not (tmp_path / "run").exists()

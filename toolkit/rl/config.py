@@ -5,15 +5,23 @@ rsl-rl's runner dict only at that boundary (``rsl_rl_config``)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig
+from toolkit.memory import check_fits
 from toolkit.rl.curriculum import CurriculumConfig
+from toolkit.rollout.config import MAX_ENVS, read_yaml
 from toolkit.settings import config_relative, from_mapping, merge, to_plain
 from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
+
+#: Activations rsl-rl builds (``rsl_rl.utils.resolve_nn_activation``), named here so a
+#: config is checked without importing rsl-rl.
+ACTIVATIONS = ("elu", "selu", "relu", "crelu", "lrelu", "tanh", "sigmoid", "softplus", "gelu", "swish", "mish",
+               "identity")
 
 #: The policy's observation crops: 16 x 16 cells of 0.5 m at scales 1 and 4 (8 m and
 #: 32 m around the robot), chosen by measurement with ``bench train``.
@@ -57,6 +65,12 @@ class PPOConfig:
                 raise AutosearchError(f"ppo.{name} must be at least 1")
         if not 0 < self.gamma <= 1 or not 0 <= self.lam <= 1 or self.learning_rate <= 0:
             raise AutosearchError("ppo needs 0 < gamma <= 1, 0 <= lam <= 1 and a positive learning_rate")
+        for name in ("clip_param", "desired_kl", "max_grad_norm"):
+            if not getattr(self, name) > 0:
+                raise AutosearchError(f"ppo.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("entropy_coef", "value_loss_coef"):
+            if not getattr(self, name) >= 0:
+                raise AutosearchError(f"ppo.{name} must be 0 or more, got {getattr(self, name)!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,8 +118,18 @@ class ModelConfig:
             raise AutosearchError(f"model.crop_encoder {self.crop_encoder!r}: use mlp, cnn or none")
         if self.rnn not in ("none", "gru", "lstm"):
             raise AutosearchError(f"model.rnn {self.rnn!r}: use none, gru or lstm")
-        if self.rnn_hidden_dim < 1:
-            raise AutosearchError("model.rnn_hidden_dim must be at least 1")
+        if self.activation not in ACTIVATIONS:
+            raise AutosearchError(f"model.activation {self.activation!r}: use one of {', '.join(ACTIVATIONS)}")
+        if not self.hidden_dims or min(self.hidden_dims) < 1:
+            raise AutosearchError(f"model.hidden_dims {list(self.hidden_dims)}: give one or more layer widths, each at "
+                                  "least 1")
+        for name in ("crop_dense", "lidar_dense", "rnn_hidden_dim"):
+            if getattr(self, name) < 1:
+                raise AutosearchError(f"model.{name} must be at least 1, got {getattr(self, name)}")
+        if min(self.lidar_channels) < 1:
+            raise AutosearchError(f"model.lidar_channels {list(self.lidar_channels)}: each must be at least 1")
+        if not self.init_std > 0:
+            raise AutosearchError(f"model.init_std must be positive, got {self.init_std!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -191,6 +215,14 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.envs < 1 or self.iterations < 0 or self.seed < 0 or self.checkpoint_every < 1:
             raise AutosearchError("train needs envs >= 1, iterations >= 0, seed >= 0 and checkpoint_every >= 1")
+        if self.envs > MAX_ENVS:
+            raise AutosearchError(f"envs {self.envs:,} (--envs) is over the limit of {MAX_ENVS:,} environments")
+        batch = self.envs * self.ppo.num_steps_per_env
+        if self.ppo.num_mini_batches > batch:
+            raise AutosearchError(f"ppo.num_mini_batches ({self.ppo.num_mini_batches:,}) must not exceed the rollout's "
+                                  f"{batch:,} transitions (envs x ppo.num_steps_per_env)")
+        check_fits(self.rollout_bytes(), f"a rollout of {self.envs:,} envs x {self.ppo.num_steps_per_env:,} steps "
+                   "(ppo.num_steps_per_env)", "lower ppo.num_steps_per_env or envs")
         if (self.model.actions == "discrete") != self.sim.discrete_actions:
             raise AutosearchError("model.actions 'discrete' needs sim.discrete_actions: true (and continuous needs "
                                   "false): set both")
@@ -211,6 +243,13 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         return to_plain(self)
 
+    def rollout_bytes(self) -> int:
+        """About the bytes of PPO's rollout storage: actor and critic observations,
+        actions, distribution parameters, values, returns and flags per transition."""
+        shapes = observation.group_shapes(self.sim, self.guide.dim)
+        obs = sum(int(math.prod(shape)) for shape in shapes.values())
+        return 4 * self.envs * self.ppo.num_steps_per_env * (2 * obs + 16)
+
 
 #: Settings of a training config that name files (read beside the file, see
 #: ``toolkit.settings.config_relative``).
@@ -222,8 +261,6 @@ def load_train_config(path: str | Path | None, overrides: dict[str, Any] | None 
     """A TrainConfig from a YAML file (if given; its relative paths read beside it),
     ``sets`` (``--set KEY=VALUE``, nested) and top-level overrides (None values
     ignored); nested settings merge key by key."""
-    from toolkit.rollout.config import read_yaml
-
     data = config_relative(read_yaml(path, "training config"), path, PATH_KEYS) if path is not None else {}
     data = merge(merge(data, sets or {}), overrides or {})
     return from_mapping(TrainConfig, data, str(path) if path else "train settings")

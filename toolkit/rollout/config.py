@@ -158,16 +158,44 @@ def parse_shard(text: str) -> tuple[int, int]:
     return i, m
 
 
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key: Any, line: int, first: int):
+        self.key, self.line, self.first = key, line, first
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that names a key twice (PyYAML keeps
+    the last silently, so a setting given twice would lose one without a word)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            lines: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # '<<: *anchor' may be overridden, by design
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    if key in lines:
+                        raise _DuplicateKey(key, key_node.start_mark.line + 1, lines[key])
+                except TypeError:  # an unhashable key: PyYAML refuses it itself
+                    continue
+                lines[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep)
+
+
 def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
-    """A YAML file that must hold a mapping, with one-line errors."""
+    """A YAML file that must hold a mapping (each key once), with one-line errors."""
     path = Path(path)
     if not path.is_file():
         kind = "a folder" if path.is_dir() else "not found"
         raise AutosearchError(f"{what} {str(path)!r} is {kind}: give a YAML file (see data/configs/ for the shipped ones)")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)
     except UnicodeDecodeError:
         raise AutosearchError(f"{what} {str(path)!r} is not a text file: give a YAML file") from None
+    except _DuplicateKey as exc:
+        raise AutosearchError(f"{what} {str(path)!r} sets {exc.key!r} twice (lines {exc.first} and {exc.line}): keep "
+                              "one") from None
     except yaml.YAMLError as exc:
         raise AutosearchError(f"{what} {str(path)!r} is not valid YAML ({type(exc).__name__}): fix it") from None
     if not isinstance(data, dict):
