@@ -1,9 +1,10 @@
-"""Training and its checkpoints under hostile use: a second writer, Ctrl-C inside an
-iteration, an interrupted --force, damaged, diverged and foreign checkpoints, crafted
-files, impossible settings; each case by its exit code, its one line, and what is on
-disk after."""
+"""Training, its checkpoints and exports under hostile use: a second writer, Ctrl-C
+inside an iteration, an interrupted --force, damaged, diverged and foreign
+checkpoints, crafted files, impossible settings, and export outputs that are not
+exports; each case by its exit code, its one line, and what is on disk after."""
 
 import csv
+import json
 import shutil
 import zipfile
 
@@ -295,3 +296,47 @@ def test_a_setting_given_twice_and_envs_beyond_the_cap(config, tmp_path):
     one_line_error(train("--config", config, "--envs", 100_000_000, "--out", tmp_path / "run"),
                    "is over the limit of 65,536 environments")
     assert not (tmp_path / "run").exists()
+
+
+# --- export-policy writes exports, and only over exports -----------------------------------------------------
+def test_export_outputs(reference, tmp_path):
+    ckpt = reference / "checkpoints" / "latest.pt"
+    side = tmp_path / "p.pt.json"
+    side.write_text("mine")
+    one_line_error(invoke("export-policy", ckpt, "--format", "torchscript", "--out", tmp_path / "p.pt"),
+                   f"policy export '{side}' already exists")
+    assert side.read_text() == "mine" and not (tmp_path / "p.pt").exists()
+    one_line_error(invoke("export-policy", ckpt, "--format", "torchscript", "--out", tmp_path / "p.pt", "--force"),
+                   f"'{side}' is not a policy export: refusing to replace it")
+    assert side.read_text() == "mine" and not (tmp_path / "p.pt").exists()
+    # a checkpoint named X.pt.json is the sidecar of --out X.pt
+    shutil.copy(ckpt, tmp_path / "X.pt.json")
+    data = (tmp_path / "X.pt.json").read_bytes()
+    one_line_error(invoke("export-policy", tmp_path / "X.pt.json", "--format", "torchscript", "--out",
+                          tmp_path / "X.pt", "--force"), "is the input")
+    assert (tmp_path / "X.pt.json").read_bytes() == data and not (tmp_path / "X.pt").exists()
+    # --force replaces exports only
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    latest = (run / "checkpoints" / "latest.pt").read_bytes()
+    one_line_error(invoke("export-policy", ckpt, "--format", "torchscript", "--out", run / "checkpoints" / "latest.pt",
+                          "--force"), "is not a policy export: refusing to replace it")
+    assert (run / "checkpoints" / "latest.pt").read_bytes() == latest
+    (tmp_path / "metadata.onnx").write_text('{"precious": 1}')
+    one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "metadata.onnx", "--force"),
+                   "is not a policy export")
+    assert (tmp_path / "metadata.onnx").read_text() == '{"precious": 1}'
+    # named for the format
+    one_line_error(invoke("export-policy", ckpt, "--format", "torchscript", "--out", tmp_path / "x.onnx"),
+                   "torchscript exports are named *.pt: name it so, or give --format onnx")
+    one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "p.txt"), "onnx exports are named *.onnx")
+    assert not (tmp_path / "x.onnx").exists() and not (tmp_path / "p.txt").exists()
+    # an export is replaced with --force, the file and its sidecar together
+    for _ in range(2):
+        r = invoke("export-policy", ckpt, "--format", "torchscript", "--out", tmp_path / "q.pt", "--force")
+        assert r.exit_code == 0, r.output
+    assert json.loads((tmp_path / "q.pt.json").read_text())["checkpoint_iteration"] == 4
+    for _ in range(2):
+        r = invoke("export-policy", ckpt, "--out", tmp_path / "q.onnx", "--force")
+        assert r.exit_code == 0, r.output
+    one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "q.onnx"), "already exists")

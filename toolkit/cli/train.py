@@ -105,7 +105,8 @@ def train(
 @command(name="export-policy")
 def export_policy(
     checkpoint: Annotated[Path, typer.Argument(help="Checkpoint (.pt) or training run folder.")],
-    out_file: Annotated[Path, typer.Option("--out", help="File to write (.onnx or .pt).")],
+    out_file: Annotated[Path, typer.Option(
+        "--out", help="File to write: NAME.onnx (onnx) or NAME.pt (torchscript, with NAME.pt.json beside it).")],
     fmt: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
     safety_stop: Annotated[Optional[bool], typer.Option(
         "--safety-stop/--no-safety-stop",
@@ -124,12 +125,8 @@ def export_policy(
     Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
     """
     from toolkit.rl.export import export_policy as run_export
-    from toolkit.rundir import check_output
 
-    if fmt not in ("onnx", "torchscript"):
-        raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
-    check_output(out_file, force=force, folder=False, inputs=[checkpoint])
-    info = run_export(checkpoint, out_file, fmt, safety_stop)
+    info = run_export(checkpoint, out_file, fmt, safety_stop, force)
     inputs = ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in info["inputs"].items())
     memory = " (memory: zeros at an episode's start)" if info["memory"] else ""
     stop = "with the safety stop" if info["safety_stop"] else "without a safety stop"

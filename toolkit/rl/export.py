@@ -6,8 +6,12 @@ where the policy has one (``toolkit.rl.exported`` says how): feed it what the en
 step the env with what it returns. A policy trained behind the safety stop keeps it
 (``safety=False`` drops it, on request only); ``safety=True`` adds it to another (as
 ``--method ppo-safe`` runs). The file says all this: ONNX in its ``doc_string`` and its
-metadata ``autosearch`` (JSON), TorchScript in a JSON sidecar, with the simulator
-settings.
+metadata ``autosearch`` (JSON), TorchScript in a JSON sidecar (``OUT.json``), with
+the simulator settings.
+
+The output is named for its format (``.onnx``, ``.pt``); a TorchScript file and its
+sidecar are one output, checked and written together (``toolkit.rundir.atomic_files``),
+and ``--force`` replaces only exports.
 """
 
 from __future__ import annotations
@@ -19,20 +23,69 @@ from pathlib import Path
 import torch
 
 from toolkit.errors import AutosearchError
-from toolkit.rl.checkpoint import load_checkpoint
+from toolkit.rl.checkpoint import is_torchscript, load_checkpoint
 from toolkit.rl.env import observation_buffer
 from toolkit.rl.exported import MEMORY, ObservationPolicy
 from toolkit.rl.method import build_actor, checkpoint_guide
-from toolkit.rundir import atomic_path
+from toolkit.rundir import atomic_files, check_output
 from toolkit.settings import to_plain
 from toolkit.sim import observation
 from toolkit.sim.config import SimConfig
 from toolkit.sim.safety import SafetyStop
 
 
-def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str, safety: bool | None = None) -> dict:
+#: The file name each format is written under.
+SUFFIX = {"onnx": ".onnx", "torchscript": ".pt"}
+
+
+def sidecar(out: str | os.PathLike) -> Path:
+    """The JSON file beside a TorchScript export."""
+    return Path(f"{out}.json")
+
+
+def check_export_out(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str, force: bool = False) -> list[Path]:
+    """Every refusal for an export's files (``out``, and a TorchScript file's sidecar),
+    before any work; returns them."""
+    if fmt not in SUFFIX:
+        raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
+    out = Path(out)
+    if out.suffix != SUFFIX[fmt]:
+        named = next((f for f, suffix in SUFFIX.items() if suffix == out.suffix), None)
+        fix = f", or give --format {named}" if named else ""
+        raise AutosearchError(f"--out {str(out)!r}: {fmt} exports are named *{SUFFIX[fmt]}: name it so{fix}")
+    paths = [out, sidecar(out)] if fmt == "torchscript" else [out]
+    kinds = {out: _is_export, sidecar(out): _is_sidecar}
+    return [check_output(p, force=force, folder=False, inputs=[checkpoint], replaceable=kinds[p],
+                         what="policy export", hint=" (an export of the same name)") for p in paths]
+
+
+def _is_export(path: Path) -> bool:
+    """A file ``export-policy`` writes (what ``--force`` may replace)."""
+    if path.suffix == SUFFIX["torchscript"]:
+        return is_torchscript(path)
+    try:
+        import onnx
+
+        model = onnx.load(str(path), load_external_data=False)
+    except Exception:  # noqa: BLE001 - any file onnx cannot parse is not an export
+        return False
+    return any(entry.key == "autosearch" for entry in model.metadata_props)
+
+
+def _is_sidecar(path: Path) -> bool:
+    try:
+        info = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(info, dict) and {"inputs", "output", "sim_config"} <= set(info)
+
+
+def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: str, safety: bool | None = None,
+                  force: bool = False) -> dict:
     """Write the policy of ``checkpoint`` to ``out`` (``fmt`` onnx or torchscript) and
-    return what the file records; ``safety`` None: the stop where it was trained with one."""
+    return what the file records; ``safety`` None: the stop where it was trained with one;
+    ``force``: replace an export there."""
+    targets = check_export_out(checkpoint, out, fmt, force)
     ckpt = load_checkpoint(checkpoint)
     sim = SimConfig.from_dict(ckpt["config"]["sim"])
     trained_safe = bool(ckpt["config"].get("safety_stop", False))
@@ -46,8 +99,8 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
     example = _example(module, sim, guide.dim)
     outputs = ["action"] + ([MEMORY + "_out"] if module.recurrent else [])
     info = _info(module, example, sim, ckpt, guide, safe, trained_safe)
-    out = Path(out)
-    with atomic_path(out) as tmp:
+    with atomic_files(targets) as tmps:
+        tmp = tmps[targets[0]]
         if fmt == "onnx":
             axes = {k: {1 if k == MEMORY else 0: "batch"} for k in module.names}
             axes.update({"action": {0: "batch"}, MEMORY + "_out": {1: "batch"}} if module.recurrent else
@@ -63,9 +116,7 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
             onnx.save(model, str(tmp))
         else:
             torch.jit.trace(module, example).save(str(tmp))
-    if fmt == "torchscript":
-        with atomic_path(out.with_suffix(out.suffix + ".json")) as tmp:
-            tmp.write_text(json.dumps(info, indent=1))
+            tmps[targets[1]].write_text(json.dumps(info, indent=1))
     return info
 
 
