@@ -264,12 +264,13 @@ def test_full_disk_is_one_line_for_every_writer(bank, tmp_path, monkeypatch):
 
 
 # --- a second writer, while the first holds the output ---------------------------------------------------
-def test_a_second_writer_is_refused_at_once(bank, tmp_path, no_work):
+def test_a_second_writer_is_refused_at_once(bank, tmp_path, shared_dir, no_work):
     from tests.test_rundir import held_elsewhere
 
     commands = {
         "run": ["eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
         "c-v0": ["collect", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+        "study": ["reproduce", "--subt-dir", shared_dir / "subt"],
     }
     for name, args in commands.items():
         with held_elsewhere(tmp_path / name) as pid:
@@ -277,8 +278,32 @@ def test_a_second_writer_is_refused_at_once(bank, tmp_path, no_work):
         assert not (tmp_path / name).exists()
     # the holders were killed (SIGKILL): their lock files stay, locked by no one, and
     # the next writer takes each over (and removes it when done)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".c-v0.lock", ".run.lock", "bank.h5"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".c-v0.lock", ".run.lock", ".study.lock", "bank.h5"]
     for name in commands:
         with rundir.owned(tmp_path / name):
             pass
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5"]
+
+
+# --- reproduce: the study's seed, and every refusal before work -----------------------------------------------
+def test_reproduce_refuses_before_any_work(tmp_path, shared_dir, monkeypatch):
+    import json
+
+    import toolkit.reproduce as reproduce_module
+
+    monkeypatch.setattr(reproduce_module, "_worlds", lambda *a: pytest.fail("the study started working"))
+    study = tmp_path / "study"
+    study.mkdir()
+    record = '{"budget": "smoke", "seed": 0, "expected": "", "steps": {"worlds": 1.0}}'
+    (study / "reproduce.json").write_text(record)
+    subt = ["--subt-dir", shared_dir / "subt"]
+    one_line_error(run("reproduce", "--out", study, "--seed", 7, *subt),
+                   "holds a reproduction of seed 0: choose another --out, or give --seed 0 to continue it")
+    assert (study / "reproduce.json").read_text() == record  # not relabelled
+    one_line_error(run("reproduce", "--out", tmp_path / "neg", "--seed", -1, *subt), "--seed must be non-negative")
+    one_line_error(run("reproduce", "--out", tmp_path / "nosubt", "--subt-dir", tmp_path / "none"),
+                   "no SubT tile catalog at")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(run("reproduce", "--out", tmp_path / "afile", *subt), "is a file, not a study folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "study"]
+    assert json.loads((study / "reproduce.json").read_text())["seed"] == 0

@@ -83,36 +83,61 @@ def _done_run(path: Path) -> bool:
     return is_run(path) and (path / "episodes.csv").exists()
 
 
-def check_study(budget: str, out: str | os.PathLike) -> Budget:
-    """Refuse an unknown budget or an ``--out`` that is not (the same budget's)
-    reproduction folder, before any work."""
+def check_study(budget: str, out: str | os.PathLike, seed: int = 0,
+                subt_dir: str | os.PathLike | None = None) -> Budget:
+    """Refuse, before any work, an unknown budget, a negative seed, a ``subt_dir``
+    without the SubT worlds (where the study still has to build its worlds), and an
+    ``--out`` that is not a reproduction folder of the same budget and seed."""
     from toolkit.rundir import check_output
+    from toolkit.worldgen.defaults import BANK_FILES, check_subt_dir
 
     if budget not in BUDGETS:
         raise AutosearchError(f"--budget {budget!r}: use one of {', '.join(BUDGETS)}")
+    if seed < 0:
+        raise AutosearchError(f"--seed must be non-negative, got {seed}")
     out = Path(out)
+    if subt_dir is not None and not all((out / "worlds" / f).is_file() for f in BANK_FILES):
+        check_subt_dir(subt_dir)
+    check_output(out, force=True, what="study folder")
     marker = out / "reproduce.json"
     if out.exists() and any(out.iterdir()):
         if not marker.exists():
             raise AutosearchError(f"{str(out)!r} exists and is not a reproduction folder: choose another --out")
         try:
-            other = json.loads(marker.read_text()).get("budget")
-        except (OSError, ValueError, AttributeError):
+            other = json.loads(marker.read_text())
+        except (OSError, ValueError):
             other = None
-        if other != budget:
-            raise AutosearchError(f"{str(out)!r} holds a reproduction of budget {other!r}: choose another --out")
-    check_output(out, force=True)
+        if not isinstance(other, dict):
+            raise AutosearchError(f"{str(marker)!r} is not a reproduction record (damaged or edited): choose another "
+                                  "--out")
+        if other.get("budget") != budget:
+            raise AutosearchError(f"{str(out)!r} holds a reproduction of budget {other.get('budget')!r}: choose "
+                                  "another --out")
+        if other.get("seed", 0) != seed:
+            raise AutosearchError(f"{str(out)!r} holds a reproduction of seed {other.get('seed', 0)!r}: choose another "
+                                  f"--out, or give --seed {other.get('seed', 0)!r} to continue it")
     return BUDGETS[budget]
 
 
 def reproduce(budget: str, out: str | os.PathLike, subt_dir: str | os.PathLike, seed: int = 0,
-              on_step: Callable[[str, str], None] | None = None, argv: list[str] | None = None) -> dict[str, Any]:
-    """Run (or continue) the study of ``budget`` in folder ``out``; return its record."""
-    b = check_study(budget, out)
-    out = Path(out)
+              on_step: Callable[[str, str], None] | None = None, argv: list[str] | None = None,
+              on_start: Callable[[Budget], None] | None = None) -> dict[str, Any]:
+    """Run (or continue) the study of ``budget`` in folder ``out``, holding it for the
+    study's life (a second ``reproduce`` into it is refused); return its record.
+    ``on_start(budget)`` is called once every refusal has passed."""
+    from toolkit.rundir import owned
+
+    check_study(budget, out, seed, subt_dir)
+    with owned(out, "study folder"):
+        b = check_study(budget, out, seed, subt_dir)  # again, now that it is ours
+        if on_start is not None:
+            on_start(b)
+        return _study(b, Path(out), subt_dir, seed, on_step or (lambda step, text: None))
+
+
+def _study(b: Budget, out: Path, subt_dir, seed: int, say: Callable[[str, str], None]) -> dict[str, Any]:
     out.mkdir(exist_ok=True)
-    say = on_step or (lambda step, text: None)
-    record: dict[str, Any] = {"budget": budget, "seed": seed, "expected": b.expected, "steps": {}}
+    record: dict[str, Any] = {"budget": b.name, "seed": seed, "expected": b.expected, "steps": {}}
     _write_record(out, record)
     t0 = time.perf_counter()
 

@@ -30,11 +30,11 @@ def reproduce(
 
     Example: autosearch reproduce --budget smoke --out outputs/smoke
     """
-    from toolkit.reproduce import check_study, reproduce as run
+    from toolkit.reproduce import reproduce as run
     from toolkit.threads import set_threads
 
     set_threads(threads, torch_threads)
-    b = check_study(budget, out_dir)
-    err.print(f"reproducing the study ({budget}: {b.expected}) in {out_dir}", markup=False)
-    record = run(budget, out_dir, subt_dir, seed, on_step=lambda s, t: err.print(f"{s}: {t}", markup=False))
+    record = run(budget, out_dir, subt_dir, seed, on_step=lambda s, t: err.print(f"{s}: {t}", markup=False),
+                 on_start=lambda b: err.print(f"reproducing the study ({budget}: {b.expected}) in {out_dir}",
+                                              markup=False))
     say(f"study ({budget}) finished in {record['wall_s']:.0f} s: {out_dir / 'report' / 'REPORT.md'}")

@@ -36,13 +36,25 @@ PROCEDURAL_SPLITS = (("train", 1, 6), ("test", 2, 3))
 PROCEDURAL_SIZES_M = (100.0, 200.0, 300.0)
 
 
-def subt_worlds(subt_dir: str | os.PathLike, on_world: Callable[[World], None] | None = None) -> list[World]:
-    """Import every world of ``SUBT_WORLDS`` from ``subt_dir`` (holding ``worlds/`` and
-    ``tile_catalog.json``)."""
+def check_subt_dir(subt_dir: str | os.PathLike) -> Path:
+    """Refuse a ``subt_dir`` without ``tile_catalog.json`` and the world file of each
+    of ``SUBT_WORLDS`` (before any work); return the catalog."""
     subt_dir = Path(subt_dir)
     catalog = subt_dir / "tile_catalog.json"
     if not catalog.is_file():
         raise AutosearchError(f"no SubT tile catalog at {str(catalog)!r}: pass --subt-dir, the folder holding worlds/ and tile_catalog.json")
+    missing = [name for name in SUBT_WORLDS if not (subt_dir / "worlds" / f"{name}.sdf").is_file()]
+    if missing:
+        raise AutosearchError(f"no SubT world {str(subt_dir / 'worlds' / (missing[0] + '.sdf'))!r} (of {len(missing)} "
+                              "missing): pass --subt-dir, the folder holding worlds/ and tile_catalog.json")
+    return catalog
+
+
+def subt_worlds(subt_dir: str | os.PathLike, on_world: Callable[[World], None] | None = None) -> list[World]:
+    """Import every world of ``SUBT_WORLDS`` from ``subt_dir`` (holding ``worlds/`` and
+    ``tile_catalog.json``)."""
+    subt_dir = Path(subt_dir)
+    catalog = check_subt_dir(subt_dir)
     worlds = []
     for name in SUBT_WORLDS:
         world = import_subt(subt_dir / "worlds" / f"{name}.sdf", catalog)
