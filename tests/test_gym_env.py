@@ -246,3 +246,15 @@ def test_the_single_env_renders_rgb_frames(bank_file):
     assert frame.dtype == np.uint8 and frame.shape == (20, 20, 3)  # one pixel per cell of the 20 x 20 room
     with pytest.raises(AutosearchError, match="the vector env does not render"):
         gym.make_vec("autosearch/Search-v0", num_envs=2, worlds=bank_file, render_mode="rgb_array")
+
+
+def test_step_before_reset_and_a_bad_env_count_are_errors():
+    env = SearchVectorEnv([room("a")], SIM, num_envs=2)
+    with pytest.raises(gym.error.ResetNeeded, match="call reset"):  # not a -200 'collision' out of nothing
+        env.step(np.zeros((2, 2)))
+    env.reset(seed=0)
+    _, reward, terminated, _, _ = env.step(np.zeros((2, 2)))
+    assert not terminated.any() and (reward > -200).all()
+    for count in (True, 0, 2.0, 100_000_000):
+        with pytest.raises(AutosearchError, match=rf"num_envs must be an integer from 1 to 65,536, got {count!r}"):
+            SearchVectorEnv([room("a")], SIM, num_envs=count)

@@ -47,6 +47,7 @@ from gymnasium.vector.utils import batch_space
 from toolkit.dataset import schema
 from toolkit.errors import AutosearchError
 from toolkit.gym_spec import ENV_ID, env_config, register_envs
+from toolkit.rollout.config import MAX_ENVS
 from toolkit.rollout.driver import place_episode
 from toolkit.sim import observation
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
@@ -143,6 +144,9 @@ class SearchVectorEnv(_SimEnv, gym.vector.VectorEnv):
         except ValueError:
             raise AutosearchError(f"{ENV_ID} autoreset_mode {autoreset_mode!r}: use one of "
                                   f"{', '.join(m.value for m in AutoresetMode)}") from None
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= MAX_ENVS:
+            raise AutosearchError(f"{ENV_ID} num_envs must be an integer from 1 to {MAX_ENVS:,}, got {num_envs!r}")
+        num_envs = int(num_envs)
         self._build(worlds, sim, world_names, split, seed, num_envs, reset_hook, settings)
         self.autoreset_mode = mode
         self.metadata = {"autoreset_mode": mode, "render_modes": []}
@@ -152,12 +156,15 @@ class SearchVectorEnv(_SimEnv, gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._ended = np.zeros(num_envs, bool)
         """Envs whose episode ended and that have not been reset yet."""
+        self._begun = False
+        """``reset`` was called: the envs hold episodes."""
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._reseed(seed)
         mask = (options or {}).get("reset_mask")
         if mask is None:
+            self._begun = True
             self._ended[:] = False
             return self._encode(self.sim.reset()), {}
         mask = np.asarray(mask, bool)
@@ -165,6 +172,8 @@ class SearchVectorEnv(_SimEnv, gym.vector.VectorEnv):
         return self._encode(self.sim.reset_envs(mask)), {}
 
     def step(self, actions):
+        if not self._begun:
+            raise gym.error.ResetNeeded("call reset() before step(): the envs hold no episode yet")
         sim, ended = self.sim, self._ended
         sim.active[:] = ~ended  # a finished env waits for its reset
         obs, reward, terminated, truncated, info = sim.step(self._actions(actions))
