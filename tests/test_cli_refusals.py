@@ -307,3 +307,23 @@ def test_reproduce_refuses_before_any_work(tmp_path, shared_dir, monkeypatch):
     one_line_error(run("reproduce", "--out", tmp_path / "afile", *subt), "is a file, not a study folder")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "study"]
     assert json.loads((study / "reproduce.json").read_text())["seed"] == 0
+
+
+def test_a_checkpoint_for_a_method_that_reads_none_is_refused(bank, tmp_path, no_work):
+    (tmp_path / "x.pt").write_bytes(b"any")
+    for command in ("eval", "collect"):
+        one_line_error(run(command, "--method", "camera-frontier", "--checkpoint", tmp_path / "x.pt", "--worlds", bank,
+                           "--out", tmp_path / "out-v0"), "runs no trained policy: leave out --checkpoint")
+    assert not (tmp_path / "out-v0").exists()
+
+
+def test_a_collection_that_fails_before_any_episode_leaves_nothing(bank, tmp_path, monkeypatch):
+    def broken(*a, **kw):
+        raise ValueError("actions contain NaN or infinity")
+
+    monkeypatch.setattr(collect_module, "run_episodes", broken)
+    with pytest.raises(ValueError):
+        collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1)
+    assert not (tmp_path / "ds-v0").exists()  # an empty dataset would only block the next try
+    monkeypatch.undo()
+    assert collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1).episodes == 2

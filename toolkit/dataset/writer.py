@@ -147,6 +147,7 @@ class DatasetWriter:
         path = check_folder(path, force, resume=_resume or None)
         self.path = path
         self._replacing = force and path.exists() and any(path.iterdir())
+        self._created = not path.exists()
         self.metadata = dict(metadata or {})
         self.total_steps = 0
         self._links: list[str] = []  # part file of episode k
@@ -285,9 +286,10 @@ class DatasetWriter:
             self._replacing = False
 
     def abort(self) -> None:
-        """Give up: a replacing writer removes its new dataset (the old one stays); any
-        other keeps what it committed."""
-        if self._replacing:
+        """Give up: a replacing writer removes its new dataset (the old one stays), and
+        one that made its folder and committed nothing removes it (an empty dataset would
+        only stand in the way of the next try); any other keeps what it committed."""
+        if self._replacing or self._created and not self._links:
             shutil.rmtree(self.files.root, ignore_errors=True)
 
     # --- internals -------------------------------------------------------------------

@@ -97,6 +97,9 @@ class RolloutConfig:
             raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
         if method.needs_checkpoint and self.checkpoint is None:
             raise AutosearchError(f"method {self.method!r} needs --checkpoint (a file written by 'autosearch train')")
+        if self.checkpoint is not None and not method.needs_checkpoint:
+            raise AutosearchError(f"method {self.method!r} runs no trained policy: leave out --checkpoint (the run "
+                                  "would record a checkpoint it never read)")
         if self.split not in ("", "train", "test"):
             raise AutosearchError(f"split {self.split!r}: use train or test (or leave it out)")
         if self.split and self.world_names:
