@@ -1,7 +1,8 @@
 """Training, its checkpoints and exports under hostile use: a second writer, Ctrl-C
 inside an iteration, an interrupted --force, damaged, diverged and foreign
-checkpoints, crafted files, impossible settings, and export outputs that are not
-exports; each case by its exit code, its one line, and what is on disk after."""
+checkpoints, crafted files, bad warm starts, impossible settings, and export outputs
+that are not exports; each case by its exit code, its one line, and what is on disk
+after."""
 
 import csv
 import json
@@ -227,7 +228,7 @@ def test_damaged_and_diverged_checkpoints_are_refused_everywhere(reference, bank
     assert not any((tmp_path / p).exists() for p in ("p.onnx", "ev", "c-v0"))
 
 
-# --- crafted files and foreign checkpoints ------------------------------------------------------------------
+# --- crafted files, foreign checkpoints, bad warm starts ----------------------------------------------------
 def test_crafted_and_foreign_files_are_refused_in_one_line(reference, banks, tmp_path):
     proc, _ = banks
     good = torch.load(reference / "checkpoints" / "latest.pt", weights_only=True)
@@ -263,6 +264,29 @@ def test_a_foreign_latest_checkpoint_is_not_resumed(config, reference, banks, tm
     one_line_error(train("--resume", run, "--iterations", 6), "is not this run's checkpoint: its settings differ from "
                                                              "the run's manifest (envs)")
     assert (run / "episodes.csv").read_text() == before and read_run(run).manifest["config"]["envs"] == 6
+
+
+def test_a_warm_start_that_diverges_or_reads_an_invalid_dataset_is_refused(config, banks, tmp_path):
+    import h5py
+
+    proc, _ = banks
+    ds = tmp_path / "ds-v0"
+    r = invoke("collect", "--method", "camera-frontier", "--worlds", proc, "--split", "train", "--episodes", 1,
+               "--envs", 2, "--max-steps", SIM.max_steps, "--beams", SIM.lidar_beams, "--set",
+               f"sim.crop_size={SIM.crop_size}", "--set", f"sim.crop_scales={list(SIM.crop_scales)}", "--out", ds)
+    assert r.exit_code == 0, r.output
+    one_line_error(train("--config", config, "--warm-start", ds, "--set", "warm_start.learning_rate=1.0e+9", "--out",
+                         tmp_path / "run"), "the warm start gave a loss that is not finite (actor nan)")
+    assert not (tmp_path / "run").exists()
+    with h5py.File(ds / "data" / "main_data.hdf5", "r+") as fh:
+        rewards = fh["episode_0/rewards"]
+        values = rewards[()]
+        values[3] = float("nan")
+        rewards[...] = values
+    one_line_error(invoke("dataset", "validate", ds), "is not a valid dataset")
+    one_line_error(train("--config", config, "--warm-start", ds, "--out", tmp_path / "run"),
+                   f"warm-start dataset '{ds}' is not valid: episode_0/rewards holds 1 NaN or infinite value(s)")
+    assert not (tmp_path / "run").exists()
 
 
 # --- impossible settings ----------------------------------------------------------------------------------

@@ -58,7 +58,7 @@ def train(
     import io
 
     from toolkit.rl.config import load_train_config
-    from toolkit.rl.run import check_train_out, resume_config, train_run
+    from toolkit.rl.run import resume_config, train_run
     from toolkit.settings import parse_sets
     from toolkit.threads import set_threads
 
@@ -78,9 +78,8 @@ def train(
         overrides = {"iterations": iterations, "envs": envs, "seed": seed, "time_limit_s": time_limit,
                      "warm_start": {"dataset": str(warm_start)} if warm_start else None}
         cfg, ckpt = load_train_config(config, overrides, parse_sets(settings)), None
-        check_train_out(cfg, out_dir, force)
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
-    with train_progress() as bar:
+    with train_progress() as bar:  # inside the bar: a refusal (checked before any work) is the one line printed
         task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
 
         def on_iteration(s) -> None:

@@ -127,6 +127,20 @@ def forward(model, obs: TensorDict, **kwargs) -> torch.Tensor:
     return model(obs, masks=masks, hidden_state=empty_memory(model, obs.batch_size[1]), **kwargs)
 
 
+def check_valid(datasets: Sequence[str | os.PathLike]) -> None:
+    """Refuse a warm-start dataset that ``autosearch dataset validate`` rejects (values
+    out of their spaces, NaN rewards, missing episodes, ...): behaviour cloning would
+    learn from it without a word."""
+    from toolkit.dataset.validate import validate
+
+    for dataset in datasets:
+        problems = validate(dataset).problems
+        if problems:
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            raise AutosearchError(f"warm-start dataset {str(dataset)!r} is not valid: {problems[0]}{more}: "
+                                  f"'autosearch dataset validate {dataset}' lists every problem; collect it again")
+
+
 def check_guide(datasets: Sequence[str | os.PathLike], guide: GuideConfig, normalize: bool) -> bool:
     """Whether the warm start of a policy with ``guide`` learns from the datasets' guide
     values (True) or sees zeros (False); refuses datasets of other guide settings, a

@@ -124,8 +124,9 @@ def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Pa
     """Every refusal for a new run's ``--out`` and its warm start, before any work."""
     path = check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
     if cfg.warm_start.dataset:
-        from toolkit.rl.bc import check_guide
+        from toolkit.rl.bc import check_guide, check_valid
 
+        check_valid(cfg.warm_start.datasets)
         check_guide(cfg.warm_start.datasets, cfg.guide, cfg.model.obs_normalization)
     return path
 
@@ -225,5 +226,9 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
     write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
                    [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
     trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)
+    problem = trainer.check_finite("the warm start", {"actor": result.actor_loss[-1]} if result.actor_loss else None)
+    if problem is not None:
+        raise AutosearchError(f"{problem}: lower warm_start.learning_rate, or check the dataset with 'autosearch "
+                              "dataset validate'")
     trainer.save("bc.pt")
     return result
