@@ -212,7 +212,8 @@ def test_damaged_and_diverged_checkpoints_are_refused_everywhere(reference, bank
     flip_a_weight_byte(latest, tmp_path / "crc.pt")
     assert torch.load(tmp_path / "crc.pt", weights_only=True)["format"]  # torch alone reads it without a word
     nan_actor(latest, tmp_path / "nan.pt")
-    for name, message in (("crc.pt", "fails its checksum (the file changed after it was written)"),
+    for name, message in (("crc.pt", "is damaged: its record data/0 fails its checksum (the file changed after it "
+                                     "was written)"),
                           ("nan.pt", "hold NaN or infinity (the training diverged): use an earlier checkpoint")):
         ckpt = tmp_path / name
         one_line_error(invoke("export-policy", ckpt, "--out", tmp_path / "p.onnx"), message)

@@ -115,9 +115,9 @@ def _check_archive(path: Path) -> None:
             bad = archive.testzip()
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError):
         bad = "its zip directory"
-    if bad is not None:
-        raise AutosearchError(f"{str(path)!r} is damaged: {bad.rpartition('/')[2] or bad} fails its checksum (the "
-                              "file changed after it was written): use another checkpoint of the run")
+    if bad is not None:  # records are named ARCHIVE/data/K: the archive's name is the file's when it was saved
+        raise AutosearchError(f"{str(path)!r} is damaged: its record {bad.partition('/')[2] or bad} fails its "
+                              "checksum (the file changed after it was written): use another checkpoint of the run")
 
 
 def _check_contents(data: dict[str, Any], path: Path) -> None:

@@ -54,9 +54,9 @@ def check_export_out(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt:
         fix = f", or give --format {named}" if named else ""
         raise AutosearchError(f"--out {str(out)!r}: {fmt} exports are named *{SUFFIX[fmt]}: name it so{fix}")
     paths = [out, sidecar(out)] if fmt == "torchscript" else [out]
-    kinds = {out: _is_export, sidecar(out): _is_sidecar}
-    return [check_output(p, force=force, folder=False, inputs=[checkpoint], replaceable=kinds[p],
-                         what="policy export", hint=" (an export of the same name)") for p in paths]
+    kinds = {out: (_is_export, ""), sidecar(out): (_is_sidecar, f" (it is written beside {out.name})")}
+    return [check_output(p, force=force, folder=False, inputs=[checkpoint], replaceable=kinds[p][0],
+                         what="policy export", hint=kinds[p][1]) for p in paths]
 
 
 def _is_export(path: Path) -> bool:
