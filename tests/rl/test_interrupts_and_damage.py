@@ -323,6 +323,12 @@ def test_a_setting_given_twice_and_envs_beyond_the_cap(config, tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_a_refusal_comes_before_the_progress_bar(config, reference):
+    r = train("--config", config, "--out", reference)
+    one_line_error(r, "already exists: choose another --out or pass --force")
+    assert r.stderr.startswith("error: ")  # nothing of a bar before it
+
+
 # --- export-policy writes exports, and only over exports -----------------------------------------------------
 def test_export_outputs(reference, tmp_path):
     ckpt = reference / "checkpoints" / "latest.pt"

@@ -79,20 +79,21 @@ def train(
                      "warm_start": {"dataset": str(warm_start)} if warm_start else None}
         cfg, ckpt = load_train_config(config, overrides, parse_sets(settings)), None
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
-    with train_progress() as bar:  # inside the bar: a refusal (checked before any work) is the one line printed
-        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
+    bar = train_progress()
+    task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
 
-        def on_iteration(s) -> None:
-            speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
-            bar.update(task, completed=s.iteration, info=f"{s.steps_per_s:,.0f} env-steps/s  {speed}  level "
-                                                          f"{s.level:.2f}  episodes {s.episodes:,}")
+    def on_iteration(s) -> None:
+        speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
+        bar.update(task, completed=s.iteration, info=f"{s.steps_per_s:,.0f} env-steps/s  {speed}  level "
+                                                      f"{s.level:.2f}  episodes {s.episodes:,}")
 
-        def on_bc(epoch: int, batch: int, loss: float) -> None:
-            bar.update(task, info=f"warm start: epoch {epoch + 1}, batch {batch}, loss {loss:.3f}")
+    def on_bc(epoch: int, batch: int, loss: float) -> None:
+        bar.update(task, info=f"warm start: epoch {epoch + 1}, batch {batch}, loss {loss:.3f}")
 
-        with contextlib.redirect_stdout(quiet):
-            result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
-                               on_bc=on_bc)
+    # the bar appears once every refusal has passed, so a refusal is the one line printed
+    with contextlib.ExitStack() as shown, contextlib.redirect_stdout(quiet):
+        result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
+                           on_bc=on_bc, on_start=lambda: shown.enter_context(bar))
     if result.bc is not None:
         b = result.bc
         say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "

@@ -133,9 +133,11 @@ def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Pa
 
 def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, resume: dict | None = None,
               device: str = "cpu", argv: list[str] | None = None,
-              on_iteration: Callable | None = None, on_bc: Callable | None = None) -> TrainOutcome:
+              on_iteration: Callable | None = None, on_bc: Callable | None = None,
+              on_start: Callable[[], Any] | None = None) -> TrainOutcome:
     """Train ``cfg`` into the run folder ``out`` (or continue ``resume``, the latest
-    checkpoint of the run at ``out``), holding it for the run's life."""
+    checkpoint of the run at ``out``), holding it for the run's life. ``on_start()`` is
+    called once every refusal has passed, before any work."""
     from toolkit.rl.trainer import Trainer, multi_gpu
 
     gpu = multi_gpu()
@@ -154,6 +156,8 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
             check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
         else:
             _check_unchanged(resume)
+        if on_start is not None:
+            on_start()
         with building(out, in_place=resume is not None) as build:
             return _train_into(build, cfg, resume, device, argv, on_iteration, on_bc)
 
