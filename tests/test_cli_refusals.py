@@ -261,3 +261,69 @@ def test_full_disk_is_one_line_for_every_writer(bank, tmp_path, monkeypatch):
         one_line_error(r, f"the disk is full at '{tmp_path / name}' (No space left on device)")
         assert not (tmp_path / name).exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+# --- a second writer, while the first holds the output ---------------------------------------------------
+def test_a_second_writer_is_refused_at_once(bank, tmp_path, shared_dir, no_work):
+    from tests.test_rundir import held_elsewhere
+
+    commands = {
+        "run": ["eval", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+        "c-v0": ["collect", "--method", "random", "--worlds", bank, "--episodes", 1, "--envs", 1, "--max-steps", 3],
+        "study": ["reproduce", "--subt-dir", shared_dir / "subt"],
+    }
+    for name, args in commands.items():
+        with held_elsewhere(tmp_path / name) as pid:
+            one_line_error(run(*args, "--out", tmp_path / name), f"is being written by another command (pid {pid}:")
+        assert not (tmp_path / name).exists()
+    # the holders were killed (SIGKILL): their lock files stay, locked by no one, and
+    # the next writer takes each over (and removes it when done)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".c-v0.lock", ".run.lock", ".study.lock", "bank.h5"]
+    for name in commands:
+        with rundir.owned(tmp_path / name):
+            pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bank.h5"]
+
+
+# --- reproduce: the study's seed, and every refusal before work -----------------------------------------------
+def test_reproduce_refuses_before_any_work(tmp_path, shared_dir, monkeypatch):
+    import json
+
+    import toolkit.reproduce as reproduce_module
+
+    monkeypatch.setattr(reproduce_module, "_worlds", lambda *a: pytest.fail("the study started working"))
+    study = tmp_path / "study"
+    study.mkdir()
+    record = '{"budget": "smoke", "seed": 0, "expected": "", "steps": {"worlds": 1.0}}'
+    (study / "reproduce.json").write_text(record)
+    subt = ["--subt-dir", shared_dir / "subt"]
+    one_line_error(run("reproduce", "--out", study, "--seed", 7, *subt),
+                   "holds a reproduction of seed 0: choose another --out, or give --seed 0 to continue it")
+    assert (study / "reproduce.json").read_text() == record  # not relabelled
+    one_line_error(run("reproduce", "--out", tmp_path / "neg", "--seed", -1, *subt), "--seed must be non-negative")
+    one_line_error(run("reproduce", "--out", tmp_path / "nosubt", "--subt-dir", tmp_path / "none"),
+                   "no SubT tile catalog at")
+    (tmp_path / "afile").write_text("x")
+    one_line_error(run("reproduce", "--out", tmp_path / "afile", *subt), "is a file, not a study folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "study"]
+    assert json.loads((study / "reproduce.json").read_text())["seed"] == 0
+
+
+def test_a_checkpoint_for_a_method_that_reads_none_is_refused(bank, tmp_path, no_work):
+    (tmp_path / "x.pt").write_bytes(b"any")
+    for command in ("eval", "collect"):
+        one_line_error(run(command, "--method", "camera-frontier", "--checkpoint", tmp_path / "x.pt", "--worlds", bank,
+                           "--out", tmp_path / "out-v0"), "runs no trained policy: leave out --checkpoint")
+    assert not (tmp_path / "out-v0").exists()
+
+
+def test_a_collection_that_fails_before_any_episode_leaves_nothing(bank, tmp_path, monkeypatch):
+    def broken(*a, **kw):
+        raise ValueError("actions contain NaN or infinity")
+
+    monkeypatch.setattr(collect_module, "run_episodes", broken)
+    with pytest.raises(ValueError):
+        collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1)
+    assert not (tmp_path / "ds-v0").exists()  # an empty dataset would only block the next try
+    monkeypatch.undo()
+    assert collect_to(tmp_path / "ds-v0", bank, method="random", episodes=2, envs=1).episodes == 2

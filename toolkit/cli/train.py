@@ -58,7 +58,7 @@ def train(
     import io
 
     from toolkit.rl.config import load_train_config
-    from toolkit.rl.run import check_train_out, resume_config, train_run
+    from toolkit.rl.run import resume_config, train_run
     from toolkit.settings import parse_sets
     from toolkit.threads import set_threads
 
@@ -78,22 +78,22 @@ def train(
         overrides = {"iterations": iterations, "envs": envs, "seed": seed, "time_limit_s": time_limit,
                      "warm_start": {"dataset": str(warm_start)} if warm_start else None}
         cfg, ckpt = load_train_config(config, overrides, parse_sets(settings)), None
-        check_train_out(cfg, out_dir, force)
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
-    with train_progress() as bar:
-        task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
+    bar = train_progress()
+    task = bar.add_task("train", total=cfg.iterations, completed=int(ckpt["iter"]) if ckpt else 0, info="")
 
-        def on_iteration(s) -> None:
-            speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
-            bar.update(task, completed=s.iteration, info=f"{s.steps_per_s:,.0f} env-steps/s  {speed}  level "
-                                                          f"{s.level:.2f}  episodes {s.episodes:,}")
+    def on_iteration(s) -> None:
+        speed = "" if math.isnan(s.search_speed) else f"{s.search_speed:.2f} m²/s"
+        bar.update(task, completed=s.iteration, info=f"{s.steps_per_s:,.0f} env-steps/s  {speed}  level "
+                                                      f"{s.level:.2f}  episodes {s.episodes:,}")
 
-        def on_bc(epoch: int, batch: int, loss: float) -> None:
-            bar.update(task, info=f"warm start: epoch {epoch + 1}, batch {batch}, loss {loss:.3f}")
+    def on_bc(epoch: int, batch: int, loss: float) -> None:
+        bar.update(task, info=f"warm start: epoch {epoch + 1}, batch {batch}, loss {loss:.3f}")
 
-        with contextlib.redirect_stdout(quiet):
-            result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
-                               on_bc=on_bc)
+    # the bar appears once every refusal has passed, so a refusal is the one line printed
+    with contextlib.ExitStack() as shown, contextlib.redirect_stdout(quiet):
+        result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
+                           on_bc=on_bc, on_start=lambda: shown.enter_context(bar))
     if result.bc is not None:
         b = result.bc
         say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "
@@ -105,7 +105,8 @@ def train(
 @command(name="export-policy")
 def export_policy(
     checkpoint: Annotated[Path, typer.Argument(help="Checkpoint (.pt) or training run folder.")],
-    out_file: Annotated[Path, typer.Option("--out", help="File to write (.onnx or .pt).")],
+    out_file: Annotated[Path, typer.Option(
+        "--out", help="File to write: NAME.onnx (onnx) or NAME.pt (torchscript, with NAME.pt.json beside it).")],
     fmt: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
     safety_stop: Annotated[Optional[bool], typer.Option(
         "--safety-stop/--no-safety-stop",
@@ -124,12 +125,8 @@ def export_policy(
     Example: autosearch export-policy runs/ppo/checkpoints/latest.pt --format onnx --out policy.onnx
     """
     from toolkit.rl.export import export_policy as run_export
-    from toolkit.rundir import check_output
 
-    if fmt not in ("onnx", "torchscript"):
-        raise AutosearchError(f"--format {fmt!r}: use onnx or torchscript")
-    check_output(out_file, force=force, folder=False, inputs=[checkpoint])
-    info = run_export(checkpoint, out_file, fmt, safety_stop)
+    info = run_export(checkpoint, out_file, fmt, safety_stop, force)
     inputs = ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in info["inputs"].items())
     memory = " (memory: zeros at an episode's start)" if info["memory"] else ""
     stop = "with the safety stop" if info["safety_stop"] else "without a safety stop"

@@ -97,6 +97,9 @@ class RolloutConfig:
             raise AutosearchError(f"--seed must be non-negative, got {self.seed}")
         if method.needs_checkpoint and self.checkpoint is None:
             raise AutosearchError(f"method {self.method!r} needs --checkpoint (a file written by 'autosearch train')")
+        if self.checkpoint is not None and not method.needs_checkpoint:
+            raise AutosearchError(f"method {self.method!r} runs no trained policy: leave out --checkpoint (the run "
+                                  "would record a checkpoint it never read)")
         if self.split not in ("", "train", "test"):
             raise AutosearchError(f"split {self.split!r}: use train or test (or leave it out)")
         if self.split and self.world_names:
@@ -158,16 +161,44 @@ def parse_shard(text: str) -> tuple[int, int]:
     return i, m
 
 
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key: Any, line: int, first: int):
+        self.key, self.line, self.first = key, line, first
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that names a key twice (PyYAML keeps
+    the last silently, so a setting given twice would lose one without a word)."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            lines: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # '<<: *anchor' may be overridden, by design
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    if key in lines:
+                        raise _DuplicateKey(key, key_node.start_mark.line + 1, lines[key])
+                except TypeError:  # an unhashable key: PyYAML refuses it itself
+                    continue
+                lines[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep)
+
+
 def read_yaml(path: str | Path, what: str = "config") -> dict[str, Any]:
-    """A YAML file that must hold a mapping, with one-line errors."""
+    """A YAML file that must hold a mapping (each key once), with one-line errors."""
     path = Path(path)
     if not path.is_file():
         kind = "a folder" if path.is_dir() else "not found"
         raise AutosearchError(f"{what} {str(path)!r} is {kind}: give a YAML file (see data/configs/ for the shipped ones)")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)
     except UnicodeDecodeError:
         raise AutosearchError(f"{what} {str(path)!r} is not a text file: give a YAML file") from None
+    except _DuplicateKey as exc:
+        raise AutosearchError(f"{what} {str(path)!r} sets {exc.key!r} twice (lines {exc.first} and {exc.line}): keep "
+                              "one") from None
     except yaml.YAMLError as exc:
         raise AutosearchError(f"{what} {str(path)!r} is not valid YAML ({type(exc).__name__}): fix it") from None
     if not isinstance(data, dict):
