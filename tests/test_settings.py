@@ -70,6 +70,18 @@ def test_sets_are_dotted_keys_with_yaml_values():
     assert cfg.sim.lidar_beams == 72 and cfg.episodes == 2
 
 
+def test_set_null_clears_a_setting_of_the_config(tmp_path):
+    # --set warm_start.dataset=null used to be dropped as an option not given, so a
+    # config's warm start could not be switched off from the command line
+    from toolkit.rl.config import load_train_config
+
+    config = tmp_path / "t.yaml"
+    config.write_text("envs: 8\nwarm_start:\n  dataset: d-v0\n  epochs: 3\n")
+    cfg = load_train_config(config, {"envs": None}, parse_sets(["warm_start.dataset=null"]))
+    assert cfg.warm_start.dataset is None and cfg.warm_start.epochs == 3 and cfg.envs == 8
+    assert merge({"a": 1}, {"a": None}, nulls=True) == {"a": None}
+
+
 def test_relative_paths_of_a_config_are_read_beside_it(tmp_path, monkeypatch):
     conf = tmp_path / "configs"
     (conf / "banks").mkdir(parents=True)

@@ -114,17 +114,18 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
-def merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    """``base`` with ``extra`` over it, nested mappings merged key by key (None values
-    of ``extra`` are left out); neither is changed."""
+def merge(base: dict[str, Any], extra: dict[str, Any], nulls: bool = False) -> dict[str, Any]:
+    """``base`` with ``extra`` over it, nested mappings merged key by key; neither is
+    changed. None values of ``extra`` are left out (an option not given), unless
+    ``nulls`` (``--set KEY=null``: the setting's null, e.g. no warm start)."""
     out = dict(base)
     for key, value in extra.items():
-        if value is None:
+        if value is None and not nulls:
             continue
         if isinstance(value, dict):
             if out.get(key) is not None and not isinstance(out[key], dict):
                 raise AutosearchError(f"{key} must be a mapping of settings, got {out[key]!r}")
-            out[key] = merge(out.get(key) or {}, value)
+            out[key] = merge(out.get(key) or {}, value, nulls)
         else:
             out[key] = value
     return out

@@ -262,7 +262,7 @@ def load_train_config(path: str | Path | None, overrides: dict[str, Any] | None 
     ``sets`` (``--set KEY=VALUE``, nested) and top-level overrides (None values
     ignored); nested settings merge key by key."""
     data = config_relative(read_yaml(path, "training config"), path, PATH_KEYS) if path is not None else {}
-    data = merge(merge(data, sets or {}), overrides or {})
+    data = merge(merge(data, sets or {}, nulls=True), overrides or {})
     return from_mapping(TrainConfig, data, str(path) if path else "train settings")
 
 

@@ -234,7 +234,7 @@ def resolve_settings(method: str, protocol: str | Path | None = None, overrides:
     (``--set KEY=VALUE``, nested), then command-line ``overrides`` and ``sim_overrides``
     (simulator settings such as ``max_steps``); None values are left out."""
     settings = load_protocol(protocol, method) if protocol is not None else {}
-    settings = merge(settings, sets or {})
+    settings = merge(settings, sets or {}, nulls=True)
     settings.update({k: v for k, v in (overrides or {}).items() if v is not None})
     sim_extra = {k: v for k, v in (sim_overrides or {}).items() if v is not None}
     if sim_extra:
