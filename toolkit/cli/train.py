@@ -57,6 +57,7 @@ def train(
     import contextlib
     import io
 
+    from toolkit.rl import distributed
     from toolkit.rl.config import load_train_config
     from toolkit.rl.run import resume_config, train_run
     from toolkit.settings import parse_sets
@@ -64,6 +65,8 @@ def train(
 
     check_device(device)
     set_threads(threads, torch_threads)
+    ranks = distributed.from_env()
+    lead = ranks is None or ranks.lead  # under torchrun rank 0 alone shows progress and results
     if resume is not None:
         if out_dir is not None and Path(out_dir).resolve() != resume.resolve():
             raise AutosearchError("--resume continues its own run folder: leave out --out (or give the same folder)")
@@ -92,8 +95,10 @@ def train(
 
     # the bar appears once every refusal has passed, so a refusal is the one line printed
     with contextlib.ExitStack() as shown, contextlib.redirect_stdout(quiet):
-        result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration,
-                           on_bc=on_bc, on_start=lambda: shown.enter_context(bar))
+        result = train_run(cfg, out_dir, force=force, resume=ckpt, device=device, on_iteration=on_iteration if lead else None,
+                           on_bc=on_bc, on_start=lambda: shown.enter_context(bar) if lead else None)
+    if not lead:
+        return
     if result.bc is not None:
         b = result.bc
         say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "

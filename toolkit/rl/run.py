@@ -34,6 +34,7 @@ import yaml
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import saved_guide
 from toolkit.provenance import file_sha256, provenance
+from toolkit.rl import distributed
 from toolkit.rl.checkpoint import LATEST, load_checkpoint
 from toolkit.rl.config import TrainConfig
 from toolkit.rundir import (EPISODES, Build, atomic_path, building, check_output, is_run, owned, read_run,
@@ -81,6 +82,7 @@ def resume_config(run: str | os.PathLike, iterations: int | None = None,
         raise AutosearchError(f"{str(run)!r} is a run of kind {r.kind!r}, not a training run: give a folder written "
                               "by 'autosearch train'")
     ckpt = load_checkpoint(Path(run) / "checkpoints" / LATEST)
+    distributed.rank_state(ckpt, distributed.from_env())  # resumed by as many ranks as trained it
     saved = _settings(ckpt["config"], f"{ckpt['path']} config")
     own = _settings(r.manifest.get("config"), f"{run} manifest config", strict=False)
     if own is not None and _totals_aside(own) != _totals_aside(saved):
@@ -138,16 +140,20 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
     """Train ``cfg`` into the run folder ``out`` (or continue ``resume``, the latest
     checkpoint of the run at ``out``), holding it for the run's life. ``on_start()`` is
     called once every refusal has passed, before any work."""
-    from toolkit.rl.trainer import Trainer, multi_gpu
+    from toolkit.rl.trainer import Trainer
 
-    gpu = multi_gpu()
-    if gpu is not None:
-        device = f"cuda:{gpu['local_rank']}" if device == "cuda" else device
-        if gpu["global_rank"] != 0:  # only rank 0 writes the run folder
-            trainer = Trainer(cfg, None, device=device, resume=resume, log=False)
-            trainer.train(max(cfg.iterations - trainer.iteration, 0))
-            return TrainOutcome(Path(out), trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s,
-                                "finished")
+    ranks = distributed.from_env()
+    if ranks is not None and not ranks.lead:  # only rank 0 writes the run folder
+        trainer = Trainer(cfg, None, device=device, resume=resume, log=False)
+        if resume is None and cfg.warm_start.dataset:
+            trainer.alg.broadcast_parameters()  # rank 0's networks, once it has warm-started them
+        try:
+            trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration)
+        except KeyboardInterrupt as exc:
+            exc.add_note(f"rank {ranks.rank} stopped; rank 0 keeps the run folder")
+            raise
+        return TrainOutcome(Path(out), trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s,
+                            "finished")
     out = Path(out)
     if resume is None:
         check_train_out(cfg, out, force)
@@ -235,4 +241,6 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
         raise AutosearchError(f"{problem}: lower warm_start.learning_rate, or check the dataset with 'autosearch "
                               "dataset validate'")
     trainer.save("bc.pt")
+    if trainer.ranks:
+        trainer.alg.broadcast_parameters()  # the other ranks wait for these in train_run
     return result

@@ -11,6 +11,9 @@ stream, counters and torch's random state; the envs restart their episodes (from
 seed derived from the run's seed and the iteration), so resuming one checkpoint twice
 gives identical parameters.
 
+Under torchrun each rank steps its own batch of envs (``toolkit.rl.distributed``);
+rank 0 writes the run folder, and the counters (env-steps, episodes) are the job's.
+
 Every checkpoint holds the state after a finished iteration, and only that: the state
 is copied in memory when an iteration ends (its episodes.csv rows written), and a run
 stopped inside an iteration (Ctrl-C, or a loss or parameter that is not finite) goes
@@ -23,7 +26,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import os
 import time
 from collections import deque
 from collections.abc import Callable
@@ -36,6 +38,7 @@ from rsl_rl.algorithms import PPO
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import FrontierGuide
+from toolkit.rl import distributed
 from toolkit.rl.checkpoint import LATEST, load_state, non_finite, save_checkpoint
 from toolkit.rl.config import TrainConfig, rsl_rl_config
 from toolkit.rl.curriculum import Curriculum, training_bank
@@ -93,23 +96,14 @@ class Diverged(AutosearchError):
                          "the last finite state")
 
 
-def multi_gpu() -> dict | None:
-    """rsl-rl's multi-GPU settings from torchrun's environment (WORLD_SIZE > 1), or None."""
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world <= 1:
-        return None
-    return {"global_rank": int(os.environ.get("RANK", "0")), "local_rank": int(os.environ.get("LOCAL_RANK", "0")),
-            "world_size": world}
-
-
 class Trainer:
     """A training run in folder ``run_dir`` (episodes.csv, checkpoints/, tb/).
 
     Args:
         cfg: the resolved settings.
         run_dir: the run folder (created by the caller, see ``toolkit.rl.run``).
-        device: where the networks live (``cpu`` or ``cuda[:k]``); the simulator stays on
-            the CPU.
+        device: where the networks live (``cpu`` or ``cuda[:k]``; under torchrun ``cuda``
+            is the local rank's GPU); the simulator stays on the CPU.
         resume: a checkpoint dict (``load_checkpoint``) to continue from.
         log: write episodes.csv, TensorBoard and checkpoints (False for benchmarks).
     """
@@ -119,15 +113,14 @@ class Trainer:
         self.cfg = cfg
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.log = log and run_dir is not None
-        self.gpu = multi_gpu()
-        rank = self.gpu["global_rank"] if self.gpu else 0
-        if self.gpu and device != f"cuda:{self.gpu['local_rank']}":
-            raise AutosearchError(f"multi-GPU training: rank {rank} must use --device cuda:{self.gpu['local_rank']}")
-        if self.gpu:
-            torch.distributed.init_process_group(backend="nccl", rank=rank, world_size=self.gpu["world_size"])
-            torch.cuda.set_device(self.gpu["local_rank"])
+        self.ranks = distributed.from_env()
+        rank, self.world = (self.ranks.rank, self.ranks.world_size) if self.ranks else (0, 1)
+        if self.ranks:
+            device = distributed.device_for(self.ranks, device)
+            distributed.join(self.ranks, device)
         self.log = self.log and rank == 0  # one rank writes the run folder
         self.device = device
+        own = distributed.rank_state(resume, self.ranks) if resume else None
         counters = resume["infos"] if resume else {}
         self.iteration = int(resume["iter"]) if resume else 0
         self.env_steps = int(counters.get("env_steps", 0))
@@ -139,7 +132,7 @@ class Trainer:
         self.bank = training_bank(cfg.worlds, cfg.subt_worlds, cfg.curriculum)
         self.curriculum = Curriculum(self.bank, cfg.curriculum, cfg.envs, cfg.seed + rank)
         if resume:
-            self.curriculum.load_state(resume["curriculum"])
+            self.curriculum.load_state(own["curriculum"])
         self.sim = BatchSim(self.bank, cfg.sim, num_envs=cfg.envs, seed=seed, reset_hook=self.curriculum)
         guide = FrontierGuide(self.sim, cfg.guide) if cfg.guide.enabled else None
         self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()}, safety=cfg.safety_stop,
@@ -150,13 +143,16 @@ class Trainer:
             self.env.restart_observations()
         self.rl_cfg = rsl_rl_config(cfg)
         runner_cfg = copy.deepcopy(self.rl_cfg)
-        runner_cfg["multi_gpu"] = self.gpu
+        runner_cfg["multi_gpu"] = self.ranks.rsl_rl() if self.ranks else None
         self.alg: PPO = PPO.construct_algorithm(self.env.get_observations(), self.env, runner_cfg, device)
         if resume:
             self.load_weights(resume, optimizer=True)
-            torch.set_rng_state(resume["torch_rng"])
-        if self.gpu:
+            torch.set_rng_state(own["torch_rng"])
+        self._rank_states: list[dict] | None = None
+        """Every rank's curriculum and random state when the last iteration ended (torchrun)."""
+        if self.ranks:
             self.alg.broadcast_parameters()
+            self._rank_states = self.ranks.gather(self._own_state())
         self.obs_shapes = {k: list(v.shape[1:]) for k, v in self.env.get_observations().items()}
         self._rows: list[dict] = []
         self._return = np.zeros(cfg.envs)
@@ -184,7 +180,11 @@ class Trainer:
             "optimizer_state_dict": self.alg.optimizer.state_dict(), "learning_rate": float(self.alg.learning_rate),
             "iter": self.iteration, "infos": {"env_steps": self.env_steps, "episodes": self.episodes, "wall_s": self.wall_s},
             "curriculum": self.curriculum.state(), "torch_rng": torch.get_rng_state(),
+            **({"ranks": self._rank_states} if self.ranks else {}),
         }
+
+    def _own_state(self) -> dict[str, Any]:
+        return {"curriculum": self.curriculum.state(), "torch_rng": torch.get_rng_state()}
 
     def restore(self, payload: dict[str, Any]) -> None:
         """Go back to ``payload`` (a copy of ``payload()`` made when an iteration ended)."""
@@ -193,8 +193,10 @@ class Trainer:
         counters = payload["infos"]
         self.env_steps, self.episodes, self.wall_s = (int(counters["env_steps"]), int(counters["episodes"]),
                                                       float(counters["wall_s"]))
-        self.curriculum.load_state(payload["curriculum"])
-        torch.set_rng_state(payload["torch_rng"])
+        own = distributed.rank_state(payload, self.ranks)
+        self.curriculum.load_state(own["curriculum"])
+        torch.set_rng_state(own["torch_rng"])
+        self._rank_states = payload.get("ranks")
 
     def check_finite(self, what: str, losses: dict[str, float] | None = None) -> str | None:
         """What of the losses and the actor's and critic's state is not finite, in
@@ -221,19 +223,19 @@ class Trainer:
 
     # --- the loop ------------------------------------------------------------------------
     def _record(self, records: list[dict]) -> None:
-        """Curriculum updates and episodes.csv rows of finished episodes."""
+        """Curriculum updates and episodes.csv rows of finished episodes (numbered when
+        the iteration ends, ``_end_iteration``)."""
         levels = self.curriculum.level.copy()
         self.curriculum.update(records)
         for r in records:
             if not r["full"]:
                 continue  # a staggered first episode: shorter budget, left out
             self._rows.append({
-                "episode": self.episodes, "iteration": self.iteration, "env_steps": self.env_steps,
+                "episode": None, "iteration": self.iteration, "env_steps": self.env_steps,
                 "wall_s": round(self.wall_s, 3), "world": self.bank[r["world"]].name, "level": int(levels[r["env"]]),
                 "search_speed": r["search_speed"], "search_rate": r["search_rate"], "searched_m2": r["searched_m2"],
                 "coverage": r["coverage"], "collision": r["collision"], "steps": r["steps"],
             })
-            self.episodes += 1
 
     def collect(self) -> tuple[float, list[dict]]:
         """One rollout into PPO's storage, returns computed: (simulator seconds,
@@ -250,7 +252,7 @@ class Trainer:
                 sim_s += time.perf_counter() - ts
                 alg.process_env_step(obs, rewards, dones, extras)
                 self._count_returns(rewards, dones)
-                self.env_steps += env.num_envs
+                self.env_steps += env.num_envs * self.world
                 if env.finished:
                     done_records += env.finished
                     self._record(env.finished)
@@ -281,7 +283,7 @@ class Trainer:
         def mean(key: str) -> float:
             return float(np.mean([r[key] for r in full])) if full else float("nan")
 
-        steps = self.rl_cfg["num_steps_per_env"] * env.num_envs
+        steps = self.rl_cfg["num_steps_per_env"] * env.num_envs * self.world
         return IterationStats(
             iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes, wall_s=self.wall_s,
             steps_per_s=steps / (t2 - t0), sim_s=sim_s, inference_s=t1 - t0 - sim_s, update_s=t2 - t1,
@@ -306,14 +308,14 @@ class Trainer:
         try:
             while self.iteration < target:
                 stats = self.run_iteration()
-                problem = self.check_finite("the update", stats.losses)
+                rows, problem, stop = self._end_iteration(stats.losses)
                 if problem is not None:
                     diverged = self.iteration
                     self._stop_at(finished)
                     raise Diverged(diverged, problem, self.iteration)
+                stats.episodes = self.episodes
                 if self.log:
-                    write_episodes(csv_path, TRAIN_COLUMNS, self._rows, append=True)
-                self._rows = []
+                    write_episodes(csv_path, TRAIN_COLUMNS, rows, append=True)
                 finished = copy.deepcopy(self.payload())  # the iteration has ended, its rows are on disk
                 history.append(stats)
                 if self.log:
@@ -323,14 +325,41 @@ class Trainer:
                         self.save()
                 if on_iteration is not None:
                     on_iteration(stats)
-                if self.cfg.time_limit_s and self.wall_s >= self.cfg.time_limit_s:
+                if stop:
                     break
         except KeyboardInterrupt:
             self._stop_at(finished)
             raise
+        except torch.distributed.DistError as exc:  # another rank stopped inside an iteration
+            self._stop_at(finished)
+            raise AutosearchError(f"rank {self.ranks.rank}: another rank of the job stopped "
+                                  f"({str(exc).splitlines()[0]}); the run went back to iteration {self.iteration}, "
+                                  "the last finished one") from None
         if history and self.iteration % self.cfg.checkpoint_every != 0:
             self.save()
         return history
+
+    def _end_iteration(self, losses: dict[str, float]) -> tuple[list[dict], str | None, bool]:
+        """The iteration's episodes.csv rows (numbered, every rank's), what is not finite
+        (None: nothing) and whether to stop for the time limit; under torchrun shared
+        by every rank (see ``toolkit.rl.distributed``)."""
+        problem = self.check_finite("the update", losses)
+        stop = bool(self.cfg.time_limit_s and self.wall_s >= self.cfg.time_limit_s)
+        rows, self._rows = self._rows, []
+        if self.ranks:
+            every = self.ranks.gather({"rows": rows, "problem": problem, "stop": stop, "state": self._own_state(),
+                                       "digest": distributed.digest(self.alg.actor, self.alg.critic)})
+            problem = "; ".join(f"rank {r}: {m['problem']}" for r, m in enumerate(every) if m["problem"]) or None
+            if problem is None and len({m["digest"] for m in every}) > 1:
+                raise AutosearchError(f"the ranks' parameters differ after iteration {self.iteration}: the job's "
+                                      "ranks must run the same torch, rsl-rl and settings")
+            stop = every[0]["stop"]  # rank 0's clock decides
+            rows = [row for m in every for row in m["rows"]]
+            self._rank_states = [m["state"] for m in every]
+        for row in rows:
+            row["episode"] = self.episodes
+            self.episodes += 1
+        return rows, problem, stop
 
     def _stop_at(self, finished: dict[str, Any]) -> None:
         """Go back to the state of the last finished iteration, checkpoint it and cut
