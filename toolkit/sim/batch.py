@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import numba
 import numpy as np
 
 from toolkit.errors import AutosearchError
@@ -126,6 +127,8 @@ class BatchSim:
         self.episode = np.zeros((n, len(EPISODE_FIELDS)), np.float64)
         self._act = np.zeros((n, 2), np.float64)
         self._slopes = np.empty((n, 2, 2, CAMERA_SLOPES))  # each env's camera scratch
+        # each numba thread's crop scratch (the cells of a crop row)
+        self._cells = np.empty((numba.config.NUMBA_NUM_THREADS, 2, config.crop_size), np.uint64)
         self._all = np.ones(n, bool)
         arts = store.artifacts
         self._has_artifacts = bool(arts.row.size)  # no artifacts: never call the detector
@@ -209,6 +212,7 @@ class BatchSim:
             kernels.observe(
                 np.flatnonzero(self.active), self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
                 c.crop_pooling, MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
+                self._cells,
             )
         else:
             np.divide(self.t, c.max_steps, out=self.obs["time"][:, 0], casting="unsafe")

@@ -15,9 +15,9 @@ names bound by one tuple assignment (``t, s = env.t, env.s``); ``t = env.t`` wor
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
-from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, tile_index, widen_box
+from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, unsigned, widen_box
 from toolkit.sim.constants import MAX_POOL, POOLED_LEVELS
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
@@ -243,26 +243,101 @@ def _pooled(i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value):
     return (map_value[1] if nk > 0 else map_value[0]), seen
 
 
+_U1 = np.uint64(1)
+_U3 = np.uint64(3)
+_U7 = np.uint64(7)
+_U63 = np.uint64(63)
+_OUTSIDE = np.uint64(64)  # flag of a sample's bit code: the sample lies outside the grid
+
+
+@njit(cache=True, inline="always")
+def _point_row(kn, oc, se, x, y, dx, dy, nr, nc, tcols, map_row, searched_row, map_value, cells):
+    """Crop row of point samples: sample b reads the cell under (x + b dx, y + b dy)
+    (cell units) of one env's planes ``kn``, ``oc``, ``se`` (uint64 words) into
+    ``map_row[b]`` and ``searched_row[b]``; a cell outside the grid reads as occupied /
+    unsearched. ``cells`` (uint64 (2, S)) is scratch for the samples' words and bit
+    codes: a first loop that only computes them, with no load, LLVM vectorises; the
+    second then reads the planes. (In one loop the loads, gathers whose addresses LLVM
+    cannot bound, kept the whole sample scalar.)"""
+    words = cells[0]
+    codes = cells[1]
+    unr = unsigned(nr)
+    unc = unsigned(nc)
+    utc = unsigned(tcols)
+    for b in range(map_row.shape[0]):
+        r = unsigned(math.floor(y + b * dy))
+        c = unsigned(math.floor(x + b * dx))
+        inside = (r < unr) & (c < unc)
+        r = r if inside else np.uint64(0)
+        c = c if inside else np.uint64(0)
+        words[b] = (r >> _U3) * utc + (c >> _U3)
+        codes[b] = (((r & _U7) << _U3) | (c & _U7)) | (np.uint64(0) if inside else _OUTSIDE)
+    for b in range(map_row.shape[0]):
+        word = words[b]
+        code = codes[b]
+        bit = code & _U63
+        k = (kn[word] >> bit) & _U1
+        o = (oc[word] >> bit) & _U1
+        seen = (se[word] >> bit) & _U1
+        inside = code < _OUTSIDE
+        value = (map_value[2] if o else map_value[1]) if k else map_value[0]
+        map_row[b] = value if inside else map_value[2]
+        searched_row[b] = np.float32(seen) if inside else np.float32(0.0)
+
+
+@njit(cache=True, inline="always")
+def _crop_env(i, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop, searched_crop,
+              time_frac, cells):
+    """Env i's crops, one channel per scale, and its elapsed-time fraction (see
+    ``observe``); ``cells`` is ``_point_row``'s scratch."""
+    half = crop_size / 2.0 - 0.5
+    known = planes.known
+    occ = planes.occupied
+    searched = planes.searched
+    w = env.world[i]
+    rs = ws.res[w]
+    ox = ws.origin[w, 0]
+    oy = ws.origin[w, 1]
+    nr = ws.rows[w]
+    nc = ws.cols[w]
+    tcols = (nc + 7) >> 3
+    ct = math.cos(env.pose[i, 2])
+    st = math.sin(env.pose[i, 2])
+    px = env.pose[i, 0]
+    py = env.pose[i, 1]
+    time_frac[i, 0] = env.t[i] / max_steps
+    for s in range(scales.shape[0]):
+        cs = crop_res * scales[s]
+        p = pool_side(cs / rs) if pooled else 1
+        # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
+        x0 = (px + half * cs * ct - half * cs * st - ox) / rs
+        y0 = (py + half * cs * st + half * cs * ct - oy) / rs
+        dax = -cs * ct / rs
+        day = -cs * st / rs
+        dbx = cs * st / rs
+        dby = -cs * ct / rs
+        for a in range(crop_size):
+            if p == 1:
+                _point_row(known[i], occ[i], searched[i], x0 + a * dax, y0 + a * day, dbx, dby, nr, nc, tcols,
+                           map_crop[i, s, a], searched_crop[i, s, a], map_value, cells)
+                continue
+            for b in range(crop_size):
+                fx = x0 + a * dax + b * dbx
+                fy = y0 + a * day + b * dby
+                map_crop[i, s, a, b], searched_crop[i, s, a, b] = _pooled(
+                    i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
+
+
 @njit(parallel=True, cache=True)
 def observe(ids, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
-            searched_crop, time_frac):
+            searched_crop, time_frac, scratch):
     """For the envs ``ids``: egocentric crops of the robot map and the searched layer,
     rotated so that crop row 0 lies ahead of the robot and column 0 to its left, one
     channel per scale; and the elapsed-time fraction. Each crop cell reads the world
     cell under its centre or, with ``pooled``, the block of cells it spans
     (``_pooled``; point-sampling a 2 m cell misses three of four 0.5 m walls across it).
-    Cells outside the grid read as occupied / unsearched."""
-    half = crop_size / 2.0 - 0.5
-    known = planes.known
-    occ = planes.occupied
-    searched = planes.searched
-    world = env.world
-    pose = env.pose
-    t = env.t
-    res = ws.res
-    origin = ws.origin
-    rows = ws.rows
-    cols = ws.cols
+    Cells outside the grid read as occupied / unsearched. ``scratch`` (uint64
+    (threads, 2, crop_size)) holds each thread's ``_point_row`` cells."""
     # The samples wait on the plane words in turn: load the next env's ahead, over half
     # the finest crop's diagonal in cells of the finest-celled world, unless its samples
     # are sparser than tiles.
@@ -270,51 +345,10 @@ def observe(ids, env, ws, planes, crop_size, crop_res, scales, pooled, map_value
     reach = int(crop_size * crop_res * scales[0] / finest * 0.71) + 2 if crop_size > 0 else 0
     ahead = crop_res * scales[0] <= 8 * finest
     for j in prange(ids.shape[0]):
-        i = ids[j]
         if ahead and j + 1 < ids.shape[0]:
             _prefetch_env(ids[j + 1], env, ws, planes, reach)
-        w = world[i]
-        rs = res[w]
-        ox = origin[w, 0]
-        oy = origin[w, 1]
-        nr = rows[w]
-        nc = cols[w]
-        tcols = (nc + 7) >> 3
-        ct = math.cos(pose[i, 2])
-        st = math.sin(pose[i, 2])
-        px = pose[i, 0]
-        py = pose[i, 1]
-        time_frac[i, 0] = t[i] / max_steps
-        for s in range(scales.shape[0]):
-            cs = crop_res * scales[s]
-            p = pool_side(cs / rs) if pooled else 1
-            # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
-            x0 = (px + half * cs * ct - half * cs * st - ox) / rs
-            y0 = (py + half * cs * st + half * cs * ct - oy) / rs
-            dax = -cs * ct / rs
-            day = -cs * st / rs
-            dbx = cs * st / rs
-            dby = -cs * ct / rs
-            for a in range(crop_size):
-                for b in range(crop_size):
-                    fx = x0 + a * dax + b * dbx
-                    fy = y0 + a * day + b * dby
-                    if p > 1:
-                        map_crop[i, s, a, b], searched_crop[i, s, a, b] = _pooled(
-                            i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
-                        continue
-                    c = int(math.floor(fx))
-                    r = int(math.floor(fy))
-                    if r < 0 or c < 0 or r >= nr or c >= nc:
-                        map_crop[i, s, a, b] = map_value[2]
-                        searched_crop[i, s, a, b] = 0.0
-                        continue
-                    word, mask = tile_index(r, c, tcols)
-                    if known[i, word] & mask:
-                        map_crop[i, s, a, b] = map_value[2] if occ[i, word] & mask else map_value[1]
-                    else:
-                        map_crop[i, s, a, b] = map_value[0]
-                    searched_crop[i, s, a, b] = 1.0 if searched[i, word] & mask else 0.0
+        _crop_env(ids[j], env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
+                  searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True)
