@@ -111,6 +111,38 @@ def test_reset_hook_chooses_next_world_and_start():
     assert np.isnan(sim.next_start).all()  # a start is used once
 
 
+def test_the_crops_a_step_returns_are_those_of_a_fresh_observation():
+    # The step kernel writes the crops of the envs it steps, the reset kernel those of
+    # the envs it restarts; observe() recomputes every active env's from its state. An
+    # idle env moved by hand and woken by the reset hook is observed too.
+    woken = []
+
+    def hook(ids, sim):
+        if not sim.active[2] and sim.t.max() > 0:
+            sim.active[2] = True
+            woken.append(ids.copy())
+
+    for pooled in (False, True):
+        cfg = SimConfig(max_steps=12, lidar_beams=16, crop_size=10, crop_scales=(1, 2, 3), crop_pooling=pooled,
+                        random_start=True)
+        sim = BatchSim(WORLDS, cfg, num_envs=5, seed=4, reset_hook=hook)
+        sim.reset()
+        sim.active[2] = False
+        sim.pose[2, :2] = sim.pose[0, :2]
+        sim.pose[2, 2] += 1.0
+        rng = np.random.default_rng(0)
+        ends = 0
+        for _ in range(40):
+            obs, _, _, _, info = sim.step(np.stack([rng.uniform(0.0, 0.7, 5), rng.uniform(-1.5, 1.5, 5)], 1))
+            ends += int(info["done"].sum())
+            stepped = {k: obs[k].copy() for k in ("map", "searched", "time")}
+            fresh = sim.observe()
+            for key, value in stepped.items():
+                assert np.array_equal(value, fresh[key]), key
+        assert ends >= 10 and sim.active.all()
+    assert len(woken) == 2  # once per config
+
+
 def test_fixed_start_is_the_worlds():
     sim = BatchSim(WORLDS, SimConfig(crop_size=0), num_envs=3)
     sim.reset()

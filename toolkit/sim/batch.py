@@ -35,7 +35,7 @@ from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, PLANE_DTYPE, 
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.rng import env_states
 from toolkit.sim.sensors import CAMERA_SLOPES
-from toolkit.sim.state import EnvState, Planes, StepOut
+from toolkit.sim.state import Crops, EnvState, Planes, StepOut
 from toolkit.threads import set_numba_threads
 from toolkit.sim.worldstore import WorldStore
 from toolkit.worldgen.bank import WorldBank
@@ -153,6 +153,12 @@ class BatchSim:
     def planes(self) -> Planes:
         return Planes(self.known, self.occupied, self.searched, self.touched)
 
+    @property
+    def crops(self) -> Crops:
+        c = self.config
+        return Crops(c.crop_size, c.crop_resolution, self._scales, c.crop_pooling, MAP_OBS_VALUE, c.max_steps,
+                     self.obs["map"], self.obs["searched"], self.obs["time"], self._cells)
+
     # --- boundary checks --------------------------------------------------------
     def _check_world_ids(self, world_ids) -> np.ndarray:
         ids = np.asarray(world_ids)
@@ -209,11 +215,7 @@ class BatchSim:
         this themselves) and return the observations (``obs``)."""
         c = self.config
         if c.crop_size > 0:
-            kernels.observe(
-                np.flatnonzero(self.active), self.env_state, self.store.arrays, self.planes, c.crop_size, c.crop_resolution, self._scales,
-                c.crop_pooling, MAP_OBS_VALUE, c.max_steps, self.obs["map"], self.obs["searched"], self.obs["time"],
-                self._cells,
-            )
+            kernels.observe(np.flatnonzero(self.active), self.env_state, self.store.arrays, self.planes, self.crops)
         else:
             np.divide(self.t, c.max_steps, out=self.obs["time"][:, 0], casting="unsafe")
         return self.obs
@@ -231,6 +233,12 @@ class BatchSim:
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != (self.num_envs,):
             raise AutosearchError(f"mask must be {self.num_envs} booleans, got shape {mask.shape}")
+        self._reset_envs(mask, False)
+        return self.observe()
+
+    def _reset_envs(self, mask: np.ndarray, observe_them: bool) -> None:
+        """``reset_envs`` without the observation of all active envs: with
+        ``observe_them``, the kernel writes the crops of the envs it resets."""
         if mask.any():
             if self.reset_hook is not None:
                 self.reset_hook(np.flatnonzero(mask), self)
@@ -239,13 +247,12 @@ class BatchSim:
             self._check_starts(mask)
             kernels.reset_envs(np.flatnonzero(mask), self.next_world, self.next_start, self.env_state, self.store.arrays,
                                self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
-                               self.obs["last_action"], self._slopes)
+                               self.obs["last_action"], self._slopes, self.crops, observe_them)
             self.next_start[mask] = np.nan
             if self._has_artifacts:
                 self.artifact_step[mask] = NOT_FOUND
                 self.artifacts_found[mask] = 0
                 self._detect(mask, self._reset_new)  # what the first view already shows
-        return self.observe()
 
     def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
         a = self.store.artifacts
@@ -266,20 +273,29 @@ class BatchSim:
             and info["episode"] (N, 9) holds those episodes' ``EPISODE_FIELDS``.
         """
         self._load_actions(actions)
+        # With crops, the step kernel observes every env it steps, but those it is about
+        # to reset, in the same pass over the batch, and the reset kernel those: no
+        # third pass over all envs' planes.
+        crops = self.config.crop_size > 0
+        stepped = np.flatnonzero(self.active)
         kernels.step_envs(
-            np.flatnonzero(self.active), self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
+            stepped, self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
             self.planes, self.obs["lidar"], self.obs["last_action"], self._slopes,
-            StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode),
+            StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode), self.crops, crops,
+            self.autoreset,
         )
         if self._has_artifacts:
             self._detect(self.active, self.artifacts_new)
             if self.done.any():
                 self.episode[self.done, _ARTIFACTS_COLUMN] = self.artifacts_found[self.done]
         if self.autoreset and self.done.any():
-            return self.reset_envs(self.done), self.reward, self.terminated, self.truncated, {
-                "done": self.done, "episode": self.episode}
-        obs = self.observe()
-        return obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
+            self._reset_envs(self.done, crops)
+            # a reset hook may have changed which envs are active: observe them all then
+            if not crops or not np.array_equal(stepped, np.flatnonzero(self.active)):
+                self.observe()
+        elif not crops:
+            self.observe()
+        return self.obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
 
     def stagger(self, start_steps) -> None:
         """Begin the current episodes at ``start_steps`` (int (N,), in [0, max_steps))

@@ -55,11 +55,12 @@ def _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes):
 
 @njit(parallel=True, cache=True)
 def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
-               slopes):
+               slopes, crops, observe_them):
     """Start a new episode in every env of ``ids``: world ``next_world[i]``, pose
     ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
     cell and heading drawn from the env's stream when random starts are on); clear its
-    layers (the tiles of ``planes.touched[i]`` on its last world) and sense once."""
+    layers (the tiles of ``planes.touched[i]`` on its last world) and sense once; with
+    ``observe_them``, also write its crops (``crops``, see ``observe``)."""
     world = env.world
     pose = env.pose
     t = env.t
@@ -78,6 +79,11 @@ def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, 
     cells = starts.cells
     cell_off = starts.offset
     start = starts.pose
+    size, crop_res, scales, pooled, map_value, max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
     for j in prange(ids.shape[0]):
         i = ids[j]
         last = world[i]
@@ -107,6 +113,9 @@ def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, 
         last_action[i, 0] = 0.0
         last_action[i, 1] = 0.0
         searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+        if observe_them:
+            _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, max_steps, map_crop,
+                      searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True, inline="always")
@@ -131,10 +140,13 @@ _STEP_REACH = 16
 
 
 @njit(parallel=True, cache=True)
-def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out):
+def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out, crops,
+              observe_them, autoreset):
     """Advance the envs ``ids`` (the active ones) one step with ``actions`` (N, 2) =
     clipped (v, w), and write them over the speed limits into ``last_action``; the
-    others get reward 0 and no flags.
+    others get reward 0 and no flags. With ``observe_them``, each env's crops
+    (``crops``, see ``observe``) follow its step, while its planes are still in the
+    cache, except where it finished and ``autoreset`` will start it again.
 
     Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
     penalty), terminated (collision), truncated (step limit), done = either, and for
@@ -161,6 +173,11 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
     cols = ws.cols
     res = ws.res
     origin = ws.origin
+    size, crop_res, scales, pooled, map_value, crop_max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
     for i in range(actions.shape[0]):
         if not active[i]:
             reward[i] = 0.0
@@ -198,6 +215,9 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
             ep[i, 5] = area / duration
             ep[i, 6] = w
             ep[i, 7] = t_start[i]
+        if observe_them and not (autoreset and done[i]):
+            _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, crop_max_steps, map_crop,
+                      searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True, inline="always")
@@ -328,16 +348,27 @@ def _crop_env(i, env, ws, planes, crop_size, crop_res, scales, pooled, map_value
                     i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
 
 
+@njit(cache=True, inline="always")
+def _crop_settings(crops):
+    """The settings of the ``Crops`` group (size, resolution, scales, pooled, map value,
+    max steps), for unpacking before a parallel loop."""
+    return crops.size, crops.resolution, crops.scales, crops.pooled, crops.map_value, crops.max_steps
+
+
 @njit(parallel=True, cache=True)
-def observe(ids, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
-            searched_crop, time_frac, scratch):
+def observe(ids, env, ws, planes, crops):
     """For the envs ``ids``: egocentric crops of the robot map and the searched layer,
     rotated so that crop row 0 lies ahead of the robot and column 0 to its left, one
     channel per scale; and the elapsed-time fraction. Each crop cell reads the world
     cell under its centre or, with ``pooled``, the block of cells it spans
     (``_pooled``; point-sampling a 2 m cell misses three of four 0.5 m walls across it).
-    Cells outside the grid read as occupied / unsearched. ``scratch`` (uint64
-    (threads, 2, crop_size)) holds each thread's ``_point_row`` cells."""
+    Cells outside the grid read as occupied / unsearched (``crops``: the settings and
+    the arrays written, ``state.Crops``)."""
+    crop_size, crop_res, scales, pooled, map_value, max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
     # The samples wait on the plane words in turn: load the next env's ahead, over half
     # the finest crop's diagonal in cells of the finest-celled world, unless its samples
     # are sparser than tiles.

@@ -92,3 +92,29 @@ class StepOut(NamedTuple):
     episode: np.ndarray
     """float64 (N, 9): finished episodes' ``EPISODE_FIELDS`` (the kernels write the
     first eight; ``BatchSim`` adds the artifacts found)."""
+
+
+class Crops(NamedTuple):
+    """What the crop observations read (SimConfig's crop settings) and where they go
+    (``kernels.observe``)."""
+
+    size: int
+    """Crop side in crop cells (0: no crops, only the elapsed time)."""
+    resolution: float
+    """Metres per crop cell at scale 1."""
+    scales: np.ndarray
+    """int64 (K,): scale factors."""
+    pooled: bool
+    """A coarse crop cell reads the block of world cells it spans."""
+    map_value: np.ndarray
+    """float32 (3,): observation value of unknown, free, occupied."""
+    max_steps: int
+    """Steps per episode (the elapsed-time fraction's denominator)."""
+    map: np.ndarray
+    """float32 (N, K, S, S): map crops, written."""
+    searched: np.ndarray
+    """float32 (N, K, S, S): searched crops, written."""
+    time: np.ndarray
+    """float32 (N, 1): elapsed-time fraction, written."""
+    cells: np.ndarray
+    """uint64 (threads, 2, S): each numba thread's scratch for a crop row's cells."""
