@@ -127,14 +127,24 @@ def test_a_batch_equals_single_envs_on_random_starts():
 
 
 def test_worlds_without_artifacts_never_call_the_detector(monkeypatch):
-    def boom(*args):
-        raise AssertionError("detect called for a bank without artifacts")
-
-    monkeypatch.setattr(batch_mod, "detect", boom)
+    # The step and reset kernels run the detector per env when told to (their last
+    # argument): a bank without artifacts never tells them.
+    told = []
+    for name in ("step_envs", "reset_envs"):
+        kernel = getattr(batch_mod.kernels, name)
+        monkeypatch.setattr(batch_mod.kernels, name,
+                            lambda *args, kernel=kernel, name=name: (told.append((name, args[-1])), kernel(*args))[1])
     sim = BatchSim([corridor_world(())], SimConfig(crop_size=0, max_steps=5), num_envs=2)
     sim.reset()
     drive(sim, 5)
     assert sim.artifact_step.shape == (2, 0) and sim.episode[:, FOUND].tolist() == [0.0, 0.0]
+    assert ("reset_envs", False) in told and ("step_envs", False) in told
+    assert {detect for _, detect in told} == {False}
+    told.clear()
+    sim = BatchSim([corridor_world((AHEAD,))], SimConfig(crop_size=0, max_steps=5), num_envs=2)
+    sim.reset()
+    drive(sim, 1)
+    assert {detect for _, detect in told} == {True}
 
 
 def test_frames_mark_found_and_missed_artifacts():

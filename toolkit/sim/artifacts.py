@@ -2,14 +2,14 @@
 
 An artifact counts as found the first time its cell is searched: within camera range,
 inside the field of view and in line of sight, exactly the camera's own test. So
-``detect`` reads each artifact's bit in the env's searched plane after the camera has
-run (after every step and every reset) and leaves the camera kernel alone. Only
-artifacts within camera range of the robot (plus ``RANGE_MARGIN_CELLS``) are tested:
-a cell can only become searched in view of the current pose, and the test reads the
-env's searched plane, which for thousands of envs lives in main memory (one cache miss
+``detect_env`` reads each artifact's bit in the env's searched plane after the camera
+has run (the step and reset kernels call it after every step and every reset) and
+leaves the camera kernel alone. Only artifacts within camera range of the robot (plus
+``RANGE_MARGIN_CELLS``) are tested: a cell can only become searched in view of the
+current pose, and the test reads the env's searched plane, which for thousands of envs lives in main memory (one cache miss
 per artifact would cost about 1 % of a step at 4096 envs; the distance test reads only
 the pose and the small artifact arrays). A bank without artifacts costs nothing at all
-(``BatchSim`` then never calls it).
+(the kernels are then told not to call it).
 
 Per world, ``ArtifactArrays`` holds the cells of its artifacts; per env, the simulator
 holds the step of first sighting of each artifact of its current world (``NOT_FOUND``
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from toolkit.sim.bits import tile_index
 from toolkit.worldgen.artifacts import ARTIFACT_TYPES
@@ -70,43 +70,61 @@ def artifact_arrays(worlds: Sequence[World]) -> ArtifactArrays:
     )
 
 
-@njit(parallel=True, cache=True)
-def detect(mask, world, t, pose, origin, res, camera_range, searched, offset, row, col, cols, first_step, found,
-           new):
-    """For every env with ``mask`` set: mark each artifact of its world whose cell is
-    searched and was not found before with the env's step ``t[i]``; add them to
-    ``found[i]`` and set ``new[i]`` to their number (0 for envs not in ``mask``). Only
-    artifacts within ``camera_range`` (metres) plus ``RANGE_MARGIN_CELLS`` of the pose
-    are tested (the rest cannot have been searched since the last call).
+class Sightings(NamedTuple):
+    """Per-env artifact sightings (N envs, K = most artifacts of a world), written by the
+    step and reset kernels."""
 
-    Args (N envs, W worlds, A artifacts, K = most artifacts of a world):
-        mask: bool (N,). world: int64 (N,). t: int64 (N,) the episode's step.
-        pose: float64 (N, 3). origin: float64 (W, 2). res: float64 (W,).
-        searched: uint64 (N, words) searched planes. offset: int64 (W + 1,).
-        row, col: int64 (A,) cells. cols: int64 (W,) grid columns per world.
-        first_step: int32 (N, K), written. found, new: int64 (N,), written.
+    step: np.ndarray
+    """int32 (N, K): step at which the env first saw each artifact of its world,
+    ``NOT_FOUND`` until then."""
+    found: np.ndarray
+    """int64 (N,): artifacts found this episode."""
+    new: np.ndarray
+    """int64 (N,): artifacts found by the last step."""
+
+
+@njit(cache=True)
+def detect_env(i, env, ws, camera_range, searched, arts, seen):
+    """Mark each artifact of env i's world whose cell is searched and was not found
+    before with the env's step ``env.t[i]``, add them to ``seen.found[i]`` and return
+    their number. Only artifacts within ``camera_range`` (metres) plus
+    ``RANGE_MARGIN_CELLS`` of the pose are tested (the rest cannot have been searched
+    since the last call).
+
+    Args: ``env`` and ``ws`` the simulator's ``EnvState`` and ``WorldArrays`` (world,
+    t, pose; origin, res, cols); ``searched`` uint64 (N, words) searched planes;
+    ``arts`` the bank's ``ArtifactArrays``; ``seen`` the ``Sightings``.
     """
-    for i in prange(mask.shape[0]):
-        if not mask[i]:
-            new[i] = 0
-            continue
-        w = world[i]
-        tcols = (cols[w] + 7) >> 3
-        base = offset[w]
-        gx = (pose[i, 0] - origin[w, 0]) / res[w]
-        gy = (pose[i, 1] - origin[w, 1]) / res[w]
-        reach = camera_range / res[w] + RANGE_MARGIN_CELLS
-        reach2 = reach * reach
-        k = 0
-        for j in range(offset[w + 1] - base):
-            if first_step[i, j] == NOT_FOUND:
-                dx = col[base + j] + 0.5 - gx
-                dy = row[base + j] + 0.5 - gy
-                if dx * dx + dy * dy > reach2:
-                    continue
-                word, bit = tile_index(row[base + j], col[base + j], tcols)
-                if searched[i, word] & bit:
-                    first_step[i, j] = t[i]
-                    k += 1
-        new[i] = k
-        found[i] += k
+    w = env.world[i]
+    tcols = (ws.cols[w] + 7) >> 3
+    base = arts.offset[w]
+    row = arts.row
+    col = arts.col
+    first_step = seen.step
+    gx = (env.pose[i, 0] - ws.origin[w, 0]) / ws.res[w]
+    gy = (env.pose[i, 1] - ws.origin[w, 1]) / ws.res[w]
+    reach = camera_range / ws.res[w] + RANGE_MARGIN_CELLS
+    reach2 = reach * reach
+    k = 0
+    for j in range(arts.offset[w + 1] - base):
+        if first_step[i, j] == NOT_FOUND:
+            dx = col[base + j] + 0.5 - gx
+            dy = row[base + j] + 0.5 - gy
+            if dx * dx + dy * dy > reach2:
+                continue
+            word, bit = tile_index(row[base + j], col[base + j], tcols)
+            if searched[i, word] & bit:
+                first_step[i, j] = env.t[i]
+                k += 1
+    seen.found[i] += k
+    return k
+
+
+@njit(cache=True)
+def begin_sightings(i, env, ws, camera_range, searched, arts, seen):
+    """Env i has begun an episode: nothing found yet but what its first view shows
+    (counted in ``seen.found[i]``, not as new: the area seen at a reset earns no
+    reward either)."""
+    seen.step[i, :] = NOT_FOUND
+    seen.found[i] = 0
+    detect_env(i, env, ws, camera_range, searched, arts, seen)

@@ -28,10 +28,10 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.sim import kernels, observation
-from toolkit.sim.artifacts import NOT_FOUND, STEP_DTYPE, detect
+from toolkit.sim.artifacts import NOT_FOUND, STEP_DTYPE, Sightings
 from toolkit.sim.bits import EMPTY_BOX, unpack_plane
 from toolkit.sim.config import SimConfig
-from toolkit.sim.constants import DISCRETE_ACTIONS, MAP_OBS_VALUE, PLANE_DTYPE, POSE_DTYPE
+from toolkit.sim.constants import DISCRETE_ACTIONS, EPISODE_FIELDS, MAP_OBS_VALUE, PLANE_DTYPE, POSE_DTYPE
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.rng import env_states
 from toolkit.sim.sensors import CAMERA_SLOPES
@@ -40,12 +40,6 @@ from toolkit.threads import set_numba_threads
 from toolkit.sim.worldstore import WorldStore
 from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
-
-#: Columns of ``episode`` statistics (the kernels write the first eight, ``BatchSim``
-#: the artifacts found).
-EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world",
-                  "start_step", "artifacts_found")
-_ARTIFACTS_COLUMN = EPISODE_FIELDS.index("artifacts_found")
 
 ResetHook = Callable[[np.ndarray, "BatchSim"], None]
 
@@ -131,7 +125,7 @@ class BatchSim:
         self._cells = np.empty((numba.config.NUMBA_NUM_THREADS, 2, config.crop_size), np.uint64)
         self._all = np.ones(n, bool)
         arts = store.artifacts
-        self._has_artifacts = bool(arts.row.size)  # no artifacts: never call the detector
+        self._has_artifacts = bool(arts.row.size)  # no artifacts: the kernels never call the detector
         self.artifact_step = np.full((n, int(arts.counts.max())), NOT_FOUND, STEP_DTYPE)
         """int32 (N, K): step at which the env first saw each artifact of its world
         (column j: artifact j of the world's list), ``NOT_FOUND`` (-1) until then."""
@@ -140,7 +134,6 @@ class BatchSim:
         self.artifacts_new = np.zeros(n, np.int64)
         """int64 (N,): artifacts found by the last step. Those in view at a reset count
         in ``artifacts_found`` only, as the area seen at a reset earns no reward."""
-        self._reset_new = np.zeros(n, np.int64)
         self._limits = np.array([[config.v_min, -config.w_max], [config.v_max, config.w_max]], np.float64)
 
     # --- kernel argument groups (built per call: callers may replace an array) -------
@@ -152,6 +145,10 @@ class BatchSim:
     @property
     def planes(self) -> Planes:
         return Planes(self.known, self.occupied, self.searched, self.touched)
+
+    @property
+    def sightings(self) -> Sightings:
+        return Sightings(self.artifact_step, self.artifacts_found, self.artifacts_new)
 
     @property
     def crops(self) -> Crops:
@@ -247,17 +244,9 @@ class BatchSim:
             self._check_starts(mask)
             kernels.reset_envs(np.flatnonzero(mask), self.next_world, self.next_start, self.env_state, self.store.arrays,
                                self.store.starts, self._params, self._beams, self.planes, self.obs["lidar"],
-                               self.obs["last_action"], self._slopes, self.crops, observe_them)
+                               self.obs["last_action"], self._slopes, self.crops, observe_them, self.store.artifacts,
+                               self.sightings, self._has_artifacts)
             self.next_start[mask] = np.nan
-            if self._has_artifacts:
-                self.artifact_step[mask] = NOT_FOUND
-                self.artifacts_found[mask] = 0
-                self._detect(mask, self._reset_new)  # what the first view already shows
-
-    def _detect(self, mask: np.ndarray, new: np.ndarray) -> None:
-        a = self.store.artifacts
-        detect(mask, self.world, self.t, self.pose, self.store.origin, self.store.res, self.config.camera_range,
-               self.searched, a.offset, a.row, a.col, self.store.cols, self.artifact_step, self.artifacts_found, new)
 
     def step(self, actions) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every active env one step.
@@ -273,27 +262,26 @@ class BatchSim:
             and info["episode"] (N, 9) holds those episodes' ``EPISODE_FIELDS``.
         """
         self._load_actions(actions)
-        # With crops, the step kernel observes every env it steps, but those it is about
-        # to reset, in the same pass over the batch, and the reset kernel those: no
-        # third pass over all envs' planes.
+        # One pass over the batch: the step kernel also finds the artifacts, observes the
+        # crops and, where no reset hook has to choose first and no start was set by
+        # hand (whose checks raise here), restarts finished envs. Otherwise those reset
+        # after the hook, in a second pass over them alone.
         crops = self.config.crop_size > 0
+        restart = self.autoreset and self.reset_hook is None and bool(np.isnan(self.next_start[:, 0]).all())
         stepped = np.flatnonzero(self.active)
         kernels.step_envs(
             stepped, self._act, self.env_state, self.store.arrays, self.store.reachable_m2, self._params, self._beams,
             self.planes, self.obs["lidar"], self.obs["last_action"], self._slopes,
             StepOut(self.reward, self.terminated, self.truncated, self.done, self.episode), self.crops, crops,
-            self.autoreset,
+            self.autoreset, restart, self.next_world, self.next_start, self.store.starts, self.store.artifacts,
+            self.sightings, self._has_artifacts,
         )
-        if self._has_artifacts:
-            self._detect(self.active, self.artifacts_new)
-            if self.done.any():
-                self.episode[self.done, _ARTIFACTS_COLUMN] = self.artifacts_found[self.done]
-        if self.autoreset and self.done.any():
+        resets = self.autoreset and not restart and self.done.any()
+        if resets:
             self._reset_envs(self.done, crops)
-            # a reset hook may have changed which envs are active: observe them all then
-            if not crops or not np.array_equal(stepped, np.flatnonzero(self.active)):
-                self.observe()
-        elif not crops:
+        # without crops, the elapsed time of every env; after a reset hook, which may
+        # have changed which envs are active, the crops of them all
+        if not crops or (resets and not np.array_equal(stepped, np.flatnonzero(self.active))):
             self.observe()
         return self.obs, self.reward, self.terminated, self.truncated, {"done": self.done, "episode": self.episode}
 

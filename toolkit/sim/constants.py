@@ -27,6 +27,11 @@ POOLED_LEVELS = 200
 #: plane (5 x 5 where it is not aligned to the tiles).
 MAX_POOL = 32
 
+#: Columns of a finished episode's statistics (``BatchSim.episode``), written by the
+#: step kernel.
+EPISODE_FIELDS = ("searched_m2", "coverage", "duration_s", "path_m", "collisions", "search_speed", "world",
+                  "start_step", "artifacts_found")
+
 #: Pose and kinematics in float64: positions accumulate over 1000 steps of sub-steps
 #: and float32 would drift by millimetres; observations are cast to float32.
 POSE_DTYPE = np.float64

@@ -18,7 +18,8 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, unsigned, widen_box
-from toolkit.sim.constants import MAX_POOL, POOLED_LEVELS
+from toolkit.sim.artifacts import begin_sightings, detect_env
+from toolkit.sim.constants import EPISODE_FIELDS, MAX_POOL, POOLED_LEVELS
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -27,6 +28,7 @@ from toolkit.sim.sensors import camera_sweep, lidar_scan
 (P_DT, P_RADIUS, P_SUBSTEP, P_LIDAR_RANGE, P_CAM_RANGE, P_COS_HALF_FOV, P_PENALTY, P_MAX_STEPS, P_RANDOM_START,
  P_V_MAX, P_W_MAX) = range(11)
 N_PARAMS = 11
+_EP_ARTIFACTS = EPISODE_FIELDS.index("artifacts_found")  # the last column of a step's statistics
 
 
 @njit(cache=True, inline="always")
@@ -53,32 +55,52 @@ def _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes):
     return new
 
 
-@njit(parallel=True, cache=True)
-def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
-               slopes, crops, observe_them):
-    """Start a new episode in every env of ``ids``: world ``next_world[i]``, pose
-    ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
-    cell and heading drawn from the env's stream when random starts are on); clear its
-    layers (the tiles of ``planes.touched[i]`` on its last world) and sense once; with
-    ``observe_them``, also write its crops (``crops``, see ``observe``)."""
-    world = env.world
-    pose = env.pose
-    t = env.t
-    t_start = env.t_start
-    searched_cells = env.searched_cells
-    path_m = env.path_m
-    rng = env.rng
-    known = planes.known
-    occ = planes.occupied
-    searched = planes.searched
-    touched = planes.touched
-    origin = ws.origin
+@njit(cache=True)
+def _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes):
+    """Start env i's next episode: world ``next_world[i]``, pose ``next_start[i]`` unless
+    it is NaN, else the world's start (or a random reachable cell and heading drawn from
+    the env's stream when random starts are on); clear its layers (the tiles of
+    ``planes.touched[i]`` on its last world) and sense once. (A function of its own, not
+    inlined into the parallel loops that call it: its writes go through the groups'
+    fields.)"""
+    last = env.world[i]
     rows = ws.rows
     cols = ws.cols
-    res = ws.res
-    cells = starts.cells
-    cell_off = starts.offset
-    start = starts.pose
+    for plane in (planes.known, planes.occupied, planes.searched):
+        clear_box(plane[i], planes.touched[i], rows[last], cols[last])
+    empty_box(planes.touched[i])
+    w = next_world[i]
+    env.world[i] = w
+    pose = env.pose
+    if not math.isnan(next_start[i, 0]):
+        pose[i, 0] = next_start[i, 0]
+        pose[i, 1] = next_start[i, 1]
+        pose[i, 2] = next_start[i, 2]
+    elif params[P_RANDOM_START] != 0.0:
+        off = starts.offset
+        n = off[w + 1] - off[w]
+        k = starts.cells[off[w] + min(int(uniform(env.rng, i) * n), n - 1)]
+        pose[i, 0] = ws.origin[w, 0] + (k % cols[w] + 0.5) * ws.res[w]
+        pose[i, 1] = ws.origin[w, 1] + (k // cols[w] + 0.5) * ws.res[w]
+        pose[i, 2] = uniform(env.rng, i) * 2.0 * math.pi - math.pi
+    else:
+        pose[i, 0] = starts.pose[w, 0]
+        pose[i, 1] = starts.pose[w, 1]
+        pose[i, 2] = starts.pose[w, 2]
+    env.t[i] = 0
+    env.t_start[i] = 0
+    env.path_m[i] = 0.0
+    last_action[i, 0] = 0.0
+    last_action[i, 1] = 0.0
+    env.searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+
+
+@njit(parallel=True, cache=True)
+def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
+               slopes, crops, observe_them, arts, seen, detect):
+    """Start a new episode in every env of ``ids`` (``_restart``); with ``detect``, note
+    the artifacts its first view shows (``seen``, see ``artifacts``: found, not new);
+    with ``observe_them``, write its crops (``crops``, see ``observe``)."""
     size, crop_res, scales, pooled, map_value, max_steps = _crop_settings(crops)
     map_crop = crops.map
     searched_crop = crops.searched
@@ -86,33 +108,9 @@ def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, 
     scratch = crops.cells
     for j in prange(ids.shape[0]):
         i = ids[j]
-        last = world[i]
-        clear_box(known[i], touched[i], rows[last], cols[last])
-        clear_box(occ[i], touched[i], rows[last], cols[last])
-        clear_box(searched[i], touched[i], rows[last], cols[last])
-        empty_box(touched[i])
-        w = next_world[i]
-        world[i] = w
-        if not math.isnan(next_start[i, 0]):
-            pose[i, 0] = next_start[i, 0]
-            pose[i, 1] = next_start[i, 1]
-            pose[i, 2] = next_start[i, 2]
-        elif params[P_RANDOM_START] != 0.0:
-            n = cell_off[w + 1] - cell_off[w]
-            k = cells[cell_off[w] + min(int(uniform(rng, i) * n), n - 1)]
-            pose[i, 0] = origin[w, 0] + (k % cols[w] + 0.5) * res[w]
-            pose[i, 1] = origin[w, 1] + (k // cols[w] + 0.5) * res[w]
-            pose[i, 2] = uniform(rng, i) * 2.0 * math.pi - math.pi
-        else:
-            pose[i, 0] = start[w, 0]
-            pose[i, 1] = start[w, 1]
-            pose[i, 2] = start[w, 2]
-        t[i] = 0
-        t_start[i] = 0
-        path_m[i] = 0.0
-        last_action[i, 0] = 0.0
-        last_action[i, 1] = 0.0
-        searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+        _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes)
+        if detect:
+            begin_sightings(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
         if observe_them:
             _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, max_steps, map_crop,
                       searched_crop, time_frac, scratch[get_thread_id()])
@@ -141,17 +139,22 @@ _STEP_REACH = 16
 
 @njit(parallel=True, cache=True)
 def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out, crops,
-              observe_them, autoreset):
+              observe_them, autoreset, restart, next_world, next_start, starts, arts, seen, detect):
     """Advance the envs ``ids`` (the active ones) one step with ``actions`` (N, 2) =
     clipped (v, w), and write them over the speed limits into ``last_action``; the
-    others get reward 0 and no flags. With ``observe_them``, each env's crops
-    (``crops``, see ``observe``) follow its step, while its planes are still in the
-    cache, except where it finished and ``autoreset`` will start it again.
+    others get reward 0 and no flags.
 
     Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
     penalty), terminated (collision), truncated (step limit), done = either, and for
-    done envs the finished episode's statistics (N, 8): searched m², coverage, duration
-    s, path m, collisions, search speed m²/s, world index, start step.
+    done envs the finished episode's statistics (N, 9, ``EPISODE_FIELDS``).
+
+    Each env's whole step is done in one visit, while its planes are in the cache,
+    instead of a parallel pass over the batch per stage: with ``detect``, the artifacts
+    its camera found (``seen``, see ``artifacts``); with ``restart`` (and
+    ``autoreset``), a finished env starts its next episode at once (``_restart``, on
+    ``next_world``, ``next_start``, ``starts``; the caller knows that no reset hook
+    needs to choose first); with ``observe_them``, its crops (``crops``, see
+    ``observe``), except where it finished and a reset still has to follow.
     """
     dt = params[P_DT]
     max_steps = int(params[P_MAX_STEPS])
@@ -178,12 +181,16 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
     searched_crop = crops.searched
     time_frac = crops.time
     scratch = crops.cells
+    found = seen.found
+    new_found = seen.new
     for i in range(actions.shape[0]):
         if not active[i]:
             reward[i] = 0.0
             terminated[i] = False
             truncated[i] = False
             done[i] = False
+            if detect:
+                new_found[i] = 0
     for j in prange(ids.shape[0]):
         i = ids[j]
         if j + 1 < ids.shape[0]:
@@ -215,7 +222,16 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
             ep[i, 5] = area / duration
             ep[i, 6] = w
             ep[i, 7] = t_start[i]
-        if observe_them and not (autoreset and done[i]):
+        if detect:
+            new_found[i] = detect_env(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
+            if done[i]:
+                ep[i, _EP_ARTIFACTS] = found[i]
+        waits = autoreset and done[i] and not restart  # the caller resets it, after the reset hook
+        if autoreset and done[i] and restart:
+            _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes)
+            if detect:
+                begin_sightings(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
+        if observe_them and not waits:
             _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, crop_max_steps, map_crop,
                       searched_crop, time_frac, scratch[get_thread_id()])
 
