@@ -137,6 +137,17 @@ def _prefetch_env(i, env, ws, planes, reach):
 _STEP_REACH = 16
 
 
+@njit(cache=True, inline="always")
+def _crop_reach(ws, crops):
+    """Cells around an env whose plane words its crops read one by one and are worth
+    loading ahead: half the finest crop's diagonal in cells of the finest-celled world;
+    0 without crops or where its samples are sparser than tiles."""
+    finest = ws.res.min()
+    if crops.size == 0 or crops.resolution * crops.scales[0] > 8 * finest:
+        return 0
+    return int(crops.size * crops.resolution * crops.scales[0] / finest * 0.71) + 2
+
+
 @njit(parallel=True, cache=True)
 def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out, crops,
               observe_them, autoreset, restart, next_world, next_start, starts, arts, seen, detect):
@@ -191,10 +202,13 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
             done[i] = False
             if detect:
                 new_found[i] = 0
+    # the next env's words, for its sensors and for its crops (which at fine cells read
+    # far more of them than the sensors write)
+    reach = max(_STEP_REACH, _crop_reach(ws, crops) if observe_them else 0)
     for j in prange(ids.shape[0]):
         i = ids[j]
         if j + 1 < ids.shape[0]:
-            _prefetch_env(ids[j + 1], env, ws, planes, _STEP_REACH)
+            _prefetch_env(ids[j + 1], env, ws, planes, reach)
         w = world[i]
         rs = res[w]
         hit, dist = move(pose, i, actions[i, 0], actions[i, 1], dt, params[P_SUBSTEP] * rs, walls, walls_offset[w],
@@ -385,14 +399,10 @@ def observe(ids, env, ws, planes, crops):
     searched_crop = crops.searched
     time_frac = crops.time
     scratch = crops.cells
-    # The samples wait on the plane words in turn: load the next env's ahead, over half
-    # the finest crop's diagonal in cells of the finest-celled world, unless its samples
-    # are sparser than tiles.
-    finest = ws.res.min()
-    reach = int(crop_size * crop_res * scales[0] / finest * 0.71) + 2 if crop_size > 0 else 0
-    ahead = crop_res * scales[0] <= 8 * finest
+    # The samples wait on the plane words in turn: load the next env's ahead.
+    reach = _crop_reach(ws, crops)
     for j in prange(ids.shape[0]):
-        if ahead and j + 1 < ids.shape[0]:
+        if reach > 0 and j + 1 < ids.shape[0]:
             _prefetch_env(ids[j + 1], env, ws, planes, reach)
         _crop_env(ids[j], env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
                   searched_crop, time_frac, scratch[get_thread_id()])
