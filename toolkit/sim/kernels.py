@@ -6,10 +6,18 @@ The parallel loops run over a list of env indices (``ids``: the active envs, or 
 to reset): a test of ``active`` inside the loop stopped LLVM from vectorising the crop
 loop, which then cost twice as much.
 
+A step is one visit per env, done whole while the env's planes are in the cache: move,
+sense, find artifacts, restart if it finished (unless a reset hook must choose first,
+then ``reset_envs`` follows for those alone) and observe. One parallel loop per step
+also means one wait for the other threads: on a shared machine each wait can last as
+long as the scheduler keeps one of them off its core.
+
 The argument groups (``toolkit.sim.state``) are unpacked into local names, one
 statement each, before every ``prange`` loop: numba 0.68 silently drops writes made
 inside a parallel loop through a named tuple's field (``env.t[i] += 1``) or through
 names bound by one tuple assignment (``t, s = env.t, env.s``); ``t = env.t`` works.
+Functions that write through the groups' fields (``_restart``, the artifact
+detector) are called, not inlined, from those loops.
 """
 
 import math
