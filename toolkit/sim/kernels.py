@@ -6,19 +6,28 @@ The parallel loops run over a list of env indices (``ids``: the active envs, or 
 to reset): a test of ``active`` inside the loop stopped LLVM from vectorising the crop
 loop, which then cost twice as much.
 
+A step is one visit per env, done whole while the env's planes are in the cache: move,
+sense, find artifacts, restart if it finished (unless a reset hook must choose first,
+then ``reset_envs`` follows for those alone) and observe. One parallel loop per step
+also means one wait for the other threads: on a shared machine each wait can last as
+long as the scheduler keeps one of them off its core.
+
 The argument groups (``toolkit.sim.state``) are unpacked into local names, one
 statement each, before every ``prange`` loop: numba 0.68 silently drops writes made
 inside a parallel loop through a named tuple's field (``env.t[i] += 1``) or through
 names bound by one tuple assignment (``t, s = env.t, env.s``); ``t = env.t`` works.
+Functions that write through the groups' fields (``_restart``, the artifact
+detector) are called, not inlined, from those loops.
 """
 
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import get_thread_id, njit, prange
 
-from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, tile_index, widen_box
-from toolkit.sim.constants import MAX_POOL, POOLED_LEVELS
+from toolkit.sim.bits import box_counts, clear_box, empty_box, prefetch_box, unsigned, widen_box
+from toolkit.sim.artifacts import begin_sightings, detect_env
+from toolkit.sim.constants import EPISODE_FIELDS, MAX_POOL, POOLED_LEVELS
 from toolkit.sim.motion import move
 from toolkit.sim.rng import uniform
 from toolkit.sim.sensors import camera_sweep, lidar_scan
@@ -27,6 +36,7 @@ from toolkit.sim.sensors import camera_sweep, lidar_scan
 (P_DT, P_RADIUS, P_SUBSTEP, P_LIDAR_RANGE, P_CAM_RANGE, P_COS_HALF_FOV, P_PENALTY, P_MAX_STEPS, P_RANDOM_START,
  P_V_MAX, P_W_MAX) = range(11)
 N_PARAMS = 11
+_EP_ARTIFACTS = EPISODE_FIELDS.index("artifacts_found")  # the last column of a step's statistics
 
 
 @njit(cache=True, inline="always")
@@ -53,60 +63,65 @@ def _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes):
     return new
 
 
-@njit(parallel=True, cache=True)
-def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
-               slopes):
-    """Start a new episode in every env of ``ids``: world ``next_world[i]``, pose
-    ``next_start[i]`` unless it is NaN, else the world's start (or a random reachable
-    cell and heading drawn from the env's stream when random starts are on); clear its
-    layers (the tiles of ``planes.touched[i]`` on its last world) and sense once."""
-    world = env.world
-    pose = env.pose
-    t = env.t
-    t_start = env.t_start
-    searched_cells = env.searched_cells
-    path_m = env.path_m
-    rng = env.rng
-    known = planes.known
-    occ = planes.occupied
-    searched = planes.searched
-    touched = planes.touched
-    origin = ws.origin
+@njit(cache=True)
+def _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes):
+    """Start env i's next episode: world ``next_world[i]``, pose ``next_start[i]`` unless
+    it is NaN, else the world's start (or a random reachable cell and heading drawn from
+    the env's stream when random starts are on); clear its layers (the tiles of
+    ``planes.touched[i]`` on its last world) and sense once. (A function of its own, not
+    inlined into the parallel loops that call it: its writes go through the groups'
+    fields.)"""
+    last = env.world[i]
     rows = ws.rows
     cols = ws.cols
-    res = ws.res
-    cells = starts.cells
-    cell_off = starts.offset
-    start = starts.pose
+    for plane in (planes.known, planes.occupied, planes.searched):
+        clear_box(plane[i], planes.touched[i], rows[last], cols[last])
+    empty_box(planes.touched[i])
+    w = next_world[i]
+    env.world[i] = w
+    pose = env.pose
+    if not math.isnan(next_start[i, 0]):
+        pose[i, 0] = next_start[i, 0]
+        pose[i, 1] = next_start[i, 1]
+        pose[i, 2] = next_start[i, 2]
+    elif params[P_RANDOM_START] != 0.0:
+        off = starts.offset
+        n = off[w + 1] - off[w]
+        k = starts.cells[off[w] + min(int(uniform(env.rng, i) * n), n - 1)]
+        pose[i, 0] = ws.origin[w, 0] + (k % cols[w] + 0.5) * ws.res[w]
+        pose[i, 1] = ws.origin[w, 1] + (k // cols[w] + 0.5) * ws.res[w]
+        pose[i, 2] = uniform(env.rng, i) * 2.0 * math.pi - math.pi
+    else:
+        pose[i, 0] = starts.pose[w, 0]
+        pose[i, 1] = starts.pose[w, 1]
+        pose[i, 2] = starts.pose[w, 2]
+    env.t[i] = 0
+    env.t_start[i] = 0
+    env.path_m[i] = 0.0
+    last_action[i, 0] = 0.0
+    last_action[i, 1] = 0.0
+    env.searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+
+
+@njit(parallel=True, cache=True)
+def reset_envs(ids, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action,
+               slopes, crops, observe_them, arts, seen, detect):
+    """Start a new episode in every env of ``ids`` (``_restart``); with ``detect``, note
+    the artifacts its first view shows (``seen``, see ``artifacts``: found, not new);
+    with ``observe_them``, write its crops (``crops``, see ``observe``)."""
+    size, crop_res, scales, pooled, map_value, max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
     for j in prange(ids.shape[0]):
         i = ids[j]
-        last = world[i]
-        clear_box(known[i], touched[i], rows[last], cols[last])
-        clear_box(occ[i], touched[i], rows[last], cols[last])
-        clear_box(searched[i], touched[i], rows[last], cols[last])
-        empty_box(touched[i])
-        w = next_world[i]
-        world[i] = w
-        if not math.isnan(next_start[i, 0]):
-            pose[i, 0] = next_start[i, 0]
-            pose[i, 1] = next_start[i, 1]
-            pose[i, 2] = next_start[i, 2]
-        elif params[P_RANDOM_START] != 0.0:
-            n = cell_off[w + 1] - cell_off[w]
-            k = cells[cell_off[w] + min(int(uniform(rng, i) * n), n - 1)]
-            pose[i, 0] = origin[w, 0] + (k % cols[w] + 0.5) * res[w]
-            pose[i, 1] = origin[w, 1] + (k // cols[w] + 0.5) * res[w]
-            pose[i, 2] = uniform(rng, i) * 2.0 * math.pi - math.pi
-        else:
-            pose[i, 0] = start[w, 0]
-            pose[i, 1] = start[w, 1]
-            pose[i, 2] = start[w, 2]
-        t[i] = 0
-        t_start[i] = 0
-        path_m[i] = 0.0
-        last_action[i, 0] = 0.0
-        last_action[i, 1] = 0.0
-        searched_cells[i] = _sense(i, w, pose, ws, params, beam_dirs, planes, lidar, slopes)
+        _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes)
+        if detect:
+            begin_sightings(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
+        if observe_them:
+            _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, max_steps, map_crop,
+                      searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True, inline="always")
@@ -130,16 +145,35 @@ def _prefetch_env(i, env, ws, planes, reach):
 _STEP_REACH = 16
 
 
+@njit(cache=True, inline="always")
+def _crop_reach(ws, crops):
+    """Cells around an env whose plane words its crops read one by one and are worth
+    loading ahead: half the finest crop's diagonal in cells of the finest-celled world;
+    0 without crops or where its samples are sparser than tiles."""
+    finest = ws.res.min()
+    if crops.size == 0 or crops.resolution * crops.scales[0] > 8 * finest:
+        return 0
+    return int(crops.size * crops.resolution * crops.scales[0] / finest * 0.71) + 2
+
+
 @njit(parallel=True, cache=True)
-def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out):
+def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, lidar, last_action, slopes, out, crops,
+              observe_them, autoreset, restart, next_world, next_start, starts, arts, seen, detect):
     """Advance the envs ``ids`` (the active ones) one step with ``actions`` (N, 2) =
     clipped (v, w), and write them over the speed limits into ``last_action``; the
     others get reward 0 and no flags.
 
     Writes (``StepOut``) the reward (newly searched m² / dt, or the collision
     penalty), terminated (collision), truncated (step limit), done = either, and for
-    done envs the finished episode's statistics (N, 8): searched m², coverage, duration
-    s, path m, collisions, search speed m²/s, world index, start step.
+    done envs the finished episode's statistics (N, 9, ``EPISODE_FIELDS``).
+
+    Each env's whole step is done in one visit, while its planes are in the cache,
+    instead of a parallel pass over the batch per stage: with ``detect``, the artifacts
+    its camera found (``seen``, see ``artifacts``); with ``restart`` (and
+    ``autoreset``), a finished env starts its next episode at once (``_restart``, on
+    ``next_world``, ``next_start``, ``starts``; the caller knows that no reset hook
+    needs to choose first); with ``observe_them``, its crops (``crops``, see
+    ``observe``), except where it finished and a reset still has to follow.
     """
     dt = params[P_DT]
     max_steps = int(params[P_MAX_STEPS])
@@ -161,16 +195,28 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
     cols = ws.cols
     res = ws.res
     origin = ws.origin
+    size, crop_res, scales, pooled, map_value, crop_max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
+    found = seen.found
+    new_found = seen.new
     for i in range(actions.shape[0]):
         if not active[i]:
             reward[i] = 0.0
             terminated[i] = False
             truncated[i] = False
             done[i] = False
+            if detect:
+                new_found[i] = 0
+    # the next env's words, for its sensors and for its crops (which at fine cells read
+    # far more of them than the sensors write)
+    reach = max(_STEP_REACH, _crop_reach(ws, crops) if observe_them else 0)
     for j in prange(ids.shape[0]):
         i = ids[j]
         if j + 1 < ids.shape[0]:
-            _prefetch_env(ids[j + 1], env, ws, planes, _STEP_REACH)
+            _prefetch_env(ids[j + 1], env, ws, planes, reach)
         w = world[i]
         rs = res[w]
         hit, dist = move(pose, i, actions[i, 0], actions[i, 1], dt, params[P_SUBSTEP] * rs, walls, walls_offset[w],
@@ -198,6 +244,18 @@ def step_envs(ids, actions, env, ws, reachable_m2, params, beam_dirs, planes, li
             ep[i, 5] = area / duration
             ep[i, 6] = w
             ep[i, 7] = t_start[i]
+        if detect:
+            new_found[i] = detect_env(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
+            if done[i]:
+                ep[i, _EP_ARTIFACTS] = found[i]
+        waits = autoreset and done[i] and not restart  # the caller resets it, after the reset hook
+        if autoreset and done[i] and restart:
+            _restart(i, next_world, next_start, env, ws, starts, params, beam_dirs, planes, lidar, last_action, slopes)
+            if detect:
+                begin_sightings(i, env, ws, params[P_CAM_RANGE], planes.searched, arts, seen)
+        if observe_them and not waits:
+            _crop_env(i, env, ws, planes, size, crop_res, scales, pooled, map_value, crop_max_steps, map_crop,
+                      searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True, inline="always")
@@ -243,78 +301,119 @@ def _pooled(i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value):
     return (map_value[1] if nk > 0 else map_value[0]), seen
 
 
+_U1 = np.uint64(1)
+_U3 = np.uint64(3)
+_U7 = np.uint64(7)
+_U63 = np.uint64(63)
+_OUTSIDE = np.uint64(64)  # flag of a sample's bit code: the sample lies outside the grid
+
+
+@njit(cache=True, inline="always")
+def _point_row(kn, oc, se, x, y, dx, dy, nr, nc, tcols, map_row, searched_row, map_value, cells):
+    """Crop row of point samples: sample b reads the cell under (x + b dx, y + b dy)
+    (cell units) of one env's planes ``kn``, ``oc``, ``se`` (uint64 words) into
+    ``map_row[b]`` and ``searched_row[b]``; a cell outside the grid reads as occupied /
+    unsearched. ``cells`` (uint64 (2, S)) is scratch for the samples' words and bit
+    codes: a first loop that only computes them, with no load, LLVM vectorises; the
+    second then reads the planes. (In one loop the loads, gathers whose addresses LLVM
+    cannot bound, kept the whole sample scalar.)"""
+    words = cells[0]
+    codes = cells[1]
+    unr = unsigned(nr)
+    unc = unsigned(nc)
+    utc = unsigned(tcols)
+    for b in range(map_row.shape[0]):
+        r = unsigned(math.floor(y + b * dy))
+        c = unsigned(math.floor(x + b * dx))
+        inside = (r < unr) & (c < unc)
+        r = r if inside else np.uint64(0)
+        c = c if inside else np.uint64(0)
+        words[b] = (r >> _U3) * utc + (c >> _U3)
+        codes[b] = (((r & _U7) << _U3) | (c & _U7)) | (np.uint64(0) if inside else _OUTSIDE)
+    for b in range(map_row.shape[0]):
+        word = words[b]
+        code = codes[b]
+        bit = code & _U63
+        k = (kn[word] >> bit) & _U1
+        o = (oc[word] >> bit) & _U1
+        seen = (se[word] >> bit) & _U1
+        inside = code < _OUTSIDE
+        value = (map_value[2] if o else map_value[1]) if k else map_value[0]
+        map_row[b] = value if inside else map_value[2]
+        searched_row[b] = np.float32(seen) if inside else np.float32(0.0)
+
+
+@njit(cache=True, inline="always")
+def _crop_env(i, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop, searched_crop,
+              time_frac, cells):
+    """Env i's crops, one channel per scale, and its elapsed-time fraction (see
+    ``observe``); ``cells`` is ``_point_row``'s scratch."""
+    half = crop_size / 2.0 - 0.5
+    known = planes.known
+    occ = planes.occupied
+    searched = planes.searched
+    w = env.world[i]
+    rs = ws.res[w]
+    ox = ws.origin[w, 0]
+    oy = ws.origin[w, 1]
+    nr = ws.rows[w]
+    nc = ws.cols[w]
+    tcols = (nc + 7) >> 3
+    ct = math.cos(env.pose[i, 2])
+    st = math.sin(env.pose[i, 2])
+    px = env.pose[i, 0]
+    py = env.pose[i, 1]
+    time_frac[i, 0] = env.t[i] / max_steps
+    for s in range(scales.shape[0]):
+        cs = crop_res * scales[s]
+        p = pool_side(cs / rs) if pooled else 1
+        # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
+        x0 = (px + half * cs * ct - half * cs * st - ox) / rs
+        y0 = (py + half * cs * st + half * cs * ct - oy) / rs
+        dax = -cs * ct / rs
+        day = -cs * st / rs
+        dbx = cs * st / rs
+        dby = -cs * ct / rs
+        for a in range(crop_size):
+            if p == 1:
+                _point_row(known[i], occ[i], searched[i], x0 + a * dax, y0 + a * day, dbx, dby, nr, nc, tcols,
+                           map_crop[i, s, a], searched_crop[i, s, a], map_value, cells)
+                continue
+            for b in range(crop_size):
+                fx = x0 + a * dax + b * dbx
+                fy = y0 + a * day + b * dby
+                map_crop[i, s, a, b], searched_crop[i, s, a, b] = _pooled(
+                    i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
+
+
+@njit(cache=True, inline="always")
+def _crop_settings(crops):
+    """The settings of the ``Crops`` group (size, resolution, scales, pooled, map value,
+    max steps), for unpacking before a parallel loop."""
+    return crops.size, crops.resolution, crops.scales, crops.pooled, crops.map_value, crops.max_steps
+
+
 @njit(parallel=True, cache=True)
-def observe(ids, env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
-            searched_crop, time_frac):
+def observe(ids, env, ws, planes, crops):
     """For the envs ``ids``: egocentric crops of the robot map and the searched layer,
     rotated so that crop row 0 lies ahead of the robot and column 0 to its left, one
     channel per scale; and the elapsed-time fraction. Each crop cell reads the world
     cell under its centre or, with ``pooled``, the block of cells it spans
     (``_pooled``; point-sampling a 2 m cell misses three of four 0.5 m walls across it).
-    Cells outside the grid read as occupied / unsearched."""
-    half = crop_size / 2.0 - 0.5
-    known = planes.known
-    occ = planes.occupied
-    searched = planes.searched
-    world = env.world
-    pose = env.pose
-    t = env.t
-    res = ws.res
-    origin = ws.origin
-    rows = ws.rows
-    cols = ws.cols
-    # The samples wait on the plane words in turn: load the next env's ahead, over half
-    # the finest crop's diagonal in cells of the finest-celled world, unless its samples
-    # are sparser than tiles.
-    finest = ws.res.min()
-    reach = int(crop_size * crop_res * scales[0] / finest * 0.71) + 2 if crop_size > 0 else 0
-    ahead = crop_res * scales[0] <= 8 * finest
+    Cells outside the grid read as occupied / unsearched (``crops``: the settings and
+    the arrays written, ``state.Crops``)."""
+    crop_size, crop_res, scales, pooled, map_value, max_steps = _crop_settings(crops)
+    map_crop = crops.map
+    searched_crop = crops.searched
+    time_frac = crops.time
+    scratch = crops.cells
+    # The samples wait on the plane words in turn: load the next env's ahead.
+    reach = _crop_reach(ws, crops)
     for j in prange(ids.shape[0]):
-        i = ids[j]
-        if ahead and j + 1 < ids.shape[0]:
+        if reach > 0 and j + 1 < ids.shape[0]:
             _prefetch_env(ids[j + 1], env, ws, planes, reach)
-        w = world[i]
-        rs = res[w]
-        ox = origin[w, 0]
-        oy = origin[w, 1]
-        nr = rows[w]
-        nc = cols[w]
-        tcols = (nc + 7) >> 3
-        ct = math.cos(pose[i, 2])
-        st = math.sin(pose[i, 2])
-        px = pose[i, 0]
-        py = pose[i, 1]
-        time_frac[i, 0] = t[i] / max_steps
-        for s in range(scales.shape[0]):
-            cs = crop_res * scales[s]
-            p = pool_side(cs / rs) if pooled else 1
-            # crop cell (a, b) -> world point p0 + a * da + b * db, in cell units
-            x0 = (px + half * cs * ct - half * cs * st - ox) / rs
-            y0 = (py + half * cs * st + half * cs * ct - oy) / rs
-            dax = -cs * ct / rs
-            day = -cs * st / rs
-            dbx = cs * st / rs
-            dby = -cs * ct / rs
-            for a in range(crop_size):
-                for b in range(crop_size):
-                    fx = x0 + a * dax + b * dbx
-                    fy = y0 + a * day + b * dby
-                    if p > 1:
-                        map_crop[i, s, a, b], searched_crop[i, s, a, b] = _pooled(
-                            i, fx, fy, p, known, occ, searched, nr, nc, tcols, map_value)
-                        continue
-                    c = int(math.floor(fx))
-                    r = int(math.floor(fy))
-                    if r < 0 or c < 0 or r >= nr or c >= nc:
-                        map_crop[i, s, a, b] = map_value[2]
-                        searched_crop[i, s, a, b] = 0.0
-                        continue
-                    word, mask = tile_index(r, c, tcols)
-                    if known[i, word] & mask:
-                        map_crop[i, s, a, b] = map_value[2] if occ[i, word] & mask else map_value[1]
-                    else:
-                        map_crop[i, s, a, b] = map_value[0]
-                    searched_crop[i, s, a, b] = 1.0 if searched[i, word] & mask else 0.0
+        _crop_env(ids[j], env, ws, planes, crop_size, crop_res, scales, pooled, map_value, max_steps, map_crop,
+                  searched_crop, time_frac, scratch[get_thread_id()])
 
 
 @njit(cache=True)
