@@ -47,3 +47,17 @@ def tiny_config(banks, **kw) -> TrainConfig:
     base.setdefault("ppo", PPOConfig(num_steps_per_env=8, num_mini_batches=2))
     base.setdefault("curriculum", CurriculumConfig(held_out=()))
     return TrainConfig(**base)
+
+
+def tiny_yaml(banks, path):
+    """A training config file on the tiny banks that every CLI test trains: 6 envs, 2
+    iterations of 10 steps, a checkpoint per iteration."""
+    import yaml
+
+    proc, subt = banks
+    path.write_text(yaml.safe_dump({
+        "worlds": str(proc), "subt_worlds": str(subt), "envs": 6, "iterations": 2, "checkpoint_every": 1,
+        "sim": SIM.to_dict(), "ppo": {"num_steps_per_env": 10, "num_mini_batches": 2},
+        "curriculum": {"held_out": []},
+    }))
+    return path

@@ -12,9 +12,8 @@ from pathlib import Path
 
 import pytest
 import torch
-import yaml
 
-from tests.rl.conftest import SIM
+from tests.rl.conftest import tiny_yaml
 from toolkit.rl.trainer import TRAIN_COLUMNS
 from toolkit.rundir import read_run
 
@@ -54,13 +53,7 @@ def test_two_ranks_take_identical_updates_on_different_envs(banks, tmp_path):
 
 
 def test_the_cli_under_torchrun_writes_and_resumes_one_run(banks, tmp_path):
-    proc, subt = banks
-    config = tmp_path / "tiny.yaml"
-    config.write_text(yaml.safe_dump({
-        "worlds": str(proc), "subt_worlds": str(subt), "envs": 6, "iterations": 2, "checkpoint_every": 1,
-        "sim": SIM.to_dict(), "ppo": {"num_steps_per_env": 10, "num_mini_batches": 2},
-        "curriculum": {"held_out": []},
-    }))
+    config = tiny_yaml(banks, tmp_path / "tiny.yaml")
     run = tmp_path / "run"
     r = torchrun("-m", "cli", "train", "--config", str(config), "--out", str(run))
     assert r.returncode == 0, r.stderr[-3000:]

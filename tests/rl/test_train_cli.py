@@ -11,7 +11,7 @@ import yaml
 from typer.testing import CliRunner
 
 from cli import app
-from tests.rl.conftest import SIM
+from tests.rl.conftest import SIM, tiny_yaml
 from tests.test_cli_worlds import one_line_error
 from toolkit.frontier.guide import GuideConfig
 from toolkit.rl.trainer import TRAIN_COLUMNS
@@ -22,14 +22,8 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def trained(banks, tmp_path_factory):
-    proc, subt = banks
     d = tmp_path_factory.mktemp("train")
-    config = d / "tiny.yaml"
-    config.write_text(yaml.safe_dump({
-        "worlds": str(proc), "subt_worlds": str(subt), "envs": 6, "iterations": 2, "checkpoint_every": 1,
-        "sim": SIM.to_dict(), "ppo": {"num_steps_per_env": 10, "num_mini_batches": 2},
-        "curriculum": {"held_out": []},
-    }))
+    config = tiny_yaml(banks, d / "tiny.yaml")
     run = d / "run"
     r = runner.invoke(app, ["train", "--config", str(config), "--out", str(run), "--threads", "1",
                             "--torch-threads", "1"])

@@ -14,7 +14,36 @@ from rsl_rl.modules.distribution import Distribution
 from torch.distributions import Categorical
 
 
-class CategoricalDistribution(Distribution):
+class _Index(Distribution):
+    """What the two categoricals share: one index per row, stored as a float [N, 1],
+    sampled, scored and compared through torch's ``Categorical`` over ``update``'s logits."""
+
+    def __init__(self, output_dim: int) -> None:
+        super().__init__(output_dim)
+        if output_dim != 1:
+            raise ValueError(f"a categorical choice is one index: output_dim must be 1, got {output_dim}")
+        self._distribution: Categorical | None = None
+        Categorical.set_default_validate_args(False)
+
+    def sample(self) -> torch.Tensor:
+        return self._distribution.sample().unsqueeze(-1).float()  # type: ignore[union-attr]
+
+    @property
+    def entropy(self) -> torch.Tensor:
+        return self._distribution.entropy()  # type: ignore[union-attr]
+
+    @property
+    def params(self) -> tuple[torch.Tensor, ...]:
+        return (self._distribution.logits,)  # type: ignore[union-attr]
+
+    def log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
+        return self._distribution.log_prob(outputs.squeeze(-1).round().long())  # type: ignore[union-attr]
+
+    def kl_divergence(self, old_params: tuple[torch.Tensor, ...], new_params: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return torch.distributions.kl_divergence(Categorical(logits=old_params[0]), Categorical(logits=new_params[0]))
+
+
+class CategoricalDistribution(_Index):
     """A categorical over ``num_actions`` choices; the MLP outputs their logits.
 
     Args:
@@ -24,17 +53,10 @@ class CategoricalDistribution(Distribution):
 
     def __init__(self, output_dim: int, num_actions: int = 7) -> None:
         super().__init__(output_dim)
-        if output_dim != 1:
-            raise ValueError(f"a categorical action is one index: output_dim must be 1, got {output_dim}")
         self.num_actions = int(num_actions)
-        self._distribution: Categorical | None = None
-        Categorical.set_default_validate_args(False)
 
     def update(self, mlp_output: torch.Tensor) -> None:
         self._distribution = Categorical(logits=mlp_output)
-
-    def sample(self) -> torch.Tensor:
-        return self._distribution.sample().unsqueeze(-1).float()  # type: ignore[union-attr]
 
     def deterministic_output(self, mlp_output: torch.Tensor) -> torch.Tensor:
         """The most likely action, as a float index [N, 1]."""
@@ -62,20 +84,6 @@ class CategoricalDistribution(Distribution):
         mean = (p * idx).sum(-1, keepdim=True)
         return ((p * (idx - mean) ** 2).sum(-1, keepdim=True)).sqrt()
 
-    @property
-    def entropy(self) -> torch.Tensor:
-        return self._distribution.entropy()  # type: ignore[union-attr]
-
-    @property
-    def params(self) -> tuple[torch.Tensor, ...]:
-        return (self._distribution.logits,)  # type: ignore[union-attr]
-
-    def log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
-        return self._distribution.log_prob(outputs.squeeze(-1).round().long())  # type: ignore[union-attr]
-
-    def kl_divergence(self, old_params: tuple[torch.Tensor, ...], new_params: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        return torch.distributions.kl_divergence(Categorical(logits=old_params[0]), Categorical(logits=new_params[0]))
-
     def init_mlp_weights(self, mlp: nn.Module) -> None:
         """Small last-layer weights: near-uniform initial choices."""
         last = [m for m in mlp.modules() if isinstance(m, nn.Linear)][-1]
@@ -88,7 +96,7 @@ class _ArgmaxOutput(nn.Module):
         return mlp_output.argmax(dim=-1, keepdim=True).float()
 
 
-class MaskedCategoricalDistribution(Distribution):
+class MaskedCategoricalDistribution(_Index):
     """A categorical over up to ``num_candidates`` choices, some of which are padding.
 
     The model's output is ``[N, 2K]``: the K logits, then the K mask values (1 a real
@@ -104,11 +112,7 @@ class MaskedCategoricalDistribution(Distribution):
 
     def __init__(self, output_dim: int, num_candidates: int) -> None:
         super().__init__(output_dim)
-        if output_dim != 1:
-            raise ValueError(f"a chosen candidate is one index: output_dim must be 1, got {output_dim}")
         self.num_candidates = int(num_candidates)
-        self._distribution: Categorical | None = None
-        Categorical.set_default_validate_args(False)
 
     @staticmethod
     def masked_logits(output: torch.Tensor) -> torch.Tensor:
@@ -119,9 +123,6 @@ class MaskedCategoricalDistribution(Distribution):
 
     def update(self, mlp_output: torch.Tensor) -> None:
         self._distribution = Categorical(logits=self.masked_logits(mlp_output))
-
-    def sample(self) -> torch.Tensor:
-        return self._distribution.sample().unsqueeze(-1).float()  # type: ignore[union-attr]
 
     def deterministic_output(self, mlp_output: torch.Tensor) -> torch.Tensor:
         """The most likely real candidate, as a float index [N, 1]."""
@@ -144,20 +145,6 @@ class MaskedCategoricalDistribution(Distribution):
         """1 minus that probability: how spread the choice is (rsl-rl logs its mean as
         ``Policy/mean_std``)."""
         return 1.0 - self.mean
-
-    @property
-    def entropy(self) -> torch.Tensor:
-        return self._distribution.entropy()  # type: ignore[union-attr]
-
-    @property
-    def params(self) -> tuple[torch.Tensor, ...]:
-        return (self._distribution.logits,)  # type: ignore[union-attr]
-
-    def log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
-        return self._distribution.log_prob(outputs.squeeze(-1).round().long())  # type: ignore[union-attr]
-
-    def kl_divergence(self, old_params: tuple[torch.Tensor, ...], new_params: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        return torch.distributions.kl_divergence(Categorical(logits=old_params[0]), Categorical(logits=new_params[0]))
 
     def init_mlp_weights(self, mlp: nn.Module) -> None:
         """The selector's pointer head starts near-uniform (``selector`` does it)."""
