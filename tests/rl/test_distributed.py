@@ -69,6 +69,10 @@ def test_the_cli_under_torchrun_writes_and_resumes_one_run(banks, tmp_path):
     r = torchrun("-m", "cli", "train", "--resume", str(run), "--iterations", "3")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "finished: 3 iterations, 360 env-steps" in r.stdout
+    # each rank went on from its own curriculum and random state, not rank 0's
+    ranks = torch.load(run / "checkpoints" / "latest.pt", weights_only=True)["ranks"]
+    assert ranks[0]["curriculum"]["rng"] != ranks[1]["curriculum"]["rng"]
+    assert not torch.equal(ranks[0]["torch_rng"], ranks[1]["torch_rng"])
     # one process cannot take over the two ranks' curricula and random streams
     one = subprocess.run([sys.executable, "-m", "cli", "train", "--resume", str(run), "--iterations", "4"], cwd=ROOT,
                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})

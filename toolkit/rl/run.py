@@ -146,7 +146,7 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
     if ranks is not None and not ranks.lead:  # only rank 0 writes the run folder
         trainer = Trainer(cfg, None, device=device, resume=resume, log=False)
         if resume is None and cfg.warm_start.dataset:
-            trainer.alg.broadcast_parameters()  # rank 0's networks, once it has warm-started them
+            warm_start(trainer, cfg, None)
         try:
             trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration)
         except KeyboardInterrupt as exc:
@@ -222,9 +222,13 @@ def _train_into(build: Build, cfg: TrainConfig, resume: dict | None, device: str
     return TrainOutcome(out, trainer.iteration, trainer.env_steps, trainer.episodes, trainer.wall_s, status, bc)
 
 
-def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None = None):
+def warm_start(trainer, cfg: TrainConfig, folder: Path | None, on_bc: Callable | None = None):
     """Behaviour cloning into the trainer's actor and critic; writes bc.csv and
-    checkpoints/bc.pt."""
+    checkpoints/bc.pt (into ``folder``; None: nothing, a rank other than 0).
+
+    Under torchrun every rank clones, from the same dataset and seed: rsl-rl's
+    observation normalisers reduce their statistics over the ranks at every batch, so
+    every rank must take the same batches; rank 0's result is then sent to all."""
     from toolkit.rl.bc import behaviour_clone
     from toolkit.rundir import write_episodes
 
@@ -233,8 +237,9 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
                              w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
                              buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
                              seq_len=w.seq_len, on_batch=on_bc, guide=cfg.guide)
-    write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
-                   [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
+    if folder is not None:
+        write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
+                       [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])
     trainer.wall_s += result.seconds  # the warm start is training time (time_limit_s covers both)
     problem = trainer.check_finite("the warm start", {"actor": result.actor_loss[-1]} if result.actor_loss else None)
     if problem is not None:
@@ -242,5 +247,5 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path, on_bc: Callable | None =
                               "dataset validate'")
     trainer.save("bc.pt")
     if trainer.ranks:
-        trainer.alg.broadcast_parameters()  # the other ranks wait for these in train_run
+        trainer.alg.broadcast_parameters()  # rank 0's clone, should the ranks' differ in the last bit
     return result

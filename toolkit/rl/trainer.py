@@ -96,6 +96,10 @@ class Diverged(AutosearchError):
                          "the last finite state")
 
 
+class OutOfStep(AutosearchError):
+    """The ranks of a torchrun job hold different parameters after an update."""
+
+
 class Trainer:
     """A training run in folder ``run_dir`` (episodes.csv, checkpoints/, tb/).
 
@@ -330,11 +334,16 @@ class Trainer:
         except KeyboardInterrupt:
             self._stop_at(finished)
             raise
-        except torch.distributed.DistError as exc:  # another rank stopped inside an iteration
+        except OutOfStep:
+            self._stop_at(finished)
+            raise
+        except RuntimeError as exc:  # under torchrun: another rank left inside a collective
+            if not self.ranks:
+                raise
             self._stop_at(finished)
             raise AutosearchError(f"rank {self.ranks.rank}: another rank of the job stopped "
-                                  f"({str(exc).splitlines()[0]}); the run went back to iteration {self.iteration}, "
-                                  "the last finished one") from None
+                                  f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); the run went "
+                                  f"back to iteration {self.iteration}, the last finished one") from None
         if history and self.iteration % self.cfg.checkpoint_every != 0:
             self.save()
         return history
@@ -347,13 +356,15 @@ class Trainer:
         stop = bool(self.cfg.time_limit_s and self.wall_s >= self.cfg.time_limit_s)
         rows, self._rows = self._rows, []
         if self.ranks:
-            every = self.ranks.gather({"rows": rows, "problem": problem, "stop": stop, "state": self._own_state(),
+            every = self.ranks.gather({"rows": rows, "problem": problem, "stop": stop, "wall_s": self.wall_s,
+                                       "state": self._own_state(),
                                        "digest": distributed.digest(self.alg.actor, self.alg.critic)})
             problem = "; ".join(f"rank {r}: {m['problem']}" for r, m in enumerate(every) if m["problem"]) or None
             if problem is None and len({m["digest"] for m in every}) > 1:
-                raise AutosearchError(f"the ranks' parameters differ after iteration {self.iteration}: the job's "
-                                      "ranks must run the same torch, rsl-rl and settings")
+                raise OutOfStep(f"the ranks' parameters differ after iteration {self.iteration}: the job's ranks "
+                                "must run the same torch, rsl-rl and settings on the same kind of device")
             stop = every[0]["stop"]  # rank 0's clock decides
+            self.wall_s = every[0]["wall_s"]  # and stamps every rank's rows
             rows = [row for m in every for row in m["rows"]]
             self._rank_states = [m["state"] for m in every]
         for row in rows:
