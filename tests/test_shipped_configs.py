@@ -30,6 +30,16 @@ def test_protocols_load(name):
     assert build_collect_config("camera-frontier", CONFIGS / name).episodes >= 1
 
 
+@pytest.mark.parametrize("name", TRAIN)
+def test_train_configs_name_the_shipped_banks_from_any_folder(name, tmp_path, monkeypatch):
+    # they used to take the default data/worlds/... of the current folder: train_smoke.yaml
+    # run from outside the repository refused for a missing world bank
+    monkeypatch.chdir(tmp_path)
+    cfg = load_train_config(CONFIGS / name)
+    for bank in (cfg.worlds, cfg.subt_worlds):
+        assert Path(bank).parent == REPO / "data" / "worlds" and Path(bank).is_file()
+
+
 @pytest.mark.parametrize("name", PROTOCOLS)
 def test_protocols_name_the_shipped_banks_from_any_folder(name, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

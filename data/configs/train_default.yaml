@@ -8,6 +8,8 @@
 #   autosearch train --config data/configs/train_default.yaml --out runs/ppo
 # What it and the alternatives tried searched: docs/results/ (the entries from
 # 2026-12-15 on: training-design-choices, ppo-default-30-minutes, ppo-one-change-tries).
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
 envs: 512
 iterations: 4000
 time_limit_s: 1800

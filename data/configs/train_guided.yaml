@@ -12,6 +12,8 @@
 # First collect the dataset (under a minute):
 #   autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 #   autosearch train --config data/configs/train_guided.yaml --out runs/ppo_guided
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
 envs: 512
 iterations: 4000
 time_limit_s: 1800

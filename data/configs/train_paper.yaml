@@ -4,6 +4,8 @@
 # the paper's reward (newly searched m² per second, -200 on collision). The paper ran
 # about 550,000 episodes with GA3C; here PPO for 2 hours of this 2-core machine.
 #   autosearch train --config data/configs/train_paper.yaml --out runs/paper
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
 envs: 1024
 iterations: 100000
 time_limit_s: 7200

@@ -8,6 +8,8 @@
 # crops): docs/results/2026-12-15-recurrent-policy.md and 2026-12-19-crop-pooling.md.
 #   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --out datasets/cfe-train-v0
 #   autosearch train --config data/configs/train_recurrent.yaml --out runs/ppo_gru
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
 envs: 512
 iterations: 4000
 time_limit_s: 1800

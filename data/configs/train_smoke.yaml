@@ -1,6 +1,8 @@
 # Under a minute on a 2-core machine: every part of training runs (curriculum, PPO,
 # checkpoints, episodes.csv); the policy learns little. The procedural curriculum
 # without SubT layouts (subt_top: false), 250-step episodes.
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
 envs: 128
 iterations: 30
 seed: 0
