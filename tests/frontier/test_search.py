@@ -12,7 +12,7 @@ from tests.frontier.test_blocks import Graph
 from toolkit.frontier.blocks import label_cells
 from toolkit.frontier.constants import DIAG, MAX_COMPONENTS, ORTH
 from toolkit.frontier.costmap import cell_cost, cost_table
-from toolkit.frontier.search import corner_free, corridor_astar, escape, graph_dijkstra, neighbour, node_of
+from toolkit.frontier.search import corner_free, corridor_astar, escape, graph_dijkstra, neighbour, node_of, ring_mask
 from toolkit.frontier.state import Start
 
 
@@ -103,6 +103,11 @@ def test_inflation_raises_the_cost_of_cells_near_walls_by_hand():
     got, *_ = run_k1(codes, (1, 0), cap=2.0, table=table)
     # the row's ends are 0.5 cells from the grid's edge too: same cost
     assert got == {(1, c): 161 * c for c in range(6)}
+
+
+@pytest.mark.parametrize("need, mask", [(1, 0), (2, 1), (283, 511), (512, 511), (513, 1023)])
+def test_the_bucket_ring_is_the_least_power_of_two_that_holds_the_keys(need, mask):
+    assert ring_mask(need) == mask
 
 
 @pytest.mark.parametrize("lethal", [0.0, 1.0])

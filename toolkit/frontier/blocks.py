@@ -98,7 +98,7 @@ def _label_cells(mode_gt, m, label):
             label[k] = 1 + cell_cost(clear, k, table) if traversable(mode_gt, m, r, c) else 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def is_candidate(method, known, occ, searched, rows, cols, r, c):
     """The frontier test of a traversable cell.
 

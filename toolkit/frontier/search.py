@@ -74,60 +74,73 @@ def buffers(rows, stamp):
 
 
 @njit(cache=True, inline="always")
-def _unlink(head, nxt, prv, x, b):
-    if prv[x] >= 0:
-        nxt[prv[x]] = nxt[x]
-    else:
-        head[b] = nxt[x]
-    if nxt[x] >= 0:
-        prv[nxt[x]] = prv[x]
+def ring_mask(need):
+    """The bucket ring for keys that never lie ``need`` or more apart in the queue: a
+    power of two, so that a key's bucket is ``key & mask``; returns the mask."""
+    ring = 1
+    while ring < need:
+        ring <<= 1
+    return ring - 1
 
 
 @njit(cache=True, inline="always")
-def _push(head, nxt, prv, x, key, ring):
-    b = key % ring
+def _unlink(head, nxt, prv, x, b):
+    px = prv[x]
+    nx = nxt[x]
+    if px >= 0:
+        nxt[px] = nx
+    else:
+        head[b] = nx
+    if nx >= 0:
+        prv[nx] = px
+
+
+@njit(cache=True, inline="always")
+def _push(head, nxt, prv, x, key, mask):
+    b = key & mask
+    h = head[b]
     prv[x] = -1
-    nxt[x] = head[b]
-    if head[b] >= 0:
-        prv[head[b]] = x
+    nxt[x] = h
+    if h >= 0:
+        prv[h] = x
     head[b] = x
 
 
 @njit(cache=True, inline="always")
-def _seed(head, sb, x, d, key, ring):
+def _seed(head, sb, x, d, key, mask):
     """Queue x as a start of search ``sb`` at distance d, with queue key ``key``."""
     sb.seen[x] = sb.stamp
     sb.dist[x] = d
     sb.parent[x] = -1
-    _push(head, sb.nxt, sb.prv, x, key, ring)
+    _push(head, sb.nxt, sb.prv, x, key, mask)
 
 
 @njit(cache=True, inline="always")
-def _pop(head, nxt, prv, cur, ring):
+def _pop(head, nxt, prv, cur, mask):
     """Take the first entry of the first bucket from key ``cur`` on that holds one (the
     queue is not empty): (entry, its key)."""
-    while head[cur % ring] < 0:
+    while head[cur & mask] < 0:
         cur += 1
-    x = head[cur % ring]
-    _unlink(head, nxt, prv, x, cur % ring)
+    x = head[cur & mask]
+    _unlink(head, nxt, prv, x, cur & mask)
     return x, cur
 
 
 @njit(cache=True, inline="always")
-def _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, ring):
+def _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, mask):
     """Offer distance ``nd`` to ``y`` from ``x`` (queue key ``nd + h``, ``h`` the
     heuristic of ``y``, 0 for Dijkstra); returns how many entries the queue gained."""
     if seen[y] == stamp:
         if nd >= dist[y]:
             return 0
-        _unlink(head, nxt, prv, y, (dist[y] + h) % ring)
+        _unlink(head, nxt, prv, y, (dist[y] + h) & mask)
         grown = 0
     else:
         grown = 1
     seen[y] = stamp
     dist[y] = nd
     parent[y] = x
-    _push(head, nxt, prv, y, nd + h, ring)
+    _push(head, nxt, prv, y, nd + h, mask)
     return grown
 
 
@@ -221,40 +234,57 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
     bcols = g.bcols
     label, ncost, mask_e, mask_n = g.label, g.ncost, g.mask_e, g.mask_n
     dist, parent, seen, done, nxt, prv, stamp = sb
-    ring = DIAG * k * 2 + 1
+    need = DIAG * k * 2 + 1
     for j in range(n_seeds):
-        ring = max(ring, seed_dist[j] + DIAG * k * 2 + 1)
-    head = np.full(ring, -1, np.int64)
+        need = max(need, seed_dist[j] + DIAG * k * 2 + 1)
+    mask = ring_mask(need)
+    head = np.full(mask + 1, -1, np.int64)
     for j in range(n_seeds):  # distinct seeds
-        _seed(head, sb, seeds[j], seed_dist[j], seed_dist[j], ring)
+        _seed(head, sb, seeds[j], seed_dist[j], seed_dist[j], mask)
+    # k = 1: a cell off the grid's border finds its neighbours by fixed offsets.
+    off = np.empty(8, np.int64)
+    for j in range(8):
+        off[j] = _DR[j] * cols + _DC[j]
     queued = n_seeds
     cur = 0
     settled = 0
     nb_blocks = np.empty(8, np.int64)
     nb_sets = np.empty(8, np.int64)
+    # Each settled node lists its offers (node, distance) first, then they are relaxed
+    # in that order by code written out here: the hottest loop of the planners, where
+    # a call of ``_relax`` per offer made the search 4x slower (numba 0.68 keeps the
+    # reference counts of the arrays it passes at every call).
+    offer = np.empty(8 * MAX_COMPONENTS, np.int64)
+    offer_dist = np.empty(8 * MAX_COMPONENTS, np.int64)
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, ring)
+        x, cur = _pop(head, nxt, prv, cur, mask)
         queued -= 1
         done[x] = stamp
         order[settled] = x
         settled += 1
         d = dist[x]
+        n_offers = 0
         if k == 1:
             r = x // cols
             c = x - r * cols
+            inner = 0 < r < rows - 1 and 0 < c < cols - 1
             open_ = 0
             for j in range(8):
-                y = neighbour(r, c, j, rows, cols)
-                if y < 0:
-                    continue
+                if inner:
+                    y = x + off[j]
+                else:
+                    y = neighbour(r, c, j, rows, cols)
+                    if y < 0:
+                        continue
                 lab = int(label[y])
                 if lab == 0:
                     continue
                 open_ |= 1 << j
                 if done[y] == stamp or not corner_free(open_, j):
                     continue
-                nd = d + step_cost(j, lab - 1)  # label = 1 + cost at k = 1
-                queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
+                offer[n_offers] = y
+                offer_dist[n_offers] = d + step_cost(j, lab - 1)  # label = 1 + cost at k = 1
+                n_offers += 1
         else:
             b = x // MAX_COMPONENTS
             a = x - b * MAX_COMPONENTS
@@ -269,8 +299,22 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
                     y = b2 * MAX_COMPONENTS + a2
                     if done[y] == stamp:
                         continue
-                    nd = d + step + step * int(ncost[y]) // 100
-                    queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
+                    offer[n_offers] = y
+                    offer_dist[n_offers] = d + step + step * int(ncost[y]) // 100
+                    n_offers += 1
+        for j in range(n_offers):  # ``_relax``, written out
+            y = offer[j]
+            nd = offer_dist[j]
+            if seen[y] == stamp:
+                if nd >= dist[y]:
+                    continue
+                _unlink(head, nxt, prv, y, dist[y] & mask)
+            else:
+                seen[y] = stamp
+                queued += 1
+            dist[y] = nd
+            parent[y] = x
+            _push(head, nxt, prv, y, nd, mask)
     return settled
 
 
@@ -308,14 +352,14 @@ def escape(m, g, start, sb, seeds, seed_dist):
     rows, cols, clear, table = m.rows, m.cols, m.clear, m.table
     label = g.label
     dist, parent, seen, done, nxt, prv, stamp = sb
-    ring = 2 * DIAG * 2 + 1
-    head = np.full(ring, -1, np.int64)
-    _seed(head, sb, start.r * cols + start.c, 0, 0, ring)
+    mask = ring_mask(2 * DIAG * 2 + 1)
+    head = np.full(mask + 1, -1, np.int64)
+    _seed(head, sb, start.r * cols + start.c, 0, 0, mask)
     queued = 1
     cur = 0
     n_seeds = 0
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, ring)
+        x, cur = _pop(head, nxt, prv, cur, mask)
         queued -= 1
         done[x] = stamp
         if label[x] > 0:  # traversable: a seed, not crossed further
@@ -341,7 +385,7 @@ def escape(m, g, start, sb, seeds, seed_dist):
             if done[y] == stamp or not corner_free(open_, j):
                 continue
             nd = dist[x] + step_cost(j, cell_cost(clear, y, table))
-            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, ring)
+            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, 0, mask)
     return n_seeds
 
 
@@ -371,14 +415,14 @@ def corridor_astar(m, g, start, mark, mstamp, goal, sb):
     escapes = start.reach >= 0
     gr = goal // cols
     gc = goal - gr * cols
-    ring = 4 * DIAG + 1  # keys grow by at most a step's cost plus the heuristic's change
-    head = np.full(ring, -1, np.int64)
+    mask = ring_mask(4 * DIAG + 1)  # keys grow by at most a step's cost plus the heuristic's change
+    head = np.full(mask + 1, -1, np.int64)
     h0 = _octile(start.r, start.c, gr, gc)
-    _seed(head, sb, start.r * cols + start.c, 0, h0, ring)
+    _seed(head, sb, start.r * cols + start.c, 0, h0, mask)
     queued = 1
     cur = h0
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, ring)
+        x, cur = _pop(head, nxt, prv, cur, mask)
         queued -= 1
         done[x] = stamp
         if x == goal:
@@ -396,5 +440,5 @@ def corridor_astar(m, g, start, mark, mstamp, goal, sb):
                 continue
             nd = dist[x] + step_cost(j, cell_cost(clear, y, table))
             h = _octile(r + _DR[j], c + _DC[j], gr, gc)
-            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, ring)
+            queued += _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, mask)
     return False
