@@ -8,7 +8,8 @@ the project), so a literal's line k is row k.
 import numpy as np
 
 from toolkit.frontier.constants import MAX_COMPONENTS
-from toolkit.frontier.state import EnvMaps, MapView, PlanGraph, SearchBuffers
+from toolkit.frontier.search import buffers as search_buffers
+from toolkit.frontier.state import SEARCH_FIELDS, EnvMaps, MapView, PlanGraph, SearchBuffers
 from toolkit.sim.bits import plane_words, tile_index, unpack_plane
 from toolkit.sim.constants import MAP_FREE, MAP_OCCUPIED, MAP_UNKNOWN
 from toolkit.worldgen.world import World
@@ -94,7 +95,8 @@ def env_graph(em: EnvMaps, rows, cols, k) -> PlanGraph:
 def buffers(cells: int, stamp: int = 1) -> tuple[SearchBuffers, np.ndarray]:
     """The ``SearchBuffers`` of a search over ``cells`` entries, filled with -1 as the
     policy allocates them, at ``stamp``, and an ``order`` array for the graph search."""
-    return SearchBuffers(*(np.full(cells, -1, np.int64) for _ in range(6)), stamp), np.full(cells, -1, np.int64)
+    rows = np.full((cells, SEARCH_FIELDS), -1, np.int32)
+    return search_buffers(rows, stamp), rows[:, 6]
 
 
 def clear_of(obstacles: np.ndarray, cap: float) -> np.ndarray:

@@ -11,6 +11,7 @@ import pytest
 
 from tests.frontier.maps import set_bits, world_from_rows
 from toolkit.errors import AutosearchError
+from toolkit.frontier import planner
 from toolkit.frontier.policy import METHODS, FrontierConfig, FrontierPolicy
 from toolkit.rollout.config import RolloutConfig
 from toolkit.rollout.driver import run_episodes
@@ -331,15 +332,18 @@ BANK = [L_WORLD, TWO_HALLS, ROOMS]
 BANK_CFG = SimConfig(crop_size=0, max_steps=60, random_start=True)
 
 
-def actions_of(sim, pol, steps, seed=0):
+def actions_of(sim, pol, steps, seed=0, before_step=None):
     """Actions of ``steps`` autoreset steps; env i's k-th episode (counting from the
-    batch's ``env_offset``) takes the policy stream 1000 (offset + i) + k of ``seed``."""
+    batch's ``env_offset``) takes the policy stream 1000 (offset + i) + k of ``seed``;
+    ``before_step(t)`` is called before step t."""
     obs = sim.reset()
     count = np.zeros(sim.num_envs, np.int64)
     ids = np.arange(sim.num_envs)
     begin(pol, ids, 1000 * (sim.env_offset + ids), seed)
     out = []
-    for _ in range(steps):
+    for t in range(steps):
+        if before_step is not None:
+            before_step(t)
         a = pol.act(obs, sim).copy()
         out.append(a)
         obs, _, _, _, info = sim.step(a)
@@ -363,6 +367,40 @@ def test_same_seeds_same_actions(method):
     sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=4)
     pol = FrontierPolicy(sim, method, (0.0, 1.0))
     assert not np.array_equal(actions_of(sim, pol, 200, seed=10), runs[0])
+
+
+def test_search_stamps_that_pass_their_limit_start_again_and_change_nothing():
+    # The searches' int32 buffers take a new stamp per search: a plan that finds a
+    # thread's stamp past the limit clears them and starts again from 0. Jumped to the
+    # limit at step 100, the stamps begin again below those the first 100 steps wrote:
+    # without the clearing their entries would count as this search's.
+    sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=4)
+    pol = FrontierPolicy(sim, "camera-frontier", (0.0, 1.0))
+    want = actions_of(sim, pol, 200, seed=9)
+    sim = BatchSim(BANK, BANK_CFG, num_envs=3, seed=4)
+    pol = FrontierPolicy(sim, "camera-frontier", (0.0, 1.0))
+    jumped = []
+
+    def jump(step):
+        if step == 100:
+            jumped.append(pol._scratch.stamps.max())
+            pol._scratch.stamps[:] = planner._STAMP_LIMIT - 2
+
+    got = actions_of(sim, pol, 200, seed=9, before_step=jump)
+    assert jumped[0] > 100 and pol._scratch.stamps.min() < jumped[0]  # they started again
+    assert np.array_equal(got, want)
+    # What starts them again, on one thread's buffers of another: clear only past the limit.
+    sc = pol._scratch
+    for buf in (sc.fine, sc.graph, sc.mark):
+        buf[:] = 7
+    sc.stamps[:] = planner._STAMP_LIMIT
+    planner._restart_stamps(sc, 0)
+    assert sc.stamps[0] == planner._STAMP_LIMIT and (sc.graph[0] == 7).all()
+    sc.stamps[0] += 1
+    planner._restart_stamps(sc, 0)
+    assert sc.stamps[0] == 0 and (sc.fine[0] == -1).all() and (sc.graph[0] == -1).all() and (sc.mark[0] == -1).all()
+    if sc.stamps.shape[0] > 1:  # the other threads' are theirs
+        assert (sc.graph[1] == 7).all() and sc.stamps[1] == planner._STAMP_LIMIT
 
 
 @pytest.mark.parametrize("method", ["camera-frontier", "oracle-map-frontier"])

@@ -45,6 +45,28 @@ from toolkit.frontier.state import Choice, MapView, PlanGraph, Start
 #: blacklisted and the choice repeated this many times.
 _PATH_TRIES = 3
 
+#: A thread's search stamps start again from 0 (its buffers cleared) at a plan that
+#: finds them past this, far below the int32 buffers' limit.
+_STAMP_LIMIT = 2 ** 30
+
+
+@njit(cache=True)
+def _restart_stamps(scratch, tid):
+    """Clear thread ``tid``'s search buffers and corridor marks when its stamps pass
+    ``_STAMP_LIMIT`` (a plan takes a few; a long run takes billions)."""
+    if scratch.stamps[tid] > _STAMP_LIMIT:
+        scratch.fine[tid] = -1
+        scratch.graph[tid] = -1
+        scratch.mark[tid] = -1
+        scratch.stamps[tid] = 0
+
+
+@njit(cache=True)
+def _next_stamp(scratch, tid):
+    """A new stamp for one of thread ``tid``'s searches."""
+    scratch.stamps[tid] += 1
+    return scratch.stamps[tid]
+
 
 @njit(cache=True)
 def blacklist(i, st, cell):
@@ -101,6 +123,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
     lethal = m.lethal
     seeds = scratch.seeds[tid, 0]
     seed_dist = scratch.seeds[tid, 1]
+    _restart_stamps(scratch, tid)
     cell = sr * cols + sc
     if label[cell] > 0:
         start = Start(sr, sc, -1, lethal)
@@ -111,14 +134,12 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
         # The robot stands where the costmap is lethal (it has just seen a wall near
         # it, or started there): leave through cells at least as clear as its own.
         start = Start(sr, sc, geo.reach[w], min(lethal, m.clear[cell]))
-        scratch.stamps[tid] += 1
-        n_seeds = escape(m, g, start, buffers(scratch.fine[tid], scratch.stamps[tid]), seeds, seed_dist)
+        n_seeds = escape(m, g, start, buffers(scratch.fine[tid], _next_stamp(scratch, tid)), seeds, seed_dist)
     if n_seeds == 0:
         st.stats[i, 0] = -1  # the robot could not leave its cell: its candidates are unknown
         return -1, 0, 0.0
-    scratch.stamps[tid] += 1
-    gsearch = buffers(scratch.graph[tid], scratch.stamps[tid])
-    order = scratch.graph[tid, 6]
+    gsearch = buffers(scratch.graph[tid], _next_stamp(scratch, tid))
+    order = scratch.graph[tid][:, 6]
     settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, order)
     dist = gsearch.dist
     parent = gsearch.parent
@@ -145,8 +166,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
         if wp < 0:
             return -1, 0, 0.0
         # The corridor: every node of the blocks around each block of the graph path.
-        scratch.stamps[tid] += 1
-        mstamp = scratch.stamps[tid]
+        mstamp = _next_stamp(scratch, tid)
         mark = scratch.mark[tid]
         x = node
         while x >= 0:
@@ -159,14 +179,13 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
                         for a in range(per):
                             mark[((br + dr) * bcols + bc + dc) * per + a] = mstamp
             x = parent[x]
-        scratch.stamps[tid] += 1
-        if corridor_astar(m, g, start, mark, mstamp, wp, buffers(scratch.fine[tid], scratch.stamps[tid])):
+        if corridor_astar(m, g, start, mark, mstamp, wp, buffers(scratch.fine[tid], _next_stamp(scratch, tid))):
             found = True
             break
         blacklist(i, st, wp)
     if not found:
         return -1, 0, 0.0
-    fparent = scratch.fine[tid, 1]
+    fparent = scratch.fine[tid][:, 1]
     length = 0
     x = wp
     while x >= 0:

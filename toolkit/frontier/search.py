@@ -68,9 +68,9 @@ def step_cost(j, q):
 
 @njit(cache=True, inline="always")
 def buffers(rows, stamp):
-    """The ``SearchBuffers`` over the first six rows of int64 (>= 6, n) ``rows`` (dist,
-    parent, seen, done, nxt, prv: a ``Scratch`` buffer) with ``stamp``."""
-    return SearchBuffers(rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], stamp)
+    """The ``SearchBuffers`` over the first six columns of int32 (n, ``SEARCH_FIELDS``)
+    ``rows`` (dist, parent, seen, done, nxt, prv: a ``Scratch`` buffer) with ``stamp``."""
+    return SearchBuffers(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], rows[:, 4], rows[:, 5], stamp)
 
 
 @njit(cache=True, inline="always")

@@ -142,9 +142,10 @@ class Scratch(NamedTuple):
     """Planning buffers per numba thread."""
 
     fine: np.ndarray
-    """int64 (threads, 6, cells): g, parent, seen, done, nxt, prv of the fine searches."""
+    """int32 (threads, cells, ``SEARCH_FIELDS``): the fine searches' ``SearchBuffers``."""
     graph: np.ndarray
-    """int64 (threads, 7, nodes): dist, parent, seen, done, nxt, prv, order of the graph search."""
+    """int32 (threads, nodes, ``SEARCH_FIELDS``): the graph search's ``SearchBuffers``, its
+    settle order in column 6."""
     mark: np.ndarray
     """int64 (threads, nodes): corridor marks."""
     label: np.ndarray
@@ -156,7 +157,7 @@ class Scratch(NamedTuple):
     seeds: np.ndarray
     """int64 (threads, 2, escape window cells): seed nodes and distances."""
     stamps: np.ndarray
-    """int64 (threads,)."""
+    """int64 (threads,): the last stamp of each thread's searches (``planner.new_stamp``)."""
     flabel: np.ndarray
     """uint8 (threads, cells): labels of a retried plan's graph (``planner.plan_footprint``)."""
     fncomp: np.ndarray
@@ -316,21 +317,28 @@ class PlanGraph(NamedTuple):
 
 class SearchBuffers(NamedTuple):
     """One search's buffers (a thread's, reused by every search without clearing:
-    ``search``) and the stamp that marks its entries."""
+    ``search``) and the stamp that marks its entries: columns of one int32 (n,
+    ``SEARCH_FIELDS``) array (``search.buffers``), so that an entry's fields share a
+    cache line."""
 
     dist: np.ndarray
-    """int64 (n,): distance, where ``seen == stamp``."""
+    """int32 (n,): distance, where ``seen == stamp``."""
     parent: np.ndarray
-    """int64 (n,): predecessor, -1 at a start."""
+    """int32 (n,): predecessor, -1 at a start."""
     seen: np.ndarray
-    """int64 (n,)."""
+    """int32 (n,)."""
     done: np.ndarray
-    """int64 (n,): settled where ``done == stamp``."""
+    """int32 (n,): settled where ``done == stamp``."""
     nxt: np.ndarray
-    """int64 (n,): bucket lists of the queue."""
+    """int32 (n,): bucket lists of the queue."""
     prv: np.ndarray
-    """int64 (n,)."""
+    """int32 (n,)."""
     stamp: int
+
+
+#: Columns of a search's buffer array: the six of ``SearchBuffers``, the graph search's
+#: settle order, one unused (32 bytes an entry).
+SEARCH_FIELDS = 8
 
 
 class Start(NamedTuple):
