@@ -9,7 +9,7 @@ import typer
 from rich.table import Table
 
 from toolkit.cli.app import app, command, literal, out, print_json, progress, say
-from toolkit.cli.options import Json, Threads
+from toolkit.cli.options import Json, Sets, Threads
 from toolkit.errors import AutosearchError
 
 bench_app = typer.Typer(help="Speed benchmarks that print their figures.", no_args_is_help=True)
@@ -128,20 +128,25 @@ def bench_train(
     iterations: Annotated[int, typer.Option(help="Timed iterations (the median is reported).")] = 5,
     threads: Threads = None,
     torch_threads: Annotated[Optional[int], typer.Option(help="torch threads (default: torch's).")] = None,
+    settings: Sets = None,
     as_json: Json = False,
 ) -> None:
     """Env-steps/s of the full PPO loop and its split (simulator, inference, update).
 
     Example: autosearch bench train --config data/configs/train_default.yaml --threads 1 --torch-threads 1
+
+    A curriculum's later level (where guided configs spend their planning time):
+    --set curriculum.start_level=6 (every env starts there).
     """
     from toolkit.rl.bench import run_bench
     from toolkit.rl.config import load_train_config
+    from toolkit.settings import parse_sets
     from toolkit.threads import set_threads
 
     if iterations < 1:
         raise AutosearchError("--iterations must be at least 1")
     set_threads(threads, torch_threads)
-    cfg = load_train_config(config, {"envs": envs})
+    cfg = load_train_config(config, {"envs": envs}, parse_sets(settings))
     r = run_bench(cfg, iterations)
     if as_json:
         print_json(r)
