@@ -270,3 +270,46 @@ def test_no_candidate_returns_minus_one():
     for method, searched in [(CAMERA, np.ones((3, 5), bool)), (MAP, np.zeros((3, 5), bool))]:
         wp, stats, _ = plan(codes, searched, (1, 0), method, 0.5)
         assert wp is None and stats[0] == 0
+
+
+def slow_is_candidate(method, codes, searched, r, c):
+    """The frontier test cell by cell, from the module doc of ``candidates``."""
+    rows, cols = codes.shape
+    inside = [(r + dr, c + dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if (dr or dc)
+              and 0 <= r + dr < rows and 0 <= c + dc < cols]
+    if method == CAMERA:
+        return any(searched[n] != searched[r, c] and (not searched[r, c] or codes[n] != O) for n in inside)
+    four = [n for n in inside if abs(n[0] - r) + abs(n[1] - c) == 1]
+    return any(codes[n] == U and not searched[n] for n in four)
+
+
+@pytest.mark.parametrize("shape", [(24, 24), (21, 19)])
+def test_is_candidate_matches_the_slow_rule_on_whole_and_mixed_tiles(shape):
+    # Tiles searched (or known) throughout, not at all, and mixed, on grids whose sides
+    # are and are not multiples of the 8-cell tile: the whole-tile shortcut must agree
+    # with the cell-by-cell rule everywhere.
+    rng = np.random.default_rng(shape[1])
+    rows, cols = shape
+    for case in range(6):
+        codes = rng.choice([U, F, O], size=shape, p=[0.3, 0.6, 0.1]).astype(np.uint8)
+        searched = rng.random(shape) < 0.5
+        for tr in range(0, rows, 8):
+            for tc in range(0, cols, 8):
+                kind = rng.integers(4)
+                tile = (slice(tr, tr + 8), slice(tc, tc + 8))
+                if kind == 0:
+                    searched[tile] = True
+                elif kind == 1:
+                    searched[tile] = False
+                elif kind == 2:
+                    codes[tile] = F
+        searched &= codes == F  # the camera only searches free cells
+        known, occ = robot_planes(codes)
+        s = set_bits(searched)
+        for method in (CAMERA, MAP):
+            got = np.array([[is_candidate(method, known, occ, s, rows, cols, r, c) for c in range(cols)]
+                            for r in range(rows)])
+            want = np.array([[slow_is_candidate(method, codes, searched, r, c) for c in range(cols)]
+                             for r in range(rows)])
+            assert np.array_equal(got, want), (case, method)
+            assert want.any() and not want.all()
