@@ -16,7 +16,9 @@ the axis moves as bits, so that the diagonals after them read their side cells t
 Buffers (one thread's, ``state.SearchBuffers``) are reused by every search without
 clearing: an entry counts only where ``seen[x] == stamp`` (else the distance is
 infinite), ``done[x] == stamp`` marks settled entries; each search takes a new stamp.
-Ties settle last-in first.
+Ties settle last-in first. An entry's fields lie side by side (int32 columns of one
+array), so a search on buffers that other envs' plans pushed out of the cache loads
+one line per entry, not six.
 
 (The inner loops' helpers take integers and return one: under numba 0.68 a longer
 inlined helper that took the arrays kept reference counts at every call and made the
