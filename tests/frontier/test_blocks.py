@@ -8,10 +8,10 @@ from scipy import ndimage
 
 from tests.frontier.maps import (F, O, U, clear_of, env_graph, env_maps, map_view, plan_graph, robot_planes,
                                  set_bits)
-from toolkit.frontier.blocks import (build_graph, is_candidate, mark_knowledge, rebuild_dirty,
-                                     rebuild_fronts, row_bits, utility_cell)
+from toolkit.frontier.blocks import (build_graph, is_candidate, label_cells, mark_knowledge, rebuild_dirty,
+                                     rebuild_fronts, row_bits, traversable, utility_cell)
 from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
-from toolkit.frontier.costmap import cost_table, stamp_new_obstacles, stamp_offsets
+from toolkit.frontier.costmap import cell_cost, cost_table, stamp_new_obstacles, stamp_offsets
 from toolkit.frontier.planner import reset_env
 from toolkit.sim.bits import popcount, unpack_plane
 
@@ -201,3 +201,30 @@ def test_incremental_rebuilds_equal_full_ones():
         assert np.array_equal(g.label, full.label) and np.array_equal(g.ncomp, full.ncomp)
         assert np.array_equal(g.mask_e, full.mask_e) and np.array_equal(g.mask_n, full.mask_n)
         assert np.array_equal(g.cand, full.cand) and np.array_equal(g.ucount, full.ucount)
+
+
+@pytest.mark.parametrize("shape", [(40, 37), (16, 16)])
+def test_k1_labels_match_the_cell_rule_everywhere_in_a_reused_buffer(shape):
+    # The robot map labels only the box of tiles it has sensed and zeroes the rest; in
+    # a buffer another env's labels filled, every cell must come out as the rule says:
+    # 1 + inflation cost where traversable (clear enough, known free or searched).
+    rng = np.random.default_rng(shape[0])
+    rows, cols = shape
+    table = cost_table(0.4, 3.0, 2.0, 0.5)
+    for case in range(4):
+        codes = np.full(shape, U, np.uint8)
+        r0, c0 = rng.integers(0, rows // 2), rng.integers(0, cols // 2)
+        patch = (slice(r0, r0 + rows // 3), slice(c0, c0 + cols // 3))
+        codes[patch] = rng.choice([F, O], size=codes[patch].shape, p=[0.85, 0.15])
+        searched = (codes == F) & (rng.random(shape) < 0.3) if case else np.zeros(shape, bool)
+        if case == 3:
+            codes[:] = U  # nothing sensed
+            searched[:] = False
+        known, occ = robot_planes(codes)
+        m = map_view(known, occ, set_bits(searched), clear_of(codes == O, 2.0), rows, cols, 0.4, table)
+        label = np.full(rows * cols + 5, 7, np.uint8)  # longer, as the per-thread buffers are
+        label_cells(m, label)
+        want = np.array([1 + cell_cost(m.clear, r * cols + c, table) if traversable(False, m, r, c) else 0
+                         for r in range(rows) for c in range(cols)], np.uint8)
+        assert np.array_equal(label[:rows * cols], want), case
+        assert (want > 0).any() == (case != 3)

@@ -89,11 +89,26 @@ def label_cells(m, label):
 
 @njit(cache=True)
 def _label_cells(mode_gt, m, label):
+    rows = m.rows
     cols = m.cols
     clear = m.clear
     table = m.table
-    for r in range(m.rows):
-        for c in range(cols):
+    r0, r1, c0, c1 = 0, rows, 0, cols
+    if not mode_gt:
+        # On the robot's map a cell neither known nor searched is never traversable:
+        # label only the tiles' box about what it has sensed, zero the rest.
+        tcols = (cols + 7) >> 3
+        r0, r1, c0, c1 = rows, 0, cols, 0
+        for w in range(((rows + 7) >> 3) * tcols):
+            if (m.known[w] | m.searched[w]) != 0:
+                tr = w // tcols
+                tc = w - tr * tcols
+                r0, r1, c0, c1 = min(r0, 8 * tr), max(r1, 8 * tr + 8), min(c0, 8 * tc), max(c1, 8 * tc + 8)
+        r1 = min(r1, rows)
+        c1 = min(c1, cols)
+        label[:rows * cols] = 0
+    for r in range(r0, r1):
+        for c in range(c0, c1):
             k = r * cols + c
             label[k] = 1 + cell_cost(clear, k, table) if traversable(mode_gt, m, r, c) else 0
 
