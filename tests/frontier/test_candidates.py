@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from tests.frontier.maps import F, O, U, buffers, map_view, plan_graph, robot_planes, set_bits
-from toolkit.frontier.blocks import is_candidate, label_cells
+from toolkit.frontier.blocks import candidate_plane, grid_valid, is_candidate, label_cells
 from toolkit.frontier.candidates import choose, disc_count, disc_half_widths, utility_prefix
 from toolkit.frontier.constants import CAMERA, MAP
 from toolkit.frontier.search import graph_dijkstra
 from toolkit.frontier.state import Choice
+from toolkit.sim.bits import plane_words, unpack_plane
 
 
 def brute_disc(radius):
@@ -149,7 +150,8 @@ def plan(codes, searched, start, method, alpha, min_cost=200, black=(), black_ra
     hw = disc_half_widths(radius)
     stats = np.zeros(4)
     bl = np.array([r * cols + c for r, c in black] + [0], np.int64)
-    choice = Choice(float(alpha), hw, float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius)
+    choice = Choice(float(alpha), hw, float(2 * hw.sum() + len(hw)), float(min_cost), bl, len(black), black_radius,
+                    np.zeros((4, plane_words(rows, cols)), np.uint64))
     wp, node = choose(method, m, g, order, n, sb.dist, choice, stats)
     assert node == wp  # at k = 1 a node is its cell
     return (None if wp < 0 else (wp // cols, wp % cols)), stats, sb.dist
@@ -313,3 +315,11 @@ def test_is_candidate_matches_the_slow_rule_on_whole_and_mixed_tiles(shape):
                              for r in range(rows)])
             assert np.array_equal(got, want), (case, method)
             assert want.any() and not want.all()
+            # the same cells by whole words, in buffers of a larger grid
+            words = plane_words(rows, cols)
+            valid, out = np.zeros(words + 3, np.uint64), np.full(words + 3, 5, np.uint64)
+            grid_valid(rows, cols, valid)
+            assert unpack_plane(valid[:words], rows, cols).all()
+            assert sum(bin(int(v)).count("1") for v in valid[:words]) == rows * cols  # no cell off the grid
+            candidate_plane(method, known, occ, s, rows, cols, valid, np.zeros((2, words + 3), np.uint64), out)
+            assert np.array_equal(unpack_plane(out[:words], rows, cols), want), (case, method)

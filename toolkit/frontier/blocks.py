@@ -164,6 +164,102 @@ def is_candidate(method, known, occ, searched, rows, cols, r, c):
     return False
 
 
+#: Columns 0 and 7 of a tile word (bit = 8 row + column).
+_COL0 = np.uint64(0x0101010101010101)
+_COL7 = np.uint64(0x8080808080808080)
+
+
+@njit(cache=True, inline="always")
+def _word(plane, valid, tr, tc, trows, tcols):
+    """Word (tr, tc) of ``plane`` masked by ``valid``'s, 0 off the tile grid."""
+    if tr < 0 or tc < 0 or tr >= trows or tc >= tcols:
+        return np.uint64(0)
+    w = tr * tcols + tc
+    return plane[w] & valid[w]
+
+
+@njit(cache=True, inline="always")
+def _row_shift(mid, east, west, dc):
+    """Each cell's neighbour in column c + dc (-1, 0, 1) of a tile row's words."""
+    if dc == 1:
+        return ((mid >> np.uint64(1)) & ~_COL7) | ((east & _COL0) << np.uint64(7))
+    if dc == -1:
+        return ((mid << np.uint64(1)) & ~_COL0) | ((west & _COL7) >> np.uint64(7))
+    return mid
+
+
+@njit(cache=True)
+def grid_valid(rows, cols, valid):
+    """uint64 tile plane ``valid``: the cells inside a rows x cols grid."""
+    tcols = (cols + 7) >> 3
+    for tr in range((rows + 7) >> 3):
+        n_rows = min(8, rows - 8 * tr)
+        for tc in range(tcols):
+            n_cols = min(8, cols - 8 * tc)
+            row = (np.uint64(1) << np.uint64(n_cols)) - np.uint64(1)
+            word = np.uint64(0)
+            for r in range(n_rows):
+                word |= row << np.uint64(8 * r)
+            valid[tr * tcols + tc] = word
+
+
+@njit(cache=True)
+def dilate(plane, valid, rows, cols, diagonal, out):
+    """``out`` = the cells with a neighbour (8-neighbour with ``diagonal``, else
+    4-neighbour) inside the grid in ``plane`` (both uint64 tile planes; ``valid`` the
+    grid's cells, ``grid_valid``), a tile word at a time with its 8 neighbour words."""
+    tcols = (cols + 7) >> 3
+    trows = (rows + 7) >> 3
+    eight = np.uint64(8)
+    top = np.uint64(56)
+    for tr in range(trows):
+        for tc in range(tcols):
+            acc = np.uint64(0)
+            for dr in range(-1, 2):
+                # the rows r + dr of every cell: this tile row's words shifted by a row,
+                # filled from the tile row above or below
+                for dc in range(-1, 2):
+                    if dr == 0 and dc == 0 or not diagonal and dr != 0 and dc != 0:
+                        continue
+                    m0 = _row_shift(_word(plane, valid, tr, tc, trows, tcols),
+                                    _word(plane, valid, tr, tc + 1, trows, tcols),
+                                    _word(plane, valid, tr, tc - 1, trows, tcols), dc)
+                    if dr == 0:
+                        acc |= m0
+                        continue
+                    n0 = _row_shift(_word(plane, valid, tr + dr, tc, trows, tcols),
+                                    _word(plane, valid, tr + dr, tc + 1, trows, tcols),
+                                    _word(plane, valid, tr + dr, tc - 1, trows, tcols), dc)
+                    if dr == 1:  # row r + 1: bit + 8; row 7 from the next tile row's row 0
+                        acc |= (m0 >> eight) | (n0 << top)
+                    else:
+                        acc |= (m0 << eight) | (n0 >> top)
+            out[tr * tcols + tc] = acc & valid[tr * tcols + tc]
+
+
+@njit(cache=True)
+def candidate_plane(method, known, occ, searched, rows, cols, valid, work, out):
+    """uint64 tile plane ``out``: every cell of a rows x cols robot map that passes
+    ``is_candidate`` (traversability aside), by whole words; ``work`` (2, words) is
+    scratch."""
+    n = ((rows + 7) >> 3) * ((cols + 7) >> 3)
+    a = work[0]
+    b = work[1]
+    if method == CAMERA:
+        # unsearched beside a searched cell, or searched beside an unsearched cell that
+        # is not known-occupied
+        dilate(searched, valid, rows, cols, True, a)
+        for w in range(n):
+            b[w] = ~searched[w] & ~(known[w] & occ[w])
+        dilate(b, valid, rows, cols, True, out)
+        for w in range(n):
+            out[w] = ((~searched[w] & a[w]) | (searched[w] & out[w])) & valid[w]
+        return
+    for w in range(n):
+        a[w] = ~(known[w] | searched[w])
+    dilate(a, valid, rows, cols, False, out)
+
+
 _U1 = np.uint64(1)
 _BYTE = np.uint64(0xFF)
 

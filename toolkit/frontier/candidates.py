@@ -23,8 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.frontier.blocks import is_candidate, utility_cell
+from toolkit.frontier.blocks import candidate_plane, grid_valid, utility_cell
 from toolkit.frontier.constants import MAX_COMPONENTS
+from toolkit.sim.bits import tile_index
 
 
 def disc_half_widths(radius_cells: float) -> np.ndarray:
@@ -80,12 +81,14 @@ def disc_count(pre, r0, c0, r, c, half_widths):
 
 
 @njit(cache=True, inline="always")
-def node_candidate(method, k, known, occ, searched, rows, cols, cand, node):
-    """The candidate cell of a settled node for ``method``, or -1."""
+def node_candidate(method, k, plane, cols, cand, node):
+    """The candidate cell of a settled node for ``method``, or -1: at k = 1 the cell
+    itself where ``plane`` (``blocks.candidate_plane``) holds it."""
     if k == 1:
         r = node // cols
         c = node - r * cols
-        return node if is_candidate(method, known, occ, searched, rows, cols, r, c) else -1
+        word, bit = tile_index(r, c, (cols + 7) >> 3)
+        return node if plane[word] & bit else -1
     return cand[2 * node + method]
 
 
@@ -112,6 +115,10 @@ def choose(method, m, g, order, settled, dist, choice, out_stats):
     bcols = g.bcols
     brows = g.brows
     rad = half_widths.shape[0] // 2
+    plane = choice.planes[1]
+    if k == 1:  # every cell's frontier test at once, by whole words
+        grid_valid(rows, cols, choice.planes[0])
+        candidate_plane(method, known, occ, searched, rows, cols, choice.planes[0], choice.planes[2:4], plane)
     cand_cell = np.empty(settled, np.int64)
     cand_node = np.empty(settled, np.int64)
     n = 0
@@ -119,7 +126,7 @@ def choose(method, m, g, order, settled, dist, choice, out_stats):
         x = order[j]
         if dist[x] < min_cost:
             continue
-        cell = node_candidate(method, k, known, occ, searched, rows, cols, cand, x)
+        cell = node_candidate(method, k, plane, cols, cand, x)
         if cell < 0:
             continue
         r = cell // cols

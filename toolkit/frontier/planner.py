@@ -159,7 +159,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
             if kind == method or method == CAMERA:
                 choice = Choice(st.alpha[i], hw, geo.disc_cells[w],
                                 geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0, st.black[i], st.n_black[i],
-                                geo.black_radius[w])
+                                geo.black_radius[w], scratch.planes[tid])
                 wp, node = choose(kind, m, g, order, settled, dist, choice, st.stats[i])
             if wp >= 0:
                 break

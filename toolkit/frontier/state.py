@@ -171,6 +171,9 @@ class Scratch(NamedTuple):
     fcand: np.ndarray
     """int32 (threads, 2 nodes)."""
     fucount: np.ndarray
+    planes: np.ndarray
+    """uint64 (threads, 4, words): a k = 1 choice's tile planes (the grid's cells, the
+    candidates, two of work: ``candidates.choose``)."""
     """uint16 (threads, 2 blocks)."""
 
 
@@ -370,3 +373,5 @@ class Choice(NamedTuple):
     n_black: int
     black_radius: int
     """Candidates within this many cells (Chebyshev) of one are skipped."""
+    planes: np.ndarray
+    """uint64 (4, words): scratch tile planes of k = 1 (``Scratch.planes`` row)."""

@@ -136,5 +136,6 @@ def allocate(sim: BatchSim, geo: Geometry, mode: int, threads: int) -> tuple[Env
         fmask_e=np.zeros((threads, b_fine), np.uint16), fmask_n=np.zeros((threads, b_fine), np.uint16),
         fncost=np.zeros((threads, MAX_COMPONENTS * b_fine), np.uint8),
         fcand=np.full((threads, 2 * MAX_COMPONENTS * b_fine), -1, np.int32),
-        fucount=np.zeros((threads, 2 * b_fine), np.uint16))
+        fucount=np.zeros((threads, 2 * b_fine), np.uint16),
+        planes=np.zeros((threads, 4, most(words, ~fine)), np.uint64))
     return maps, scratch
