@@ -286,10 +286,11 @@ def slow_is_candidate(method, codes, searched, r, c):
 
 
 @pytest.mark.parametrize("shape", [(24, 24), (21, 19)])
-def test_is_candidate_matches_the_slow_rule_on_whole_and_mixed_tiles(shape):
+def test_frontier_tests_cell_by_cell_and_by_words_match_the_slow_rule(shape):
     # Tiles searched (or known) throughout, not at all, and mixed, on grids whose sides
-    # are and are not multiples of the 8-cell tile: the whole-tile shortcut must agree
-    # with the cell-by-cell rule everywhere.
+    # are and are not multiples of the 8-cell tile (words that reach off the grid):
+    # is_candidate and the word version (candidate_plane) must agree with the
+    # cell-by-cell rule everywhere.
     rng = np.random.default_rng(shape[1])
     rows, cols = shape
     for case in range(6):

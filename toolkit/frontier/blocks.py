@@ -113,27 +113,20 @@ def _label_cells(mode_gt, m, label):
             label[k] = 1 + cell_cost(clear, k, table) if traversable(mode_gt, m, r, c) else 0
 
 
-#: A tile word with every cell set.
-_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
-
-
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def is_candidate(method, known, occ, searched, rows, cols, r, c):
     """The frontier test of a traversable cell.
 
     Camera: the cell lies on the boundary of the searched region, on either side: it
     and an 8-neighbour differ in searched, and the unsearched one of the two is not
     known-occupied. Map: a 4-neighbour inside the grid is unknown.
+
+    The rule cell by cell: the planners apply it by whole words (``candidate_plane``
+    at k = 1, ``rebuild_fronts`` on blocks), which the tests check against this.
     """
     tcols = (cols + 7) >> 3
-    w0, m0 = tile_index(r, c, tcols)
-    # A cell off its 8 x 8 tile's rim has its neighbours in the tile: where the tile is
-    # searched throughout or not at all (camera), or known throughout (map), none of
-    # them differs. Most cells a graph search settles lie in such tiles.
-    inside = 0 < (r & 7) < 7 and 0 < (c & 7) < 7
     if method == CAMERA:
-        if inside and (searched[w0] == _ALL or searched[w0] == 0):
-            return False
+        w0, m0 = tile_index(r, c, tcols)
         s = (searched[w0] & m0) != 0
         for dr in range(-1, 2):
             rr = r + dr
@@ -151,8 +144,6 @@ def is_candidate(method, known, occ, searched, rows, cols, r, c):
                     return True
                 if ((known[w2] & occ[w2]) & m2) == 0:  # the unsearched neighbour is not known-occupied
                     return True
-        return False
-    if inside and (known[w0] | searched[w0]) == _ALL:
         return False
     for m in range(4):
         rr = r + (1 if m == 0 else -1 if m == 1 else 0)
