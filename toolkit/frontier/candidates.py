@@ -93,34 +93,23 @@ def node_candidate(method, k, plane, cols, cand, node):
 
 
 @njit(cache=True)
-def choose(method, m, g, order, settled, dist, choice, out_stats):
-    """(cell, node) of the chosen waypoint among the first ``settled`` nodes of the
-    graph search's ``order`` (distances ``dist``) on map ``m`` and graph ``g``, by the
-    terms of ``choice`` (a ``Choice``), or (-1, -1) when no candidate is left.
-    ``out_stats`` receives (candidates, chosen d, chosen u)."""
+def gather(method, m, g, order, settled, dist, choice, cand_cell, cand_node):
+    """The candidates of ``method`` among the first ``settled`` nodes of the graph
+    search's ``order`` (distances ``dist``) on map ``m`` and graph ``g``, by the terms of
+    ``choice`` (a ``Choice``): their cells and nodes into ``cand_cell`` and
+    ``cand_node`` (settled order, at least ``settled`` long); returns their number."""
     k = g.k
     rows = m.rows
     cols = m.cols
-    known = m.known
-    occ = m.occ
-    searched = m.searched
     cand = g.cand
-    alpha = choice.alpha
-    half_widths = choice.half_widths
     min_cost = choice.min_cost
     blacklist = choice.black
     n_black = choice.n_black
     blacklist_radius = choice.black_radius
-    per = 1 if k == 1 else MAX_COMPONENTS
-    bcols = g.bcols
-    brows = g.brows
-    rad = half_widths.shape[0] // 2
     plane = choice.planes[1]
     if k == 1:  # every cell's frontier test at once, by whole words
         grid_valid(rows, cols, choice.planes[0])
-        candidate_plane(method, known, occ, searched, rows, cols, choice.planes[0], choice.planes[2:4], plane)
-    cand_cell = np.empty(settled, np.int64)
-    cand_node = np.empty(settled, np.int64)
+        candidate_plane(method, m.known, m.occ, m.searched, rows, cols, choice.planes[0], choice.planes[2:4], plane)
     n = 0
     for j in range(settled):
         x = order[j]
@@ -143,9 +132,18 @@ def choose(method, m, g, order, settled, dist, choice, out_stats):
         cand_cell[n] = cell
         cand_node[n] = x
         n += 1
-    out_stats[0] = n
-    if n == 0:
-        return -1, -1
+    return n
+
+
+@njit(cache=True)
+def utilities(method, m, g, cand_node, n, half_widths, disc_cells, out):
+    """The utility of ``method`` of each of the first ``n`` candidate nodes
+    (``gather``) into ``out[:n]``: counted cells in the disc (``half_widths``) over
+    ``disc_cells``."""
+    per = 1 if g.k == 1 else MAX_COMPONENTS
+    bcols = g.bcols
+    brows = g.brows
+    rad = half_widths.shape[0] // 2
     r0, r1, c0, c1 = brows, 0, bcols, 0
     for j in range(n):
         b = cand_node[j] // per
@@ -155,22 +153,37 @@ def choose(method, m, g, order, settled, dist, choice, out_stats):
     r0, c0 = max(r0 - rad, 0), max(c0 - rad, 0)
     r1, c1 = min(r1 + rad + 1, brows), min(c1 + rad + 1, bcols)
     pre = utility_prefix(method, m, g, r0, r1, c0, c1)
+    for j in range(n):
+        b = cand_node[j] // per
+        br = b // bcols
+        out[j] = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / disc_cells
+
+
+@njit(cache=True)
+def choose(method, m, g, order, settled, dist, choice, out_stats):
+    """(cell, node) of the chosen waypoint among the candidates (``gather``), by the
+    terms of ``choice`` (a ``Choice``), or (-1, -1) when no candidate is left.
+    ``out_stats`` receives (candidates, chosen d, chosen u)."""
+    cand_cell = np.empty(settled, np.int64)
+    cand_node = np.empty(settled, np.int64)
+    n = gather(method, m, g, order, settled, dist, choice, cand_cell, cand_node)
+    out_stats[0] = n
+    if n == 0:
+        return -1, -1
+    u = np.empty(n)
+    utilities(method, m, g, cand_node, n, choice.half_widths, choice.disc_cells, u)
+    alpha = choice.alpha
     dmax = 0.0
     for j in range(n):
         dmax = max(dmax, dist[cand_node[j]])
     best = -1
     best_f = np.inf
-    best_u = 0.0
     for j in range(n):
-        b = cand_node[j] // per
-        br = b // bcols
-        u = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / choice.disc_cells
         d = dist[cand_node[j]] / dmax if dmax > 0 else 0.0
-        f = alpha * d + (1.0 - alpha) * (1.0 - u)
+        f = alpha * d + (1.0 - alpha) * (1.0 - u[j])
         if f < best_f:
             best_f = f
             best = j
-            best_u = u
     out_stats[1] = dist[cand_node[best]] / dmax if dmax > 0 else 0.0
-    out_stats[2] = best_u
+    out_stats[2] = u[best]
     return cand_cell[best], cand_node[best]

@@ -109,16 +109,16 @@ def reset_env(em, i, g, robot_map, cap):
 
 
 @njit(cache=True)
-def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
-    """Plan for env i from cell (sr, sc) of map ``m`` over graph ``g`` (world w of
-    ``geo``) with the calling thread's scratch buffers: write the path to the chosen
-    waypoint into ``st.path[i]`` and return (waypoint, path length, path length in
-    cells); waypoint -1 when no candidate is reachable."""
+def graph_search(m, g, geo, w, sr, sc, scratch):
+    """Dijkstra over graph ``g`` of map ``m`` from cell (sr, sc) in the calling
+    thread's buffers: seeded at the robot's node, or, when the robot stands where the
+    costmap is lethal (it has just seen a wall near it, or started there), at the nodes
+    an escape through cells at least as clear as its own reaches. Returns (``Start``,
+    seeds, nodes settled, the search's ``SearchBuffers``); no seeds: the robot cannot
+    leave its cell."""
     tid = numba.get_thread_id()
     k = g.k
     cols = g.cols
-    bcols = g.bcols
-    brows = g.brows
     label = g.label
     lethal = m.lethal
     seeds = scratch.seeds[tid, 0]
@@ -127,39 +127,71 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
     cell = sr * cols + sc
     if label[cell] > 0:
         start = Start(sr, sc, -1, lethal)
-        seeds[0] = node_of(cell, k, cols, bcols, label)
+        seeds[0] = node_of(cell, k, cols, g.bcols, label)
         seed_dist[0] = 0
         n_seeds = 1
     else:
-        # The robot stands where the costmap is lethal (it has just seen a wall near
-        # it, or started there): leave through cells at least as clear as its own.
         start = Start(sr, sc, geo.reach[w], min(lethal, m.clear[cell]))
         n_seeds = escape(m, g, start, buffers(scratch.fine[tid], _next_stamp(scratch, tid)), seeds, seed_dist)
+    gsearch = buffers(scratch.graph[tid], _next_stamp(scratch, tid))
+    settled = 0
+    if n_seeds > 0:
+        settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, scratch.graph[tid][:, 6])
+    return start, n_seeds, settled, gsearch
+
+
+@njit(cache=True)
+def attempt_choice(attempt, method, st, i, geo, w, scratch):
+    """The frontier kind and the ``Choice`` terms of env i's attempt 0..3 at a choice:
+    candidates under min_cost are a last resort (a pass with min_cost 0 keeps the robot
+    from stopping beside an unsearched cell); a camera frontier with no candidate left
+    falls back to map frontiers (unknown space still holds unsearched cells) before it
+    counts as exhausted. Kind -1: no such attempt (map frontier has two)."""
+    kind = method if attempt < 2 else 1 - method
+    if kind != method and method != CAMERA:
+        kind = -1
+    hw = geo.half_widths[geo.hw_off[w]:geo.hw_off[w + 1]]
+    choice = Choice(st.alpha[i], hw, geo.disc_cells[w], geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0,
+                    st.black[i], st.n_black[i], geo.black_radius[w], scratch.planes[numba.get_thread_id()])
+    return kind, choice
+
+
+@njit(cache=True)
+def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
+    """Plan for env i from cell (sr, sc) of map ``m`` over graph ``g`` (world w of
+    ``geo``) with the calling thread's scratch buffers: write the path to the chosen
+    waypoint into ``st.path[i]`` and return (waypoint, path length, path length in
+    cells); waypoint -1 when no candidate is reachable. A waypoint given beforehand
+    (``st.forced[i]``, a learned selector's) is taken when the search reaches it."""
+    tid = numba.get_thread_id()
+    k = g.k
+    cols = g.cols
+    bcols = g.bcols
+    brows = g.brows
+    label = g.label
+    start, n_seeds, settled, gsearch = graph_search(m, g, geo, w, sr, sc, scratch)
+    forced = st.forced[i]
+    st.forced[i] = -1
     if n_seeds == 0:
         st.stats[i, 0] = -1  # the robot could not leave its cell: its candidates are unknown
         return -1, 0, 0.0
-    gsearch = buffers(scratch.graph[tid], _next_stamp(scratch, tid))
     order = scratch.graph[tid][:, 6]
-    settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, order)
     dist = gsearch.dist
     parent = gsearch.parent
-    hw = geo.half_widths[geo.hw_off[w]:geo.hw_off[w + 1]]
     per = 1 if k == 1 else MAX_COMPONENTS
     found = False
     wp = -1
     for _ in range(_PATH_TRIES):
         wp = -1
         node = -1
-        # Candidates under min_cost are a last resort (a pass with min_cost 0 keeps the
-        # robot from stopping beside an unsearched cell); a camera frontier with no
-        # candidate left falls back to map frontiers (unknown space still holds
-        # unsearched cells) before it counts as exhausted.
-        for attempt in range(4):
-            kind = method if attempt < 2 else 1 - method
-            if kind == method or method == CAMERA:
-                choice = Choice(st.alpha[i], hw, geo.disc_cells[w],
-                                geo.min_cost[w] * ORTH if attempt % 2 == 0 else 1.0, st.black[i], st.n_black[i],
-                                geo.black_radius[w], scratch.planes[tid])
+        if forced >= 0:
+            fnode = node_of(forced, k, cols, bcols, label) if label[forced] > 0 else -1
+            if fnode >= 0 and gsearch.done[fnode] == gsearch.stamp:
+                wp, node = forced, fnode
+            forced = -1  # a retry chooses by the planner's rule
+        for attempt in range(0 if wp >= 0 else 4):
+            kind, choice = attempt_choice(attempt, method, st, i, geo, w, scratch)
+            if kind >= 0:
                 wp, node = choose(kind, m, g, order, settled, dist, choice, st.stats[i])
             if wp >= 0:
                 break
@@ -291,6 +323,36 @@ def env_views(i, p, ws, planes, geo, tm, em, scratch, w):
 
 
 @njit(cache=True)
+def sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, w):
+    """Env i's map and planning graph (``env_views``), its maps begun afresh at an
+    episode's first step and the costmap brought up to date with the obstacles sensed
+    since the last call (every step, so that the follower and the path check see each
+    new obstacle; a second call in one step finds none)."""
+    m, g = env_views(i, p, ws, planes, geo, tm, em, scratch, w)
+    gt = m.mode_gt
+    if em.fresh[i]:
+        reset_env(em, i, g, not gt, geo.cap[w])
+        em.fresh[i] = False
+    if not gt:
+        a = geo.st_off[w]
+        b = geo.st_off[w + 1]
+        stamp_new_obstacles(m, g, em, i, geo.st_dr[a:b], geo.st_dc[a:b], geo.st_d[a:b], geo.dirty_reach[w])
+    return m, g
+
+
+@njit(cache=True)
+def refresh_graph(m, g, em, i, scratch):
+    """Bring env i's planning graph up to date before a search: the dirty blocks of a
+    graph coarser than the grid, every cell's label at k = 1 on the robot's map."""
+    tid = numba.get_thread_id()
+    if g.k > 1:
+        mark_knowledge(m, g, em, i)
+        rebuild_dirty(m, g, em, i, not m.mode_gt, scratch.stack[tid], scratch.rowbuf[tid])
+    elif not m.mode_gt:
+        label_cells(m, g.label)
+
+
+@njit(cache=True)
 def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
     """One env's step of ``frontier_actions``."""
     pose = env.pose
@@ -304,27 +366,19 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         actions[i, 1] = p.w_max
         return
     w = env.world[i]
-    m, g = env_views(i, p, ws, planes, geo, tm, em, scratch, w)
+    m, g = sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, w)
     rows = m.rows
     cols = m.cols
     res = m.res
     ox = m.ox
     oy = m.oy
     gt = m.mode_gt
-    if em.fresh[i]:
-        reset_env(em, i, g, not gt, geo.cap[w])
-        em.fresh[i] = False
-    if not gt:
-        # Every step, so that the follower and the path check see each new obstacle.
-        a = geo.st_off[w]
-        b = geo.st_off[w + 1]
-        stamp_new_obstacles(m, g, em, i, geo.st_dr[a:b], geo.st_dc[a:b], geo.st_d[a:b], geo.dirty_reach[w])
     px = pose[i, 0]
     py = pose[i, 1]
     sr = min(max(int(math.floor((py - oy) / res)), 0), rows - 1)
     sc = min(max(int(math.floor((px - ox) / res)), 0), cols - 1)
     wp = st.waypoint
-    replan = wp[i] < 0 or st.since_plan[i] >= p.replan
+    replan = wp[i] < 0 or st.since_plan[i] >= p.replan or st.forced[i] >= 0
     if not replan:
         r = wp[i] // cols
         c = wp[i] - r * cols
@@ -350,12 +404,7 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         st.decisions[i] += 1
         st.since_plan[i] = 0
         st.path_pos[i] = 0
-        tid = numba.get_thread_id()
-        if g.k > 1:
-            mark_knowledge(m, g, em, i)
-            rebuild_dirty(m, g, em, i, not gt, scratch.stack[tid], scratch.rowbuf[tid])
-        elif not gt:
-            label_cells(m, g.label)
+        refresh_graph(m, g, em, i, scratch)
         got, length, cells = plan_env(i, p.method, m, g, geo, w, sr, sc, st, scratch)
         st.path_need[i] = m.lethal
         if got < 0:  # nothing keeping the margin: where the robot itself fits

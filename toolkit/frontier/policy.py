@@ -82,7 +82,7 @@ class FrontierPolicy(BasePolicy):
             deadline=np.zeros(n, np.int64), black=np.zeros((n, config.blacklist_size), np.int64),
             n_black=np.zeros(n, np.int64), black_next=np.zeros(n, np.int64), exhausted=np.zeros(n, bool),
             recover=np.zeros(n, np.int64), recovered=np.zeros(n, bool), map_complete=np.zeros(n, bool),
-            decisions=np.zeros(n, np.int64),
+            decisions=np.zeros(n, np.int64), forced=np.full(n, -1, np.int64),
             stats=np.zeros((n, 4)),
         )
         self._actions = np.zeros((n, 2))
@@ -118,13 +118,20 @@ class FrontierPolicy(BasePolicy):
         for a in (st.path_len, st.path_pos, st.n_escape, st.since_plan, st.deadline, st.n_black, st.black_next,
                   st.decisions, st.recover):
             a[env_ids] = 0
+        st.forced[env_ids] = -1
         for flag in (st.exhausted, st.recovered, st.map_complete):
             flag[env_ids] = False
         self._maps.fresh[env_ids] = True  # reset at the env's next step, in the kernel
 
+    def kernel_args(self, sim: BatchSim) -> tuple:
+        """What the planner's kernels take for ``sim``: (params, env state, world
+        arrays, planes, geometry, templates, maps, planner state, scratch)."""
+        return (self._params, sim.env_state, sim.store.arrays, sim.planes, self._geo, self._templates, self._maps,
+                self.state, self._scratch)
+
     def act(self, obs, sim: BatchSim) -> np.ndarray:
-        planner.frontier_actions(self._params, sim.env_state, sim.store.arrays, sim.planes, self._geo, self._templates,
-                                 self._maps, self.state, self._actions, self._scratch)
+        p, env, ws, planes, geo, tm, em, st, scratch = self.kernel_args(sim)
+        planner.frontier_actions(p, env, ws, planes, geo, tm, em, st, self._actions, scratch)
         return self._actions
 
     def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:

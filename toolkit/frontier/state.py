@@ -218,6 +218,10 @@ class PlannerState(NamedTuple):
     map_complete: np.ndarray
     """bool (N,): exhausted with no frontier of the method's kind left in reach (map
     frontier's paper rule)."""
+    forced: np.ndarray
+    """int64 (N,): the waypoint cell the next plan takes where the search reaches it
+    (a learned selector's choice, ``toolkit.frontier.decision``), then -1; -1: the
+    planner chooses. One set makes the env plan at its next step."""
     decisions: np.ndarray
     """int64 (N,): planning decisions this episode."""
     stats: np.ndarray
