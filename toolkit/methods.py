@@ -258,6 +258,10 @@ _TRAINED = {"needs_checkpoint": True, "sim_defaults": "toolkit.rl.checkpoint:sim
             "checker": "toolkit.rl.method:check_config"}
 register(Method("ppo", "a policy trained by 'autosearch train' (PPO, rsl-rl), its distribution's mode",
                 "toolkit.rl.method:build", **_TRAINED))
+register(Method("ppo-frontier", "a learned frontier selector ('autosearch train' with a selector): it chooses camera "
+                "or map frontier's next waypoint among the planner's candidates, the planner drives",
+                "toolkit.rl.selector_method:build", needs_checkpoint=True,
+                sim_defaults="toolkit.rl.checkpoint:sim_settings", checker="toolkit.rl.selector_method:check_config"))
 register(Method("ppo-safe", "the trained policy behind a LiDAR safety stop (speed capped so the robot cannot "
                 "reach what its last scan saw)", "toolkit.rl.method:build_safe", **_TRAINED))
 register(Method("ppo-fallback", "the trained policy, camera frontier exploration (its alpha) driving while the policy's "

@@ -13,7 +13,9 @@ A policy drives all envs of a ``BatchSim`` at once:
   envs begin again: ``EPISODE_INFO`` fields (alpha, NaN without one; planning
   decisions; whether the method ran out of goals) and, where a method has it,
   ``map_complete`` (it ran out of goals because its map holds no frontier, the paper's
-  stopping rule of map frontier; False where not given).
+  stopping rule of map frontier; False where not given) and ``agreement`` (a learned
+  frontier selector: the share of its decisions that took the planner's own choice;
+  NaN where not given).
 - ``overlays(env, sim)``: what a renderer should draw for one env (a planner's path
   and waypoint), empty for methods with nothing to show.
 
@@ -34,7 +36,7 @@ from toolkit.sim.rng import fill_uniform
 #: Per-episode figures every policy reports (columns of episodes.csv).
 EPISODE_INFO = ("alpha", "decisions", "exhausted")
 #: Per-episode figures a policy may report, and their value where it does not.
-OPTIONAL_EPISODE_INFO = {"map_complete": False}
+OPTIONAL_EPISODE_INFO = {"map_complete": False, "agreement": float("nan")}
 
 
 class Policy(Protocol):

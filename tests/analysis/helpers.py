@@ -43,11 +43,11 @@ def eval_run(folder: Path, method: str, episodes: list[dict], sim: dict | None =
                      "start_x": e.get("start", (1.0, 2.0, 0.0))[0], "start_y": e.get("start", (1.0, 2.0, 0.0))[1],
                      "start_yaw": e.get("start", (1.0, 2.0, 0.0))[2],
                      "artifacts_found": len(e.get("found_at", ())), "artifacts_total": e.get("total", 0),
-                     "end_reason": "collision" if e.get("collisions", 0) else "time"})
+                     "end_reason": "collision" if e.get("collisions", 0) else "time", "agreement": float("nan")})
         curves[j, : steps + 1] = np.linspace(0.0, e["area"], steps + 1)
         found[j, : steps + 1] = [sum(k <= t for k in e.get("found_at", ())) for t in range(steps + 1)]
     if not artifacts:
-        columns = tuple(c for c in COLUMNS if not c.startswith("artifacts_") and c != "end_reason")
+        columns = tuple(c for c in COLUMNS if not c.startswith("artifacts_") and c not in ("end_reason", "agreement"))
         rows = [{c: r[c] for c in columns} for r in rows]
         write_episodes(folder / EPISODES, columns, rows)
         write_curves(folder / CURVES, sim["dt"], {"searched_m2": curves})

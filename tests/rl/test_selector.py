@@ -96,3 +96,19 @@ def test_ppo_style_use_and_export():
         # any number of candidates: the first 3 only
         few = export(obs[CANDIDATES][:, :3], obs[MASK][:, :3], obs[DECISION])
         assert (few < 3).all()
+
+
+def test_the_written_out_attention_layer_is_torchs_encoder_layer():
+    from toolkit.rl.selector import SetAttentionLayer
+
+    torch.manual_seed(0)
+    ours = SetAttentionLayer(16, 4)
+    ref = torch.nn.TransformerEncoderLayer(16, 4, dim_feedforward=32, dropout=0.0, batch_first=True, norm_first=True)
+    ref.load_state_dict(ours.state_dict())  # the same parameters under the same names
+    x = torch.randn(5, 7, 16)
+    pad = torch.rand(5, 7) < 0.3
+    pad[:, 0] = False
+    with torch.no_grad():
+        want = ref.train()(x, src_key_padding_mask=pad)  # the slow path, padding kept
+        got = ours(x, pad)
+    assert torch.allclose(got, want, atol=1e-5)

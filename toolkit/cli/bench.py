@@ -156,11 +156,14 @@ def bench_train(
                         f"torch threads {r['torch_threads']} (median of {iterations} iterations)")
     table.add_column("figure")
     table.add_column("value", justify="right")
-    for name, value in [("env-steps/s (collection + update)", f"{r['env_steps_per_s']:,.0f}"),
-                        ("simulator", f"{r['sim_s']:.2f} s ({100 * r['sim_share']:.0f} %)"),
-                        ("inference (act, store)", f"{r['inference_s']:.2f} s ({100 * r['inference_share']:.0f} %)"),
-                        ("update", f"{r['update_s']:.2f} s ({100 * r['update_share']:.0f} %)"),
-                        ("actor / critic parameters", f"{r['actor_parameters']:,} / {r['critic_parameters']:,}")]:
+    share = lambda key: f"{r[key + '_s']:.2f} s ({100 * r[key + '_share']:.0f} %)"  # noqa: E731
+    rows = [("env-steps/s (collection + update)", f"{r['env_steps_per_s']:,.0f}")]
+    if r["decisions_per_s"]:
+        rows.append(("decisions/s (a step of the policy)", f"{r['decisions_per_s']:,.0f}"))
+    rows += [("simulator, planner and candidates" if r["decisions_per_s"] else "simulator", share("sim")),
+             ("inference (act, store)", share("inference")), ("update", share("update")),
+             ("actor / critic parameters", f"{r['actor_parameters']:,} / {r['critic_parameters']:,}")]
+    for name, value in rows:
         table.add_row(name, value)
     out.print(table)
 

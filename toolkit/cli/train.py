@@ -101,8 +101,9 @@ def train(
         return
     if result.bc is not None:
         b = result.bc
+        agreement = f", agreement with the planner {b.agreement:.1%}" if hasattr(b, "agreement") else ""
         say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "
-            f"{b.actor_loss[0]:.3f} -> {b.actor_loss[-1]:.3f}")
+            f"{b.actor_loss[0]:.3f} -> {b.actor_loss[-1]:.3f}{agreement}")
     say(f"{result.status}: {result.iterations} iterations, {result.env_steps:,} env-steps, {result.episodes:,} "
         f"episodes in {result.wall_s:.0f} s -> {result.path}")
 
@@ -133,6 +134,10 @@ def export_policy(
 
     info = run_export(checkpoint, out_file, fmt, safety_stop, force)
     inputs = ", ".join(f"{k} {v['dtype']} {v['shape']}" for k, v in info["inputs"].items())
+    if "selector" in info:
+        say(f"wrote {out_file} ({fmt}): a frontier selector; inputs {inputs}; output {info['output']['shape']} "
+            f"{info['output']['meaning']}")
+        return
     memory = " (memory: zeros at an episode's start)" if info["memory"] else ""
     stop = "with the safety stop" if info["safety_stop"] else "without a safety stop"
     say(f"wrote {out_file} ({fmt}): inputs {inputs}{memory}; output action {info['output']['shape']} "

@@ -18,10 +18,11 @@ from toolkit.worldgen.bank import WorldBank
 #: Columns of episodes.csv, in order. ``episode`` is the run's episode index j (world
 #: j mod W, random streams j); ``steps`` its length; ``start_*`` its start pose;
 #: ``artifacts_found`` of the world's ``artifacts_total`` by the episode's end;
-#: ``end_reason`` one of ``END_REASONS``.
+#: ``end_reason`` one of ``END_REASONS``; ``agreement`` a learned frontier selector's
+#: share of decisions that took its planner's own choice (NaN for other methods).
 COLUMNS = ("method", "alpha", "world", "seed", "episode", "steps", "searched_m2", "time_s", "search_speed",
            "coverage", "path_m", "collisions", "decisions", "exhausted", "start_x", "start_y", "start_yaw",
-           "artifacts_found", "artifacts_total", "end_reason")
+           "artifacts_found", "artifacts_total", "end_reason", "agreement")
 #: Why the robot stopped searching: the time limit; it ran out of goals (exhausted);
 #: its map held no frontier (map frontier's paper rule); it collided.
 END_REASONS = ("time", "exhausted", "map complete", "collision")
@@ -113,6 +114,7 @@ def run_eval(config: EvalConfig, bank: WorldBank, on_episode: Callable[[dict], N
             "start_x": e.start[0], "start_y": e.start[1], "start_yaw": e.start[2],
             "artifacts_found": int(s["artifacts_found"]), "artifacts_total": len(bank[e.world].artifacts),
             "end_reason": end_reason(e.terminated, bool(e.info["exhausted"]), bool(e.info["map_complete"])),
+            "agreement": float(e.info["agreement"]),
         }
         if on_episode is not None:
             on_episode(r)

@@ -26,11 +26,13 @@ def run_bench(cfg: TrainConfig, iterations: int = 5, warmup: int = 2) -> dict[st
     total = np.array([s.sim_s + s.inference_s + s.update_s for s in stats])
     k = int(np.argsort(total)[len(total) // 2])  # the median iteration
     s = stats[k]
-    steps = cfg.ppo.num_steps_per_env * cfg.envs
+    steps = cfg.ppo.num_steps_per_env * cfg.envs * trainer.env.sim_steps_per_step
+    decisions = cfg.ppo.num_steps_per_env * cfg.envs if cfg.selector.enabled else None
     count = lambda m: sum(p.numel() for p in m.parameters())  # noqa: E731
     return {
         "envs": cfg.envs, "steps_per_iteration": steps, "iterations": iterations,
-        "env_steps_per_s": steps / total[k], "sim_s": s.sim_s, "inference_s": s.inference_s, "update_s": s.update_s,
+        "env_steps_per_s": steps / total[k],
+        "decisions_per_s": decisions / total[k] if decisions else None, "sim_s": s.sim_s, "inference_s": s.inference_s, "update_s": s.update_s,
         "sim_share": s.sim_s / total[k], "inference_share": s.inference_s / total[k],
         "update_share": s.update_s / total[k], "actor_parameters": count(trainer.alg.actor),
         "critic_parameters": count(trainer.alg.critic), "torch_threads": torch.get_num_threads(),

@@ -13,6 +13,8 @@ from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import GuideConfig
 from toolkit.memory import check_fits
 from toolkit.rl.curriculum import CurriculumConfig
+from toolkit.rl.selector_config import GROUPS as SELECTOR_GROUPS
+from toolkit.rl.selector_config import SelectorConfig, group_shapes
 from toolkit.rollout.config import MAX_ENVS, read_yaml
 from toolkit.settings import config_relative, from_mapping, merge, to_plain
 from toolkit.sim import observation
@@ -154,12 +156,23 @@ class WarmStartConfig:
     """Shuffle buffer of the dataset reader."""
     seq_len: int = 64
     """Recurrent models: steps per training window (each begun from an empty memory)."""
+    expert_decisions: int = 0
+    """A learned frontier selector (``selector``): clone the planner's own choices
+    online over this many decisions of every env (``toolkit.rl.selector_bc``), in place
+    of a dataset; 0: no clone."""
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0 or self.seq_len < 1:
             raise AutosearchError("warm_start needs epochs, batch_size and seq_len >= 1 and a positive learning_rate")
+        if self.expert_decisions < 0:
+            raise AutosearchError("warm_start.expert_decisions must be 0 or more")
         if self.extra and not self.dataset:
             raise AutosearchError("warm_start.extra needs warm_start.dataset: give the main dataset too")
+
+    @property
+    def enabled(self) -> bool:
+        """A warm start is asked for (a dataset, or the selector's online clone)."""
+        return bool(self.dataset or self.expert_decisions)
 
     @property
     def datasets(self) -> list[str]:
@@ -207,6 +220,11 @@ class TrainConfig:
     guide: GuideConfig = dataclasses.field(default_factory=GuideConfig)
     """A frontier planner's way to its goal as four more ``state`` values
     (``toolkit.frontier.guide``); off by default."""
+    selector: SelectorConfig = dataclasses.field(default_factory=SelectorConfig)
+    """A learned frontier selector instead of the end-to-end policy: the policy chooses
+    a planner's next waypoint among its candidates every ``selector.interval`` steps
+    (``toolkit.rl.decisions``); ``model``'s crop, LiDAR and head settings and
+    ``safety_stop`` do not apply (the planner's follower drives). Off by default."""
     checkpoint_every: int = 50
     """Write a checkpoint every this many iterations (and ``latest.pt`` each time)."""
     time_limit_s: float = 0.0
@@ -237,6 +255,14 @@ class TrainConfig:
             raise AutosearchError("warm_start.seq_len must be at least 2 with a recurrent model (steps per window)")
         if self.guide.enabled and self.sim.discrete_actions:
             raise AutosearchError("guide needs continuous actions (its planner drives (v, w)): set guide.method: none")
+        if self.warm_start.expert_decisions and not self.selector.enabled:
+            raise AutosearchError("warm_start.expert_decisions clones a selector's planner: set selector.method too")
+        if self.selector.enabled and self.warm_start.dataset:
+            raise AutosearchError("a selector clones its planner online (warm_start.expert_decisions), not from "
+                                  "warm_start.dataset: remove the dataset")
+        if self.selector.enabled and (self.guide.enabled or self.sim.discrete_actions or self.model.rnn != "none"):
+            raise AutosearchError("selector: a planner drives (v, w) and the selector is feed-forward: set guide.method: "
+                                  "none, sim.discrete_actions: false and model.rnn: none")
         if not self.artifact_bonus >= 0:
             raise AutosearchError(f"artifact_bonus must be 0 or more (reward per artifact found), got {self.artifact_bonus!r}")
 
@@ -246,7 +272,8 @@ class TrainConfig:
     def rollout_bytes(self) -> int:
         """About the bytes of PPO's rollout storage: actor and critic observations,
         actions, distribution parameters, values, returns and flags per transition."""
-        shapes = observation.group_shapes(self.sim, self.guide.dim)
+        shapes = (group_shapes(self.selector) if self.selector.enabled else
+                  observation.group_shapes(self.sim, self.guide.dim))
         obs = sum(int(math.prod(shape)) for shape in shapes.values())
         return 4 * self.envs * self.ppo.num_steps_per_env * (2 * obs + 16)
 
@@ -285,13 +312,23 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
                      rnn_hidden_dim=m.rnn_hidden_dim)
     p = cfg.ppo
     groups = observation.policy_groups(cfg.sim)
+    gamma = p.gamma
+    if cfg.selector.enabled:
+        sel = cfg.selector
+        dist = {"class_name": "toolkit.rl.distributions:MaskedCategoricalDistribution",
+                "num_candidates": sel.candidates}
+        model = {"class_name": "toolkit.rl.selector:CandidateSelector", "dim": sel.dim, "heads": sel.heads,
+                 "layers": sel.layers, "activation": m.activation, "obs_normalization": m.obs_normalization}
+        feed_forward = model
+        groups = SELECTOR_GROUPS
+        gamma = p.gamma ** sel.interval  # a decision lasts interval steps
     return {
         "num_steps_per_env": p.num_steps_per_env,
         "save_interval": cfg.checkpoint_every,
         "obs_groups": {"actor": list(groups), "critic": list(groups)},
         "algorithm": {"class_name": "PPO", "learning_rate": p.learning_rate, "num_learning_epochs": p.num_learning_epochs,
                       "num_mini_batches": p.num_mini_batches, "schedule": p.schedule, "desired_kl": p.desired_kl,
-                      "clip_param": p.clip_param, "gamma": p.gamma, "lam": p.lam, "entropy_coef": p.entropy_coef,
+                      "clip_param": p.clip_param, "gamma": gamma, "lam": p.lam, "entropy_coef": p.entropy_coef,
                       "value_loss_coef": p.value_loss_coef, "max_grad_norm": p.max_grad_norm},
         "actor": {**model, "distribution_cfg": dist},
         "critic": dict(model) if m.critic_rnn else feed_forward,

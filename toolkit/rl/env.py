@@ -80,6 +80,33 @@ def sim_to_policy(actions: np.ndarray, config) -> np.ndarray:
     return np.stack([2 * (a[:, 0] - config.v_min) / span - 1, a[:, 1] / config.w_max], axis=1)
 
 
+def finished_episodes(sim: BatchSim, info: dict, ids: np.ndarray) -> tuple[list[dict], dict[str, torch.Tensor]]:
+    """The records (the trainer's, for episodes.csv and the curriculum) and rsl-rl's
+    per-field log tensors of the episodes of ``ids`` that ended at the step that gave
+    ``info``."""
+    ep = info["episode"][ids]
+    c = sim.config
+    steps = np.rint(ep[:, _EP["duration_s"]] / c.dt).astype(np.int64)
+    # over the whole budget; a staggered first episode had less of it
+    rate = ep[:, _EP["searched_m2"]] / ((c.max_steps - ep[:, _EP["start_step"]]) * c.dt)
+    records = [{
+        "env": int(i), "world": int(ep[j, _EP["world"]]), "searched_m2": float(ep[j, _EP["searched_m2"]]),
+        "coverage": float(ep[j, _EP["coverage"]]), "search_speed": float(ep[j, _EP["search_speed"]]),
+        "search_rate": float(rate[j]), "collision": bool(ep[j, _EP["collisions"]]), "steps": int(steps[j]),
+        "full": ep[j, _EP["start_step"]] == 0, "artifacts_found": int(ep[j, _EP["artifacts_found"]]),
+    } for j, i in enumerate(ids)]
+    log = {
+        "search_speed": torch.from_numpy(ep[:, _EP["search_speed"]].astype(np.float32)),
+        "search_rate": torch.from_numpy(rate.astype(np.float32)),
+        "searched_m2": torch.from_numpy(ep[:, _EP["searched_m2"]].astype(np.float32)),
+        "coverage": torch.from_numpy(ep[:, _EP["coverage"]].astype(np.float32)),
+        "collision": torch.from_numpy(ep[:, _EP["collisions"]].astype(np.float32)),
+        "length_s": torch.from_numpy(ep[:, _EP["duration_s"]].astype(np.float32)),
+        "artifacts_found": torch.from_numpy(ep[:, _EP["artifacts_found"]].astype(np.float32)),
+    }
+    return records, log
+
+
 class SearchVecEnv:
     """rsl-rl environment over ``sim`` (created with ``autoreset=True``).
 
@@ -101,6 +128,7 @@ class SearchVecEnv:
         self.discrete = sim.config.discrete_actions
         self.num_actions = 1 if self.discrete else 2
         self.max_episode_length = sim.config.max_steps
+        self.sim_steps_per_step = 1
         self.device = device
         self.cfg = cfg or {}
         self.reward_scale = float(reward_scale)
@@ -160,26 +188,6 @@ class SearchVecEnv:
         self._time_outs.copy_(torch.from_numpy(truncated))
         extras = {"time_outs": self._time_outs}
         if done.any():
-            ids = np.flatnonzero(done)
-            ep = info["episode"][ids]
-            c = sim.config
-            steps = np.rint(ep[:, _EP["duration_s"]] / c.dt).astype(np.int64)
-            # over the whole budget; a staggered first episode had less of it
-            rate = ep[:, _EP["searched_m2"]] / ((c.max_steps - ep[:, _EP["start_step"]]) * c.dt)
-            for j, i in enumerate(ids):
-                self.finished.append({
-                    "env": int(i), "world": int(ep[j, _EP["world"]]), "searched_m2": float(ep[j, _EP["searched_m2"]]),
-                    "coverage": float(ep[j, _EP["coverage"]]), "search_speed": float(ep[j, _EP["search_speed"]]),
-                    "search_rate": float(rate[j]), "collision": bool(ep[j, _EP["collisions"]]), "steps": int(steps[j]),
-                    "full": ep[j, _EP["start_step"]] == 0, "artifacts_found": int(ep[j, _EP["artifacts_found"]]),
-                })
-            extras["log"] = {
-                "search_speed": torch.from_numpy(ep[:, _EP["search_speed"]].astype(np.float32)),
-                "search_rate": torch.from_numpy(rate.astype(np.float32)),
-                "searched_m2": torch.from_numpy(ep[:, _EP["searched_m2"]].astype(np.float32)),
-                "coverage": torch.from_numpy(ep[:, _EP["coverage"]].astype(np.float32)),
-                "collision": torch.from_numpy(ep[:, _EP["collisions"]].astype(np.float32)),
-                "length_s": torch.from_numpy(ep[:, _EP["duration_s"]].astype(np.float32)),
-                "artifacts_found": torch.from_numpy(ep[:, _EP["artifacts_found"]].astype(np.float32)),
-            }
+            records, extras["log"] = finished_episodes(sim, info, np.flatnonzero(done))
+            self.finished += records
         return self._obs, self._rewards, self._dones, extras

@@ -27,6 +27,7 @@ from toolkit.rl.checkpoint import is_torchscript, load_checkpoint
 from toolkit.rl.env import observation_buffer
 from toolkit.rl.exported import MEMORY, ObservationPolicy
 from toolkit.rl.method import build_actor, checkpoint_guide
+from toolkit.rl.selector_config import CANDIDATES, DECISION, DECISION_FEATURES, MASK, group_shapes
 from toolkit.rundir import atomic_files, check_output
 from toolkit.settings import to_plain
 from toolkit.sim import observation
@@ -88,6 +89,12 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
     targets = check_export_out(checkpoint, out, fmt, force)
     ckpt = load_checkpoint(checkpoint)
     sim = SimConfig.from_dict(ckpt["config"]["sim"])
+    selector = checkpoint_selector(ckpt)
+    if selector.enabled:
+        if safety:
+            raise AutosearchError("a frontier selector chooses waypoints, its planner drives: it has no (v, w) for a "
+                                  "safety stop to filter; leave out --safety-stop")
+        return _export_selector(ckpt, selector, sim, targets, fmt)
     trained_safe = bool(ckpt["config"].get("safety_stop", False))
     safe = trained_safe if safety is None else safety
     if safe and sim.discrete_actions:
@@ -99,13 +106,20 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
     example = _example(module, sim, guide.dim)
     outputs = ["action"] + ([MEMORY + "_out"] if module.recurrent else [])
     info = _info(module, example, sim, ckpt, guide, safe, trained_safe)
+    axes = {k: {1 if k == MEMORY else 0: "batch"} for k in module.names}
+    axes.update({"action": {0: "batch"}, MEMORY + "_out": {1: "batch"}} if module.recurrent else
+                {"action": {0: "batch"}})
+    _write(module, example, module.names, outputs, axes, info, targets, fmt)
+    return info
+
+
+def _write(module, example, names, outputs, axes, info: dict, targets: list[Path], fmt: str) -> None:
+    """``module`` traced on ``example`` into ``targets`` (ONNX with ``info`` in its
+    metadata, or TorchScript with a JSON sidecar), all or nothing."""
     with atomic_files(targets) as tmps:
         tmp = tmps[targets[0]]
         if fmt == "onnx":
-            axes = {k: {1 if k == MEMORY else 0: "batch"} for k in module.names}
-            axes.update({"action": {0: "batch"}, MEMORY + "_out": {1: "batch"}} if module.recurrent else
-                        {"action": {0: "batch"}})
-            torch.onnx.export(module, example, str(tmp), input_names=module.names, output_names=outputs,
+            torch.onnx.export(module, example, str(tmp), input_names=names, output_names=outputs,
                               dynamic_axes=axes, opset_version=18, dynamo=False)
             import onnx
 
@@ -117,7 +131,6 @@ def export_policy(checkpoint: str | os.PathLike, out: str | os.PathLike, fmt: st
         else:
             torch.jit.trace(module, example).save(str(tmp))
             tmps[targets[1]].write_text(json.dumps(info, indent=1))
-    return info
 
 
 def _example(module: ObservationPolicy, sim: SimConfig, guide_dim: int) -> tuple[torch.Tensor, ...]:
@@ -155,3 +168,43 @@ def _info(module: ObservationPolicy, example, sim: SimConfig, ckpt: dict, guide,
             "trained_with_safety_stop": trained_safe, "sim_config": sim.to_dict(),
             "checkpoint_iteration": int(ckpt["iter"]), "guide": to_plain(guide) if guide.enabled else None,
             "memory": inputs[MEMORY]["shape"] if module.recurrent else None, "doc": doc}
+
+
+def checkpoint_selector(ckpt: dict):
+    """The selector settings a checkpoint was trained with (``method: none`` for other policies)."""
+    from toolkit.rl.selector_config import SelectorConfig
+    from toolkit.settings import from_mapping
+
+    return from_mapping(SelectorConfig, ckpt["config"].get("selector") or {}, "selector")
+
+
+def _export_selector(ckpt: dict, selector, sim: SimConfig, targets: list[Path], fmt: str) -> dict:
+    """A frontier selector's export: ``(candidates [batch, K, F], candidate_mask [batch,
+    K], decision [batch, G]) -> choice [batch, 1]`` (the index of the most likely real
+    candidate, float), K any number of candidates."""
+    from tensordict import TensorDict
+
+    from toolkit.frontier.decision import CANDIDATE_FEATURES
+
+    shapes = group_shapes(selector)
+    obs = TensorDict({k: torch.zeros(2, *v) for k, v in shapes.items()}, batch_size=[2])
+    obs[MASK][:, 0] = 1.0
+    module = build_actor(ckpt, obs, 1).as_onnx().eval()
+    names = [CANDIDATES, MASK, DECISION]
+    example = tuple(obs[k] for k in names)
+    inputs = {CANDIDATES: {"shape": ["batch", "candidates", len(CANDIDATE_FEATURES)], "dtype": "float32",
+                           "features": list(CANDIDATE_FEATURES)},
+              MASK: {"shape": ["batch", "candidates"], "dtype": "float32", "meaning": "1 a real candidate, 0 padding"},
+              DECISION: {"shape": ["batch", len(DECISION_FEATURES)], "dtype": "float32",
+                         "features": list(DECISION_FEATURES)}}
+    output = {"shape": ["batch", 1], "dtype": "float32", "meaning": "index of the chosen candidate"}
+    doc = (f"autosearch frontier selector (checkpoint iteration {int(ckpt['iter'])}): chooses "
+           f"{selector.method}'s next waypoint among its candidates (toolkit.frontier.decision): inputs "
+           + ", ".join(f"{k} {v['shape']}" for k, v in inputs.items())
+           + "; output the index of the chosen candidate, as a float.")
+    info = {"inputs": inputs, "output": output, "selector": to_plain(selector), "sim_config": sim.to_dict(),
+            "checkpoint_iteration": int(ckpt["iter"]), "doc": doc}
+    axes = {CANDIDATES: {0: "batch", 1: "candidates"}, MASK: {0: "batch", 1: "candidates"}, DECISION: {0: "batch"},
+            "choice": {0: "batch"}}
+    _write(module, example, names, ["choice"], axes, info, targets, fmt)
+    return info

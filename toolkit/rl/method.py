@@ -100,7 +100,10 @@ def check_spec(ckpt: dict, config) -> None:
 
 def check_config(cfg) -> None:
     """The method registry's check of a ``ppo`` run (before any work)."""
-    check_spec(load_checkpoint(cfg.checkpoint_file), cfg.sim)
+    ckpt = load_checkpoint(cfg.checkpoint_file)
+    check_spec(ckpt, cfg.sim)
+    if (ckpt["config"].get("selector") or {}).get("method", "none") != "none":
+        raise AutosearchError(f"checkpoint {ckpt['path']!r} is a frontier selector: use --method ppo-frontier")
 
 
 def build(sim: BatchSim, cfg) -> PPOPolicy:

@@ -145,7 +145,7 @@ def train_run(cfg: TrainConfig, out: str | os.PathLike, force: bool = False, res
     ranks = distributed.from_env()
     if ranks is not None and not ranks.lead:  # only rank 0 writes the run folder
         trainer = Trainer(cfg, None, device=device, resume=resume, log=False)
-        if resume is None and cfg.warm_start.dataset:
+        if resume is None and cfg.warm_start.enabled:
             warm_start(trainer, cfg, None)
         try:
             trainer.train(max(cfg.iterations - trainer.iteration, 0), on_iteration=on_iteration)
@@ -192,7 +192,7 @@ def _train_into(build: Build, cfg: TrainConfig, resume: dict | None, device: str
     with atomic_path(folder / "config.yaml") as tmp:
         tmp.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     bc = None
-    if resume is None and cfg.warm_start.dataset:
+    if resume is None and cfg.warm_start.enabled:
         bc = warm_start(trainer, cfg, folder, on_bc)
     # a resumed run drops the events logged after its checkpoint (steps > iteration):
     # the checkpoint's own iteration stays
@@ -233,10 +233,16 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path | None, on_bc: Callable |
     from toolkit.rundir import write_episodes
 
     w = cfg.warm_start
-    result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
-                             w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
-                             buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
-                             seq_len=w.seq_len, on_batch=on_bc, guide=cfg.guide)
+    if cfg.selector.enabled:
+        from toolkit.rl.selector_bc import clone_planner
+
+        result = clone_planner(trainer, w.expert_decisions, w.epochs, w.batch_size, w.learning_rate, w.critic,
+                               cfg.seed)
+    else:
+        result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
+                                 w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,
+                                 buffer_transitions=w.buffer_transitions, normalize=cfg.model.obs_normalization,
+                                 seq_len=w.seq_len, on_batch=on_bc, guide=cfg.guide)
     if folder is not None:
         write_episodes(folder / "bc.csv", ("batch", "actor_loss"),
                        [{"batch": k, "actor_loss": v} for k, v in enumerate(result.batch_actor_loss)])

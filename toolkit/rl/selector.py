@@ -21,13 +21,42 @@ and decision features are normalised by running statistics.
 
 from __future__ import annotations
 
+import math
+
 import torch
 import torch.nn as nn
 from rsl_rl.modules import EmpiricalNormalization
 from rsl_rl.utils import resolve_class, resolve_nn_activation
 from tensordict import TensorDict
 
-CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
+from toolkit.rl.selector_config import CANDIDATES, DECISION, MASK
+
+
+class SetAttentionLayer(nn.Module):
+    """``nn.TransformerEncoderLayer(dim, heads, 2 dim, dropout 0, batch_first,
+    norm_first)`` (the same parameters under the same names, the same function),
+    written out so that its exports take any number of tokens: torch's own bakes the
+    traced token count into its reshapes."""
+
+    def __init__(self, dim: int, heads: int):
+        super().__init__()
+        self.heads = heads
+        self.self_attn = nn.MultiheadAttention(dim, heads, batch_first=True)  # holds the projections
+        self.linear1 = nn.Linear(dim, 2 * dim)
+        self.linear2 = nn.Linear(2 * dim, dim)
+        self.norm1 = nn.LayerNorm(dim)
+        self.norm2 = nn.LayerNorm(dim)
+
+    def forward(self, x: torch.Tensor, pad: torch.Tensor) -> torch.Tensor:
+        attn = self.self_attn
+        n, h = x.shape[0], self.heads
+        q, k, v = nn.functional.linear(self.norm1(x), attn.in_proj_weight, attn.in_proj_bias).chunk(3, dim=-1)
+        q, k, v = (t.reshape(n, -1, h, t.shape[-1] // h).transpose(1, 2) for t in (q, k, v))
+        scores = q @ k.transpose(-1, -2) / math.sqrt(q.shape[-1])
+        scores = scores.masked_fill(pad[:, None, None, :], float("-inf"))
+        mixed = (scores.softmax(dim=-1) @ v).transpose(1, 2).reshape(n, -1, x.shape[-1])
+        x = x + attn.out_proj(mixed)
+        return x + self.linear2(torch.relu(self.linear1(self.norm2(x))))
 
 
 class SetEncoder(nn.Module):
@@ -39,15 +68,13 @@ class SetEncoder(nn.Module):
         act = resolve_nn_activation(activation)
         self.embed = nn.Sequential(nn.Linear(features, dim), act, nn.Linear(dim, dim))
         self.embed_decision = nn.Sequential(nn.Linear(decision, dim), act, nn.Linear(dim, dim))
-        self.layers = nn.ModuleList(
-            nn.TransformerEncoderLayer(dim, heads, dim_feedforward=2 * dim, dropout=0.0, batch_first=True,
-                                       norm_first=True) for _ in range(layers))
+        self.layers = nn.ModuleList(SetAttentionLayer(dim, heads) for _ in range(layers))
 
     def forward(self, cand: torch.Tensor, mask: torch.Tensor, decision: torch.Tensor):
         tokens = torch.cat([self.embed_decision(decision).unsqueeze(1), self.embed(cand)], dim=1)
         pad = torch.cat([torch.zeros_like(mask[:, :1], dtype=torch.bool), mask < 0.5], dim=1)
         for layer in self.layers:
-            tokens = layer(tokens, src_key_padding_mask=pad)
+            tokens = layer(tokens, pad)
         return tokens[:, 1:], tokens[:, 0]
 
 

@@ -42,6 +42,7 @@ from toolkit.rl import distributed
 from toolkit.rl.checkpoint import LATEST, load_state, non_finite, save_checkpoint
 from toolkit.rl.config import TrainConfig, rsl_rl_config
 from toolkit.rl.curriculum import Curriculum, training_bank
+from toolkit.rl.decision_env import DecisionVecEnv
 from toolkit.rl.env import SearchVecEnv
 from toolkit.rundir import truncate_episodes, write_episodes
 from toolkit.sim.batch import BatchSim
@@ -138,12 +139,16 @@ class Trainer:
         if resume:
             self.curriculum.load_state(own["curriculum"])
         self.sim = BatchSim(self.bank, cfg.sim, num_envs=cfg.envs, seed=seed, reset_hook=self.curriculum)
-        guide = FrontierGuide(self.sim, cfg.guide) if cfg.guide.enabled else None
-        self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()}, safety=cfg.safety_stop,
-                                artifact_bonus=cfg.artifact_bonus, guide=guide)
+        if cfg.selector.enabled:
+            self.env = DecisionVecEnv(self.sim, cfg.selector, cfg.reward_scale, device, cfg={"train": cfg.to_dict()})
+        else:
+            guide = FrontierGuide(self.sim, cfg.guide) if cfg.guide.enabled else None
+            self.env = SearchVecEnv(self.sim, cfg.reward_scale, device, cfg={"train": cfg.to_dict()},
+                                    safety=cfg.safety_stop, artifact_bonus=cfg.artifact_bonus, guide=guide)
         if cfg.stagger:
             rng = np.random.default_rng(seed)
-            self.sim.stagger(rng.integers(0, cfg.sim.max_steps, cfg.envs))
+            every = self.env.sim_steps_per_step  # episodes begin on the decisions' clock
+            self.sim.stagger(rng.integers(0, cfg.sim.max_steps // every, cfg.envs) * every)
             self.env.restart_observations()
         self.rl_cfg = rsl_rl_config(cfg)
         runner_cfg = copy.deepcopy(self.rl_cfg)
@@ -256,7 +261,7 @@ class Trainer:
                 sim_s += time.perf_counter() - ts
                 alg.process_env_step(obs, rewards, dones, extras)
                 self._count_returns(rewards, dones)
-                self.env_steps += env.num_envs * self.world
+                self.env_steps += env.num_envs * env.sim_steps_per_step * self.world
                 if env.finished:
                     done_records += env.finished
                     self._record(env.finished)
@@ -287,7 +292,7 @@ class Trainer:
         def mean(key: str) -> float:
             return float(np.mean([r[key] for r in full])) if full else float("nan")
 
-        steps = self.rl_cfg["num_steps_per_env"] * env.num_envs * self.world
+        steps = self.rl_cfg["num_steps_per_env"] * env.num_envs * env.sim_steps_per_step * self.world
         return IterationStats(
             iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes, wall_s=self.wall_s,
             steps_per_s=steps / (t2 - t0), sim_s=sim_s, inference_s=t1 - t0 - sim_s, update_s=t2 - t1,

@@ -1,0 +1,37 @@
+# A learned frontier selector: every 10 steps (5 s) the policy chooses camera
+# frontier's next waypoint among its candidates (up to 32, with their path lengths,
+# utilities, bearings and the planner's own scores), attention over the set, and the
+# planner drives there (toolkit/rl/decisions.py). The warm start clones the planner's
+# own choices (alpha 0.25) online, then PPO under the curriculum for 30 minutes of wall
+# time, the warm start included.
+#   autosearch train --config data/configs/train_frontier.yaml --out runs/ppo_frontier
+worlds: ../worlds/procedural.h5
+subt_worlds: ../worlds/subt.h5
+envs: 128
+iterations: 4000
+time_limit_s: 1800
+seed: 0
+checkpoint_every: 20
+reward_scale: 0.01
+sim:
+  crop_size: 0
+model:
+  crop_encoder: none
+  activation: elu
+  obs_normalization: true
+selector:
+  method: camera-frontier
+  alpha: 0.25
+  candidates: 32
+  interval: 10
+  layers: 1
+ppo:
+  num_steps_per_env: 16
+  num_learning_epochs: 2
+  num_mini_batches: 4
+  entropy_coef: 0.002
+warm_start:
+  expert_decisions: 100
+  epochs: 10
+  batch_size: 512
+  learning_rate: 0.001

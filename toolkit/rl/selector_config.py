@@ -1,0 +1,71 @@
+"""The settings of a learned frontier selector (``TrainConfig.selector``) and the
+shapes of what it observes; light to import (no torch), for configs and checks.
+
+Observation groups (batch first, float32): ``candidates`` [N, K, F] (the candidates'
+``toolkit.frontier.decision.CANDIDATE_FEATURES``), ``candidate_mask`` [N, K] and
+``decision`` [N, G] (``DECISION_FEATURES``: elapsed fraction of the episode, m²
+searched so far in hundreds, log(1 + candidates) / 7, 1 where the candidates were cut
+to K).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from toolkit.errors import AutosearchError
+from toolkit.frontier.decision import CANDIDATE_FEATURES
+
+CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
+
+DECISION_FEATURES = ("elapsed", "searched_100m2", "candidates_log", "cut")
+
+#: The observation groups of a selector, in the order its model reads them.
+GROUPS = (CANDIDATES, MASK, DECISION)
+
+
+@dataclasses.dataclass(frozen=True)
+class SelectorConfig:
+    """A learned frontier selector (``TrainConfig.selector``; ``method: none``: off)."""
+
+    method: str = "none"
+    """``camera-frontier`` or ``map-frontier``: the planner whose candidates are chosen
+    among (and which drives); ``none``: train the end-to-end policy instead."""
+    alpha: float = 0.25
+    """The planner's alpha: its own choices (the clone's target, the ``expert``) and its
+    choices between decisions."""
+    candidates: int = 32
+    """K, the most candidates a decision shows (more are cut, keeping the planner's
+    choice at every alpha: ``toolkit.frontier.decision``)."""
+    spacing: float = 2.0
+    """Candidates kept after the planner's choices lie at least this far apart, m."""
+    interval: int = 10
+    """Steps between decisions (the planner's ``replan_interval``)."""
+    dim: int = 64
+    """Token width of the attention model."""
+    heads: int = 4
+    """Attention heads."""
+    layers: int = 2
+    """Self-attention layers."""
+
+    def __post_init__(self) -> None:
+        if self.method not in ("none", "camera-frontier", "map-frontier"):
+            raise AutosearchError(f"selector.method {self.method!r}: use none, camera-frontier or map-frontier")
+        if not 0.0 <= self.alpha <= 1.0:
+            raise AutosearchError(f"selector.alpha must lie in [0, 1], got {self.alpha!r}")
+        if self.candidates < 1 or self.interval < 1 or self.layers < 1 or self.heads < 1:
+            raise AutosearchError("selector needs candidates, interval, heads and layers >= 1")
+        if self.dim < 1 or self.dim % self.heads:
+            raise AutosearchError(f"selector.dim ({self.dim}) must be a positive multiple of selector.heads "
+                                  f"({self.heads})")
+        if not self.spacing >= 0:
+            raise AutosearchError(f"selector.spacing must be 0 or more, got {self.spacing!r}")
+
+    @property
+    def enabled(self) -> bool:
+        return self.method != "none"
+
+
+def group_shapes(cfg: SelectorConfig) -> dict[str, tuple[int, ...]]:
+    """Each observation group's shape per env."""
+    k = cfg.candidates
+    return {CANDIDATES: (k, len(CANDIDATE_FEATURES)), MASK: (k,), DECISION: (len(DECISION_FEATURES),)}

@@ -1,0 +1,108 @@
+"""A learned frontier selector as the ``ppo-frontier`` method: ``eval``, ``view`` and
+``collect`` run it through the rollout driver like any planner.
+
+Every ``selector.interval`` steps of an episode (from its first) the checkpoint's actor
+chooses the planner's next waypoint among its candidates (the most likely one); the
+planner drives (``toolkit.rl.decisions``). Its simulator settings are the checkpoint's,
+as for ``ppo``; ``chosen`` and ``agreed`` count its decisions and how often its
+choice was the planner's own; ``view`` draws the candidates by their probability.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from toolkit.errors import AutosearchError
+from toolkit.policy import BasePolicy
+from toolkit.rl.checkpoint import load_checkpoint
+from toolkit.rl.distributions import MaskedCategoricalDistribution
+from toolkit.rl.decisions import SelectorDriver
+from toolkit.rl.method import build_actor, check_spec
+from toolkit.rl.selector_config import SelectorConfig
+from toolkit.settings import from_mapping
+from toolkit.sim.batch import BatchSim
+from toolkit.sim.render import Overlay
+
+
+def checkpoint_selector(ckpt: dict) -> SelectorConfig:
+    """The selector a checkpoint was trained as (``method: none`` for other policies)."""
+    return from_mapping(SelectorConfig, ckpt["config"].get("selector") or {}, "selector")
+
+
+class SelectorPolicy(BasePolicy):
+    """A trained selector choosing a planner's waypoints in ``sim``."""
+
+    def __init__(self, sim: BatchSim, checkpoint: str):
+        ckpt = load_checkpoint(checkpoint)
+        check_spec(ckpt, sim.config)
+        self.selector = sel = checkpoint_selector(ckpt)
+        if not sel.enabled:
+            raise AutosearchError(f"checkpoint {ckpt['path']!r} is not a frontier selector: use --method ppo")
+        self.driver = SelectorDriver(sim, sel)
+        n = sim.num_envs
+        obs = self.driver.observe(sim, np.zeros(n, bool))
+        self.actor = build_actor(ckpt, obs, 1)
+        self.chosen = np.zeros(n, np.int64)
+        """Decisions with candidates this episode, per env."""
+        self.agreed = np.zeros(n, np.int64)
+        """Of them, those where the selector took the planner's own choice."""
+        self._cells = np.full((n, sel.candidates), -1, np.int64)
+        self._probs = np.zeros((n, sel.candidates), np.float32)
+
+    def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
+        self.driver.begin_episodes(env_ids)
+        self.chosen[env_ids] = 0
+        self.agreed[env_ids] = 0
+
+    def act(self, obs, sim: BatchSim) -> np.ndarray:
+        rows = sim.active & (sim.t % self.selector.interval == 0)
+        if rows.any():
+            td = self.driver.observe(sim, rows)
+            with torch.inference_mode():
+                logits = MaskedCategoricalDistribution.masked_logits(self.actor.scores(td))
+                picks = logits.argmax(-1).numpy()
+                probs = logits.softmax(-1).numpy()
+            last = self.driver.last
+            self._cells[rows] = last.cells[rows]
+            self._probs[rows] = probs[rows]
+            real = rows & (last.count > 0)
+            self.chosen[real] += 1
+            self.agreed[real] += picks[real] == last.expert[real]
+            self.driver.choose(rows, picks)
+        return self.driver.act(sim)
+
+    def episode_info(self, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+        """The planner's figures, and the share of the selector's decisions that took
+        the planner's own choice (``agreement``)."""
+        info = self.driver.planner.episode_info(env_ids)
+        chosen = self.chosen[env_ids]
+        info["agreement"] = np.where(chosen > 0, self.agreed[env_ids] / np.maximum(chosen, 1), np.nan)
+        return info
+
+    def overlays(self, env: int, sim: BatchSim):
+        """The last decision's candidates, coloured by the selector's probability (grey
+        under 5 %, yellow to 30 %, red above), then the planner's path and waypoint (the
+        chosen candidate, while it is the waypoint)."""
+        w = sim.world[env]
+        cols, res, (ox, oy) = int(sim.store.cols[w]), float(sim.store.res[w]), sim.store.origin[w]
+        cells, probs = self._cells[env], self._probs[env]
+        real = cells >= 0
+        xy = np.stack([ox + (cells % cols + 0.5) * res, oy + (cells // cols + 0.5) * res], 1)
+        bands = [(probs < 0.05, (150, 150, 150)), ((probs >= 0.05) & (probs < 0.3), (230, 200, 0)),
+                 (probs >= 0.3, (220, 30, 30))]
+        marks = [Overlay(xy[real & band], colour, True) for band, colour in bands if (real & band).any()]
+        return marks + self.driver.planner.overlays(env, sim)
+
+
+def check_config(cfg) -> None:
+    """The method registry's check of a ``ppo-frontier`` run (before any work)."""
+    ckpt = load_checkpoint(cfg.checkpoint_file)
+    check_spec(ckpt, cfg.sim)
+    if not checkpoint_selector(ckpt).enabled:
+        raise AutosearchError(f"checkpoint {ckpt['path']!r} is not a frontier selector: use --method ppo")
+
+
+def build(sim: BatchSim, cfg) -> SelectorPolicy:
+    """The ``ppo-frontier`` method (the method registry's builder)."""
+    return SelectorPolicy(sim, cfg.checkpoint_file)
