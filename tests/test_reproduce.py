@@ -42,6 +42,10 @@ def test_smoke_study_end_to_end_and_continue(shared_dir, tmp_path):
     assert read_run(out / "train_warm").manifest["status"] == "finished"
     bc = read_run(out / "eval" / "test_bc_only")
     assert bc.manifest["label"] == "BC only" and len(bc) == 18
+    assert read_run(out / "train_frontier").manifest["status"] == "finished"
+    selector = read_run(out / "eval" / "test_ppo_frontier")
+    assert len(selector) == 18 and ((selector.columns["agreement"] >= 0) & (selector.columns["agreement"] <= 1)).all()
+    assert "learned frontier selector" in (out / "report" / "REPORT.md").read_text()
     before = (out / "eval" / "test_cfe" / "episodes.csv").read_text()
     r = runner.invoke(app, ["reproduce", "--budget", "smoke", "--out", str(out), "--subt-dir",
                             str(shared_dir / "subt"), "--threads", "1", "--torch-threads", "1"])

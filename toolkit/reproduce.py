@@ -9,10 +9,12 @@ checkpoint):
 2. ``fig7_cfe/``, ``fig7_mfe/``: the paper's frontier protocol on Urban Circuit
    Practice 03 (CFE alpha ~ U(0.25, 0.75), MFE alpha ~ U(0, 1));
 3. ``datasets/cfe-train-v0/``: camera-frontier rollouts on the procedural train split;
-4. ``train_warm/`` (behaviour-cloning warm start, then PPO under the curriculum) and
-   ``train_scratch/`` (PPO alone);
+4. ``train_warm/`` (behaviour-cloning warm start, then PPO under the curriculum),
+   ``train_scratch/`` (PPO alone) and ``train_frontier/`` (a learned frontier selector,
+   ``train_frontier.yaml``: a clone of camera frontier's choices, then PPO);
 5. ``eval/``: PPO, PPO behind the safety stop, PPO with the frontier fallback, PPO from
-   scratch, BC only, CFE, MFE, both oracles and random on the held-out procedural test
+   scratch, BC only, the frontier selector, CFE, MFE, both oracles and random on the
+   held-out procedural test
    split and three SubT layouts, the same episodes (seed, starts) for every method;
    ``eval/train_cfe``, ``eval/train_mfe``: CFE and MFE on the train split, Fig. 8's
    references on the worlds trained on;
@@ -55,6 +57,9 @@ class Budget:
     """Episodes per held-out SubT world."""
     expected: str
     """Expected duration on a 2-core machine, for the user."""
+    selector: tuple[str, ...] = ()
+    """Overrides of ``train_frontier.yaml`` for the frontier selector's run, as
+    ``--set KEY=VALUE`` gives them."""
 
 
 # Training runs for iterations: reproduce switches a config's time_limit_s off, so the
@@ -63,15 +68,19 @@ class Budget:
 # ``bench train`` at one thread each; the smoke time was measured (docs/reproduce.md).
 BUDGETS = {
     "smoke": Budget("smoke", 16, 1, "train_smoke.yaml", 1, 2,
-                    "about 2-4 minutes on 2 cores, two 30-iteration train_smoke.yaml runs"),
+                    "about 3-5 minutes on 2 cores, two 30-iteration train_smoke.yaml runs and a 10-iteration "
+                    "train_frontier.yaml run",
+                    ("iterations=10", "envs=32", "warm_start.expert_decisions=10", "curriculum.subt_top=false")),
     "paper": Budget("paper", 64, 4, "train_default.yaml", 8, 16,
-                    "about 2.5-3 hours on 2 cores (estimated), two 4,000-iteration train_default.yaml runs"),
+                    "about 3-3.5 hours on 2 cores (estimated), two 4,000-iteration train_default.yaml runs and a "
+                    "400-iteration train_frontier.yaml run", ("iterations=400",)),
 }
 
 #: Methods evaluated on the held-out worlds: (folder, method, checkpoint kind, label).
 EVAL_METHODS = (("ppo", "ppo", "warm", None), ("ppo_safe", "ppo-safe", "warm", None),
                 ("ppo_fallback", "ppo-fallback", "warm", None),
                 ("ppo_scratch", "ppo", "scratch", "DRL (PPO) from scratch"), ("bc_only", "ppo", "bc", "BC only"),
+                ("ppo_frontier", "ppo-frontier", "frontier", "learned frontier selector"),
                 ("cfe", "camera-frontier", None, None), ("mfe", "map-frontier", None, None),
                 ("oracle_cfe", "oracle-camera-frontier", None, None), ("oracle_mfe", "oracle-map-frontier", None, None),
                 ("random", "random", None, None))
@@ -159,6 +168,7 @@ def _study(b: Budget, out: Path, subt_dir, seed: int, say: Callable[[str, str], 
     step("train warm start", lambda: _train(out / "train_warm", dataclasses.replace(
         train, warm_start=dataclasses.replace(train.warm_start, dataset=str(dataset)))))
     step("train from scratch", lambda: _train(out / "train_scratch", train))
+    step("train frontier selector", lambda: _train(out / "train_frontier", _selector_config(b, train)))
     step("held-out evaluations", lambda: _evals(out, procedural, subt, b, train, seed, say))
     step("training-world references", lambda: _references(out, procedural, b, train, seed))
     step("figures and report", lambda: _figures(out))
@@ -230,6 +240,17 @@ def _train_config(b: Budget, procedural: Path, subt: Path, seed: int):
                                                         "seed": seed, "time_limit_s": 0.0})
 
 
+def _selector_config(b: Budget, train):
+    """``train_frontier.yaml`` with the budget's overrides, on the study's worlds, seed
+    and episode length (its evaluations share the held-out episodes of the others)."""
+    from toolkit.rl.config import load_train_config
+    from toolkit.settings import parse_sets
+
+    sets = parse_sets([*b.selector, f"sim.max_steps={train.sim.max_steps}"])
+    return load_train_config(CONFIGS / "train_frontier.yaml", {"worlds": train.worlds, "subt_worlds": train.subt_worlds,
+                                                               "seed": train.seed, "time_limit_s": 0.0}, sets)
+
+
 def _train(folder: Path, cfg) -> None:
     import contextlib
     import io
@@ -254,7 +275,8 @@ def _evals(out: Path, procedural: Path, subt: Path, b: Budget, train, seed: int,
     folder.mkdir(exist_ok=True)
     checkpoints = {"warm": out / "train_warm" / "checkpoints" / "latest.pt",
                    "scratch": out / "train_scratch" / "checkpoints" / "latest.pt",
-                   "bc": out / "train_warm" / "checkpoints" / "bc.pt"}
+                   "bc": out / "train_warm" / "checkpoints" / "bc.pt",
+                   "frontier": out / "train_frontier" / "checkpoints" / "latest.pt"}
     sets = (("test", CONFIGS / "heldout_procedural.yaml", procedural, b.test_episodes),
             ("subt", CONFIGS / "heldout_subt.yaml", subt, b.subt_episodes))
     for set_name, protocol, bank, episodes in sets:
@@ -285,12 +307,12 @@ def _figures(out: Path) -> None:
 
     plot_fig7([out / "fig7_cfe", out / "fig7_mfe"], out / "fig7.png", force=True)
     refs = [out / "eval" / "train_cfe", out / "eval" / "train_mfe"]
-    plot_fig8([out / "train_warm", out / "train_scratch"], out / "fig8.png", window=_window(out), references=refs,
-              force=True)
+    plot_fig8([out / "train_warm", out / "train_scratch", out / "train_frontier"], out / "fig8.png",
+              window=_window(out), references=refs, force=True)
     for set_name in ("test", "subt"):
         plot_compare([out / "eval" / f"{set_name}_{name}" for name, *_ in EVAL_METHODS], out / f"compare_{set_name}.png",
                      force=True)
-    runs = [out / "fig7_cfe", out / "fig7_mfe", out / "train_warm", out / "train_scratch"]
+    runs = [out / "fig7_cfe", out / "fig7_mfe", out / "train_warm", out / "train_scratch", out / "train_frontier"]
     runs += [out / "eval" / f"{s}_{name}" for s in ("test", "subt") for name, *_ in EVAL_METHODS]
     (out / "report").mkdir(exist_ok=True)
     write_report(runs, out / "report" / "REPORT.md", force=True)

@@ -2,8 +2,9 @@
 # frontier's next waypoint among its candidates (up to 32, with their path lengths,
 # utilities, bearings and the planner's own scores), attention over the set, and the
 # planner drives there (toolkit/rl/decisions.py). The warm start clones the planner's
-# own choices (alpha 0.25) online, then PPO under the curriculum for 30 minutes of wall
-# time, the warm start included.
+# own choices (alpha 0.25) online, a fifth of the target spread over the other
+# candidates so that PPO still tries them, then PPO under the curriculum for 30 minutes
+# of wall time, the warm start included.
 #   autosearch train --config data/configs/train_frontier.yaml --out runs/ppo_frontier
 worlds: ../worlds/procedural.h5
 subt_worlds: ../worlds/subt.h5
@@ -32,6 +33,7 @@ ppo:
   entropy_coef: 0.002
 warm_start:
   expert_decisions: 100
+  label_smoothing: 0.2
   epochs: 10
   batch_size: 512
   learning_rate: 0.001

@@ -112,3 +112,21 @@ def test_the_written_out_attention_layer_is_torchs_encoder_layer():
         want = ref.train()(x, src_key_padding_mask=pad)  # the slow path, padding kept
         got = ours(x, pad)
     assert torch.allclose(got, want, atol=1e-5)
+
+
+def test_smoothed_cross_entropy_spreads_the_target_over_real_candidates_only():
+    from toolkit.rl.distributions import MaskedCategoricalDistribution
+    from toolkit.rl.selector_bc import smoothed_cross_entropy
+
+    raw = torch.tensor([[1.0, 2.0, 0.5, 9.0], [0.0, 0.0, 0.0, 0.0]])
+    mask = torch.tensor([[1.0, 1.0, 1.0, 0.0], [1.0, 1.0, 0.0, 0.0]])
+    logits = MaskedCategoricalDistribution.masked_logits(torch.cat([raw, mask], -1))
+    target = torch.tensor([1, 0])
+    # by hand: row 0 wants 0.8 on candidate 1 and 0.2 / 3 on each real one
+    lp0 = torch.log_softmax(raw[0, :3], -1)
+    want0 = -(0.8 * lp0[1] + 0.2 / 3 * lp0.sum())
+    want1 = -(0.8 * torch.log(torch.tensor(0.5)) + 0.2 / 2 * 2 * torch.log(torch.tensor(0.5)))
+    got = smoothed_cross_entropy(logits, mask, target, 0.2)
+    assert torch.isclose(got, (want0 + want1) / 2)
+    assert torch.isclose(smoothed_cross_entropy(logits, mask, target, 0.0),
+                         torch.nn.functional.cross_entropy(logits, target))

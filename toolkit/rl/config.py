@@ -160,12 +160,16 @@ class WarmStartConfig:
     """A learned frontier selector (``selector``): clone the planner's own choices
     online over this many decisions of every env (``toolkit.rl.selector_bc``), in place
     of a dataset; 0: no clone."""
+    label_smoothing: float = 0.0
+    """The selector's clone: the share of each target spread over all real candidates,
+    so the clone stays unsure enough for PPO to try other choices (0: plain
+    cross-entropy, a near-certain clone)."""
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0 or self.seq_len < 1:
             raise AutosearchError("warm_start needs epochs, batch_size and seq_len >= 1 and a positive learning_rate")
-        if self.expert_decisions < 0:
-            raise AutosearchError("warm_start.expert_decisions must be 0 or more")
+        if self.expert_decisions < 0 or not 0.0 <= self.label_smoothing < 1.0:
+            raise AutosearchError("warm_start needs expert_decisions >= 0 and label_smoothing in [0, 1)")
         if self.extra and not self.dataset:
             raise AutosearchError("warm_start.extra needs warm_start.dataset: give the main dataset too")
 

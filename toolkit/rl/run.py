@@ -237,7 +237,7 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path | None, on_bc: Callable |
         from toolkit.rl.selector_bc import clone_planner
 
         result = clone_planner(trainer, w.expert_decisions, w.epochs, w.batch_size, w.learning_rate, w.critic,
-                               cfg.seed)
+                               cfg.seed, w.label_smoothing)
     else:
         result = behaviour_clone(trainer.alg.actor, trainer.alg.critic, w.datasets, cfg.sim, w.epochs, w.batch_size,
                                  w.learning_rate, w.critic, cfg.ppo.gamma, cfg.reward_scale, seed=cfg.seed,

@@ -3,7 +3,9 @@ online, before PPO (``warm_start.expert_decisions``).
 
 The trainer's decision env runs ``decisions`` steps with every env taking the planner's
 own choice (``DecisionVecEnv.expert``), so the states are the planner's; the actor
-learns them by cross-entropy to that choice over the masked candidates, the critic (if
+learns them by cross-entropy to that choice over the masked candidates (with a share
+``smoothing`` of the target spread over every real candidate, so that the clone is not
+certain and PPO still tries the others), the critic (if
 asked) the decisions' discounted returns (PPO's discount per decision; episodes cut by
 the time limit are not bootstrapped). With observation normalisation the statistics
 are set from these states first. The report gives the clone's agreement with the
@@ -20,6 +22,7 @@ import torch
 import torch.nn.functional as F
 
 from toolkit.rl.distributions import MaskedCategoricalDistribution
+from toolkit.rl.selector_config import MASK
 
 
 @dataclasses.dataclass
@@ -34,8 +37,18 @@ class CloneResult:
     batch_actor_loss: list[float] = dataclasses.field(default_factory=list)
 
 
+def smoothed_cross_entropy(logits: torch.Tensor, mask: torch.Tensor, target: torch.Tensor,
+                           smoothing: float) -> torch.Tensor:
+    """Mean cross-entropy of masked ``logits`` [B, K] to ``target`` [B] with the share
+    ``smoothing`` of each target spread evenly over the row's real candidates (``mask``)."""
+    logp = torch.log_softmax(logits, dim=-1)
+    real = (mask > 0.5).float()
+    want = (1.0 - smoothing) * F.one_hot(target, logits.shape[-1]).float() + smoothing * real / real.sum(-1, True)
+    return -(want * logp.masked_fill(real == 0, 0.0)).sum(-1).mean()
+
+
 def clone_planner(trainer, decisions: int, epochs: int, batch_size: int, learning_rate: float, critic: bool,
-                  seed: int) -> CloneResult:
+                  seed: int, smoothing: float = 0.0) -> CloneResult:
     """Clone the planner of ``trainer``'s ``DecisionVecEnv`` into its actor (module doc)."""
     t0 = time.perf_counter()
     env, actor, value = trainer.env, trainer.alg.actor, trainer.alg.critic
@@ -77,7 +90,7 @@ def clone_planner(trainer, decisions: int, epochs: int, batch_size: int, learnin
             idx = order[b:b + batch_size]
             ob = obs_all[idx]
             logits = MaskedCategoricalDistribution.masked_logits(actor.scores(ob))
-            loss = F.cross_entropy(logits, expert_all[idx])
+            loss = smoothed_cross_entropy(logits, ob[MASK], expert_all[idx], smoothing)
             if critic:
                 loss_v = F.mse_loss(value(ob).squeeze(-1), ret_all[idx])
                 total_loss = loss + loss_v
