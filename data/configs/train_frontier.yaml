@@ -4,7 +4,8 @@
 # planner drives there (toolkit/rl/decisions.py). The warm start clones the planner's
 # own choices (alpha 0.25) online, a fifth of the target spread over the other
 # candidates so that PPO still tries them, then PPO under the curriculum for 30 minutes
-# of wall time, the warm start included.
+# of wall time, the warm start included. A fixed step size: the adaptive schedule
+# raised it to 0.01 on the near-certain clone and the choices' entropy collapsed.
 #   autosearch train --config data/configs/train_frontier.yaml --out runs/ppo_frontier
 worlds: ../worlds/procedural.h5
 subt_worlds: ../worlds/subt.h5
@@ -30,7 +31,9 @@ ppo:
   num_steps_per_env: 16
   num_learning_epochs: 2
   num_mini_batches: 4
-  entropy_coef: 0.002
+  schedule: fixed
+  learning_rate: 0.0001
+  entropy_coef: 0.01
 warm_start:
   expert_decisions: 100
   label_smoothing: 0.2
