@@ -142,3 +142,20 @@ def test_the_selector_exports_to_onnx_for_any_number_of_candidates(selector_run,
             want = actor(obs).numpy()
         assert choice.shape == (4, 1) and (choice == want).all()
         assert (mask[np.arange(4), choice[:, 0].astype(int)] == 1).all()  # never padding
+
+
+def test_a_selector_runs_with_any_crops_but_not_another_lidar(selector_run, banks):
+    import dataclasses
+
+    from tests.rl.conftest import SIM
+    from toolkit.errors import AutosearchError
+    from toolkit.rl.selector_method import SelectorPolicy
+    from toolkit.sim.batch import BatchSim
+    from toolkit.worldgen.bank import WorldBank
+
+    _, run, _ = selector_run
+    bank = WorldBank.load(banks[0])
+    other_crops = dataclasses.replace(SIM, crop_size=16, crop_scales=(1, 4))  # collect's, say: never read
+    SelectorPolicy(BatchSim(bank, other_crops, num_envs=1), str(run))
+    with pytest.raises(AutosearchError, match="lidar_beams=16 .checkpoint. vs 36"):
+        SelectorPolicy(BatchSim(bank, dataclasses.replace(SIM, lidar_beams=36), num_envs=1), str(run))

@@ -25,7 +25,7 @@ from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import GroupWriter, observation_buffer, policy_to_sim
 from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
-from toolkit.sim.observation import spec_mismatch
+from toolkit.sim.observation import SPEC_FIELDS, spec_mismatch
 from toolkit.sim.safety import SafetyStop
 
 
@@ -90,9 +90,10 @@ class PPOPolicy(BasePolicy):
         return [] if self.guide is None else self.guide.overlays(env, sim)
 
 
-def check_spec(ckpt: dict, config) -> None:
-    """Refuse simulator settings whose observations or actions differ from training."""
-    diffs = spec_mismatch(ckpt["config"]["sim"], config, what="checkpoint", here="here")
+def check_spec(ckpt: dict, config, fields: tuple[str, ...] = SPEC_FIELDS) -> None:
+    """Refuse simulator settings whose observations or actions differ from training
+    (in ``fields``)."""
+    diffs = spec_mismatch(ckpt["config"]["sim"], config, what="checkpoint", here="here", fields=fields)
     if diffs:
         raise AutosearchError(f"checkpoint {ckpt['path']!r} was trained with other simulator settings: "
                               f"{'; '.join(diffs)}; use the checkpoint's")

@@ -4,7 +4,7 @@
 Every ``selector.interval`` steps of an episode (from its first) the checkpoint's actor
 chooses the planner's next waypoint among its candidates (the most likely one); the
 planner drives (``toolkit.rl.decisions``). Its simulator settings are the checkpoint's,
-as for ``ppo``; ``chosen`` and ``agreed`` count its decisions and how often its
+as for ``ppo``, but for the crops, which it never reads (``collect`` may record any); ``chosen`` and ``agreed`` count its decisions and how often its
 choice was the planner's own; ``view`` draws the candidates by their probability.
 """
 
@@ -22,7 +22,12 @@ from toolkit.rl.method import build_actor, check_spec
 from toolkit.rl.selector_config import SelectorConfig
 from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
+from toolkit.sim.observation import SPEC_FIELDS
 from toolkit.sim.render import Overlay
+
+
+#: What a selector's decisions depend on: not the crops, which it never reads.
+SELECTOR_SPEC = tuple(f for f in SPEC_FIELDS if not f.startswith("crop_"))
 
 
 def checkpoint_selector(ckpt: dict) -> SelectorConfig:
@@ -35,7 +40,7 @@ class SelectorPolicy(BasePolicy):
 
     def __init__(self, sim: BatchSim, checkpoint: str):
         ckpt = load_checkpoint(checkpoint)
-        check_spec(ckpt, sim.config)
+        check_spec(ckpt, sim.config, SELECTOR_SPEC)
         self.selector = sel = checkpoint_selector(ckpt)
         if not sel.enabled:
             raise AutosearchError(f"checkpoint {ckpt['path']!r} is not a frontier selector: use --method ppo")
@@ -98,7 +103,7 @@ class SelectorPolicy(BasePolicy):
 def check_config(cfg) -> None:
     """The method registry's check of a ``ppo-frontier`` run (before any work)."""
     ckpt = load_checkpoint(cfg.checkpoint_file)
-    check_spec(ckpt, cfg.sim)
+    check_spec(ckpt, cfg.sim, SELECTOR_SPEC)
     if not checkpoint_selector(ckpt).enabled:
         raise AutosearchError(f"checkpoint {ckpt['path']!r} is not a frontier selector: use --method ppo")
 

@@ -193,15 +193,16 @@ def groups(obs: Mapping[str, np.ndarray], guide: np.ndarray | None = None, guide
     return out
 
 
-def spec_mismatch(saved: Mapping[str, Any], config, what: str = "dataset", here: str = "config") -> list[str]:
-    """'field=saved (what) vs current (here)' for every ``SPEC_FIELDS`` value that
+def spec_mismatch(saved: Mapping[str, Any], config, what: str = "dataset", here: str = "config",
+                  fields: tuple[str, ...] = SPEC_FIELDS) -> list[str]:
+    """'field=saved (what) vs current (here)' for every value of ``fields`` that
     differs between a saved simulator config (a dataset's or checkpoint's; fields added
     after it was written read as their old values) and ``config``."""
     from toolkit.sim.config import saved_value
 
     mine = config.to_dict()
     diffs = []
-    for name in SPEC_FIELDS:
+    for name in fields:
         theirs = saved_value(saved, name)
         if _plain(theirs) != _plain(mine[name]):
             diffs.append(f"{name}={theirs!r} ({what}) vs {mine[name]!r} ({here})")
