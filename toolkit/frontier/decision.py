@@ -175,6 +175,7 @@ def cut(d, u, n, alpha, expert, cells, cols, spacing, k_max):
 
 @njit(cache=True)
 def placeholder(i, out):
+    """Row i of ``out`` shows the placeholder alone (nothing to choose)."""
     out.mask[i, 0] = 1.0
     out.feats[i, 0, _NONE] = 1.0
 

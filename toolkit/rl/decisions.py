@@ -44,14 +44,12 @@ class SelectorDriver:
         n = sim.num_envs
         self._dec = tuple(decision.allocate(n, cfg.candidates) for _ in range(2))
         self._glob = tuple(np.zeros((n, len(DECISION_FEATURES)), np.float32) for _ in range(2))
-        cpu = torch.device(device).type == "cpu"
+        self._cpu = torch.device(device).type == "cpu"
+        # on the CPU the groups are views of the kernel's arrays; elsewhere copies
         self._td = tuple(
             TensorDict({CANDIDATES: torch.from_numpy(d.feats), MASK: torch.from_numpy(d.mask),
-                        DECISION: torch.from_numpy(g)}, batch_size=[n]).to(device) if not cpu else
-            TensorDict({CANDIDATES: torch.from_numpy(d.feats), MASK: torch.from_numpy(d.mask),
-                        DECISION: torch.from_numpy(g)}, batch_size=[n])
+                        DECISION: torch.from_numpy(g)}, batch_size=[n]).to(device)
             for d, g in zip(self._dec, self._glob))
-        self._cpu = cpu
         self._next = 0
         self.last = self._dec[0]
         """The ``Decisions`` last observed."""
