@@ -3,6 +3,7 @@ its planner, trains, resumes, and runs as ``ppo-frontier``; ``ppo`` refuses it, 
 selector config with what it cannot use is one line."""
 
 import numpy as np
+import torch
 import pytest
 import yaml
 from typer.testing import CliRunner
@@ -159,3 +160,40 @@ def test_a_selector_runs_with_any_crops_but_not_another_lidar(selector_run, bank
     SelectorPolicy(BatchSim(bank, other_crops, num_envs=1), str(run))
     with pytest.raises(AutosearchError, match="lidar_beams=16 .checkpoint. vs 36"):
         SelectorPolicy(BatchSim(bank, dataclasses.replace(SIM, lidar_beams=36), num_envs=1), str(run))
+
+
+def test_a_decision_step_sums_the_simulators_rewards_up_to_the_episodes_end(banks):
+    import dataclasses
+
+    from tests.rl.conftest import SIM
+    from toolkit.rl.decision_env import DecisionVecEnv
+    from toolkit.rl.selector_config import SelectorConfig
+    from toolkit.sim.batch import BatchSim
+    from toolkit.worldgen.bank import WorldBank
+
+    sim = BatchSim(WorldBank.load(banks[0]), dataclasses.replace(SIM, max_steps=12), num_envs=3, seed=2)
+    env = DecisionVecEnv(sim, SelectorConfig(method="camera-frontier", interval=5, candidates=4), reward_scale=0.5)
+    seen = []
+    step = sim.step
+
+    def recording(actions):
+        out = step(actions)
+        seen.append((out[1].copy(), out[4]["done"].copy()))
+        return out
+
+    sim.step = recording
+    ends = []
+    for k in range(3):  # 12-step episodes: the third decision's interval ends them at step 12
+        seen.clear()
+        _, rewards, dones, extras = env.step(torch.zeros(3, 1))
+        want = np.zeros(3)
+        live = np.ones(3, bool)
+        for r, done in seen:
+            want[live] += r[live]
+            live &= ~done
+        assert len(seen) == 5
+        assert np.allclose(rewards.numpy(), 0.5 * want)
+        assert (dones.numpy().astype(bool) == ~live).all()
+        ends.append(extras["time_outs"].numpy().copy())
+    assert not ends[0].any() and not ends[1].any() and ends[2].all()
+    assert len(env.finished) == 3 and all(r["steps"] == 12 for r in env.finished)

@@ -201,7 +201,7 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
     cols = m.cols
     sr = min(max(int(math.floor((py - m.oy) / res)), 0), m.rows - 1)
     sc = min(max(int(math.floor((px - m.ox) / res)), 0), cols - 1)
-    start, n_seeds, settled, gs = graph_search(m, g, geo, w, sr, sc, scratch)
+    _, n_seeds, settled, gs = graph_search(m, g, geo, w, sr, sc, scratch)
     if n_seeds == 0:
         placeholder(i, out)
         return
@@ -209,7 +209,6 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
     cand_cell = np.empty(settled, np.int64)
     cand_node = np.empty(settled, np.int64)
     n = 0
-    kind = p.method
     for attempt in range(4):
         kind, choice = attempt_choice(attempt, p.method, st, i, geo, w, scratch)
         if kind >= 0:

@@ -9,8 +9,8 @@ the simulator's (newly searched m² / dt, or the collision penalty) summed over 
 steps up to the episode's end, times ``reward_scale``; an env whose episode ends inside
 a step begins its next one at once and drives it by the planner's own rule until the
 next decision (those steps earn nothing here). ``dones`` = collision or time limit
-inside the step; ``extras["time_outs"]`` marks the time limit; ``extras["expert"]`` is
-the planner's own choice at the decision the step observed (the clone's target).
+inside the step; ``extras["time_outs"]`` marks the time limit. ``expert`` is the
+planner's own choice at the last observation (the clone's target).
 Finished episodes' records are kept in ``finished`` as ``SearchVecEnv`` keeps them.
 """
 
@@ -77,7 +77,6 @@ class DecisionVecEnv:
 
     def step(self, actions: torch.Tensor):
         sim, driver = self.sim, self.driver
-        expert = torch.from_numpy(driver.last.expert.copy())
         driver.choose(self._all, np.rint(actions.detach().to("cpu").numpy().reshape(-1)).astype(np.int64))
         reward, done, trunc = self._reward, self._done, self._trunc
         reward[:] = 0.0
@@ -102,7 +101,7 @@ class DecisionVecEnv:
         self._dones.copy_(torch.from_numpy(done))
         self._time_outs.copy_(torch.from_numpy(trunc))
         self.episode_length_buf.copy_(torch.from_numpy(sim.t // self.sim_steps_per_step))
-        extras = {"time_outs": self._time_outs, "expert": expert}
+        extras = {"time_outs": self._time_outs}
         if logs:
             extras["log"] = {k: torch.cat([g[k] for g in logs]) for k in logs[0]}
         return self._obs, self._rewards, self._dones, extras
