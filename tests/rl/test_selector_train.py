@@ -117,7 +117,7 @@ def test_the_selector_exports_to_onnx_for_any_number_of_candidates(selector_run,
     import torch
 
     from toolkit.rl.checkpoint import load_checkpoint
-    from toolkit.rl.export import checkpoint_selector
+    from toolkit.rl.selector_config import checkpoint_selector
     from toolkit.rl.method import build_actor
     from toolkit.rl.selector_config import group_shapes
     from tensordict import TensorDict

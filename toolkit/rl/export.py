@@ -27,7 +27,8 @@ from toolkit.rl.checkpoint import is_torchscript, load_checkpoint
 from toolkit.rl.env import observation_buffer
 from toolkit.rl.exported import MEMORY, ObservationPolicy
 from toolkit.rl.method import build_actor, checkpoint_guide
-from toolkit.rl.selector_config import CANDIDATES, DECISION, DECISION_FEATURES, MASK, group_shapes
+from toolkit.rl.selector_config import (CANDIDATES, DECISION, DECISION_FEATURES, MASK, checkpoint_selector,
+                                        group_shapes)
 from toolkit.rundir import atomic_files, check_output
 from toolkit.settings import to_plain
 from toolkit.sim import observation
@@ -168,14 +169,6 @@ def _info(module: ObservationPolicy, example, sim: SimConfig, ckpt: dict, guide,
             "trained_with_safety_stop": trained_safe, "sim_config": sim.to_dict(),
             "checkpoint_iteration": int(ckpt["iter"]), "guide": to_plain(guide) if guide.enabled else None,
             "memory": inputs[MEMORY]["shape"] if module.recurrent else None, "doc": doc}
-
-
-def checkpoint_selector(ckpt: dict):
-    """The selector settings a checkpoint was trained with (``method: none`` for other policies)."""
-    from toolkit.rl.selector_config import SelectorConfig
-    from toolkit.settings import from_mapping
-
-    return from_mapping(SelectorConfig, ckpt["config"].get("selector") or {}, "selector")
 
 
 def _export_selector(ckpt: dict, selector, sim: SimConfig, targets: list[Path], fmt: str) -> dict:

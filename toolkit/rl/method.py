@@ -23,6 +23,7 @@ from toolkit.frontier.guide import FrontierGuide, GuideConfig, saved_guide
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import GroupWriter, observation_buffer, policy_to_sim
+from toolkit.rl.selector_config import checkpoint_selector
 from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.observation import SPEC_FIELDS, spec_mismatch
@@ -103,7 +104,7 @@ def check_config(cfg) -> None:
     """The method registry's check of a ``ppo`` run (before any work)."""
     ckpt = load_checkpoint(cfg.checkpoint_file)
     check_spec(ckpt, cfg.sim)
-    if (ckpt["config"].get("selector") or {}).get("method", "none") != "none":
+    if checkpoint_selector(ckpt).enabled:
         raise AutosearchError(f"checkpoint {ckpt['path']!r} is a frontier selector: use --method ppo-frontier")
 
 

@@ -14,6 +14,7 @@ import dataclasses
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.decision import CANDIDATE_FEATURES
+from toolkit.settings import from_mapping
 
 CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
 
@@ -69,3 +70,8 @@ def group_shapes(cfg: SelectorConfig) -> dict[str, tuple[int, ...]]:
     """Each observation group's shape per env."""
     k = cfg.candidates
     return {CANDIDATES: (k, len(CANDIDATE_FEATURES)), MASK: (k,), DECISION: (len(DECISION_FEATURES),)}
+
+
+def checkpoint_selector(ckpt: dict) -> SelectorConfig:
+    """The selector a checkpoint was trained as (``method: none`` for other policies)."""
+    return from_mapping(SelectorConfig, ckpt["config"].get("selector") or {}, "selector")

@@ -19,8 +19,7 @@ from toolkit.rl.checkpoint import load_checkpoint
 from toolkit.rl.distributions import MaskedCategoricalDistribution
 from toolkit.rl.decisions import SelectorDriver
 from toolkit.rl.method import build_actor, check_spec
-from toolkit.rl.selector_config import SelectorConfig
-from toolkit.settings import from_mapping
+from toolkit.rl.selector_config import checkpoint_selector
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.observation import SPEC_FIELDS
 from toolkit.sim.render import Overlay
@@ -28,11 +27,6 @@ from toolkit.sim.render import Overlay
 
 #: What a selector's decisions depend on: not the crops, which it never reads.
 SELECTOR_SPEC = tuple(f for f in SPEC_FIELDS if not f.startswith("crop_"))
-
-
-def checkpoint_selector(ckpt: dict) -> SelectorConfig:
-    """The selector a checkpoint was trained as (``method: none`` for other policies)."""
-    return from_mapping(SelectorConfig, ckpt["config"].get("selector") or {}, "selector")
 
 
 class SelectorPolicy(BasePolicy):
