@@ -251,7 +251,8 @@ register(Method("oracle-map-frontier", "map frontier planning paths on the groun
                 uses_alpha=True, paper_alpha=(0.0, 1.0)))
 register(Method("random", "uniform random actions", "toolkit.policy:build_random"))
 register(Method("guide-follower", "follows the frontier guide a guided policy sees (camera frontier, alpha 0.5, 1 m "
-                "ahead; collect --guide's when given) behind the LiDAR safety stop: what the guide's values are worth",
+                "ahead; collect --guide's when given) behind the LiDAR safety stop and its way through narrow doorways: "
+                "what the guide's values are worth",
                 "toolkit.frontier.follower:build",
                 checker="toolkit.frontier.follower:check"))
 _TRAINED = {"needs_checkpoint": True, "sim_defaults": "toolkit.rl.checkpoint:sim_settings",

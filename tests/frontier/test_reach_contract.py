@@ -94,11 +94,11 @@ def door_bank():
 @pytest.mark.parametrize("method", PLANNERS)
 def test_planners_pass_every_doorway_the_robot_fits(door_bank, method):
     rows = check_contract(door_bank, method, episodes=2, max_steps=600)
-    if method != "guide-follower":
-        # the planners reach all three rooms behind every doorway (one room is a third
-        # of the area; map frontier stops once its LiDAR map is complete)
-        for r in rows:
-            assert r["coverage"] >= 0.75, f"{method} on {r['world']}: coverage {r['coverage']:.3f}"
+    # every robot reaches all three rooms behind every doorway (one room is a third of
+    # the area; map frontier stops once its LiDAR map is complete); guide-follower,
+    # behind the safety stop, passes the doorways under 1.2 m by its ``NarrowPass``
+    for r in rows:
+        assert r["coverage"] >= 0.75, f"{method} on {r['world']}: coverage {r['coverage']:.3f}"
 
 
 @pytest.mark.slow

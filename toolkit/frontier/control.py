@@ -101,6 +101,24 @@ def step_safe(m, px, py, yaw, v, w, dt, max_sub, need):
     return True
 
 
+@njit(cache=True)
+def safe_speed(m, p, px, py, yaw, v, w):
+    """The speed, ``v`` halved up to five times or 0, at which the step (v, w) from
+    (px, py, yaw) keeps ``p.radius`` plus a millimetre from the obstacles of map ``m``
+    and the unknown cells beside them (``step_safe``), or the clearance the robot
+    already has if less, so that it can always back out."""
+    need = p.radius + 1e-3
+    tries = 0
+    while not step_safe(m, px, py, yaw, v, w, p.dt, p.substep * m.res, need):
+        if tries == 0:  # the robot may already be nearer than that: then keep what it has
+            need = max(min(need, clearance_at(m, px, py, need)), p.radius)
+        tries += 1
+        v = 0.5 * v if tries < 6 else 0.0
+        if v == 0.0:
+            break
+    return v
+
+
 #: Fraction of v_max at most through a stretch narrower than the margin: the LiDAR
 #: maps the jambs from more poses, and each checked step is short.
 NARROW_SPEED = 0.5
@@ -207,15 +225,7 @@ def follow(m, p, px, py, yaw, path, plen, pos):
     if narrow:
         v = min(v, NARROW_SPEED * v_max)
     if v > 0.0:
-        need = radius + 1e-3
-        tries = 0
-        while not step_safe(m, px, py, yaw, v, w, dt, p.substep * res, need):
-            if tries == 0:  # the robot may already be nearer than that: then keep what it has
-                need = max(min(need, clearance_at(m, px, py, need)), radius)
-            tries += 1
-            v = 0.5 * v if tries < 6 else 0.0
-            if v == 0.0:
-                break
+        v = safe_speed(m, p, px, py, yaw, v, w)
         if v == 0.0 and abs(w) < 0.25 * p.w_max:
             # Blocked facing the way on: turn in place, so that the LiDAR maps what it
             # has not seen (the unknown cells beside a jamb count as obstacle till then).

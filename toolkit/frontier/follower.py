@@ -4,16 +4,17 @@ to a policy that sees them.
 
 It turns towards the guide's bearing (``TURN_GAIN`` rad/s per rad, within w_max) and
 drives at v_max times the bearing's cosine (0 when the point lies abeam or behind),
-behind the LiDAR safety stop (``toolkit.sim.safety``); with no goal it stops. Its guide
+behind the LiDAR safety stop with the guide's way through doorways narrower than the
+stop's margin (``toolkit.frontier.passage``); with no goal it stops. Its guide
 is the run's (``collect --guide``: the values recorded are the ones it follows) or else
 a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point 1 m
 along the path). Its rollouts with their guide values are ``train_guided.yaml``'s warm
 start: its action is a function of what the policy sees, so cloning it loses little.
 It is a reference, not a planner: on real maps it needs the guide's ``clearance``,
 without which the path runs inside the stop's margin and the robot swings between the
-guide's pull and the stop's escape turn; where passages are narrower than the guide's
-clearance allows, the guide has no goal and the robot stops. What it searched is in
-docs/results/ (2026-12-24-guide-lookahead.md, 2026-12-24-guide-clearance-real-maps.md).
+guide's pull and the stop's escape turn. What it searched is in docs/results/
+(2026-12-24-guide-lookahead.md, 2026-12-24-guide-clearance-real-maps.md,
+2026-12-24-narrow-doorway-pass.md).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import FrontierGuide, GuideConfig
 from toolkit.policy import BasePolicy
 from toolkit.sim.batch import BatchSim
-from toolkit.sim.safety import SafetyStop
+from toolkit.frontier.passage import NarrowPass
 
 #: Turn rate per radian of bearing, 1/s.
 TURN_GAIN = 2.0
@@ -45,11 +46,12 @@ class GuideFollower(BasePolicy):
 
     def __init__(self, sim: BatchSim, guide: GuideConfig | None = None):
         self.guide = FrontierGuide(sim, guide or GuideConfig(method="camera-frontier"))
-        self.safety = SafetyStop(sim.config)
+        self.safety = NarrowPass(sim, self.guide.planner)
         self._limits = (sim.config.v_max, sim.config.w_max)
 
     def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
         self.guide.begin_episodes(env_ids)
+        self.safety.begin_episodes(env_ids)
 
     def act(self, obs, sim: BatchSim) -> np.ndarray:
         return self.safety(obs["lidar"], follow_action(self.guide.observe(sim), *self._limits))

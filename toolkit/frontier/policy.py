@@ -102,6 +102,16 @@ class FrontierPolicy(BasePolicy):
         return self.state.decisions
 
     @property
+    def actions(self) -> np.ndarray:
+        """float (N, 2): the (v, w) of the last ``act`` (this object's buffer)."""
+        return self._actions
+
+    @property
+    def oracle(self) -> bool:
+        """Plans on the ground truth, not on the robot's own map."""
+        return self._mode == GROUND_TRUTH
+
+    @property
     def exhausted(self) -> np.ndarray:
         return self.state.exhausted
 

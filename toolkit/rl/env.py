@@ -8,10 +8,11 @@ Actions: continuous [N, 2] in the policy's range [-1, 1] (values outside are cli
 mapped to v = v_min + (a0 + 1) / 2 (v_max - v_min) and w = a1 w_max; discrete [N, 1],
 the index of one of RobLearn's 7 actions. Reward: the simulator's (newly searched m² /
 dt, or the collision penalty) plus ``artifact_bonus`` per artifact found that step, times
-``reward_scale``. With ``safety`` the actions pass
-the LiDAR safety stop first (it sees the scan the policy saw). ``dones`` = collision or time
-limit; ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it);
-``extras["log"]`` holds per-field tensors of the episodes that just finished.
+``reward_scale``. With ``safety`` the actions pass the LiDAR safety stop first (it sees
+the scan the policy saw; with a guide, the stop with the guide's way through narrow
+doorways, ``toolkit.frontier.passage``). ``dones`` = collision or time limit;
+``extras["time_outs"]`` marks the time limit (PPO bootstraps on it); ``extras["log"]``
+holds per-field tensors of the episodes that just finished.
 
 Two preallocated TensorDicts are filled in turn: rsl-rl keeps a reference to the
 observation it acted on until after the next ``step``, so returning one buffer twice
@@ -26,9 +27,9 @@ import torch
 from tensordict import TensorDict
 
 from toolkit.frontier.guide import DIM, FrontierGuide
+from toolkit.frontier.passage import safety_stop
 from toolkit.sim import observation
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
-from toolkit.sim.safety import SafetyStop
 
 _EP = {name: k for k, name in enumerate(EPISODE_FIELDS)}
 
@@ -143,7 +144,7 @@ class SearchVecEnv:
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=device)
         self._act = np.zeros((n, 2), np.float64)
         self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
-        self.safety = SafetyStop(sim.config) if safety and not self.discrete else None
+        self.safety = safety_stop(sim, guide) if safety and not self.discrete else None
         self.finished: list[dict] = []
         self._all = np.arange(n)
         self._obs = self._fill(sim.reset(), self._all)
@@ -154,6 +155,8 @@ class SearchVecEnv:
         write = self._writers[self._next]
         self._next = 1 - self._next
         guide = None
+        if self.safety is not None and begun is not None and len(begun):
+            self.safety.begin_episodes(begun)
         if self.guide is not None:
             if begun is not None and len(begun):
                 self.guide.begin_episodes(begun)

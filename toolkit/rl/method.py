@@ -8,8 +8,9 @@ naming them. Actions are the distribution's mode (deterministic) unless
 ``stochastic``. A recurrent policy's memory is emptied when its env begins an episode.
 A policy trained with a frontier guide (``TrainConfig.guide``) gets it here too, built
 from the checkpoint's settings, and ``view`` draws the guide's path.
-``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``); a
-policy trained behind it keeps it under ``ppo`` too.
+``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``), a
+guided policy behind the stop with its guide's way through narrow doorways
+(``toolkit.frontier.passage``); a policy trained behind it keeps it under ``ppo`` too.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from rsl_rl.utils import resolve_class
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.guide import FrontierGuide, GuideConfig, saved_guide
+from toolkit.frontier.passage import safety_stop
 from toolkit.policy import BasePolicy
 from toolkit.rl.checkpoint import load_checkpoint, load_state
 from toolkit.rl.env import GroupWriter, observation_buffer, policy_to_sim
@@ -27,7 +29,6 @@ from toolkit.rl.selector_config import checkpoint_selector
 from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.observation import SPEC_FIELDS, spec_mismatch
-from toolkit.sim.safety import SafetyStop
 
 
 def build_actor(ckpt: dict, obs, num_actions: int) -> torch.nn.Module:
@@ -60,9 +61,9 @@ class PPOPolicy(BasePolicy):
         check_spec(ckpt, sim.config)
         self.sim_config = sim.config
         self.stochastic = stochastic
-        self.safety = SafetyStop(sim.config) if safety and not sim.config.discrete_actions else None
         guide = checkpoint_guide(ckpt)
         self.guide = FrontierGuide(sim, guide) if guide.enabled else None
+        self.safety = safety_stop(sim, self.guide) if safety and not sim.config.discrete_actions else None
         self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
         self._write = GroupWriter(self._obs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
@@ -71,9 +72,11 @@ class PPOPolicy(BasePolicy):
 
     def begin_episodes(self, env_ids: np.ndarray, streams: np.ndarray) -> None:
         """A recurrent policy starts those envs' episodes with an empty memory (and
-        the guide with fresh maps)."""
+        the guide with fresh maps, the safety stop with no narrow stretch)."""
         if self.guide is not None:
             self.guide.begin_episodes(env_ids)
+        if self.safety is not None:
+            self.safety.begin_episodes(env_ids)
         if self.actor.is_recurrent:
             self._begun[:] = False
             self._begun[torch.as_tensor(env_ids, dtype=torch.long)] = True

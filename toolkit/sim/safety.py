@@ -44,6 +44,12 @@ class SafetyStop:
         self.turn_below = turn_below
         self.stopped = 0
         """Steps on which the cap cut the speed (for reports)."""
+        self.stuck = np.zeros(0, bool)
+        """bool (N,) of the last call: the cap left the robot under ``turn_below`` of
+        v_max where it asked for more."""
+
+    def begin_episodes(self, env_ids: np.ndarray) -> None:
+        """Nothing to clear: the stop holds no state between steps."""
 
     def travel(self, lidar: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
         """float (N,): how far each robot may drive along its step's chord (straight
@@ -66,7 +72,8 @@ class SafetyStop:
         cut = out[:, 0] > cap
         self.stopped += int(cut.sum())
         out[:, 0] = np.minimum(out[:, 0], cap)
-        stuck = (out[:, 0] < self.turn_below * c.v_max) & (np.abs(out[:, 1]) < 0.5 * c.w_max) & cut
+        self.stuck = (out[:, 0] < self.turn_below * c.v_max) & cut
+        stuck = self.stuck & (np.abs(out[:, 1]) < 0.5 * c.w_max)
         if stuck.any():
             d = lidar[stuck]
             left = (d * self._left).sum(1) >= (d * self._right).sum(1)
