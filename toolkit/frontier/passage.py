@@ -23,40 +23,59 @@ what its map holds drives as behind the stop alone.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
 from toolkit.frontier.control import clearance_at, safe_speed
-from toolkit.frontier.planner import sync_maps
+from toolkit.frontier.planner import env_views, sync_maps
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.safety import SafetyStop
 
 
 @njit(cache=True)
-def _check(i, p, env, ws, planes, geo, tm, em, scratch, actions, limit, out):
-    m, _ = sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, env.world[i])
+def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out):
+    w = env.world[i]
     px = env.pose[i, 0]
     py = env.pose[i, 1]
+    stale = st.exhausted[i] or st.recover[i] > 0  # the planner's step left its costmap as it was
+    if limit <= 0.0 and not stale:
+        # The usual case, far from what the map holds: the costmap's distance at the
+        # robot's cell, less the way to the cell's centre and a cell's diagonal for the
+        # unknown cells beside obstacles, outreaches the whole step.
+        res = ws.res[w]
+        cols = ws.cols[w]
+        gx = (px - ws.origin[w, 0]) / res
+        gy = (py - ws.origin[w, 1]) / res
+        r = int(math.floor(gy))
+        c = int(math.floor(gx))
+        if 0 <= r < ws.rows[w] and 0 <= c < cols:
+            slack = em.clear[i, r * cols + c] - math.hypot(gx - (c + 0.5), gy - (r + 0.5)) - math.sqrt(2.0)
+            if slack * res >= p.radius + 1e-3 + abs(actions[i, 0]) * p.dt:
+                out[i] = actions[i, 0]
+                return
+    if stale:
+        m, _ = sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, w)
+    else:
+        m, _ = env_views(i, p, ws, planes, geo, tm, em, scratch, w)
     if limit > 0.0:
         out[i] = clearance_at(m, px, py, limit)
-    elif actions[i, 0] > 0.0:
-        out[i] = safe_speed(m, p, px, py, env.pose[i, 2], actions[i, 0], actions[i, 1])
     else:
-        out[i] = actions[i, 0]
+        out[i] = safe_speed(m, p, px, py, env.pose[i, 2], actions[i, 0], actions[i, 1])
 
 
 @njit(parallel=True, cache=True)
-def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out):
-    """For each active env, on the map of the planner whose kernel arguments these are
-    (``FrontierPolicy.kernel_args``), brought up to date first: with ``limit`` > 0, the
-    robot's clearance up to ``limit`` m (``control.clearance_at``) in ``out``; else the
-    speed at which it may take the step ``actions[i]`` (``control.safe_speed``; v
-    itself where v <= 0). Inactive envs are left as they are."""
-    active = env.active
-    for i in prange(active.shape[0]):
-        if active[i]:
-            _check(i, p, env, ws, planes, geo, tm, em, scratch, actions, limit, out)
+def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, out):
+    """For each env of ``rows``, on the map of the planner whose kernel arguments these
+    are (``FrontierPolicy.kernel_args``) and which has just acted on this state (its
+    costmap then holds every obstacle sensed): with ``limit`` > 0, the robot's
+    clearance up to ``limit`` m (``control.clearance_at``) in ``out[i]``; else the
+    speed at which it may take the step ``actions[i]`` of v > 0 (``control.safe_speed``).
+    Other envs are left as they are."""
+    for k in prange(rows.shape[0]):
+        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out)
 
 
 #: Steps in a row without moving on before the follower turns once round.
@@ -101,15 +120,18 @@ class NarrowPass:
         sim = self.sim
         args = self.planner.kernel_args(sim)
         out = self.stop(lidar, actions)
-        check_steps(*args, out, self.stop.reach, self._clear)
+        self._clear[:] = np.inf
+        check_steps(*args, np.flatnonzero((self.stop.stuck | self.through) & sim.active), out, self.stop.reach,
+                    self._clear)
         own = self.planner.actions
         inside = self._clear < self.stop.reach
         take = (self.stop.stuck | self.through & inside) & ((own[:, 0] > 0) | (own[:, 1] != 0)) & sim.active
         out[take] = own[take]  # (0, 0): the planner has no goal, and the stop's action stands
         self.through = take & inside
         self.passed += int(take.sum())
-        check_steps(*args, out, 0.0, self._v)
-        out[:, 0] = np.minimum(out[:, 0], self._v)
+        ahead = np.flatnonzero((out[:, 0] > 0) & sim.active)
+        check_steps(*args, ahead, out, 0.0, self._v)
+        out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
         # The follower, wedged in a doorway it fits by a centimetre, can swing between
         # its blocked turn and its turn back to the path, scanning from the same two
         # headings: after STILL such steps, turn once round so the LiDAR maps the jambs.
