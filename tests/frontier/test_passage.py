@@ -1,7 +1,9 @@
 """``NarrowPass``: the safety stop with the guide's way through narrow doorways. Every
 step it lets through keeps the robot disc off what the robot's map holds (a slow
 reference of the simulator's sub-steps); where the planner has no goal it is the stop
-alone; guide-follower gets through a 0.9 m doorway the stop alone keeps it out of."""
+alone; guide-follower gets through a 0.9 m doorway the stop alone keeps it out of.
+``MapCheck``, the map's check alone on a costmap of its own, slows a step the scan
+lets through."""
 
 import math
 
@@ -10,7 +12,7 @@ import pytest
 
 from tests.frontier.doors import rooms_with_doors
 from toolkit.frontier.follower import GuideFollower
-from toolkit.frontier.passage import NarrowPass, safety_stop
+from toolkit.frontier.passage import MapCheck, NarrowPass, safety_stop
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import SimConfig
 from toolkit.sim.safety import SafetyStop
@@ -105,27 +107,40 @@ def test_without_a_goal_it_is_the_stop():
     assert got[0, 0] == 0 and abs(got[0, 1]) == sim.config.w_max and got[1].tolist() == [0.6, 0.3]
 
 
-def test_a_turn_into_a_wall_the_scan_does_not_see_ahead_is_slowed():
-    # A robot 0.02 m off a wall it has mapped, asking to turn into it: the stop checks
-    # only beams ahead (a clear scan here) and lets the step be; the map check cuts it
-    sim = door_sim(envs=1)
-    obs = sim.reset()
-    follower = GuideFollower(sim)
-    follower.begin_episodes(np.arange(1), np.zeros(1, np.uint64))
+def wall_hugger(sim: BatchSim, begin) -> tuple[np.ndarray, np.ndarray]:
+    """Turn env 0 once round in its room's middle, so that the LiDAR maps the walls, then
+    put it 0.02 m off a mapped cell of the bottom wall, heading along it; ``begin``
+    starts the stop's episode. Returns (asked: a turn into the wall, a clear scan)."""
+    sim.reset()
+    begin(np.arange(1))
     sim.pose[0] = (2.6, 2.6, 0.0)
-    for _ in range(12):  # turn once round in the room's middle: the LiDAR maps its walls
-        obs, *_ = sim.step(np.array([[0.0, sim.config.w_max]]))
+    for _ in range(12):
+        sim.step(np.array([[0.0, sim.config.w_max]]))
     rows, cols = np.nonzero(sim.layer(0, "map") == 2)
-    hit = cols[(rows == 1) & (cols > 30) & (cols < 70)][0]  # a mapped cell of the bottom wall's face (y 0.05-0.1)
+    hit = cols[(rows == 1) & (cols > 30) & (cols < 70)][0]  # the bottom wall's face, y 0.05-0.1 m
+    sim.pose[0] = ((hit + 0.5) * 0.05, 0.1 + sim.config.robot_radius + 0.02, 0.0)
+    return np.array([[0.6, -1.0]]), np.ones((1, sim.config.lidar_beams), np.float32)
+
+
+@pytest.mark.parametrize("stop", ["guide-follower's", "a policy's without a guide"])
+def test_a_turn_into_a_wall_the_scan_does_not_see_ahead_is_slowed(stop):
+    # The stop checks only beams ahead (a clear scan here) and lets the step be; the
+    # check on the robot's map cuts it, on a guide's costmap or on one of its own
+    sim = door_sim(envs=1)
+    if stop == "guide-follower's":
+        follower = GuideFollower(sim)
+        asked, clear = wall_hugger(sim, lambda ids: follower.begin_episodes(ids, np.zeros(len(ids), np.uint64)))
+        follower.guide.observe(sim)  # the guide's planner acts on the state first
+        check = follower.safety
+    else:
+        check = safety_stop(sim, keep_map=True)
+        assert type(check) is MapCheck
+        asked, clear = wall_hugger(sim, check.begin_episodes)
     r = sim.config.robot_radius
-    sim.pose[0] = ((hit + 0.5) * 0.05, 0.1 + r + 0.02, 0.0)
-    follower.guide.observe(sim)
-    asked = np.array([[0.6, -1.0]])
-    clear = np.ones((1, sim.config.lidar_beams), np.float32)
     np.testing.assert_array_equal(SafetyStop(sim.config)(clear, asked), asked)
     assert arc_clearance(sim, 0, 0.6, -1.0) < r
-    got = follower.safety(clear, asked)
-    assert 0 < got[0, 0] < 0.6 and got[0, 1] == -1.0
+    got = check(clear, asked)
+    assert 0 < got[0, 0] < 0.6 and got[0, 1] == -1.0 and check.slowed == 1
     assert arc_clearance(sim, 0, *got[0]) >= r
 
 

@@ -12,6 +12,7 @@ import torch
 
 from tests.rl.conftest import SIM, tiny_config
 from toolkit.errors import AutosearchError
+from toolkit.frontier.passage import MapCheck
 from toolkit.rl.export import export_policy
 from toolkit.rl.exported import TorchSafetyStop
 from toolkit.rl.method import PPOPolicy
@@ -42,6 +43,12 @@ def worst_difference(path, checkpoint, banks, safety: bool) -> tuple[float, int]
     # random starts: many begin facing a wall near by, where the stop acts
     sim = BatchSim(WorldBank.load(banks[0]), dataclasses.replace(SIM, random_start=True), num_envs=6, seed=2)
     policy = PPOPolicy(sim, checkpoint, safety=safety)
+    if safety:
+        # the file holds the scan's stop; the method's check of each step against the
+        # robot's map (toolkit.frontier.passage, tests/frontier/test_passage.py) needs
+        # a map the file does not have
+        assert isinstance(policy.safety, MapCheck)
+        policy.safety = policy.safety.stop
     session = ort.InferenceSession(str(path))
     obs, worst = sim.reset(), 0.0
     for _ in range(60):

@@ -1,4 +1,5 @@
-"""The LiDAR safety stop with a way through doorways narrower than its margin.
+"""The LiDAR safety stop, its steps checked on the robot's map, with a way through
+doorways narrower than its margin.
 
 The stop (``toolkit.sim.safety``) keeps the robot disc plus 0.1 m from every beam
 ahead, so a robot stands still before a 0.9 m doorway it fits through with 10 cm to
@@ -19,6 +20,12 @@ robot's own map (a guide's), which has a way through, and takes two more steps:
 
 Elsewhere the stop's action stands: a robot that is not stuck and not about to touch
 what its map holds drives as behind the stop alone.
+
+``MapCheck`` is the second step alone, for a policy without a guide (``ppo`` behind the
+stop, ``ppo-safe``), on a costmap of the robot's map that it keeps itself: a thin
+obstacle a scan saw once keeps the robot off, after the beams have passed it by.
+Evaluation uses it; training does not, since a costmap per env of a 512-env batch
+on 300 m worlds costs gigabytes.
 """
 
 from __future__ import annotations
@@ -36,11 +43,12 @@ from toolkit.sim.safety import SafetyStop
 
 
 @njit(cache=True)
-def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out):
+def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, synced, out):
     w = env.world[i]
     px = env.pose[i, 0]
     py = env.pose[i, 1]
-    stale = st.exhausted[i] or st.recover[i] > 0  # the planner's step left its costmap as it was
+    # an exhausted or turning planner's step left its costmap as it was
+    stale = not synced or st.exhausted[i] or st.recover[i] > 0
     if limit <= 0.0 and not stale:
         # The usual case, far from what the map holds: the costmap's distance at the
         # robot's cell, less the way to the cell's centre and a cell's diagonal for the
@@ -67,33 +75,66 @@ def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out)
 
 
 @njit(parallel=True, cache=True)
-def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, out):
+def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, synced, out):
     """For each env of ``rows``, on the map of the planner whose kernel arguments these
-    are (``FrontierPolicy.kernel_args``) and which has just acted on this state (its
-    costmap then holds every obstacle sensed): with ``limit`` > 0, the robot's
+    are (``FrontierPolicy.kernel_args``), brought up to date unless ``synced`` (the
+    planner has just acted on this state, and its costmap holds every obstacle
+    sensed): with ``limit`` > 0, the robot's
     clearance up to ``limit`` m (``control.clearance_at``) in ``out[i]``; else the
     speed at which it may take the step ``actions[i]`` of v > 0 (``control.safe_speed``).
     Other envs are left as they are."""
     for k in prange(rows.shape[0]):
-        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out)
+        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, synced, out)
 
 
 #: Steps in a row without moving on before the follower turns once round.
 STILL = 4
 
 
-class NarrowPass:
-    """``SafetyStop`` for ``sim`` with the way through of ``planner`` (a
-    ``FrontierPolicy`` on the robot's map, a guide's, stepped on the state before
-    each call, so that its actions are those of the state the robot acts on); called
-    as the stop is, told of each env's new episode as a policy is."""
+class MapCheck:
+    """``SafetyStop`` for ``sim`` whose forward steps also keep off what the robot's map
+    holds (``control.safe_speed``), on the costmap of ``keeper`` (a ``FrontierPolicy``
+    on the robot's map that acts before each call, a guide's), or of a planner of its
+    own that never plans; called as the stop is, told of each env's new episode as a
+    policy is."""
 
-    def __init__(self, sim: BatchSim, planner: FrontierPolicy):
-        if planner.oracle:
-            raise ValueError("NarrowPass reads the robot's own map: an oracle's planner has none")
+    def __init__(self, sim: BatchSim, keeper: FrontierPolicy | None = None):
+        if keeper is not None and keeper.oracle:
+            raise ValueError("a map check reads the robot's own map: an oracle's planner has none")
         self.sim = sim
         self.stop = SafetyStop(sim.config)
-        self.planner = planner
+        self._own = keeper is None
+        self.planner = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5)) if keeper is None else keeper
+        self.slowed = 0
+        """Steps on which the map cut the speed the stop left (for reports)."""
+        self._v = np.zeros(sim.num_envs)
+
+    def begin_episodes(self, env_ids: np.ndarray) -> None:
+        """Those envs have just begun episodes (a map of its own starts afresh)."""
+        if self._own:
+            self.planner.begin_episodes(env_ids, np.zeros(len(env_ids), np.uint64))
+
+    def checked(self, out: np.ndarray) -> np.ndarray:
+        """``out`` (v, w) float (N, 2), each forward step's v cut to what the map allows."""
+        sim = self.sim
+        ahead = np.flatnonzero((out[:, 0] > 0) & sim.active)
+        check_steps(*self.planner.kernel_args(sim), ahead, out, 0.0, not self._own, self._v)
+        self.slowed += int((self._v[ahead] < out[ahead, 0]).sum())
+        out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
+        return out
+
+    def __call__(self, lidar: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The filtered (v, w) float (N, 2) (a new array)."""
+        return self.checked(self.stop(lidar, actions))
+
+
+class NarrowPass(MapCheck):
+    """``MapCheck`` beside ``planner`` (a guide's ``FrontierPolicy`` on the robot's
+    map, stepped on the state before each call, so that its actions are those of the
+    state the robot acts on), with its follower's way through narrow stretches."""
+
+    def __init__(self, sim: BatchSim, planner: FrontierPolicy):
+        super().__init__(sim, planner)
         self.passed = 0
         """Steps the planner's follower drove (for reports)."""
         n = sim.num_envs
@@ -107,7 +148,6 @@ class NarrowPass:
         self._turn_steps = int(np.ceil(2 * np.pi / (c.w_max * c.dt)))
         self._w_max = c.w_max
         self._clear = np.zeros(n)
-        self._v = np.zeros(n)
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         """Those envs have just begun episodes: none is in a narrow stretch."""
@@ -118,20 +158,17 @@ class NarrowPass:
     def __call__(self, lidar: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """The filtered (v, w) float (N, 2) (a new array)."""
         sim = self.sim
-        args = self.planner.kernel_args(sim)
         out = self.stop(lidar, actions)
         self._clear[:] = np.inf
-        check_steps(*args, np.flatnonzero((self.stop.stuck | self.through) & sim.active), out, self.stop.reach,
-                    self._clear)
+        check_steps(*self.planner.kernel_args(sim), np.flatnonzero((self.stop.stuck | self.through) & sim.active),
+                    out, self.stop.reach, True, self._clear)
         own = self.planner.actions
         inside = self._clear < self.stop.reach
         take = (self.stop.stuck | self.through & inside) & ((own[:, 0] > 0) | (own[:, 1] != 0)) & sim.active
         out[take] = own[take]  # (0, 0): the planner has no goal, and the stop's action stands
         self.through = take & inside
         self.passed += int(take.sum())
-        ahead = np.flatnonzero((out[:, 0] > 0) & sim.active)
-        check_steps(*args, ahead, out, 0.0, self._v)
-        out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
+        self.checked(out)
         # The follower, wedged in a doorway it fits by a centimetre, can swing between
         # its blocked turn and its turn back to the path, scanning from the same two
         # headings: after STILL such steps, turn once round so the LiDAR maps the jambs.
@@ -146,8 +183,11 @@ class NarrowPass:
         return out
 
 
-def safety_stop(sim: BatchSim, guide=None):
+def safety_stop(sim: BatchSim, guide=None, keep_map: bool = False):
     """The safety stop of a robot driven over ``sim``: ``NarrowPass`` beside the
-    planner of ``guide`` (a ``FrontierGuide``), the LiDAR's ``SafetyStop`` alone
-    without one. Either is called as ``stop(lidar, actions)``."""
-    return SafetyStop(sim.config) if guide is None else NarrowPass(sim, guide.planner)
+    planner of ``guide`` (a ``FrontierGuide``); without one, ``MapCheck`` with a map of
+    its own where ``keep_map``, else the LiDAR's ``SafetyStop`` alone. Each is called
+    as ``stop(lidar, actions)`` and told of new episodes (``begin_episodes``)."""
+    if guide is not None:
+        return NarrowPass(sim, guide.planner)
+    return MapCheck(sim) if keep_map else SafetyStop(sim.config)

@@ -8,9 +8,10 @@ naming them. Actions are the distribution's mode (deterministic) unless
 ``stochastic``. A recurrent policy's memory is emptied when its env begins an episode.
 A policy trained with a frontier guide (``TrainConfig.guide``) gets it here too, built
 from the checkpoint's settings, and ``view`` draws the guide's path.
-``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``), a
-guided policy behind the stop with its guide's way through narrow doorways
-(``toolkit.frontier.passage``); a policy trained behind it keeps it under ``ppo`` too.
+``ppo-safe`` puts the policy behind the LiDAR safety stop (``toolkit.sim.safety``), whose
+steps here also keep off what the robot's map holds, and a guided policy's with its
+guide's way through narrow doorways (``toolkit.frontier.passage``); a policy trained
+behind it keeps it under ``ppo`` too.
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ class PPOPolicy(BasePolicy):
         self.stochastic = stochastic
         guide = checkpoint_guide(ckpt)
         self.guide = FrontierGuide(sim, guide) if guide.enabled else None
-        self.safety = safety_stop(sim, self.guide) if safety and not sim.config.discrete_actions else None
+        # evaluation can afford a map of its own for an unguided policy (one per env)
+        self.safety = safety_stop(sim, self.guide, keep_map=True) if safety and not sim.config.discrete_actions else None
         self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
         self._write = GroupWriter(self._obs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
