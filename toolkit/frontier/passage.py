@@ -5,7 +5,7 @@ The stop (``toolkit.sim.safety``) keeps the robot disc plus 0.1 m from every bea
 ahead, so a robot stands still before a 0.9 m doorway it fits through with 10 cm to
 spare, and a robot that follows the frontier guide, or a policy that sees it, goes no
 further in an office. ``NarrowPass`` is the stop beside a frontier planner on the
-robot's own map (a guide's), which has a way through, and takes two more steps:
+robot's own map (a guide's), which has a way through, with three more rules:
 
 - where the stop leaves a robot that asked to drive forward standing
   (``SafetyStop.stuck``), the planner's own follower takes the step instead
@@ -16,7 +16,9 @@ robot's own map (a guide's), which has a way through, and takes two more steps:
   (``control.safe_speed``, the follower's own check of the simulator's sub-steps).
   A robot inside the stop's margin, as in a doorway, is then safe on an arc the stop
   does not see: it checks only beams ahead, and the map holds every scan so far,
-  jambs a 36-beam scan misses between its beams included.
+  jambs a 36-beam scan misses between its beams included;
+- a robot the follower has not moved on for ``STILL`` steps turns once round in place,
+  so that the LiDAR maps the jambs of a doorway it fits by a centimetre.
 
 Elsewhere the stop's action stands: a robot that is not stuck and not about to touch
 what its map holds drives as behind the stop alone.
@@ -76,13 +78,13 @@ def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, sync
 
 @njit(parallel=True, cache=True)
 def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, synced, out):
-    """For each env of ``rows``, on the map of the planner whose kernel arguments these
-    are (``FrontierPolicy.kernel_args``), brought up to date unless ``synced`` (the
-    planner has just acted on this state, and its costmap holds every obstacle
-    sensed): with ``limit`` > 0, the robot's
-    clearance up to ``limit`` m (``control.clearance_at``) in ``out[i]``; else the
-    speed at which it may take the step ``actions[i]`` of v > 0 (``control.safe_speed``).
-    Other envs are left as they are."""
+    """For each env i of ``rows``, on the map of the planner whose kernel arguments
+    these are (``FrontierPolicy.kernel_args``), brought up to date unless ``synced``
+    (the planner has just acted on this state, so its costmap holds every obstacle
+    sensed): with ``limit`` > 0, the robot's clearance up to ``limit`` m
+    (``control.clearance_at``) in ``out[i]``; else the speed at which it may take the
+    step ``actions[i]`` of v > 0 (``control.safe_speed``). Other envs are left as they
+    are."""
     for k in prange(rows.shape[0]):
         _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, synced, out)
 
