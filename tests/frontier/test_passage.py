@@ -133,7 +133,7 @@ def test_a_turn_into_a_wall_the_scan_does_not_see_ahead_is_slowed(stop):
         follower.guide.observe(sim)  # the guide's planner acts on the state first
         check = follower.safety
     else:
-        check = safety_stop(sim, keep_map=True)
+        check = safety_stop(sim, map_check=True)
         assert type(check) is MapCheck
         asked, clear = wall_hugger(sim, check.begin_episodes)
     r = sim.config.robot_radius

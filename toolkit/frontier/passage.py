@@ -23,11 +23,11 @@ robot's own map (a guide's), which has a way through, with three more rules:
 Elsewhere the stop's action stands: a robot that is not stuck and not about to touch
 what its map holds drives as behind the stop alone.
 
-``MapCheck`` is the second step alone, for a policy without a guide (``ppo`` behind the
-stop, ``ppo-safe``), on a costmap of the robot's map that it keeps itself: a thin
-obstacle a scan saw once keeps the robot off, after the beams have passed it by.
-Evaluation uses it; training does not, since a costmap per env of a 512-env batch
-on 300 m worlds costs gigabytes.
+``MapCheck`` is the second rule alone, for a policy without a guide (``ppo`` behind the
+stop, ``ppo-safe``), on the obstacle cells of the robot's map (no costmap, so without
+the unknown cells beside them): a thin obstacle a scan saw once keeps the robot off
+after the beams have passed it by. Evaluation uses it; training does not (the
+end-to-end config's figures were trained without it).
 """
 
 from __future__ import annotations
@@ -41,16 +41,18 @@ from toolkit.frontier.control import clearance_at, safe_speed
 from toolkit.frontier.planner import env_views, sync_maps
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.sim.batch import BatchSim
+from toolkit.sim.geometry import disc_collides
+from toolkit.sim.motion import move
 from toolkit.sim.safety import SafetyStop
 
 
 @njit(cache=True)
-def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, synced, out):
+def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out):
     w = env.world[i]
     px = env.pose[i, 0]
     py = env.pose[i, 1]
     # an exhausted or turning planner's step left its costmap as it was
-    stale = not synced or st.exhausted[i] or st.recover[i] > 0
+    stale = st.exhausted[i] or st.recover[i] > 0
     if limit <= 0.0 and not stale:
         # The usual case, far from what the map holds: the costmap's distance at the
         # robot's cell, less the way to the cell's centre and a cell's diagonal for the
@@ -77,16 +79,50 @@ def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, sync
 
 
 @njit(parallel=True, cache=True)
-def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, synced, out):
+def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, out):
     """For each env i of ``rows``, on the map of the planner whose kernel arguments
-    these are (``FrontierPolicy.kernel_args``), brought up to date unless ``synced``
-    (the planner has just acted on this state, so its costmap holds every obstacle
-    sensed): with ``limit`` > 0, the robot's clearance up to ``limit`` m
+    these are (``FrontierPolicy.kernel_args``), which has just acted on this state (so
+    its costmap holds every obstacle sensed, or is brought up to date here where the
+    planner's step did not): with ``limit`` > 0, the robot's clearance up to ``limit`` m
     (``control.clearance_at``) in ``out[i]``; else the speed at which it may take the
     step ``actions[i]`` of v > 0 (``control.safe_speed``). Other envs are left as they
     are."""
     for k in prange(rows.shape[0]):
-        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, synced, out)
+        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out)
+
+
+@njit(cache=True)
+def _plane_speed(i, env, ws, occupied, actions, frac, radius, dt, scratch):
+    w = env.world[i]
+    rows = ws.rows[w]
+    cols = ws.cols[w]
+    res = ws.res[w]
+    ox = ws.origin[w, 0]
+    oy = ws.origin[w, 1]
+    plane = occupied[i]
+    need = radius + 1e-3
+    if disc_collides(plane, 0, rows, cols, (env.pose[i, 0] - ox) / res, (env.pose[i, 1] - oy) / res, need / res):
+        need = radius  # already nearer than that: keep what it has, so it can back out
+    v = actions[i, 0]
+    for tries in range(6):
+        scratch[i, :] = env.pose[i, :]
+        hit, _ = move(scratch, i, v, actions[i, 1], dt, frac * res, plane, 0, rows, cols, res, ox, oy, need)
+        if not hit:
+            return v
+        v *= 0.5
+    return 0.0
+
+
+@njit(parallel=True, cache=True)
+def plane_speeds(env, ws, occupied, rows, actions, frac, radius, dt, scratch, out):
+    """For each env i of ``rows``: the speed, ``actions[i]``'s v (> 0) halved up to
+    five times or 0, at which the simulator's sub-steps of the step
+    (``toolkit.sim.motion.move``) keep the disc of ``radius`` plus a millimetre (or the
+    clearance it has, if less) off every cell of the robot's map ``occupied`` (its
+    planes) in ``out[i]``; ``scratch`` float (N, 3) poses."""
+    for k in prange(rows.shape[0]):
+        i = rows[k]
+        out[i] = _plane_speed(i, env, ws, occupied, actions, frac, radius, dt, scratch)
 
 
 #: Steps in a row without moving on before the follower turns once round.
@@ -95,9 +131,10 @@ STILL = 4
 
 class MapCheck:
     """``SafetyStop`` for ``sim`` whose forward steps also keep off what the robot's map
-    holds (``control.safe_speed``), on the costmap of ``keeper`` (a ``FrontierPolicy``
-    on the robot's map that acts before each call, a guide's), or of a planner of its
-    own that never plans; called as the stop is, told of each env's new episode as a
+    holds: on the costmap of ``keeper`` (a ``FrontierPolicy`` on the robot's map that
+    acts before each call, a guide's: ``control.safe_speed``, the unknown cells beside
+    obstacles included), or without one on the sensed obstacle cells themselves
+    (``plane_speeds``); called as the stop is, told of each env's new episode as a
     policy is."""
 
     def __init__(self, sim: BatchSim, keeper: FrontierPolicy | None = None):
@@ -105,22 +142,26 @@ class MapCheck:
             raise ValueError("a map check reads the robot's own map: an oracle's planner has none")
         self.sim = sim
         self.stop = SafetyStop(sim.config)
-        self._own = keeper is None
-        self.planner = FrontierPolicy(sim, "camera-frontier", (0.5, 0.5)) if keeper is None else keeper
+        self.planner = keeper
         self.slowed = 0
         """Steps on which the map cut the speed the stop left (for reports)."""
         self._v = np.zeros(sim.num_envs)
+        self._poses = np.zeros((sim.num_envs, 3))
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
-        """Those envs have just begun episodes (a map of its own starts afresh)."""
-        if self._own:
-            self.planner.begin_episodes(env_ids, np.zeros(len(env_ids), np.uint64))
+        """Nothing to clear: the map is the simulator's (or the keeper's, which its
+        owner starts afresh)."""
 
     def checked(self, out: np.ndarray) -> np.ndarray:
         """``out`` (v, w) float (N, 2), each forward step's v cut to what the map allows."""
         sim = self.sim
         ahead = np.flatnonzero((out[:, 0] > 0) & sim.active)
-        check_steps(*self.planner.kernel_args(sim), ahead, out, 0.0, not self._own, self._v)
+        if self.planner is None:
+            c = sim.config
+            plane_speeds(sim.env_state, sim.store.arrays, sim.planes.occupied, ahead, out, c.substep_fraction,
+                         c.robot_radius, c.dt, self._poses, self._v)
+        else:
+            check_steps(*self.planner.kernel_args(sim), ahead, out, 0.0, self._v)
         self.slowed += int((self._v[ahead] < out[ahead, 0]).sum())
         out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
         return out
@@ -163,7 +204,7 @@ class NarrowPass(MapCheck):
         out = self.stop(lidar, actions)
         self._clear[:] = np.inf
         check_steps(*self.planner.kernel_args(sim), np.flatnonzero((self.stop.stuck | self.through) & sim.active),
-                    out, self.stop.reach, True, self._clear)
+                    out, self.stop.reach, self._clear)
         own = self.planner.actions
         inside = self._clear < self.stop.reach
         take = (self.stop.stuck | self.through & inside) & ((own[:, 0] > 0) | (own[:, 1] != 0)) & sim.active
@@ -185,11 +226,11 @@ class NarrowPass(MapCheck):
         return out
 
 
-def safety_stop(sim: BatchSim, guide=None, keep_map: bool = False):
+def safety_stop(sim: BatchSim, guide=None, map_check: bool = False):
     """The safety stop of a robot driven over ``sim``: ``NarrowPass`` beside the
-    planner of ``guide`` (a ``FrontierGuide``); without one, ``MapCheck`` with a map of
-    its own where ``keep_map``, else the LiDAR's ``SafetyStop`` alone. Each is called
-    as ``stop(lidar, actions)`` and told of new episodes (``begin_episodes``)."""
+    planner of ``guide`` (a ``FrontierGuide``); without one, ``MapCheck`` on the
+    robot's map where ``map_check``, else the LiDAR's ``SafetyStop`` alone. Each is
+    called as ``stop(lidar, actions)`` and told of new episodes (``begin_episodes``)."""
     if guide is not None:
         return NarrowPass(sim, guide.planner)
-    return MapCheck(sim) if keep_map else SafetyStop(sim.config)
+    return MapCheck(sim) if map_check else SafetyStop(sim.config)

@@ -64,8 +64,7 @@ class PPOPolicy(BasePolicy):
         self.stochastic = stochastic
         guide = checkpoint_guide(ckpt)
         self.guide = FrontierGuide(sim, guide) if guide.enabled else None
-        # evaluation can afford a map of its own for an unguided policy (one per env)
-        self.safety = safety_stop(sim, self.guide, keep_map=True) if safety and not sim.config.discrete_actions else None
+        self.safety = safety_stop(sim, self.guide, map_check=True) if safety and not sim.config.discrete_actions else None
         self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
         self._write = GroupWriter(self._obs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
