@@ -130,38 +130,31 @@ STILL = 4
 
 
 class MapCheck:
-    """``SafetyStop`` for ``sim`` whose forward steps also keep off what the robot's map
-    holds: on the costmap of ``keeper`` (a ``FrontierPolicy`` on the robot's map that
-    acts before each call, a guide's: ``control.safe_speed``, the unknown cells beside
-    obstacles included), or without one on the sensed obstacle cells themselves
-    (``plane_speeds``); called as the stop is, told of each env's new episode as a
-    policy is."""
+    """``SafetyStop`` for ``sim`` whose forward steps also keep off the obstacle cells
+    the robot's map holds (``plane_speeds``); called as the stop is, told of each env's
+    new episode as a policy is."""
 
-    def __init__(self, sim: BatchSim, keeper: FrontierPolicy | None = None):
-        if keeper is not None and keeper.oracle:
-            raise ValueError("a map check reads the robot's own map: an oracle's planner has none")
+    def __init__(self, sim: BatchSim):
         self.sim = sim
         self.stop = SafetyStop(sim.config)
-        self.planner = keeper
         self.slowed = 0
         """Steps on which the map cut the speed the stop left (for reports)."""
         self._v = np.zeros(sim.num_envs)
         self._poses = np.zeros((sim.num_envs, 3))
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
-        """Nothing to clear: the map is the simulator's (or the keeper's, which its
-        owner starts afresh)."""
+        """Nothing to clear: the map is the simulator's."""
+
+    def _speeds(self, out: np.ndarray, ahead: np.ndarray) -> None:
+        """``self._v[ahead]``: the speeds the map allows the steps ``out[ahead]``."""
+        sim, c = self.sim, self.sim.config
+        plane_speeds(sim.env_state, sim.store.arrays, sim.planes.occupied, ahead, out, c.substep_fraction,
+                     c.robot_radius, c.dt, self._poses, self._v)
 
     def checked(self, out: np.ndarray) -> np.ndarray:
         """``out`` (v, w) float (N, 2), each forward step's v cut to what the map allows."""
-        sim = self.sim
-        ahead = np.flatnonzero((out[:, 0] > 0) & sim.active)
-        if self.planner is None:
-            c = sim.config
-            plane_speeds(sim.env_state, sim.store.arrays, sim.planes.occupied, ahead, out, c.substep_fraction,
-                         c.robot_radius, c.dt, self._poses, self._v)
-        else:
-            check_steps(*self.planner.kernel_args(sim), ahead, out, 0.0, self._v)
+        ahead = np.flatnonzero((out[:, 0] > 0) & self.sim.active)
+        self._speeds(out, ahead)
         self.slowed += int((self._v[ahead] < out[ahead, 0]).sum())
         out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
         return out
@@ -174,10 +167,14 @@ class MapCheck:
 class NarrowPass(MapCheck):
     """``MapCheck`` beside ``planner`` (a guide's ``FrontierPolicy`` on the robot's
     map, stepped on the state before each call, so that its actions are those of the
-    state the robot acts on), with its follower's way through narrow stretches."""
+    state the robot acts on), checking on the planner's costmap (``control.safe_speed``),
+    with its follower's way through narrow stretches."""
 
     def __init__(self, sim: BatchSim, planner: FrontierPolicy):
-        super().__init__(sim, planner)
+        if planner.oracle:
+            raise ValueError("NarrowPass reads the robot's own map: an oracle's planner has none")
+        super().__init__(sim)
+        self.planner = planner
         self.passed = 0
         """Steps the planner's follower drove (for reports)."""
         n = sim.num_envs
@@ -191,6 +188,10 @@ class NarrowPass(MapCheck):
         self._turn_steps = int(np.ceil(2 * np.pi / (c.w_max * c.dt)))
         self._w_max = c.w_max
         self._clear = np.zeros(n)
+
+    def _speeds(self, out: np.ndarray, ahead: np.ndarray) -> None:
+        # on the planner's costmap, the unknown cells beside obstacles included
+        check_steps(*self.planner.kernel_args(self.sim), ahead, out, 0.0, self._v)
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         """Those envs have just begun episodes: none is in a narrow stretch."""

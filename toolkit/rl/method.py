@@ -64,7 +64,8 @@ class PPOPolicy(BasePolicy):
         self.stochastic = stochastic
         guide = checkpoint_guide(ckpt)
         self.guide = FrontierGuide(sim, guide) if guide.enabled else None
-        self.safety = safety_stop(sim, self.guide, map_check=True) if safety and not sim.config.discrete_actions else None
+        continuous = not sim.config.discrete_actions
+        self.safety = safety_stop(sim, self.guide, map_check=True) if safety and continuous else None
         self._obs = observation_buffer(sim.config, sim.num_envs, guide_dim=guide.dim)
         self._write = GroupWriter(self._obs)
         self.actor = build_actor(ckpt, self._obs, 1 if sim.config.discrete_actions else 2)
