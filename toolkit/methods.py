@@ -139,7 +139,13 @@ def build_policy(sim: BatchSim, cfg: Any) -> Policy:
     """The policy of ``cfg.method`` for ``sim``; a config that asks for an expert's
     labels (``cfg.expert``, a method name) or a frontier guide's values (``cfg.guide``
     enabled), as a collection's does, gets the method wrapped to record them: the
-    guide outermost (``GuidedPolicy``), then the expert (``Labelled``)."""
+    guide outermost (``GuidedPolicy``), then the expert (``Labelled``). A config that
+    records decisions (``cfg.decisions`` enabled) gets the method as a decision source
+    (``toolkit.rl.selector_method.build_decisions``)."""
+    decisions = getattr(cfg, "decisions", None)
+    if decisions is not None and decisions.enabled:
+        get_method(cfg.method)
+        return _resolve("toolkit.rl.selector_method:build_decisions")(sim, cfg)
     policy = get_method(cfg.method).build(sim, cfg)
     expert = getattr(cfg, "expert", None)
     if expert is not None:

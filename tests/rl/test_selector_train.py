@@ -38,7 +38,7 @@ def selector_run(banks, tmp_path_factory):
 def test_a_selector_clones_its_planner_then_trains(selector_run):
     config, run, out = selector_run
     # 6 envs: 6 clone decisions, then 2 iterations of 4, each decision 5 simulator steps
-    assert "warm start: 36 transitions" in out and "agreement with the planner" in out
+    assert "warm start: 36 decisions" in out and "agreement with the planner" in out
     assert "finished: 2 iterations, 420 env-steps" in out
     r = read_run(run)
     assert r.manifest["status"] == "finished" and len(r) > 0

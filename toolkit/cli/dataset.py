@@ -42,6 +42,11 @@ def collect(
         help="A frontier guide (camera-frontier or map-frontier) run beside --method; its values at every "
              "observation are stored as infos/guide, for the warm start of a guided policy (train_guided.yaml). "
              "The config's guide: mapping gives its other settings.")] = None,
+    decisions: Annotated[Optional[int], typer.Option(
+        help="Record decisions instead of steps: every decisions.interval steps (10) the planner's candidates, up to "
+             "this many (a learned selector's selector.candidates), its choice and the reward until the next one; for "
+             "camera-frontier and map-frontier at one --alpha, or ppo-frontier. The warm start of a selector "
+             "(train_frontier.yaml's warm_start.dataset).")] = None,
     dataset_id: Annotated[Optional[str], typer.Option(help="namespace/name-vN, its name-vN the folder's (default "
                                                            "autosearch/<folder name>).")] = None,
     description: Annotated[Optional[str], typer.Option(help="Human description stored in the metadata.")] = None,
@@ -65,6 +70,8 @@ def collect(
     DAgger labels: autosearch collect --config data/configs/dagger_cfe.yaml --method ppo --checkpoint runs/ppo/checkpoints/bc.pt --expert camera-frontier --out datasets/autosearch/dagger-v0
 
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
+
+    Decisions (train_frontier.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --out datasets/cfe-decisions-train-v0
     """
     from toolkit.dataset.collect import collect as run_collect
     from toolkit.dataset.config import build_collect_config
@@ -75,7 +82,7 @@ def collect(
     overrides, sim = rollout_overrides(worlds, world, split, episodes, envs, seed, alpha, alpha_range, checkpoint,
                                        max_steps, random_start, beams, lidar_range)
     overrides.update(shard=parse_shard(shard), dataset_id=dataset_id, description=description, author=author or None,
-                     expert=expert, guide=guide)
+                     expert=expert, guide=guide, decisions=decisions)
     cfg = build_collect_config(method, config, overrides, sim, sets)
     set_threads(threads)
     with progress() as bar:  # inside the bar: an error is the one line printed
@@ -87,9 +94,10 @@ def collect(
     if result.resumed_from is not None:
         say(f"resumed {out_dir}: {result.resumed_from} episodes were committed, "
             f"{result.episodes - result.resumed_from} collected now")
-    say(f"wrote {result.episodes} episodes ({result.total_steps:,} transitions) to {out_dir}: "
-        f"{result.bytes / 1e6:.1f} MB, {result.bytes / max(result.total_steps, 1):.0f} B/transition")
-    say(f"{result.seconds:.1f} s ({result.steps / max(result.seconds, 1e-9):,.0f} transitions/s; writing "
+    unit = "decision" if cfg.decisions.enabled else "transition"
+    say(f"wrote {result.episodes} episodes ({result.total_steps:,} {unit}s) to {out_dir}: "
+        f"{result.bytes / 1e6:.1f} MB, {result.bytes / max(result.total_steps, 1):.0f} B/{unit}")
+    say(f"{result.seconds:.1f} s ({result.steps / max(result.seconds, 1e-9):,.0f} env-steps/s; writing "
         f"{result.write_seconds + result.finish_seconds:.1f} s)")
 
 
@@ -116,8 +124,11 @@ def dataset_info(
     state = "complete" if c.get("complete") else f"incomplete ({info['episodes']} of {c.get('episodes_planned')} episodes)"
     say(f"{info['dataset_id']} ({info['format']}) at {info['path']}: {state}")
     say(info["description"])
-    say(f"{info['episodes']} episodes, {info['steps']:,} transitions, {info['size_mb']:.1f} MB "
-        f"({info['bytes_per_transition']:.0f} B/transition); policy {info['policy']} "
+    d = info["decisions"]
+    unit = "transition" if d is None else "decision"
+    deciding = "" if d is None else f"deciding among up to {d.get('candidates')} candidates every {d.get('interval')} steps, "
+    say(f"{info['episodes']} episodes, {info['steps']:,} {unit}s, {info['size_mb']:.1f} MB "
+        f"({info['bytes_per_transition']:.0f} B/{unit}); policy {info['policy']} {deciding}"
         f"{'' if info['expert'] is None else 'labelled by ' + info['expert'] + ', '}"
         f"{'' if info['guide'] is None else 'guided by ' + info['guide'] + ', '}"
         f"{'' if info['alpha_range'] is None else 'alpha ' + str(info['alpha_range']) + ', '}"

@@ -39,7 +39,9 @@ def train(
              "as rsl-rl's learn(N) counts).")] = None,
     envs: Annotated[Optional[int], typer.Option(help="Environments stepped together.")] = None,
     seed: Seed = None,
-    warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start.")] = None,
+    warm_start: Annotated[Optional[Path], typer.Option(help="Rollout dataset for a behaviour-cloning warm start (for a frontier selector: "
+                                                  "its planner's decisions, collect --decisions, in place of the "
+                                                  "online clone).")] = None,
     resume: Annotated[Optional[Path], typer.Option(help="Continue this run folder from its last checkpoint.")] = None,
     time_limit: Annotated[Optional[float], typer.Option(help="Stop after this many seconds of training (with "
                                                              "--resume: the run's new total).")] = None,
@@ -79,7 +81,8 @@ def train(
         if out_dir is None:
             raise AutosearchError("give --out RUN_FOLDER (or --resume RUN_FOLDER)")
         overrides = {"iterations": iterations, "envs": envs, "seed": seed, "time_limit_s": time_limit,
-                     "warm_start": {"dataset": str(warm_start)} if warm_start else None}
+                     # a dataset given here replaces a selector's online clone
+                     "warm_start": {"dataset": str(warm_start), "expert_decisions": 0} if warm_start else None}
         cfg, ckpt = load_train_config(config, overrides, parse_sets(settings)), None
     quiet = io.StringIO()  # rsl-rl prints its models: keep stdout for results
     bar = train_progress()
@@ -102,7 +105,8 @@ def train(
     if result.bc is not None:
         b = result.bc
         agreement = f", agreement with the planner {b.agreement:.1%}" if hasattr(b, "agreement") else ""
-        say(f"warm start: {b.transitions:,} transitions in {b.seconds:.0f} s, actor loss "
+        unit = "decisions" if hasattr(b, "agreement") else "transitions"
+        say(f"warm start: {b.transitions:,} {unit} in {b.seconds:.0f} s, actor loss "
             f"{b.actor_loss[0]:.3f} -> {b.actor_loss[-1]:.3f}{agreement}")
     say(f"{result.status}: {result.iterations} iterations, {result.env_steps:,} env-steps, {result.episodes:,} "
         f"episodes in {result.wall_s:.0f} s -> {result.path}")

@@ -10,7 +10,9 @@ the frontier methods; ``random`` draws from one stream per batch). Each env step
 ``autoreset=False`` and is reset by hand, so every episode keeps its final observation
 (N + 1 observations for N steps). With a guide (``CollectConfig.guide``), a frontier
 guide observes every state the method acts on and its values are stored as
-``infos/guide``, so behaviour cloning can teach a guided policy to follow it. Finished
+``infos/guide``, so behaviour cloning can teach a guided policy to follow it. With
+decisions (``CollectConfig.decisions``) a step of the dataset is a planning decision
+(``DecisionRecorder``). Finished
 episodes are flushed to disk at once, or, when flushes get expensive (tens of thousands
 of episodes), within ``FLUSH_SPACING`` times the last flush's duration.
 """
@@ -26,10 +28,11 @@ from pathlib import Path
 from typing import Any
 
 from toolkit.dataset import schema
-from toolkit.dataset.config import CollectConfig, check_collect_memory
+from toolkit.dataset.config import CollectConfig, DecisionRecording, check_collect_memory
 from toolkit.dataset.episode import Episode
 from toolkit.dataset.files import load_metadata, locate
 from toolkit.dataset.metadata import build_metadata
+from toolkit.dataset.decision_recorder import DecisionRecorder
 from toolkit.dataset.recorder import EpisodeRecorder, copy_episode
 from toolkit.dataset.writer import DatasetWriter, check_folder, is_dataset
 from toolkit.errors import AutosearchError
@@ -80,6 +83,8 @@ def _resume_problem(meta: dict[str, Any], cfg: CollectConfig) -> str | None:
         old["expert"] = None
     if old:  # collected before guides (none) or one of their settings (its old value) existed
         old["guide"] = to_plain(from_mapping(GuideConfig, saved_guide(old.get("guide")), "guide"))
+    if old and "decisions" not in old:  # collected before decision datasets existed: steps
+        old["decisions"] = to_plain(DecisionRecording())
     if old.get("method") == cfg.method and new["alpha_range"] is None:  # recorded before a no-alpha method's was null
         old["alpha_range"] = None
     ignore = ("envs",)  # does not change the episodes
@@ -98,7 +103,8 @@ class Flushing(Observer):
     flushes get expensive, within ``FLUSH_SPACING`` times the last flush's duration
     (``pending`` holds copies until then)."""
 
-    def __init__(self, cfg: CollectConfig, bank: WorldBank, writer: DatasetWriter, recorder: EpisodeRecorder,
+    def __init__(self, cfg: CollectConfig, bank: WorldBank, writer: DatasetWriter,
+                 recorder: EpisodeRecorder | DecisionRecorder,
                  on_episode: Callable[[dict[str, Any]], None] | None = None):
         self.cfg, self.bank, self.writer, self.recorder, self.on_episode = cfg, bank, writer, recorder, on_episode
         self.pending: list[Episode] = []
@@ -191,7 +197,8 @@ def _collect(cfg: CollectConfig, bank: WorldBank | None, out: str | os.PathLike,
         writer = DatasetWriter(out, build_metadata(cfg, bank, dataset_id, argv), force=force)
     if on_plan is not None:
         on_plan(len(todo), writer.total_episodes)
-    recorder = EpisodeRecorder(expert=cfg.expert is not None, guide=cfg.guide.enabled)
+    recorder = (DecisionRecorder() if cfg.decisions.enabled else
+                EpisodeRecorder(expert=cfg.expert is not None, guide=cfg.guide.enabled))
     flushing = Flushing(cfg, bank, writer, recorder, on_episode)
     env_steps = 0
     try:

@@ -1,5 +1,5 @@
 """``CollectConfig``: what a collection runs (a method, its alphas, worlds, episodes,
-shards, an expert's labels, a guide's values), loadable from a protocol file in
+shards, an expert's labels, a guide's values, decisions in place of steps), loadable from a protocol file in
 ``data/configs/`` and overridable from the CLI."""
 
 from __future__ import annotations
@@ -16,6 +16,34 @@ from toolkit.methods import get_method, method_names
 from toolkit.rollout.config import RolloutConfig, build_config, resolve_settings
 from toolkit.settings import convert
 from toolkit.worldgen.bank import WorldBank
+
+
+#: The methods whose decisions ``collect --decisions`` records: the planners choose
+#: their own candidates, a learned selector its checkpoint's.
+DECISION_METHODS = ("camera-frontier", "map-frontier", "ppo-frontier")
+
+
+@dataclasses.dataclass(frozen=True)
+class DecisionRecording:
+    """Decision-level rollouts (``collect --decisions K``): one dataset step per planning
+    decision, as a learned frontier selector sees it (``toolkit.rl.decisions``)."""
+
+    candidates: int = 0
+    """K, the most candidates a decision shows (a selector's ``selector.candidates``);
+    0: record every simulator step instead."""
+    interval: int = 10
+    """Simulator steps between decisions (a selector's ``selector.interval``)."""
+    spacing: float = 2.0
+    """Candidates kept after the planner's choices lie this far apart, m (a selector's
+    ``selector.spacing``)."""
+
+    def __post_init__(self) -> None:
+        if self.candidates < 0 or self.interval < 1 or not self.spacing >= 0:
+            raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1 and spacing >= 0")
+
+    @property
+    def enabled(self) -> bool:
+        return self.candidates > 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,9 +69,13 @@ class CollectConfig(RolloutConfig):
     ``TrainConfig.guide``), its values at every observation stored as ``infos/guide``
     for the warm start of a guided policy (the settings must equal the training's).
     Off by default."""
+    decisions: DecisionRecording = dataclasses.field(default_factory=DecisionRecording)
+    """Record decisions instead of steps (off by default)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.decisions.enabled:
+            self._check_decisions()
         self.shard_range(self.episodes)  # refuses more shards than episodes
         if self.dataset_id is not None:
             schema.parse_dataset_id(self.dataset_id)
@@ -54,6 +86,18 @@ class CollectConfig(RolloutConfig):
             if expert.needs_checkpoint:
                 raise AutosearchError(f"--expert {self.expert!r} needs a checkpoint of its own: use a planner "
                                       f"({', '.join(m for m in method_names() if not get_method(m).needs_checkpoint)})")
+
+    def _check_decisions(self) -> None:
+        if self.method not in DECISION_METHODS:
+            raise AutosearchError(f"--decisions records the decisions of {', '.join(DECISION_METHODS)}, not "
+                                  f"{self.method!r}: choose one of them, or leave --decisions out")
+        if self.expert is not None or self.guide.enabled:
+            raise AutosearchError("--decisions records the planner's own choice at each decision: leave --expert and "
+                                  "--guide out")
+        lo, hi = self.alpha_range
+        if self.method != "ppo-frontier" and lo != hi:
+            raise AutosearchError(f"--decisions records a planner at one alpha (its choices are the clone's target), "
+                                  f"not alpha ~ U({lo:g}, {hi:g}): give --alpha A (a selector's selector.alpha)")
 
     @property
     def uses_alpha(self) -> bool:
@@ -82,6 +126,7 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
     many times the number of its worlds (episode j on world j mod W)."""
     overrides = dict(overrides or {})
     guide = overrides.pop("guide", None)
+    decisions = overrides.pop("decisions", None)
     settings = resolve_settings(method, protocol, overrides, sim_overrides, sets)
     where = str(protocol) if protocol else "settings"
     if guide is not None:  # --guide METHOD keeps the protocol's other guide settings
@@ -89,6 +134,11 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
         if not isinstance(base, dict):
             raise AutosearchError(f"config {str(protocol)!r}: 'guide' must be a mapping of guide settings")
         settings["guide"] = {**base, "method": guide}
+    if decisions is not None:  # --decisions K keeps the protocol's other decision settings
+        base = settings.get("decisions") or {}
+        if not isinstance(base, dict):
+            raise AutosearchError(f"config {str(protocol)!r}: 'decisions' must be a mapping of decision settings")
+        settings["decisions"] = {**base, "candidates": decisions}
     if "episodes" in settings:
         per_world = convert(settings["episodes"], int, f"{where}.episodes")
         names = convert(settings.get("world_names") or (), tuple[str, ...], f"{where}.world_names")
@@ -102,9 +152,18 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
 def check_collect_memory(cfg: CollectConfig) -> None:
     """Refuse a collection whose per-env episode buffers cannot fit in memory."""
     sim = cfg.sim
+    envs = min(cfg.envs, len(cfg.episode_range))
+    if cfg.decisions.enabled:
+        from toolkit.frontier.decision import CANDIDATE_FEATURES
+
+        d = cfg.decisions
+        row = 4 * d.candidates * (len(CANDIDATE_FEATURES) + 1) + 64  # candidates, mask, the rest
+        rows = -(-sim.max_steps // d.interval) + 1
+        check_fits(envs * rows * row * 2, f"recording {envs} episodes of {rows:,} decisions at once",
+                   "use fewer --envs or fewer --decisions")
+        return
     crops = 2 * len(sim.crop_scales) * sim.crop_size**2  # map and searched codes, uint8
     row = (4 * sim.lidar_beams + crops + 12 + 28 + 8 + 4 + 2 + (8 if cfg.expert else 0)
            + 4 * cfg.guide.dim)  # observations, infos, action, reward, flags, the expert's label, the guide
-    envs = min(cfg.envs, len(cfg.episode_range))
     check_fits(envs * (sim.max_steps + 1) * row * 2, f"recording {envs} episodes of {sim.max_steps:,} steps at once",
                "use fewer --envs or shorter episodes (--max-steps)")

@@ -61,7 +61,7 @@ def _world_ids(meta: dict[str, Any]) -> list[tuple[str, str]]:
 def check_compatible(readers: Sequence[RolloutReader]) -> None:
     first = readers[0]
     for r in readers[1:]:
-        for key in ("observation_space", "action_space", "sim_config"):
+        for key in ("observation_space", "action_space", "sim_config", "decisions"):
             a, b = first.metadata.get(key), r.metadata.get(key)
             if key == "sim_config":  # a dataset from before a setting existed has its old value
                 a, b = with_added(a), with_added(b)
@@ -71,7 +71,8 @@ def check_compatible(readers: Sequence[RolloutReader]) -> None:
                     diff = ": " + ", ".join(f"{k}={a.get(k)!r} vs {b.get(k)!r}" for k in sorted(set(a) | set(b))
                                             if a.get(k) != b.get(k))
                 raise AutosearchError(f"cannot merge {str(first.files.root)!r} and {str(r.files.root)!r}: their "
-                                      f"{key} differ{diff}; merge only datasets of one simulator config")
+                                      f"{key} differ{diff}; merge only datasets of one simulator config (and, "
+                                      "for decisions, one selector's settings)")
     guided = [r for r in readers if r.guide is not None]
     for r in guided[1:]:
         if r.guide != guided[0].guide:  # their infos/guide would mean different things

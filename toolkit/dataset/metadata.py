@@ -10,6 +10,7 @@ from typing import Any
 
 from toolkit.dataset import schema
 from toolkit.dataset.config import CollectConfig
+from toolkit.frontier.decision import CANDIDATE_FEATURES, DECISION_FEATURES
 from toolkit.gym_spec import env_spec_json
 from toolkit.methods import method_source
 from toolkit.provenance import code_permalink, file_sha256, git_commit, git_identity, package_versions
@@ -24,7 +25,9 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     shard = "" if cfg.shard[1] == 1 else f", shard {cfg.shard[0]}/{cfg.shard[1]}"
     expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
     expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
-    return (f"{cfg.method} rollouts{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
+    d = cfg.decisions
+    kind = (f"decisions (up to {d.candidates} candidates every {d.interval} steps)" if d.enabled else "rollouts")
+    return (f"{cfg.method} {kind}{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
 
 
@@ -38,23 +41,39 @@ def credits(authors, commit: str | None) -> dict[str, Any]:
     return {"author": authors, "author_email": emails, **({"code_permalink": link} if link else {})}
 
 
+def decisions_entry(cfg: CollectConfig) -> dict[str, Any]:
+    """metadata ``decisions`` of a decision collection: the selector's settings (its
+    planner's alpha; None for a learned selector, whose checkpoint holds it) and the
+    names of the features, in their stored order."""
+    d = cfg.decisions
+    return {"method": cfg.method, "alpha": float(cfg.alpha_range[0]) if cfg.method in ("camera-frontier",
+                                                                                         "map-frontier") else None,
+            "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing,
+            "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
+
+
 def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:
-    """Every metadata key except the totals and size (the writer adds those)."""
+    """Every metadata key except the totals and size (the writer adds those). A decision
+    collection has no ``env_spec``: the env it would rebuild steps the simulator, not
+    decisions."""
     r = cfg.episode_range
     commit, versions = git_commit(), package_versions()
+    decisions = decisions_entry(cfg) if cfg.decisions.enabled else None
+    obs_space, act_space = (schema.decision_spaces(decisions) if decisions else
+                            (schema.observation_space(cfg.sim), schema.action_space(cfg.sim)))
     return {
         "dataset_id": dataset_id,
         "data_format": schema.DATA_FORMAT,
         "minari_version": schema.MINARI_VERSION,
-        "observation_space": schema.space_json(schema.observation_space(cfg.sim)),
-        "action_space": schema.space_json(schema.action_space(cfg.sim)),
+        "observation_space": schema.space_json(obs_space),
+        "action_space": schema.space_json(act_space),
         "jpeg_encoding": False,
         "format": schema.FORMAT,
         "format_version": schema.FORMAT_VERSION,
         "description": cfg.description or _description(cfg, bank),
         "algorithm_name": cfg.method,
         **credits(cfg.author, commit),
-        "env_spec": env_spec_json(cfg.worlds, bank.names, cfg.sim),
+        **({} if decisions else {"env_spec": env_spec_json(cfg.worlds, bank.names, cfg.sim)}),
         "sim_config": cfg.sim.to_dict(),
         "policy": {
             "method": cfg.method,
@@ -76,7 +95,9 @@ def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: l
             "command": list(argv if argv is not None else sys.argv),
             "config": cfg.to_dict(),
         },
-        "info_fields": schema.info_fields(cfg.expert is not None, cfg.guide.enabled),
+        "info_fields": (schema.decision_info_fields() if decisions else
+                        schema.info_fields(cfg.expert is not None, cfg.guide.enabled)),
+        **({"decisions": decisions} if decisions else {}),
         "guide": to_plain(cfg.guide) if cfg.guide.enabled else None,
         "packages": versions,
         "git_commit": commit,

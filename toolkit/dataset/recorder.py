@@ -13,6 +13,41 @@ from toolkit.sim import observation
 from toolkit.sim.batch import BatchSim
 
 
+class StateInfos:
+    """Per-slot buffers of the state infos (``schema.DECISION_STATE_FIELDS``: pose, area
+    searched, coverage, world, alpha, artifacts found) at up to ``rows`` rows each."""
+
+    def __init__(self, sim: BatchSim, rows: int):
+        n = sim.num_envs
+        self.sim = sim
+        self.pose = np.zeros((n, rows, 3), np.float32)
+        self.searched_m2 = np.zeros((n, rows), np.float32)
+        self.coverage = np.zeros((n, rows), np.float32)
+        self.world = np.zeros((n, rows), np.int32)
+        self.artifacts_found = np.zeros((n, rows), np.int32)
+        s = sim.store
+        self._cell_m2 = s.res.astype(np.float64) ** 2
+        self._reach = s.reachable_m2.astype(np.float64)
+
+    def record(self, e: np.ndarray, rows: np.ndarray) -> None:
+        """The simulator's state of slots ``e`` into their rows ``rows``."""
+        sim = self.sim
+        at = (e, rows)
+        w = sim.world[e]
+        area = sim.searched_cells[e] * self._cell_m2[w]
+        self.pose[at] = sim.pose[e]
+        self.searched_m2[at] = area
+        self.coverage[at] = np.where(self._reach[w] > 0, area / np.maximum(self._reach[w], 1e-12), 0.0)
+        self.world[at] = w
+        self.artifacts_found[at] = sim.artifacts_found[e]
+
+    def rows(self, i: int, n: int, alpha: float) -> dict[str, np.ndarray]:
+        """Slot i's first ``n`` rows as infos (views), with the episode's ``alpha``."""
+        return {"pose": self.pose[i, :n], "searched_m2": self.searched_m2[i, :n], "coverage": self.coverage[i, :n],
+                "world": self.world[i, :n], "alpha": np.full(n, alpha, np.float32),
+                "artifacts_found": self.artifacts_found[i, :n]}
+
+
 class EpisodeRecorder(Observer):
     """Per-slot buffers of the episodes in progress, written in place every step (a
     rollout observer, allocated when the rollout starts); ``episode(slot)`` views a
@@ -36,16 +71,9 @@ class EpisodeRecorder(Observer):
         self.rewards = np.zeros((n, t), np.float32)
         self.terminations = np.zeros((n, t), bool)
         self.truncations = np.zeros((n, t), bool)
-        self.pose = np.zeros((n, t + 1, 3), np.float32)
-        self.searched_m2 = np.zeros((n, t + 1), np.float32)
-        self.coverage = np.zeros((n, t + 1), np.float32)
-        self.world = np.zeros((n, t + 1), np.int32)
-        self.artifacts_found = np.zeros((n, t + 1), np.int32)
+        self.state = StateInfos(sim, t + 1)
         self.expert_action = np.full((n, t + 1, 2), np.nan, np.float32) if self.expert else None
         self.guide_values = np.full((n, t + 1, observation.GUIDE_DIM), np.nan, np.float32) if self.guide else None
-        s = sim.store
-        self._cell_m2 = s.res.astype(np.float64) ** 2
-        self._reach = s.reachable_m2.astype(np.float64)
         c = sim.config
         self._limits = (np.array([c.v_min, -c.w_max]), np.array([c.v_max, c.w_max]))
 
@@ -54,13 +82,7 @@ class EpisodeRecorder(Observer):
         sim = self.sim
         rows = (e, sim.t[e])
         observation.encode({k: v[e] for k, v in obs.items()}, self.obs, rows, self._levels)
-        w = sim.world[e]
-        self.pose[rows] = sim.pose[e]
-        area = sim.searched_cells[e] * self._cell_m2[w]
-        self.searched_m2[rows] = area
-        self.coverage[rows] = np.where(self._reach[w] > 0, area / np.maximum(self._reach[w], 1e-12), 0.0)
-        self.world[rows] = w
-        self.artifacts_found[rows] = sim.artifacts_found[e]
+        self.state.record(e, rows[1])
 
     def started(self, slots, episodes, obs, sim: BatchSim) -> None:
         # the final observation's stay NaN: the expert and the guide are not asked there
@@ -88,24 +110,20 @@ class EpisodeRecorder(Observer):
         """Slot i's finished episode as views of the buffers (contiguous: slot-major):
         valid until the slot is reset; ``copy_episode`` it to keep it longer."""
         n = int(self.sim.t[i])
-        return Episode(
-            observations={k: v[i, : n + 1] for k, v in self.obs.items()},
-            actions=self.actions[i, :n],
-            rewards=self.rewards[i, :n],
-            terminations=self.terminations[i, :n],
-            truncations=self.truncations[i, :n],
-            infos={
-                "pose": self.pose[i, : n + 1],
-                "searched_m2": self.searched_m2[i, : n + 1],
-                "coverage": self.coverage[i, : n + 1],
-                "world": self.world[i, : n + 1],
-                "alpha": np.full(n + 1, alpha, np.float32),
-                "artifacts_found": self.artifacts_found[i, : n + 1],
-                **({"expert_action": self.expert_action[i, : n + 1]} if self.expert else {}),
-                **({"guide": self.guide_values[i, : n + 1]} if self.guide else {}),
-            },
-            attrs=attrs,
-        )
+        return slot_episode(self, i, n, {
+            **self.state.rows(i, n + 1, alpha),
+            **({"expert_action": self.expert_action[i, : n + 1]} if self.expert else {}),
+            **({"guide": self.guide_values[i, : n + 1]} if self.guide else {}),
+        }, attrs)
+
+
+def slot_episode(recorder, i: int, n: int, infos: dict[str, np.ndarray], attrs: dict[str, Any]) -> Episode:
+    """Slot i's episode of ``n`` steps as views of a recorder's buffers (``obs``,
+    ``actions``, ``rewards``, ``terminations``, ``truncations``, slot-major), with
+    ``infos``."""
+    return Episode(observations={k: v[i, : n + 1] for k, v in recorder.obs.items()}, actions=recorder.actions[i, :n],
+                   rewards=recorder.rewards[i, :n], terminations=recorder.terminations[i, :n],
+                   truncations=recorder.truncations[i, :n], infos=infos, attrs=attrs)
 
 
 def copy_episode(e: Episode) -> Episode:

@@ -26,6 +26,12 @@ stored codes: crops as uint8 codes, the other keys as float32); the spaces decla
 codes' true bounds (high 2 for the map, 1 or 200 for searched, not 255) and
 ``jpeg_encoding`` is false, so that no Minari version takes them for JPEG images.
 ``observation.decode`` gives back the simulator's float32 values exactly.
+
+A decision dataset (``collect --decisions``, metadata ``decisions``) holds one step per
+planning decision instead: observations ``candidates`` (N + 1, K, F),
+``candidate_mask`` (N + 1, K) and ``decision`` (N + 1, G) as a learned selector sees
+them (``decision_spaces``), actions (N,) int64 (the chosen candidate), the reward
+summed up to the next decision, and the infos ``DECISION_INFO_FIELDS``.
 """
 
 from __future__ import annotations
@@ -110,12 +116,61 @@ LATER_INFO_FIELDS = frozenset({"artifacts_found"})
 OPTIONAL_INFO_FIELDS = frozenset({"expert_action", "guide"})
 
 
+#: The infos of a decision dataset (``collect --decisions``; one row per decision,
+#: ``DECISION_INFO_FIELDS``): the state fields of ``INFO_FIELDS`` at each decision.
+DECISION_STATE_FIELDS = ("pose", "searched_m2", "coverage", "world", "alpha", "artifacts_found")
+DECISION_INFO_FIELDS: dict[str, tuple[str, tuple[int, ...], str]] = {
+    **{k: INFO_FIELDS[k] for k in DECISION_STATE_FIELDS},
+    "step": ("int32", (), "the simulator step of the decision (its time is step x dt; a decision lasts until the "
+             "next one's step)"),
+    "planner_choice": ("int64", (), "the index of the candidate the planner itself chooses at this decision (the "
+                       "clone's target)"),
+}
+
+
 def info_fields(expert: bool, guide: bool = False) -> dict[str, dict[str, Any]]:
     """metadata ``info_fields`` of a new collection (with the expert's labels, the
     guide's values, or neither)."""
     recorded = {"expert_action": expert, "guide": guide}
     return {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in INFO_FIELDS.items()
             if recorded.get(k, True)}
+
+
+def decision_info_fields() -> dict[str, dict[str, Any]]:
+    """metadata ``info_fields`` of a decision dataset."""
+    return {k: {"dtype": d, "shape": list(s), "description": t} for k, (d, s, t) in DECISION_INFO_FIELDS.items()}
+
+
+#: Bound of the unbounded candidate features in a decision dataset's space (float32's
+#: largest: JSON has no infinity).
+UNBOUNDED = float(np.finfo(np.float32).max)
+
+
+def decision_spaces(decisions: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(observation space, action space) of a decision dataset from its metadata
+    ``decisions``: the selector's groups (``candidates`` [K, F], ``candidate_mask`` [K]
+    in {0, 1}, ``decision`` [G]) and the index of the chosen candidate, Discrete(K)."""
+    k, f, g = int(decisions["candidates"]), len(decisions["candidate_features"]), len(decisions["decision_features"])
+    sub = {"candidate_mask": box(0.0, 1.0, (k,), "float32"),
+           "candidates": box(-UNBOUNDED, UNBOUNDED, (k, f), "float32"),
+           "decision": box(-UNBOUNDED, UNBOUNDED, (g,), "float32")}
+    return {"type": "Dict", "subspaces": sub}, discrete(k)
+
+
+def decision_problem(decisions: Any) -> str | None:
+    """Why a metadata ``decisions`` entry cannot describe a decision dataset (None: it can)."""
+    if not isinstance(decisions, dict):
+        return "metadata decisions must be an object (the selector's settings and feature names)"
+    for key in ("method", "alpha", "candidates", "interval", "spacing", "candidate_features", "decision_features"):
+        if key not in decisions:
+            return f"metadata decisions has no {key!r}: re-collect the dataset with 'autosearch collect --decisions'"
+    k, interval = decisions["candidates"], decisions["interval"]
+    if not (isinstance(k, int) and k >= 1 and isinstance(interval, int) and interval >= 1):
+        return f"metadata decisions needs candidates and interval >= 1, got {k!r} and {interval!r}"
+    if not all(isinstance(v, list) and v and all(isinstance(n, str) for n in v)
+               for v in (decisions["candidate_features"], decisions["decision_features"])):
+        return "metadata decisions' candidate_features and decision_features must be lists of names"
+    return None
 
 #: Episode attributes besides Minari's ``id``, ``total_steps`` and ``seed``.
 EPISODE_ATTRS = {

@@ -20,6 +20,12 @@ spaces' bounds, no NaN or infinity (except the documented NaN alpha of methods w
 one, and the expert's and the guide's NaN at the final observation); one flag
 (termination xor truncation) on the last step and none before; totals in the metadata
 equal to the file's.
+
+A decision dataset (metadata ``decisions``, ``collect --decisions``) has the spaces of
+its decisions (``schema.decision_spaces``) and the infos ``DECISION_INFO_FIELDS``; each
+choice (the action) and each planner's choice index a real candidate of its row (mask
+1), and the decisions' steps count up from 0 by the interval (the final row: where the
+episode ended, at most one interval on).
 """
 
 from __future__ import annotations
@@ -148,8 +154,16 @@ def _check_metadata(meta: dict[str, Any], root: Path, problems: _Problems, notes
             problems.add(f"metadata sim_config is not a valid simulator config: {exc}")
     elif "sim_config" in meta:
         problems.add("metadata sim_config must be an object of SimConfig fields")
+    decisions = meta.get("decisions")
+    if "decisions" in meta:
+        problem = schema.decision_problem(decisions)
+        if problem:
+            problems.add(problem)
+            decisions = None
+    expected_spaces = (schema.decision_spaces(decisions) if decisions else
+                       (schema.observation_space(config), schema.action_space(config)) if config is not None else None)
     spaces = []
-    for key, expected in (("observation_space", schema.observation_space), ("action_space", schema.action_space)):
+    for j, key in enumerate(("observation_space", "action_space")):
         if key not in meta:
             spaces.append(None)
             continue
@@ -159,10 +173,10 @@ def _check_metadata(meta: dict[str, Any], root: Path, problems: _Problems, notes
             problems.add(str(exc))
             spaces.append(None)
             continue
-        if config is not None and space != expected(config):
-            problems.add(f"metadata {key} does not match the one of its sim_config "
-                         f"({_space_summary(space)} vs {_space_summary(expected(config))})")
-            space = expected(config)  # check the episodes against what the simulator made
+        if expected_spaces is not None and space != expected_spaces[j]:
+            problems.add(f"metadata {key} does not match the one of its {'decisions' if decisions else 'sim_config'} "
+                         f"({_space_summary(space)} vs {_space_summary(expected_spaces[j])})")
+            space = expected_spaces[j]  # check the episodes against what was recorded
         spaces.append(space)
     if "env_spec" in meta:
         problem = _env_spec_problem(meta["env_spec"], config, meta.get("worlds"))
@@ -248,7 +262,7 @@ def _check_file(fh: h5py.File, meta, spaces, files, problems: _Problems, report:
         if not isinstance(group, h5py.Group):
             problems.add(f"{name} is not a group")
             continue
-        n = _check_episode(group, name, k, spaces, n_worlds, problems, _info_keys(meta))
+        n = _check_episode(group, name, k, spaces, n_worlds, problems, _info_keys(meta), _interval(meta))
         steps += n
         checked += n > 0
     report.episodes = total
@@ -337,14 +351,16 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _info_keys(meta: dict[str, Any]) -> list[str]:
-    """The info keys every episode must hold: all of ``INFO_FIELDS``, less the later
-    and optional ones that the metadata does not list (a dataset collected before they
-    existed, or without an expert)."""
+def _info_keys(meta: dict[str, Any]) -> dict[str, tuple[str, tuple[int, ...], str]]:
+    """The infos every episode must hold: all of ``INFO_FIELDS``, less the later and
+    optional ones that the metadata does not list (a dataset collected before they
+    existed, or without an expert); a decision dataset's ``DECISION_INFO_FIELDS``."""
+    if "decisions" in meta:
+        return schema.DECISION_INFO_FIELDS
     listed = meta.get("info_fields")
     listed = listed if isinstance(listed, dict) else {}
     listed_only = schema.LATER_INFO_FIELDS | schema.OPTIONAL_INFO_FIELDS
-    return [k for k in schema.INFO_FIELDS if k not in listed_only or k in listed]
+    return {k: v for k, v in schema.INFO_FIELDS.items() if k not in listed_only or k in listed}
 
 
 def check_episode(group: h5py.Group, k: int, observation_space, action_space, n_worlds: int,
@@ -355,12 +371,18 @@ def check_episode(group: h5py.Group, k: int, observation_space, action_space, n_
     Fletcher-32 checksum) is found."""
     problems = _Problems(max_problems)
     _check_episode(group, f"episode_{k}", k, (observation_space, action_space), n_worlds, problems,
-                   _info_keys(meta))
+                   _info_keys(meta), _interval(meta))
     return list(problems)
 
 
+def _interval(meta: dict[str, Any]) -> int | None:
+    """A decision dataset's steps between decisions (None: a dataset of steps)."""
+    decisions = meta.get("decisions")
+    return decisions.get("interval") if isinstance(decisions, dict) else None
+
+
 def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems,
-                   info_keys: list[str]) -> int:
+                   info_fields: dict[str, tuple[str, tuple[int, ...], str]], interval: int | None = None) -> int:
     attrs = group.attrs
     if "id" not in attrs or int(attrs["id"]) != k:
         problems.add(f"{where}: attribute id is {_plain(attrs.get('id'))!r}, must be {k}")
@@ -400,10 +422,10 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
     if not isinstance(infos, h5py.Group):
         problems.add(f"{where}/infos is missing (the group must exist, even empty)")
         return n
-    for key in info_keys:
-        dtype, shape, _ = schema.INFO_FIELDS[key]
-        data = _check_array(group, f"infos/{key}", where, n + 1, shape, np.dtype(dtype), problems,
-                            nan_ok=key in schema.NAN_ALLOWED)
+    infos_read = {}
+    for key, (dtype, shape, _) in info_fields.items():
+        data = infos_read[key] = _check_array(group, f"infos/{key}", where, n + 1, shape, np.dtype(dtype), problems,
+                                              nan_ok=key in schema.NAN_ALLOWED)
         if key == "world" and data is not None and data.size and (data.min() < 0 or data.max() >= n_worlds):
             problems.add(f"{where}/infos/world has indices outside 0..{n_worlds - 1} (the metadata's worlds)")
         if key == "artifacts_found" and data is not None and data.size and (data[0] < 0 or np.any(np.diff(data) < 0)):
@@ -416,4 +438,30 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
             elif key == "guide" and (np.abs(acted).max(initial=0.0) > 1.0 or not np.isin(acted[:, 3], (0.0, 1.0)).all()):
                 problems.add(f"{where}/infos/guide has values outside [-1, 1] or a goal flag (its last column) "
                              "other than 0 or 1")
+    if interval is not None:
+        _check_decisions(group, where, n, interval, infos_read, problems)
     return n
+
+
+def _check_decisions(group: h5py.Group, where: str, n: int, interval: int, infos: dict, problems: _Problems) -> None:
+    """A decision episode's own rules (module doc), on arrays already checked for shape."""
+    step, choice = infos.get("step"), infos.get("planner_choice")
+    mask = group.get("observations/candidate_mask")
+    actions = group.get("actions")
+    if step is not None:
+        want = np.arange(n) * interval
+        last = int(step[-1]) - int(step[-2]) if n >= 1 else 0
+        if not np.array_equal(step[:-1], want) or not 1 <= last <= interval:
+            problems.add(f"{where}/infos/step must count 0, {interval}, {2 * interval}, ... (one decision every "
+                         f"{interval} steps) and end at most {interval} steps after the last decision")
+    if not isinstance(mask, h5py.Dataset) or mask.shape[:1] != (n + 1,) or mask.ndim != 2:
+        return
+    m = mask[()] > 0.5
+    for name, picks, rows in (("actions", actions[()] if isinstance(actions, h5py.Dataset) else None, n),
+                              ("infos/planner_choice", choice, n + 1)):
+        if picks is None or picks.shape != (rows,) or picks.min(initial=0) < 0 or picks.max(initial=0) >= m.shape[1]:
+            continue  # its shape and bounds are reported already
+        if not m[np.arange(rows), picks].all():
+            first = int(np.flatnonzero(~m[np.arange(rows), picks])[0])
+            problems.add(f"{where}/{name}: row {first} chooses candidate {int(picks[first])}, which its row's "
+                         "candidate_mask marks as padding (a choice must be a real candidate)")

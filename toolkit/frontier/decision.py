@@ -44,6 +44,13 @@ from toolkit.frontier.planner import attempt_choice, graph_search, refresh_graph
 CANDIDATE_FEATURES = ("path_m", "path_d", "line_m", "bearing_cos", "bearing_sin", "camera_u", "map_u", "clearance_m",
                       "f_025", "f_050", "f_075", "best_025", "best_050", "best_075", "current", "none")
 
+#: A decision as a learned selector observes it (``toolkit.rl.decisions``) and a decision
+#: dataset stores it: its groups' names, and the features of the whole decision
+#: (elapsed fraction of the episode, m² searched so far in hundreds, log(1 +
+#: candidates) / 7, 1 where the candidates were cut to K).
+CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
+DECISION_FEATURES = ("elapsed", "searched_100m2", "candidates_log", "cut")
+
 #: The alphas of the ``f_*`` and ``best_*`` features.
 FEATURE_ALPHAS = (0.25, 0.5, 0.75)
 FEATURE_ALPHAS_ARRAY = np.array(FEATURE_ALPHAS)

@@ -141,6 +141,17 @@ def check_valid(datasets: Sequence[str | os.PathLike]) -> None:
                                   f"'autosearch dataset validate {dataset}' lists every problem; collect it again")
 
 
+def check_steps(datasets: Sequence[str | os.PathLike]) -> None:
+    """Refuse decision datasets (``collect --decisions``) for an end-to-end policy,
+    which learns (v, w) at every step (metadata only)."""
+    for dataset in datasets:
+        with RolloutReader(dataset) as reader:
+            if "decisions" in reader.metadata:
+                raise AutosearchError(f"warm-start dataset {str(dataset)!r} holds a planner's decisions (collect "
+                                      "--decisions), the warm start of a frontier selector (selector.method): give a "
+                                      "dataset of steps, collected without --decisions")
+
+
 def check_guide(datasets: Sequence[str | os.PathLike], guide: GuideConfig, normalize: bool) -> bool:
     """Whether the warm start of a policy with ``guide`` learns from the datasets' guide
     values (True) or sees zeros (False); refuses datasets of other guide settings, a

@@ -159,7 +159,7 @@ class WarmStartConfig:
     expert_decisions: int = 0
     """A learned frontier selector (``selector``): clone the planner's own choices
     online over this many decisions of every env (``toolkit.rl.selector_bc``), in place
-    of a dataset; 0: no clone."""
+    of a decision dataset (``collect --decisions``); 0: no online clone."""
     label_smoothing: float = 0.0
     """The selector's clone: the share of each target spread over all real candidates,
     so the clone stays unsure enough for PPO to try other choices (0: plain
@@ -261,9 +261,10 @@ class TrainConfig:
             raise AutosearchError("guide needs continuous actions (its planner drives (v, w)): set guide.method: none")
         if self.warm_start.expert_decisions and not self.selector.enabled:
             raise AutosearchError("warm_start.expert_decisions clones a selector's planner: set selector.method too")
-        if self.selector.enabled and self.warm_start.dataset:
-            raise AutosearchError("a selector clones its planner online (warm_start.expert_decisions), not from "
-                                  "warm_start.dataset: remove the dataset")
+        if self.selector.enabled and self.warm_start.dataset and self.warm_start.expert_decisions:
+            raise AutosearchError("a selector clones its planner online (warm_start.expert_decisions) or from decision "
+                                  "datasets (warm_start.dataset), not both: set warm_start.expert_decisions: 0 or "
+                                  "remove the dataset")
         if self.selector.enabled and (self.guide.enabled or self.sim.discrete_actions or self.model.rnn != "none"):
             raise AutosearchError("selector: a planner drives (v, w) and the selector is feed-forward: set guide.method: "
                                   "none, sim.discrete_actions: false and model.rnn: none")

@@ -53,6 +53,8 @@ class SelectorDriver:
         self._next = 0
         self.last = self._dec[0]
         """The ``Decisions`` last observed."""
+        self.last_global = self._glob[0]
+        """float32 (N, G): their ``DECISION_FEATURES``."""
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         ids = np.asarray(env_ids, np.int64)
@@ -69,7 +71,7 @@ class SelectorDriver:
         glob[:, 1] = sim.searched_cells * res * res / 100.0
         glob[:, 2] = np.log1p(dec.count) / 7.0
         glob[:, 3] = dec.count > self.cfg.candidates
-        self.last = dec
+        self.last, self.last_global = dec, glob
         td = self._td[j]
         if not self._cpu:
             for key, a in ((CANDIDATES, dec.feats), (MASK, dec.mask), (DECISION, glob)):

@@ -126,10 +126,16 @@ def check_train_out(cfg: TrainConfig, out: str | os.PathLike, force: bool) -> Pa
     """Every refusal for a new run's ``--out`` and its warm start, before any work."""
     path = check_output(out, force=force, inputs=_inputs(cfg), replaceable=is_run, what="run folder")
     if cfg.warm_start.dataset:
-        from toolkit.rl.bc import check_guide, check_valid
+        from toolkit.rl.bc import check_guide, check_steps, check_valid
 
         check_valid(cfg.warm_start.datasets)
-        check_guide(cfg.warm_start.datasets, cfg.guide, cfg.model.obs_normalization)
+        if cfg.selector.enabled:
+            from toolkit.rl.selector_bc import check_datasets
+
+            check_datasets(cfg.warm_start.datasets, cfg.selector, cfg.sim)
+        else:
+            check_steps(cfg.warm_start.datasets)
+            check_guide(cfg.warm_start.datasets, cfg.guide, cfg.model.obs_normalization)
     return path
 
 
@@ -233,7 +239,12 @@ def warm_start(trainer, cfg: TrainConfig, folder: Path | None, on_bc: Callable |
     from toolkit.rundir import write_episodes
 
     w = cfg.warm_start
-    if cfg.selector.enabled:
+    if cfg.selector.enabled and w.dataset:
+        from toolkit.rl.selector_bc import clone_datasets
+
+        result = clone_datasets(trainer, w.datasets, w.epochs, w.batch_size, w.learning_rate, w.critic, cfg.seed,
+                                w.label_smoothing, cfg.reward_scale)
+    elif cfg.selector.enabled:
         from toolkit.rl.selector_bc import clone_planner
 
         result = clone_planner(trainer, w.expert_decisions, w.epochs, w.batch_size, w.learning_rate, w.critic,

@@ -1,28 +1,41 @@
 """The warm start of a learned frontier selector: the planner's own choices cloned
-online, before PPO (``warm_start.expert_decisions``).
+before PPO, online (``warm_start.expert_decisions``) or from decision datasets
+(``warm_start.dataset``, ``collect --decisions``).
 
-The trainer's decision env runs ``decisions`` steps with every env taking the planner's
-own choice (``DecisionVecEnv.expert``), so the states are the planner's; the actor
-learns them by cross-entropy to that choice over the masked candidates (with a share
-``smoothing`` of the target spread over every real candidate, so that the clone is not
-certain and PPO still tries the others), the critic (if
-asked) the decisions' discounted returns (PPO's discount per decision; episodes cut by
-the time limit are not bootstrapped). With observation normalisation the statistics
-are set from these states first. The report gives the clone's agreement with the
-planner on the states it learned from.
+Online, the trainer's decision env runs ``decisions`` steps with every env taking the
+planner's own choice (``DecisionVecEnv.expert``), so the states are the planner's. From
+a dataset, every recorded decision is a state and its ``planner_choice`` the target (a
+dataset of the selector's planner, its alpha, candidates, interval, spacing, features,
+planner settings and sensors: ``check_datasets``). Either way the actor learns the
+targets by cross-entropy over the masked candidates (with a share ``smoothing`` of the
+target spread over every real candidate, so that the clone is not certain and PPO
+still tries the others), the critic (if asked) the decisions' discounted returns (PPO's
+discount per decision, the rewards times ``reward_scale``; episodes cut by the time
+limit are not bootstrapped). With observation normalisation the statistics are set
+from these states first. The report gives the clone's agreement with the planner on
+the states it learned from.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import torch
 import torch.nn.functional as F
+from tensordict import TensorDict
 
+from toolkit.dataset.reader import RolloutReader
+from toolkit.errors import AutosearchError
+from toolkit.frontier.config import FrontierConfig
 from toolkit.rl.distributions import MaskedCategoricalDistribution
-from toolkit.rl.selector_config import MASK
+from toolkit.rl.selector_config import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
+                                        SELECTOR_SPEC, SelectorConfig)
+from toolkit.settings import to_plain
+from toolkit.sim import observation
 
 
 @dataclasses.dataclass
@@ -49,20 +62,20 @@ def smoothed_cross_entropy(logits: torch.Tensor, mask: torch.Tensor, target: tor
 
 def clone_planner(trainer, decisions: int, epochs: int, batch_size: int, learning_rate: float, critic: bool,
                   seed: int, smoothing: float = 0.0) -> CloneResult:
-    """Clone the planner of ``trainer``'s ``DecisionVecEnv`` into its actor (module doc)."""
+    """Clone the planner of ``trainer``'s ``DecisionVecEnv`` into its actor, online over
+    ``decisions`` steps of every env (module doc)."""
     t0 = time.perf_counter()
-    env, actor, value = trainer.env, trainer.alg.actor, trainer.alg.critic
-    obs_steps, experts, rewards, dones, outs = [], [], [], [], []
+    env = trainer.env
+    obs_steps, experts, rewards, dones = [], [], [], []
     with torch.inference_mode():
         for _ in range(decisions):
             obs = env.get_observations()
             obs_steps.append(obs.clone())
             expert = torch.from_numpy(env.expert.copy())
             experts.append(expert)
-            _, r, d, extras = env.step(expert.float().unsqueeze(-1))
+            _, r, d, _ = env.step(expert.float().unsqueeze(-1))
             rewards.append(r.clone())
             dones.append(d.clone().bool())
-            outs.append(extras["time_outs"].clone())
             trainer.env_steps += env.num_envs * env.sim_steps_per_step
             env.finished = []
     gamma = trainer.rl_cfg["algorithm"]["gamma"]
@@ -71,9 +84,78 @@ def clone_planner(trainer, decisions: int, epochs: int, batch_size: int, learnin
     for s in range(decisions - 1, -1, -1):  # the last steps' returns stop at the recording's end
         acc = rewards[s] + gamma * acc * (~dones[s]).float()
         returns[s] = acc
-    obs_all = torch.cat(obs_steps)
-    expert_all = torch.cat(experts)
-    ret_all = returns.reshape(-1)
+    result = fit_clone(trainer, torch.cat(obs_steps), torch.cat(experts), returns.reshape(-1), epochs, batch_size,
+                       learning_rate, critic, seed, smoothing)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def check_datasets(datasets: Sequence[str | os.PathLike], selector: SelectorConfig, sim_config) -> None:
+    """Refuse warm-start datasets that are not decisions of ``selector``'s planner as it
+    trains (metadata only; ``train`` checks them before any work)."""
+    want = {"method": selector.method, "alpha": selector.alpha, "candidates": selector.candidates,
+            "interval": selector.interval, "spacing": selector.spacing,
+            "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
+    planner = to_plain(FrontierConfig())
+    for dataset in datasets:
+        with RolloutReader(dataset) as reader:
+            meta = reader.metadata
+        have = meta.get("decisions")
+        if not isinstance(have, dict):
+            raise AutosearchError(f"warm-start dataset {str(dataset)!r} holds steps, not decisions: collect the "
+                                  f"selector's with 'autosearch collect --method {selector.method} --alpha "
+                                  f"{selector.alpha:g} --decisions {selector.candidates}'")
+        diff = [f"{k} {have.get(k)!r} (dataset) vs {v!r}" for k, v in want.items() if have.get(k) != v]
+        frontier = (meta.get("policy") or {}).get("frontier")
+        if frontier is not None and {**planner, **frontier} != planner:
+            diff.append("the planner's settings (metadata policy.frontier) differ from the defaults a selector "
+                        "trains with")
+        diff += observation.spec_mismatch(meta.get("sim_config") or {}, sim_config, fields=SELECTOR_SPEC)
+        if diff:
+            raise AutosearchError(f"warm-start dataset {str(dataset)!r} is not the selector's decisions ({diff[0]}): "
+                                  "collect it with the training's selector settings and sensors")
+
+
+def load_decisions(datasets: Sequence[str | os.PathLike], gamma: float, reward_scale: float):
+    """Every decision of ``datasets`` (observations, the planner's choices, discounted
+    returns), as tensors for ``fit_clone``."""
+    groups = {CANDIDATES: [], MASK: [], DECISION: []}
+    targets, returns = [], []
+    for dataset in datasets:
+        with RolloutReader(dataset) as reader:
+            for ep in reader.episodes():
+                n = len(ep)
+                for key in groups:
+                    groups[key].append(ep.observations[key][:n])
+                targets.append(ep.infos["planner_choice"][:n])
+                ret = np.zeros(n)
+                acc = 0.0
+                for s in range(n - 1, -1, -1):  # an episode's end stops its return
+                    acc = float(ep.rewards[s]) * reward_scale + gamma * acc
+                    ret[s] = acc
+                returns.append(ret)
+    obs = TensorDict({k: torch.from_numpy(np.concatenate(v)) for k, v in groups.items()},
+                     batch_size=[sum(len(t) for t in targets)])
+    return obs, torch.from_numpy(np.concatenate(targets)), torch.from_numpy(np.concatenate(returns)).float()
+
+
+def clone_datasets(trainer, datasets: Sequence[str | os.PathLike], epochs: int, batch_size: int,
+                   learning_rate: float, critic: bool, seed: int, smoothing: float, reward_scale: float) -> CloneResult:
+    """Clone the planner's choices recorded in decision ``datasets`` into ``trainer``'s
+    actor (module doc)."""
+    t0 = time.perf_counter()
+    obs, targets, returns = load_decisions(datasets, trainer.rl_cfg["algorithm"]["gamma"], reward_scale)
+    result = fit_clone(trainer, obs, targets, returns, epochs, batch_size, learning_rate, critic, seed, smoothing)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def fit_clone(trainer, obs_all: TensorDict, expert_all: torch.Tensor, ret_all: torch.Tensor, epochs: int,
+              batch_size: int, learning_rate: float, critic: bool, seed: int, smoothing: float) -> CloneResult:
+    """Fit ``trainer``'s actor (and critic) to the decisions ``obs_all``, their targets
+    and returns (module doc)."""
+    t0 = time.perf_counter()
+    actor, value = trainer.alg.actor, trainer.alg.critic
     if getattr(actor, "obs_normalization", False):
         actor.update_normalization(obs_all)
         if critic:

@@ -13,15 +13,15 @@ from __future__ import annotations
 import dataclasses
 
 from toolkit.errors import AutosearchError
-from toolkit.frontier.decision import CANDIDATE_FEATURES
+from toolkit.frontier.decision import CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK
 from toolkit.settings import from_mapping
-
-CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
-
-DECISION_FEATURES = ("elapsed", "searched_100m2", "candidates_log", "cut")
+from toolkit.sim.observation import SPEC_FIELDS
 
 #: The observation groups of a selector, in the order its model reads them.
 GROUPS = (CANDIDATES, MASK, DECISION)
+
+#: What a selector's decisions depend on: not the crops, which it never reads.
+SELECTOR_SPEC = tuple(f for f in SPEC_FIELDS if not f.startswith("crop_"))
 
 
 @dataclasses.dataclass(frozen=True)
