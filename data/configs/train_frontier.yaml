@@ -7,6 +7,9 @@
 # of wall time, the warm start included. A fixed step size: the adaptive schedule
 # raised it to 0.01 on the near-certain clone and the choices' entropy collapsed.
 #   autosearch train --config data/configs/train_frontier.yaml --out runs/ppo_frontier
+# or clone a dataset of camera frontier's decisions instead of the online clone:
+#   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --out datasets/cfe-decisions-train-v0
+#   autosearch train --config data/configs/train_frontier.yaml --warm-start datasets/cfe-decisions-train-v0 --out runs/ppo_frontier
 worlds: ../worlds/procedural.h5
 subt_worlds: ../worlds/subt.h5
 envs: 128

@@ -114,15 +114,70 @@ def test_the_validator_holds_a_decision_dataset_to_its_rules(dataset, tmp_path):
     assert any("episode_0/infos/step must count 0, 5, 10" in p for p in problems)
 
 
+def _set_metadata(folder, **changes):
+    import json
+
+    meta_file = folder / "data" / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    for key, value in changes.items():
+        if isinstance(value, dict):
+            meta[key] = {**meta[key], **value}
+        else:
+            meta[key] = value
+    meta_file.write_text(json.dumps(meta))
+
+
+def test_broken_decision_datasets_are_problem_lines_not_tracebacks(dataset, tmp_path):
+    _, out = dataset
+    floats = tmp_path / "floats-v0"
+    shutil.copytree(out, floats)
+    with h5py.File(floats / "data" / "main_data.hdf5", "r+") as fh:
+        actions = fh["episode_0/actions"][()]
+        del fh["episode_0/actions"]
+        fh["episode_0/actions"] = actions.astype(np.float64)
+    problems = validate(floats).problems
+    assert problems == ["episode_0/actions has dtype float64, must be int64"]
+    text = tmp_path / "text-v0"
+    shutil.copytree(out, text)
+    _set_metadata(text, decisions={"interval": "5"})
+    problems = validate(text).problems
+    assert problems == ["metadata decisions needs candidates and interval >= 1, got 8 and '5'"]
+    r = runner.invoke(app, ["dataset", "info", str(text)])
+    one_line_error(r, "metadata decisions needs candidates and interval >= 1")
+    gone = tmp_path / "gone-v0"
+    shutil.copytree(out, gone)
+    _set_metadata(gone, decisions=None)
+    assert validate(gone).problems == ["metadata decisions must be an object (the selector's settings and feature names)"]
+
+
+def test_a_decision_episode_may_end_on_a_decision_step_and_exports_its_own_steps(banks, tmp_path):
+    import dataclasses
+
+    from toolkit.dataset.export import export_d4rl
+
+    cfg = decision_config(banks)
+    cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, max_steps=30), episodes=3)
+    out = tmp_path / "even-v0"
+    collect(cfg, None, out)
+    assert validate(out).ok, validate(out).problems
+    with RolloutReader(out) as r:
+        steps = [r.episode(k).infos["step"].tolist() for k in range(len(r))]
+    assert steps[0] == [0, 5, 10, 15, 20, 25, 30]  # the time limit falls on a decision: no empty decision
+    export_d4rl(out, tmp_path / "flat.h5")
+    with h5py.File(tmp_path / "flat.h5") as fh:
+        assert fh["infos/step"][:6].tolist() == steps[0][:6]  # the simulator's steps, not the row's
+
+
 @pytest.mark.parametrize("args, words", [
-    (["--method", "random"], "--decisions records the decisions of camera-frontier"),
-    (["--method", "camera-frontier", "--alpha-range", "0.25", "0.75"], "give --alpha A"),
-    (["--method", "camera-frontier", "--alpha", "0.5", "--expert", "map-frontier"], "leave --expert and --guide out"),
+    (["--method", "random", "--decisions", "8"], "--decisions records the decisions of camera-frontier"),
+    (["--method", "camera-frontier", "--alpha", "0.5", "--decisions", "0"], "--decisions 0: give the most"),
+    (["--method", "camera-frontier", "--alpha-range", "0.25", "0.75", "--decisions", "8"], "give --alpha A"),
+    (["--method", "camera-frontier", "--alpha", "0.5", "--expert", "map-frontier", "--decisions", "8"],
+     "leave --expert and --guide out"),
 ])
 def test_collections_of_decisions_they_cannot_record_are_one_line(banks, tmp_path, args, words):
     out = tmp_path / "d-v0"
-    r = runner.invoke(app, ["collect", "--worlds", str(banks[0]), "--episodes", "1", "--decisions", "8", *args,
-                            "--out", str(out)])
+    r = runner.invoke(app, ["collect", "--worlds", str(banks[0]), "--episodes", "1", *args, "--out", str(out)])
     one_line_error(r, words)
     assert not out.exists()
 

@@ -135,6 +135,9 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
             raise AutosearchError(f"config {str(protocol)!r}: 'guide' must be a mapping of guide settings")
         settings["guide"] = {**base, "method": guide}
     if decisions is not None:  # --decisions K keeps the protocol's other decision settings
+        if not isinstance(decisions, int) or decisions < 1:
+            raise AutosearchError(f"--decisions {decisions!r}: give the most candidates a decision shows, 1 or more "
+                                  "(leave it out to record steps)")
         base = settings.get("decisions") or {}
         if not isinstance(base, dict):
             raise AutosearchError(f"config {str(protocol)!r}: 'decisions' must be a mapping of decision settings")

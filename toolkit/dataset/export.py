@@ -13,7 +13,8 @@ Layout (format ``autosearch.d4rl`` version 1)::
     terminals            (N,) bool (collision)   timeouts (N,) bool (time limit)
     infos/<key>          (N, ...) the state at each row's observation (pose, searched_m2,
                          coverage, world, alpha, artifacts_found, and expert_action and
-                         guide where recorded), plus infos/episode and infos/step (int32)
+                         guide where recorded), plus infos/episode and infos/step (int32;
+                         a decision dataset keeps its own step, the simulator's)
 
 Root attributes: ``format``, ``format_version``, ``dataset_id``, ``metadata`` (the
 source's metadata.json). Written to a temporary file and renamed.
@@ -134,8 +135,9 @@ def export_d4rl(path: str | os.PathLike, out: str | os.PathLike, obs_layout: str
                 rewards[sl] = ep.rewards
                 terminals[sl] = ep.terminations
                 timeouts[sl] = ep.truncations
+                # a decision dataset's own step (the simulator's) is kept
                 extra = {"episode": np.full(t, k, np.int32), "step": np.arange(t, dtype=np.int32)}
-                for key, value in {**{kk: vv[:t] for kk, vv in ep.infos.items()}, **extra}.items():
+                for key, value in {**extra, **{kk: vv[:t] for kk, vv in ep.infos.items()}}.items():
                     if key not in infos:
                         infos[key] = _create(fh, f"infos/{key}", (n, *value.shape[1:]), value.dtype)
                     infos[key][sl] = value

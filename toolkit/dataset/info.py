@@ -7,7 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
+from toolkit.errors import AutosearchError
 from toolkit.sim.config import saved_value
 
 
@@ -16,6 +18,9 @@ def dataset_info(path: str | os.PathLike) -> dict[str, Any]:
     episodes, steps, mean and max search speed (m²/s), mean coverage and collisions."""
     with RolloutReader(path) as r:
         meta = r.metadata
+        if "decisions" in meta and schema.decision_problem(meta["decisions"]):
+            raise AutosearchError(f"{str(r.files.root)!r}: {schema.decision_problem(meta['decisions'])}: run "
+                                  "'autosearch dataset validate' for every problem")
         attrs = [r.attrs(k) for k in range(len(r))]
         size_bytes = sum(p.stat().st_size for p in r.files.data.rglob("*") if p.is_file())
     steps = int(sum(a.get("total_steps", 0) for a in attrs))

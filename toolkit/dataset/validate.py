@@ -160,7 +160,8 @@ def _check_metadata(meta: dict[str, Any], root: Path, problems: _Problems, notes
         if problem:
             problems.add(problem)
             decisions = None
-    expected_spaces = (schema.decision_spaces(decisions) if decisions else
+    # a corrupt decisions entry: the stored spaces, not the simulator's steps
+    expected_spaces = (schema.decision_spaces(decisions) if decisions else None if "decisions" in meta else
                        (schema.observation_space(config), schema.action_space(config)) if config is not None else None)
     spaces = []
     for j, key in enumerate(("observation_space", "action_space")):
@@ -378,7 +379,7 @@ def check_episode(group: h5py.Group, k: int, observation_space, action_space, n_
 def _interval(meta: dict[str, Any]) -> int | None:
     """A decision dataset's steps between decisions (None: a dataset of steps)."""
     decisions = meta.get("decisions")
-    return decisions.get("interval") if isinstance(decisions, dict) else None
+    return None if "decisions" not in meta or schema.decision_problem(decisions) else decisions["interval"]
 
 
 def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int, problems: _Problems,
@@ -394,6 +395,7 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
     if "seed" not in attrs:
         problems.add(f"{where}: attribute seed is missing")
     obs_space, act_space = spaces
+    read = {}
     obs = group.get("observations")
     if not isinstance(obs, h5py.Group):
         problems.add(f"{where}/observations is missing (a group with one array per observation key)")
@@ -404,10 +406,10 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
             problems.add(f"{where}/observations/{key} is not in the observation space ({', '.join(sorted(want))})")
         for key in sorted(want):
             dtype, shape, low, high = schema.space_arrays(obs_space["subspaces"][key])
-            _check_array(group, f"observations/{key}", where, n + 1, shape, dtype, problems, low, high)
+            read[key] = _check_array(group, f"observations/{key}", where, n + 1, shape, dtype, problems, low, high)
     if act_space is not None:
         dtype, shape, low, high = schema.space_arrays(act_space)
-        _check_array(group, "actions", where, n, shape, dtype, problems, low, high)
+        read["actions"] = _check_array(group, "actions", where, n, shape, dtype, problems, low, high)
     _check_array(group, "rewards", where, n, (), np.dtype("float32"), problems)
     term = _check_array(group, "terminations", where, n, (), np.dtype("bool"), problems)
     trunc = _check_array(group, "truncations", where, n, (), np.dtype("bool"), problems)
@@ -439,26 +441,24 @@ def _check_episode(group: h5py.Group, where: str, k: int, spaces, n_worlds: int,
                 problems.add(f"{where}/infos/guide has values outside [-1, 1] or a goal flag (its last column) "
                              "other than 0 or 1")
     if interval is not None:
-        _check_decisions(group, where, n, interval, infos_read, problems)
+        _check_decisions(where, n, interval, read.get("candidate_mask"), read.get("actions"), infos_read, problems)
     return n
 
 
-def _check_decisions(group: h5py.Group, where: str, n: int, interval: int, infos: dict, problems: _Problems) -> None:
-    """A decision episode's own rules (module doc), on arrays already checked for shape."""
+def _check_decisions(where: str, n: int, interval: int, mask, actions, infos: dict, problems: _Problems) -> None:
+    """A decision episode's own rules (module doc), on the arrays already read and
+    checked for shape and dtype (None: unreadable or malformed, reported already)."""
     step, choice = infos.get("step"), infos.get("planner_choice")
-    mask = group.get("observations/candidate_mask")
-    actions = group.get("actions")
     if step is not None:
         want = np.arange(n) * interval
         last = int(step[-1]) - int(step[-2]) if n >= 1 else 0
         if not np.array_equal(step[:-1], want) or not 1 <= last <= interval:
             problems.add(f"{where}/infos/step must count 0, {interval}, {2 * interval}, ... (one decision every "
                          f"{interval} steps) and end at most {interval} steps after the last decision")
-    if not isinstance(mask, h5py.Dataset) or mask.shape[:1] != (n + 1,) or mask.ndim != 2:
+    if mask is None:
         return
-    m = mask[()] > 0.5
-    for name, picks, rows in (("actions", actions[()] if isinstance(actions, h5py.Dataset) else None, n),
-                              ("infos/planner_choice", choice, n + 1)):
+    m = mask > 0.5
+    for name, picks, rows in (("actions", actions, n), ("infos/planner_choice", choice, n + 1)):
         if picks is None or picks.shape != (rows,) or picks.min(initial=0) < 0 or picks.max(initial=0) >= m.shape[1]:
             continue  # its shape and bounds are reported already
         if not m[np.arange(rows), picks].all():
