@@ -50,6 +50,11 @@ CANDIDATE_FEATURES = ("path_m", "path_d", "line_m", "bearing_cos", "bearing_sin"
 #: candidates) / 7, 1 where the candidates were cut to K).
 CANDIDATES, MASK, DECISION = "candidates", "candidate_mask", "decision"
 DECISION_FEATURES = ("elapsed", "searched_100m2", "candidates_log", "cut")
+#: What a privileged critic also reads (``selector.privileged_critic``), from the ground
+#: truth the robot does not have: the world's reachable area and what of it is not yet
+#: searched, in hundreds of m².
+PRIVILEGED = "privileged"
+PRIVILEGED_FEATURES = ("reachable_100m2", "unsearched_100m2")
 
 #: The alphas of the ``f_*`` and ``best_*`` features.
 FEATURE_ALPHAS = (0.25, 0.5, 0.75)

@@ -14,6 +14,7 @@ from toolkit.frontier.guide import GuideConfig
 from toolkit.memory import check_fits
 from toolkit.rl.curriculum import CurriculumConfig
 from toolkit.rl.selector_config import GROUPS as SELECTOR_GROUPS
+from toolkit.rl.selector_config import critic_groups as selector_critic_groups
 from toolkit.rl.selector_config import SelectorConfig, group_shapes
 from toolkit.rollout.config import MAX_ENVS, read_yaml
 from toolkit.settings import config_relative, from_mapping, merge, to_plain
@@ -316,7 +317,7 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
         model.update(class_name="toolkit.rl.models:RecurrentSearchModel", rnn_type=m.rnn,
                      rnn_hidden_dim=m.rnn_hidden_dim)
     p = cfg.ppo
-    groups = observation.policy_groups(cfg.sim)
+    groups = critic_groups = observation.policy_groups(cfg.sim)
     gamma = p.gamma
     if cfg.selector.enabled:
         sel = cfg.selector
@@ -326,11 +327,12 @@ def rsl_rl_config(cfg: TrainConfig) -> dict[str, Any]:
                  "layers": sel.layers, "activation": m.activation, "obs_normalization": m.obs_normalization}
         feed_forward = model
         groups = SELECTOR_GROUPS
+        critic_groups = selector_critic_groups(sel)
         gamma = p.gamma ** sel.interval  # a decision lasts interval steps
     return {
         "num_steps_per_env": p.num_steps_per_env,
         "save_interval": cfg.checkpoint_every,
-        "obs_groups": {"actor": list(groups), "critic": list(groups)},
+        "obs_groups": {"actor": list(groups), "critic": list(critic_groups)},
         "algorithm": {"class_name": "PPO", "learning_rate": p.learning_rate, "num_learning_epochs": p.num_learning_epochs,
                       "num_mini_batches": p.num_mini_batches, "schedule": p.schedule, "desired_kl": p.desired_kl,
                       "clip_param": p.clip_param, "gamma": gamma, "lam": p.lam, "entropy_coef": p.entropy_coef,

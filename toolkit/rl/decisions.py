@@ -23,8 +23,16 @@ from tensordict import TensorDict
 from toolkit.frontier import decision
 from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.policy import FrontierPolicy
-from toolkit.rl.selector_config import CANDIDATES, DECISION, DECISION_FEATURES, MASK, SelectorConfig
+from toolkit.rl.selector_config import (CANDIDATES, DECISION, DECISION_FEATURES, MASK, PRIVILEGED,
+                                        PRIVILEGED_FEATURES, SelectorConfig)
 from toolkit.sim.batch import BatchSim
+
+def privileged_features(reachable_m2: np.ndarray, searched_m2: np.ndarray) -> np.ndarray:
+    """``PRIVILEGED_FEATURES`` (float32 (N, 2)) of worlds with ``reachable_m2`` where
+    ``searched_m2`` is searched."""
+    reach = np.asarray(reachable_m2, np.float64)
+    return np.stack([reach / 100.0, np.maximum(reach - searched_m2, 0.0) / 100.0], axis=-1).astype(np.float32)
+
 
 class SelectorDriver:
     """The planner of ``cfg`` over ``sim`` with decisions laid open (module doc).
@@ -44,12 +52,15 @@ class SelectorDriver:
         n = sim.num_envs
         self._dec = tuple(decision.allocate(n, cfg.candidates) for _ in range(2))
         self._glob = tuple(np.zeros((n, len(DECISION_FEATURES)), np.float32) for _ in range(2))
+        self._priv = tuple(np.zeros((n, len(PRIVILEGED_FEATURES)), np.float32) for _ in range(2))
         self._cpu = torch.device(device).type == "cpu"
         # on the CPU the groups are views of the kernel's arrays; elsewhere copies
         self._td = tuple(
             TensorDict({CANDIDATES: torch.from_numpy(d.feats), MASK: torch.from_numpy(d.mask),
-                        DECISION: torch.from_numpy(g)}, batch_size=[n]).to(device)
-            for d, g in zip(self._dec, self._glob))
+                        DECISION: torch.from_numpy(g),
+                        **({PRIVILEGED: torch.from_numpy(q)} if cfg.privileged_critic else {})},
+                       batch_size=[n]).to(device)
+            for d, g, q in zip(self._dec, self._glob, self._priv))
         self._next = 0
         self.last = self._dec[0]
         """The ``Decisions`` last observed."""
@@ -73,8 +84,13 @@ class SelectorDriver:
         glob[:, 3] = dec.count > self.cfg.candidates
         self.last, self.last_global = dec, glob
         td = self._td[j]
+        groups = [(CANDIDATES, dec.feats), (MASK, dec.mask), (DECISION, glob)]
+        if self.cfg.privileged_critic:
+            priv = self._priv[j]
+            priv[:] = privileged_features(sim.store.reachable_m2[sim.world], glob[:, 1] * 100.0)
+            groups.append((PRIVILEGED, priv))
         if not self._cpu:
-            for key, a in ((CANDIDATES, dec.feats), (MASK, dec.mask), (DECISION, glob)):
+            for key, a in groups:
                 td[key].copy_(torch.from_numpy(a))
         return td
 

@@ -8,7 +8,9 @@ Observation groups (batch first, float32):
 - ``candidate_mask`` [N, K]: 1 for a real candidate, 0 for padding (every row holds
   at least one real candidate);
 - ``decision`` [N, G]: what holds for the whole decision (elapsed fraction, area
-  searched so far, ...).
+  searched so far, ...);
+- ``privileged`` [N, P], where the model's groups name it (a privileged critic's):
+  ground truth appended to the decision's features.
 
 Every candidate becomes a token (an MLP of its features), the decision one more
 token; layers of self-attention mix them, padding masked out, with no positional
@@ -29,7 +31,7 @@ from rsl_rl.modules import EmpiricalNormalization
 from rsl_rl.utils import resolve_class, resolve_nn_activation
 from tensordict import TensorDict
 
-from toolkit.rl.selector_config import CANDIDATES, DECISION, MASK
+from toolkit.rl.selector_config import CANDIDATES, DECISION, MASK, PRIVILEGED
 
 
 class SetAttentionLayer(nn.Module):
@@ -98,9 +100,10 @@ class CandidateSelector(nn.Module):
         missing = [g for g in (CANDIDATES, MASK, DECISION) if g not in groups]
         if missing:
             raise ValueError(f"CandidateSelector needs observation groups {missing} in obs_groups[{obs_set!r}]")
-        self.obs_groups = [CANDIDATES, MASK, DECISION]
+        self.privileged = PRIVILEGED in groups
+        self.obs_groups = [CANDIDATES, MASK, DECISION] + ([PRIVILEGED] if self.privileged else [])
         k, f = int(obs[CANDIDATES].shape[1]), int(obs[CANDIDATES].shape[2])
-        g = int(obs[DECISION].shape[-1])
+        g = int(obs[DECISION].shape[-1]) + (int(obs[PRIVILEGED].shape[-1]) if self.privileged else 0)
         self.num_candidates = k
         self.obs_normalization = obs_normalization
         self.cand_normalizer = EmpiricalNormalization(f) if obs_normalization else nn.Identity()
@@ -117,8 +120,12 @@ class CandidateSelector(nn.Module):
             self.distribution = None
             self.head = nn.Sequential(nn.Linear(dim, dim), act, nn.Linear(dim, output_dim))
 
+    def _decision(self, obs: TensorDict) -> torch.Tensor:
+        """The decision token's features: the decision's, then the privileged ones."""
+        return torch.cat([obs[DECISION], obs[PRIVILEGED]], dim=-1) if self.privileged else obs[DECISION]
+
     def _inputs(self, obs: TensorDict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        return self.cand_normalizer(obs[CANDIDATES]), obs[MASK], self.decision_normalizer(obs[DECISION])
+        return self.cand_normalizer(obs[CANDIDATES]), obs[MASK], self.decision_normalizer(self._decision(obs))
 
     def scores(self, obs: TensorDict) -> torch.Tensor:
         """The actor's output [N, 2K]: each candidate's logit, then the mask."""
@@ -172,7 +179,7 @@ class CandidateSelector(nn.Module):
         """Running statistics of the real candidates' and the decision's features."""
         if self.obs_normalization:
             self.cand_normalizer.update(obs[CANDIDATES][obs[MASK] > 0.5])
-            self.decision_normalizer.update(obs[DECISION])
+            self.decision_normalizer.update(self._decision(obs))
 
     def as_onnx(self) -> nn.Module:
         return SelectorExport(self)

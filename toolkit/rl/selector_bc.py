@@ -32,8 +32,9 @@ from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.frontier.config import FrontierConfig
 from toolkit.rl.distributions import MaskedCategoricalDistribution
+from toolkit.rl.decisions import privileged_features
 from toolkit.rl.selector_config import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
-                                        SELECTOR_SPEC, SelectorConfig)
+                                        PRIVILEGED, SELECTOR_SPEC, SelectorConfig)
 from toolkit.settings import to_plain
 from toolkit.sim import observation
 
@@ -116,17 +117,23 @@ def check_datasets(datasets: Sequence[str | os.PathLike], selector: SelectorConf
                                   "collect it with the training's selector settings and sensors")
 
 
-def load_decisions(datasets: Sequence[str | os.PathLike], gamma: float, reward_scale: float):
+def load_decisions(datasets: Sequence[str | os.PathLike], gamma: float, reward_scale: float,
+                   privileged: bool = False):
     """Every decision of ``datasets`` (observations, the planner's choices, discounted
-    returns), as tensors for ``fit_clone``."""
+    returns), as tensors for ``fit_clone``; with ``privileged``, a privileged critic's
+    features too, from the worlds' reachable areas and the infos' searched m²."""
     groups = {CANDIDATES: [], MASK: [], DECISION: []}
+    priv = []
     targets, returns = [], []
     for dataset in datasets:
         with RolloutReader(dataset) as reader:
+            reach = np.array([float(w["reachable_area_m2"]) for w in reader.metadata["worlds"]])
             for ep in reader.episodes():
                 n = len(ep)
                 for key in groups:
                     groups[key].append(ep.observations[key][:n])
+                if privileged:
+                    priv.append(privileged_features(reach[ep.infos["world"][:n]], ep.infos["searched_m2"][:n]))
                 targets.append(ep.infos["planner_choice"][:n])
                 ret = np.zeros(n)
                 acc = 0.0
@@ -134,6 +141,8 @@ def load_decisions(datasets: Sequence[str | os.PathLike], gamma: float, reward_s
                     acc = float(ep.rewards[s]) * reward_scale + gamma * acc
                     ret[s] = acc
                 returns.append(ret)
+    if privileged:
+        groups[PRIVILEGED] = priv
     obs = TensorDict({k: torch.from_numpy(np.concatenate(v)) for k, v in groups.items()},
                      batch_size=[sum(len(t) for t in targets)])
     return obs, torch.from_numpy(np.concatenate(targets)), torch.from_numpy(np.concatenate(returns)).float()
@@ -144,7 +153,8 @@ def clone_datasets(trainer, datasets: Sequence[str | os.PathLike], epochs: int, 
     """Clone the planner's choices recorded in decision ``datasets`` into ``trainer``'s
     actor (module doc)."""
     t0 = time.perf_counter()
-    obs, targets, returns = load_decisions(datasets, trainer.rl_cfg["algorithm"]["gamma"], reward_scale)
+    obs, targets, returns = load_decisions(datasets, trainer.rl_cfg["algorithm"]["gamma"], reward_scale,
+                                           trainer.cfg.selector.privileged_critic)
     result = fit_clone(trainer, obs, targets, returns, epochs, batch_size, learning_rate, critic, seed, smoothing)
     result.seconds = time.perf_counter() - t0
     return result

@@ -13,7 +13,8 @@ from __future__ import annotations
 import dataclasses
 
 from toolkit.errors import AutosearchError
-from toolkit.frontier.decision import CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK
+from toolkit.frontier.decision import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
+                                      PRIVILEGED, PRIVILEGED_FEATURES)
 from toolkit.settings import from_mapping
 from toolkit.sim.observation import SPEC_FIELDS
 
@@ -47,6 +48,10 @@ class SelectorConfig:
     """Attention heads."""
     layers: int = 2
     """Self-attention layers."""
+    privileged_critic: bool = False
+    """The critic also reads ``PRIVILEGED_FEATURES`` (the world's reachable area and what
+    of it is left to search: ground truth the actor never sees), so that its values
+    need not guess how much a world holds."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):
@@ -69,7 +74,15 @@ class SelectorConfig:
 def group_shapes(cfg: SelectorConfig) -> dict[str, tuple[int, ...]]:
     """Each observation group's shape per env."""
     k = cfg.candidates
-    return {CANDIDATES: (k, len(CANDIDATE_FEATURES)), MASK: (k,), DECISION: (len(DECISION_FEATURES),)}
+    shapes = {CANDIDATES: (k, len(CANDIDATE_FEATURES)), MASK: (k,), DECISION: (len(DECISION_FEATURES),)}
+    if cfg.privileged_critic:
+        shapes[PRIVILEGED] = (len(PRIVILEGED_FEATURES),)
+    return shapes
+
+
+def critic_groups(cfg: SelectorConfig) -> tuple[str, ...]:
+    """The observation groups a selector's critic reads."""
+    return GROUPS + ((PRIVILEGED,) if cfg.privileged_critic else ())
 
 
 def checkpoint_selector(ckpt: dict) -> SelectorConfig:
