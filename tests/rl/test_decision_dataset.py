@@ -296,3 +296,11 @@ def test_shards_of_a_decision_collection_merge_into_the_one_run(dataset, banks, 
     for a, b in zip(merged, one):
         for key, value in b.arrays().items():
             np.testing.assert_array_equal(a.arrays()[key], value, err_msg=key)
+
+
+def test_validate_and_info_count_decisions(dataset):
+    _, out = dataset
+    r = runner.invoke(app, ["dataset", "validate", str(out)])
+    assert r.exit_code == 0 and r.stdout.strip().endswith("6 episodes, 42 decisions"), r.output
+    r = runner.invoke(app, ["dataset", "info", str(out)])
+    assert r.exit_code == 0 and "42 decisions" in r.stdout and "deciding among up to 8 candidates every 5 steps" in r.stdout

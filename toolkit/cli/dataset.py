@@ -164,7 +164,8 @@ def dataset_validate(
         of = f" of {report.planned}" if report.planned is not None else ""
         state = (f", incomplete ({report.episodes}{of} episodes: the collection was interrupted; continue it with "
                  "'autosearch collect ... --resume')")
-    say(f"{path}: valid{state}, {report.episodes} episodes, {report.steps:,} transitions")
+    say(f"{path}: valid{state}, {report.episodes} episodes, {report.steps:,} "
+        f"{'decisions' if report.decisions else 'transitions'}")
 
 
 @command(dataset_app, "merge")

@@ -60,6 +60,8 @@ class Report:
     """The collection finished (metadata ``collection.complete``); None: not recorded."""
     planned: int | None = None
     """Episodes the collection planned (``collection.episodes_planned``)."""
+    decisions: bool = False
+    """A decision dataset: its steps are decisions (metadata ``decisions``)."""
 
     @property
     def ok(self) -> bool:
@@ -90,6 +92,7 @@ def validate(path: str | os.PathLike, max_problems: int = 100) -> Report:
         report.problems.append(str(exc))
         return report
     spaces = _check_metadata(meta, files.root, problems, report.notes)
+    report.decisions = "decisions" in meta
     collection = meta.get("collection") if isinstance(meta.get("collection"), dict) else {}
     if isinstance(collection.get("complete"), bool):
         report.complete = collection["complete"]
