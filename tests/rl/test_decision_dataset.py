@@ -171,6 +171,8 @@ def test_a_decision_episode_may_end_on_a_decision_step_and_exports_its_own_steps
 @pytest.mark.parametrize("args, words", [
     (["--method", "random", "--decisions", "8"], "--decisions records the decisions of camera-frontier"),
     (["--method", "camera-frontier", "--alpha", "0.5", "--decisions", "0"], "--decisions 0: give the most"),
+    (["--method", "camera-frontier", "--alpha", "0.5", "--decisions", "8", "--set", "decisions=3"],
+     "settings: 'decisions' must be a mapping of decision settings"),
     (["--method", "camera-frontier", "--alpha-range", "0.25", "0.75", "--decisions", "8"], "give --alpha A"),
     (["--method", "camera-frontier", "--alpha", "0.5", "--expert", "map-frontier", "--decisions", "8"],
      "leave --expert and --guide out"),

@@ -132,7 +132,7 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
     if guide is not None:  # --guide METHOD keeps the protocol's other guide settings
         base = settings.get("guide") or {}
         if not isinstance(base, dict):
-            raise AutosearchError(f"config {str(protocol)!r}: 'guide' must be a mapping of guide settings")
+            raise AutosearchError(f"{where}: 'guide' must be a mapping of guide settings (e.g. --set guide.clearance=0.3)")
         settings["guide"] = {**base, "method": guide}
     if decisions is not None:  # --decisions K keeps the protocol's other decision settings
         if not isinstance(decisions, int) or decisions < 1:
@@ -140,7 +140,8 @@ def build_collect_config(method: str, protocol: str | os.PathLike | None = None,
                                   "(leave it out to record steps)")
         base = settings.get("decisions") or {}
         if not isinstance(base, dict):
-            raise AutosearchError(f"config {str(protocol)!r}: 'decisions' must be a mapping of decision settings")
+            raise AutosearchError(f"{where}: 'decisions' must be a mapping of decision settings (e.g. --set "
+                                  "decisions.interval=10)")
         settings["decisions"] = {**base, "candidates": decisions}
     if "episodes" in settings:
         per_world = convert(settings["episodes"], int, f"{where}.episodes")
