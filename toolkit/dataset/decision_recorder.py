@@ -83,9 +83,10 @@ class DecisionRecorder(Observer):
         self.terminations[e, rows] = sim.terminated[e]
         self.truncations[e, rows] = sim.truncated[e]
         ended = sim.terminated[e] | sim.truncated[e]
-        nxt = e[ended | (sim.t[e] % self.interval == 0)]
+        due = sim.t[e] % self.interval == 0  # the next decision is at this state
+        nxt = e[ended | due]
         self._state(nxt, self.row[nxt] + 1)  # the next decision's state, or the final one
-        self.row[e[~ended & (sim.t[e] % self.interval == 0)]] += 1
+        self.row[e[~ended & due]] += 1
 
     def finished(self, ends, obs, sim: BatchSim) -> None:
         slots = np.array([end.slot for end in ends], np.int64)

@@ -32,6 +32,7 @@ from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.frontier.config import FrontierConfig
 from toolkit.rl.distributions import MaskedCategoricalDistribution
+from toolkit.rl.bc import discounted_returns
 from toolkit.rl.decisions import privileged_features
 from toolkit.rl.selector_config import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
                                         PRIVILEGED, SELECTOR_SPEC, SelectorConfig)
@@ -135,12 +136,7 @@ def load_decisions(datasets: Sequence[str | os.PathLike], gamma: float, reward_s
                 if privileged:
                     priv.append(privileged_features(reach[ep.infos["world"][:n]], ep.infos["searched_m2"][:n]))
                 targets.append(ep.infos["planner_choice"][:n])
-                ret = np.zeros(n)
-                acc = 0.0
-                for s in range(n - 1, -1, -1):  # an episode's end stops its return
-                    acc = float(ep.rewards[s]) * reward_scale + gamma * acc
-                    ret[s] = acc
-                returns.append(ret)
+                returns.append(discounted_returns(ep.rewards.astype(np.float64) * reward_scale, gamma))
     if privileged:
         groups[PRIVILEGED] = priv
     obs = TensorDict({k: torch.from_numpy(np.concatenate(v)) for k, v in groups.items()},
