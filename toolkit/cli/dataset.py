@@ -126,7 +126,8 @@ def dataset_info(
     say(info["description"])
     d = info["decisions"]
     unit = "transition" if d is None else "decision"
-    deciding = "" if d is None else f"deciding among up to {d.get('candidates')} candidates every {d.get('interval')} steps, "
+    deciding = "" if d is None else (f"deciding among up to {d.get('candidates')} candidates every {d.get('interval')} "
+                                     f"steps, driven by the {d.get('driver', 'planner')}, ")
     say(f"{info['episodes']} episodes, {info['steps']:,} {unit}s, {info['size_mb']:.1f} MB "
         f"({info['bytes_per_transition']:.0f} B/{unit}); policy {info['policy']} {deciding}"
         f"{'' if info['expert'] is None else 'labelled by ' + info['expert'] + ', '}"

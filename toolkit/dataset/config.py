@@ -10,6 +10,7 @@ from typing import Any
 
 from toolkit.dataset import schema
 from toolkit.errors import AutosearchError
+from toolkit.frontier.decision import DRIVERS
 from toolkit.frontier.guide import GuideConfig
 from toolkit.memory import check_fits
 from toolkit.methods import get_method, method_names
@@ -36,10 +37,15 @@ class DecisionRecording:
     spacing: float = 2.0
     """Candidates kept after the planner's choices lie this far apart, m (a selector's
     ``selector.spacing``)."""
+    driver: str = "planner"
+    """Who drives to each choice (a selector's ``selector.driver``): ``planner`` or
+    ``guide``."""
 
     def __post_init__(self) -> None:
         if self.candidates < 0 or self.interval < 1 or not self.spacing >= 0:
             raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1 and spacing >= 0")
+        if self.driver not in DRIVERS:
+            raise AutosearchError(f"decisions.driver {self.driver!r}: use {' or '.join(DRIVERS)}")
 
     @property
     def enabled(self) -> bool:

@@ -65,6 +65,8 @@ def check_compatible(readers: Sequence[RolloutReader]) -> None:
             a, b = first.metadata.get(key), r.metadata.get(key)
             if key == "sim_config":  # a dataset from before a setting existed has its old value
                 a, b = with_added(a), with_added(b)
+            if key == "decisions":
+                a, b = schema.decision_settings(a), schema.decision_settings(b)
             if a != b:
                 diff = ""
                 if key == "sim_config":

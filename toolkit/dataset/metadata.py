@@ -48,7 +48,7 @@ def decisions_entry(cfg: CollectConfig) -> dict[str, Any]:
     d = cfg.decisions
     return {"method": cfg.method, "alpha": float(cfg.alpha_range[0]) if cfg.method in ("camera-frontier",
                                                                                          "map-frontier") else None,
-            "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing,
+            "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing, "driver": d.driver,
             "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
 
 

@@ -157,6 +157,16 @@ def decision_spaces(decisions: dict[str, Any]) -> tuple[dict[str, Any], dict[str
     return {"type": "Dict", "subspaces": sub}, discrete(k)
 
 
+#: Entries of metadata ``decisions`` added after decision datasets were first written,
+#: with the value a dataset without one was collected with.
+DECISION_DEFAULTS = {"driver": "planner"}
+
+
+def decision_settings(decisions: Any) -> Any:
+    """A metadata ``decisions`` entry with ``DECISION_DEFAULTS`` where it has none."""
+    return {**DECISION_DEFAULTS, **decisions} if isinstance(decisions, dict) else decisions
+
+
 def decision_problem(decisions: Any) -> str | None:
     """Why a metadata ``decisions`` entry cannot describe a decision dataset (None: it can)."""
     if not isinstance(decisions, dict):

@@ -56,6 +56,10 @@ DECISION_FEATURES = ("elapsed", "searched_100m2", "candidates_log", "cut")
 PRIVILEGED = "privileged"
 PRIVILEGED_FEATURES = ("reachable_100m2", "unsearched_100m2")
 
+#: Who drives to the chosen candidate: the planner's own follower, or ``guide-follower``'s
+#: controller over a frontier guide's plan (``SelectorConfig.driver``).
+DRIVERS = ("planner", "guide")
+
 #: The alphas of the ``f_*`` and ``best_*`` features.
 FEATURE_ALPHAS = (0.25, 0.5, 0.75)
 FEATURE_ALPHAS_ARRAY = np.array(FEATURE_ALPHAS)

@@ -10,6 +10,10 @@ chooses by its own score at ``alpha``. With ``interval`` the planner's
 ``replan_interval`` (10 steps = 5 s), a selector that always takes the planner's own
 choice (``expert``) drives as the planner does, with its periodic plans on the
 decisions' clock.
+
+With ``driver: guide`` the planner is a frontier guide's and ``guide-follower``'s
+controller drives its path (``toolkit.frontier.follower``): the expert is then
+``guide-follower`` with the guide replanning every ``interval`` steps.
 """
 
 from __future__ import annotations
@@ -22,6 +26,9 @@ from tensordict import TensorDict
 
 from toolkit.frontier import decision
 from toolkit.frontier.config import FrontierConfig
+from toolkit.frontier.follower import follow_action
+from toolkit.frontier.guide import FrontierGuide, GuideConfig
+from toolkit.frontier.passage import NarrowPass
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.rl.selector_config import (CANDIDATES, DECISION, DECISION_FEATURES, MASK, PRIVILEGED,
                                         PRIVILEGED_FEATURES, SelectorConfig)
@@ -47,8 +54,16 @@ class SelectorDriver:
         if not cfg.enabled:
             raise ValueError("SelectorDriver needs a selector method")
         self.cfg = cfg
-        planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)
-        self.planner = FrontierPolicy(sim, cfg.method, (cfg.alpha, cfg.alpha), planner_cfg)
+        self.guide = None
+        if cfg.driver == "guide":
+            self.guide = FrontierGuide(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha,
+                                                        replan_interval=cfg.interval), frontier)
+            self.planner = self.guide.planner
+            self._safety = NarrowPass(sim, self.planner)
+            self._limits = (sim.config.v_max, sim.config.w_max)
+        else:
+            planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)
+            self.planner = FrontierPolicy(sim, cfg.method, (cfg.alpha, cfg.alpha), planner_cfg)
         n = sim.num_envs
         self._dec = tuple(decision.allocate(n, cfg.candidates) for _ in range(2))
         self._glob = tuple(np.zeros((n, len(DECISION_FEATURES)), np.float32) for _ in range(2))
@@ -69,7 +84,11 @@ class SelectorDriver:
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         ids = np.asarray(env_ids, np.int64)
-        self.planner.begin_episodes(ids, np.zeros(len(ids), np.uint64))  # a fixed alpha draws nothing
+        if self.guide is not None:
+            self.guide.begin_episodes(ids)
+            self._safety.begin_episodes(ids)
+        else:
+            self.planner.begin_episodes(ids, np.zeros(len(ids), np.uint64))  # a fixed alpha draws nothing
 
     def observe(self, sim: BatchSim, rows: np.ndarray) -> TensorDict:
         """The decisions of the envs of ``rows`` (bool (N,)) as observation groups."""
@@ -101,4 +120,7 @@ class SelectorDriver:
         decision.force(self.planner, self.last, rows, picks)
 
     def act(self, sim: BatchSim) -> np.ndarray:
-        return self.planner.act(None, sim)
+        """(v, w) float (N, 2) of the driver on the sim's current state."""
+        if self.guide is None:
+            return self.planner.act(None, sim)
+        return self._safety(sim.obs["lidar"], follow_action(self.guide.observe(sim), *self._limits))

@@ -28,6 +28,7 @@ import torch
 import torch.nn.functional as F
 from tensordict import TensorDict
 
+from toolkit.dataset import schema
 from toolkit.dataset.reader import RolloutReader
 from toolkit.errors import AutosearchError
 from toolkit.frontier.config import FrontierConfig
@@ -96,13 +97,13 @@ def check_datasets(datasets: Sequence[str | os.PathLike], selector: SelectorConf
     """Refuse warm-start datasets that are not decisions of ``selector``'s planner as it
     trains (metadata only; ``train`` checks them before any work)."""
     want = {"method": selector.method, "alpha": selector.alpha, "candidates": selector.candidates,
-            "interval": selector.interval, "spacing": selector.spacing,
+            "interval": selector.interval, "spacing": selector.spacing, "driver": selector.driver,
             "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
     planner = to_plain(FrontierConfig())
     for dataset in datasets:
         with RolloutReader(dataset) as reader:
             meta = reader.metadata
-        have = meta.get("decisions")
+        have = schema.decision_settings(meta.get("decisions"))
         if not isinstance(have, dict):
             raise AutosearchError(f"warm-start dataset {str(dataset)!r} holds steps, not decisions: collect the "
                                   f"selector's with 'autosearch collect --method {selector.method} --alpha "

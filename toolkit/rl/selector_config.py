@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 
 from toolkit.errors import AutosearchError
-from toolkit.frontier.decision import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
+from toolkit.frontier.decision import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, DRIVERS, MASK,
                                       PRIVILEGED, PRIVILEGED_FEATURES)
 from toolkit.settings import from_mapping
 from toolkit.sim.observation import SPEC_FIELDS
@@ -48,6 +48,14 @@ class SelectorConfig:
     """Attention heads."""
     layers: int = 2
     """Self-attention layers."""
+    driver: str = "planner"
+    """Who drives the chosen candidate's path: ``planner``, the planner's own follower
+    (its costmap margin, its waypoint deadlines); ``guide``, ``guide-follower``'s
+    controller over a frontier guide of this method and alpha (``GuideConfig``'s
+    defaults but ``replan_interval`` = ``interval``), which heads along the path
+    without stopping at its cells, behind the safety stop with its way through
+    doorways (``toolkit.frontier.passage``). The candidates are those of the driving
+    planner's maps either way."""
     privileged_critic: bool = False
     """The critic also reads ``PRIVILEGED_FEATURES`` (the world's reachable area and what
     of it is left to search: ground truth the actor never sees), so that its values
@@ -63,6 +71,8 @@ class SelectorConfig:
         if self.dim < 1 or self.dim % self.heads:
             raise AutosearchError(f"selector.dim ({self.dim}) must be a positive multiple of selector.heads "
                                   f"({self.heads})")
+        if self.driver not in DRIVERS:
+            raise AutosearchError(f"selector.driver {self.driver!r}: use {' or '.join(DRIVERS)}")
         if not self.spacing >= 0:
             raise AutosearchError(f"selector.spacing must be 0 or more, got {self.spacing!r}")
 

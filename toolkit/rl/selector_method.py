@@ -141,12 +141,13 @@ def build_decisions(sim: BatchSim, cfg) -> SelectorPolicy:
     if cfg.method == "ppo-frontier":
         policy = SelectorPolicy(sim, cfg.checkpoint_file)
         sel = policy.selector
-        if (sel.candidates, sel.interval, sel.spacing) != (d.candidates, d.interval, d.spacing):
+        if (sel.candidates, sel.interval, sel.spacing, sel.driver) != (d.candidates, d.interval, d.spacing, d.driver):
             raise AutosearchError(f"checkpoint {cfg.checkpoint_file!r} decides among {sel.candidates} candidates every "
-                                  f"{sel.interval} steps (spacing {sel.spacing:g} m), not {d.candidates} every "
-                                  f"{d.interval} ({d.spacing:g} m): use --decisions {sel.candidates} and its "
-                                  "decisions.interval and decisions.spacing")
+                                  f"{sel.interval} steps (spacing {sel.spacing:g} m, driver {sel.driver}), not "
+                                  f"{d.candidates} every {d.interval} ({d.spacing:g} m, driver {d.driver}): use "
+                                  f"--decisions {sel.candidates} and its decisions.interval, decisions.spacing and "
+                                  "decisions.driver")
         return policy
     selector = SelectorConfig(method=cfg.method, alpha=float(cfg.alpha_range[0]), candidates=d.candidates,
-                              spacing=d.spacing, interval=d.interval)
+                              spacing=d.spacing, interval=d.interval, driver=d.driver)
     return SelectorPolicy(sim, selector=selector, frontier=cfg.frontier)
