@@ -71,7 +71,7 @@ def collect(
 
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 
-    Decisions (train_frontier.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --out datasets/cfe-decisions-train-v0
+    Decisions (train_frontier.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --set decisions.driver=guide --out datasets/cfe-decisions-train-v0
     """
     from toolkit.dataset.collect import collect as run_collect
     from toolkit.dataset.config import build_collect_config
