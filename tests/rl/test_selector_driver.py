@@ -101,6 +101,7 @@ def test_collect_records_the_driver_and_a_selector_refuses_another_drivers_decis
     assert validate(out).ok, validate(out).problems
     with RolloutReader(out) as reader:
         assert reader.metadata["decisions"]["driver"] == "guide"
+        assert "guide-follower's controller driving" in reader.metadata["description"]
     r = runner.invoke(app, ["dataset", "info", str(out)])
     assert r.exit_code == 0 and "driven by the guide" in r.stdout
     sel = SelectorConfig(method="camera-frontier", alpha=0.25, candidates=8, interval=5, driver="guide")

@@ -26,7 +26,8 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
     expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
     d = cfg.decisions
-    kind = (f"decisions (up to {d.candidates} candidates every {d.interval} steps)" if d.enabled else "rollouts")
+    driven = ", guide-follower's controller driving" if d.driver == "guide" else ""
+    kind = (f"decisions (up to {d.candidates} candidates every {d.interval} steps{driven})" if d.enabled else "rollouts")
     return (f"{cfg.method} {kind}{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
 
