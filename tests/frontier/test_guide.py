@@ -15,6 +15,7 @@ from toolkit.settings import from_mapping
 from toolkit.sim.batch import BatchSim
 from toolkit.sim.config import SimConfig
 from toolkit.sim.constants import MAP_OCCUPIED
+from toolkit.worldgen.bank import WorldBank
 from toolkit.worldgen.world import World
 
 # A corridor 3 cells wide (rows 1..3) and 38 long; the robot at its west end, on row 2.
@@ -179,3 +180,27 @@ def test_guides_saved_before_the_clearance_existed_had_the_planners():
     assert from_mapping(GuideConfig, saved_guide(old)).clearance == 0.02
     assert GuideConfig(method="camera-frontier").clearance == 0.3  # new ones
     assert saved_guide({**old, "clearance": 0.3})["clearance"] == 0.3 and saved_guide(None) == {}
+
+
+def test_a_goal_the_robot_circles_within_reach_is_given_up(shared_dir):
+    """On turtlebot3_world from this start (the real-map table's episode 71), the goal
+    is a cell some 0.1 m off that the camera never searches: the follower circled it for
+    the whole episode (12.3 m², coverage 0.62). Given up after replan_interval steps
+    within reach, the robot goes on and searches the map (19.5 m², out of 19.8)."""
+    from toolkit.frontier.follower import GuideFollower
+    from toolkit.worldgen.importers import import_world
+
+    world = import_world(shared_dir / "maps" / "turtlebot3_world" / "map.yaml",
+                         start=(1.725, -0.725, -1.6767))
+    sim = BatchSim(WorldBank([world]), SimConfig(max_steps=1000), num_envs=1, seed=0)
+    obs = sim.reset()
+    follower = GuideFollower(sim, GuideConfig(method="camera-frontier", alpha=0.5))
+    follower.begin_episodes(np.arange(1), np.zeros(1, np.uint64))
+    gave_up = 0
+    for _ in range(300):
+        before = int(follower.guide.planner.state.n_black[0])
+        obs, *_ = sim.step(follower.act(obs, sim))
+        gave_up += int(follower.guide.planner.state.n_black[0]) > before
+    res = float(sim.store.res[0])
+    assert gave_up >= 1
+    assert sim.searched_cells[0] * res * res > 18.0  # the whole map, not the 12.3 m² of the circling

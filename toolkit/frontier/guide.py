@@ -5,7 +5,10 @@ once everything in view is searched (the looping in clusters of rooms). The guid
 a frontier planner beside the policy, on the robot's own maps (never the ground
 truth), without driving: it replans every ``replan_interval`` steps, when the robot
 has left its path or reached its goal, and never gives a goal up as late (the robot is
-not following it). Its path keeps ``clearance`` beyond the robot's radius from known
+not following it). A goal the robot has stayed within the planner's ``reach`` of for
+``replan_interval`` steps, chosen again at every replan there, is given up (the
+planner's blacklist): it is one the robot cannot search from where it can stand (a
+robot heading for a point a few centimetres away circles it). Its path keeps ``clearance`` beyond the robot's radius from known
 obstacles where it can, more than the planners' own, so that a robot heading along it
 stays outside the safety stop's margin; where no goal is reachable so, the path keeps
 the robot's footprint alone (``planner``), so the guide never leaves a policy without
@@ -32,6 +35,7 @@ import numpy as np
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.config import FrontierConfig
+from toolkit.frontier.planner import blacklist
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.policy import BasePolicy, Policy
 from toolkit.sim.batch import BatchSim
@@ -120,11 +124,31 @@ class FrontierGuide:
         n = sim.num_envs
         self.out = np.zeros((n, DIM), np.float32)
         self._rows = np.arange(n)
+        self._near = np.zeros(n, np.int64)  # steps in a row within reach of the same goal
+        self._near_goal = np.full(n, -1, np.int64)
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         """Those envs have just begun episodes: their planner starts afresh."""
         ids = np.asarray(env_ids, np.int64)
         self.planner.begin_episodes(ids, np.zeros(len(ids), np.uint64))  # a fixed alpha draws nothing
+        self._near[ids] = 0
+        self._near_goal[ids] = -1
+
+    def _give_up_circled_goals(self, sim: BatchSim) -> None:
+        """Blacklist the goals of envs that have stayed within ``reach`` of them for
+        ``replan_interval`` steps, and replan those envs now."""
+        st, cfg = self.planner.state, self.config
+        goal = st.waypoint
+        x, y = self._cells_xy(sim, np.maximum(goal, 0))
+        near = self._has_goal() & (np.hypot(x - sim.pose[:, 0], y - sim.pose[:, 1]) < self.planner.config.reach)
+        same = near & (goal == self._near_goal)
+        self._near = np.where(same, self._near + 1, near.astype(np.int64))
+        self._near_goal = np.where(near, goal, -1)
+        for i in np.flatnonzero(self._near >= cfg.replan_interval):
+            blacklist(i, st, goal[i])
+            st.since_plan[i] = cfg.replan_interval
+            self._near[i] = 0
+            self._near_goal[i] = -1
 
     def _cells_xy(self, sim: BatchSim, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         store, w = sim.store, sim.world
@@ -147,6 +171,7 @@ class FrontierGuide:
         retry = st.exhausted & (sim.t % cfg.replan_interval == 0)
         st.exhausted[retry] = False
         st.waypoint[retry] = -1
+        self._give_up_circled_goals(sim)
         self.planner.act(None, sim)
         res = sim.store.res[sim.world]
         last = np.maximum(st.path_len - 1, 0)
