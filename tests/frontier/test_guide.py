@@ -185,8 +185,8 @@ def test_guides_saved_before_the_clearance_existed_had_the_planners():
 def test_a_goal_the_robot_circles_within_reach_is_given_up(shared_dir):
     """On turtlebot3_world from this start (the real-map table's episode 71), the goal
     is a cell some 0.1 m off that the camera never searches: the follower circled it for
-    the whole episode (12.3 m², coverage 0.62). Given up after replan_interval steps
-    within reach, the robot goes on and searches the map (19.5 m², out of 19.8)."""
+    the whole episode (12.3 m², coverage 0.62). Given up after ``CIRCLED_S`` within reach,
+    the robot goes on and searches the map (19.5 m², out of 19.8)."""
     from toolkit.frontier.follower import GuideFollower
     from toolkit.worldgen.importers import import_world
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from toolkit.errors import AutosearchError
+from toolkit.frontier.config import FrontierConfig
 from toolkit.frontier.guide import FrontierGuide, GuideConfig
 from toolkit.policy import BasePolicy
 from toolkit.sim.batch import BatchSim
@@ -42,10 +43,11 @@ def follow_action(values: np.ndarray, v_max: float, w_max: float, gain: float = 
 
 
 class GuideFollower(BasePolicy):
-    """Follows ``guide`` (default: a guided policy's, camera frontier) over ``sim``."""
+    """Follows ``guide`` (default: a guided policy's, camera frontier) over ``sim``, its
+    planner with the settings ``frontier`` (default: the planners')."""
 
-    def __init__(self, sim: BatchSim, guide: GuideConfig | None = None):
-        self.guide = FrontierGuide(sim, guide or GuideConfig(method="camera-frontier"))
+    def __init__(self, sim: BatchSim, guide: GuideConfig | None = None, frontier: FrontierConfig | None = None):
+        self.guide = FrontierGuide(sim, guide or GuideConfig(method="camera-frontier"), frontier)
         self.safety = NarrowPass(sim, self.guide.planner)
         self._limits = (sim.config.v_max, sim.config.w_max)
 

@@ -6,13 +6,13 @@ a frontier planner beside the policy, on the robot's own maps (never the ground
 truth), without driving: it replans every ``replan_interval`` steps, when the robot
 has left its path or reached its goal, and never gives a goal up as late (the robot is
 not following it). A goal the robot has stayed within the planner's ``reach`` of for
-``replan_interval`` steps, chosen again at every replan there, is given up (the
-planner's blacklist): it is one the robot cannot search from where it can stand (a
-robot heading for a point a few centimetres away circles it). Its path keeps ``clearance`` beyond the robot's radius from known
-obstacles where it can, more than the planners' own, so that a robot heading along it
-stays outside the safety stop's margin; where no goal is reachable so, the path keeps
-the robot's footprint alone (``planner``), so the guide never leaves a policy without
-a goal where the robot fits. ``observe`` returns, per env, float32 (N, ``DIM``):
+``CIRCLED_S`` seconds, chosen again at every replan there, is given up (the planner's
+blacklist): it is one the robot cannot search from where it can stand (a robot
+heading for a point a few centimetres away circles it). Its path keeps
+``clearance`` beyond the robot's radius from known obstacles where it can, more than
+the planners' own, so that a robot heading along it stays outside the safety stop's
+margin; where no goal is reachable so, the path keeps the robot's footprint alone
+(``planner``), so the guide never leaves a policy without a goal where the robot fits. ``observe`` returns, per env, float32 (N, ``DIM``):
 
 - cos and sin of the bearing, in the robot's frame (0 = ahead, counter-clockwise), of
   the point ``lookahead`` metres along the planned path (the way to the goal, not the
@@ -43,6 +43,10 @@ from toolkit.sim.observation import GUIDE_DIM as DIM
 
 #: A deadline slack no episode reaches: the guide never blacklists a goal as late.
 _NO_DEADLINE = 10 ** 9
+
+#: Seconds within ``reach`` of one goal after which the guide gives it up. A robot that
+#: drives to a goal crosses the 0.5 m of ``reach`` in about a second.
+CIRCLED_S = 5.0
 
 #: Settings added after guides were first saved (checkpoints, datasets): a saved guide
 #: without one was made with this value (the planners' own clearance).
@@ -126,6 +130,7 @@ class FrontierGuide:
         self._rows = np.arange(n)
         self._near = np.zeros(n, np.int64)  # steps in a row within reach of the same goal
         self._near_goal = np.full(n, -1, np.int64)
+        self._circled = int(np.ceil(CIRCLED_S / sim.config.dt))
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         """Those envs have just begun episodes: their planner starts afresh."""
@@ -136,7 +141,7 @@ class FrontierGuide:
 
     def _give_up_circled_goals(self, sim: BatchSim) -> None:
         """Blacklist the goals of envs that have stayed within ``reach`` of them for
-        ``replan_interval`` steps, and replan those envs now."""
+        ``CIRCLED_S``, and replan those envs now."""
         st, cfg = self.planner.state, self.config
         goal = st.waypoint
         x, y = self._cells_xy(sim, np.maximum(goal, 0))
@@ -144,7 +149,7 @@ class FrontierGuide:
         same = near & (goal == self._near_goal)
         self._near = np.where(same, self._near + 1, near.astype(np.int64))
         self._near_goal = np.where(near, goal, -1)
-        for i in np.flatnonzero(self._near >= cfg.replan_interval):
+        for i in np.flatnonzero(self._near >= self._circled):
             blacklist(i, st, goal[i])
             st.since_plan[i] = cfg.replan_interval
             self._near[i] = 0

@@ -26,9 +26,8 @@ from tensordict import TensorDict
 
 from toolkit.frontier import decision
 from toolkit.frontier.config import FrontierConfig
-from toolkit.frontier.follower import follow_action
-from toolkit.frontier.guide import FrontierGuide, GuideConfig
-from toolkit.frontier.passage import NarrowPass
+from toolkit.frontier.follower import GuideFollower
+from toolkit.frontier.guide import GuideConfig
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.rl.selector_config import (CANDIDATES, DECISION, DECISION_FEATURES, MASK, PRIVILEGED,
                                         PRIVILEGED_FEATURES, SelectorConfig)
@@ -54,13 +53,11 @@ class SelectorDriver:
         if not cfg.enabled:
             raise ValueError("SelectorDriver needs a selector method")
         self.cfg = cfg
-        self.guide = None
+        self.follower = None
         if cfg.driver == "guide":
-            self.guide = FrontierGuide(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha,
-                                                        replan_interval=cfg.interval), frontier)
-            self.planner = self.guide.planner
-            self._safety = NarrowPass(sim, self.planner)
-            self._limits = (sim.config.v_max, sim.config.w_max)
+            self.follower = GuideFollower(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha,
+                                                           replan_interval=cfg.interval), frontier)
+            self.planner = self.follower.guide.planner
         else:
             planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)
             self.planner = FrontierPolicy(sim, cfg.method, (cfg.alpha, cfg.alpha), planner_cfg)
@@ -84,11 +81,11 @@ class SelectorDriver:
 
     def begin_episodes(self, env_ids: np.ndarray) -> None:
         ids = np.asarray(env_ids, np.int64)
-        if self.guide is not None:
-            self.guide.begin_episodes(ids)
-            self._safety.begin_episodes(ids)
+        streams = np.zeros(len(ids), np.uint64)  # a fixed alpha draws nothing
+        if self.follower is not None:
+            self.follower.begin_episodes(ids, streams)
         else:
-            self.planner.begin_episodes(ids, np.zeros(len(ids), np.uint64))  # a fixed alpha draws nothing
+            self.planner.begin_episodes(ids, streams)
 
     def observe(self, sim: BatchSim, rows: np.ndarray) -> TensorDict:
         """The decisions of the envs of ``rows`` (bool (N,)) as observation groups."""
@@ -121,6 +118,6 @@ class SelectorDriver:
 
     def act(self, sim: BatchSim) -> np.ndarray:
         """(v, w) float (N, 2) of the driver on the sim's current state."""
-        if self.guide is None:
+        if self.follower is None:
             return self.planner.act(None, sim)
-        return self._safety(sim.obs["lidar"], follow_action(self.guide.observe(sim), *self._limits))
+        return self.follower.act(sim.obs, sim)
