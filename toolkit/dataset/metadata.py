@@ -27,7 +27,7 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
     d = cfg.decisions
     driven = ", guide-follower's controller driving" if d.driver == "guide" else ""
-    kind = (f"decisions (up to {d.candidates} candidates every {d.interval} steps{driven})" if d.enabled else "rollouts")
+    kind = f"decisions (up to {d.candidates} candidates every {d.interval} steps{driven})" if d.enabled else "rollouts"
     return (f"{cfg.method} {kind}{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
 

@@ -8,11 +8,12 @@ has left its path or reached its goal, and never gives a goal up as late (the ro
 not following it). A goal the robot has stayed within the planner's ``reach`` of for
 ``CIRCLED_S`` seconds, chosen again at every replan there, is given up (the planner's
 blacklist): it is one the robot cannot search from where it can stand (a robot
-heading for a point a few centimetres away circles it). Its path keeps
-``clearance`` beyond the robot's radius from known obstacles where it can, more than
-the planners' own, so that a robot heading along it stays outside the safety stop's
-margin; where no goal is reachable so, the path keeps the robot's footprint alone
-(``planner``), so the guide never leaves a policy without a goal where the robot fits. ``observe`` returns, per env, float32 (N, ``DIM``):
+heading for a point a few centimetres away circles it). Its path keeps ``clearance``
+beyond the robot's radius from known obstacles where it can, more than the planners'
+own, so that a robot heading along it stays outside the safety stop's margin; where no
+goal is reachable so, the path keeps the robot's footprint alone (``planner``), so the
+guide never leaves a policy without a goal where the robot fits. ``observe`` returns,
+per env, float32 (N, ``DIM``):
 
 - cos and sin of the bearing, in the robot's frame (0 = ahead, counter-clockwise), of
   the point ``lookahead`` metres along the planned path (the way to the goal, not the

@@ -3,8 +3,9 @@
 
 Every ``selector.interval`` steps of an episode (from its first) the checkpoint's actor
 chooses the planner's next waypoint among its candidates (the most likely one); the
-planner's path there is driven as ``selector.driver`` says (``toolkit.rl.decisions``). Its simulator settings are the checkpoint's,
-as for ``ppo``, but for the crops, which it never reads (``collect`` may record any);
+planner's path there is driven as ``selector.driver`` says (``toolkit.rl.decisions``).
+Its simulator settings are the checkpoint's, as for ``ppo``, but for the crops, which
+it never reads (``collect`` may record any);
 ``chosen`` and ``agreed`` count its decisions and how often its choice was the
 planner's own; ``view`` draws the candidates by their probability.
 
