@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from tests.frontier.maps import F, O, U, clear_of, map_view, robot_planes
+from tests.frontier.maps import F, O, U, clear_of, map_view, robot_planes, set_bits
 from tests.frontier.test_policy import begin
 from toolkit.frontier.constants import CAMERA, ROBOT_MAP
-from toolkit.frontier.control import follow, segment_safe
+from toolkit.frontier.control import follow, point_seen, safe_speed, segment_safe
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.frontier.state import Params
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
-from toolkit.sim.bits import pack_plane
+from toolkit.sim.bits import pack_plane, unpack_plane
 from toolkit.sim.config import SimConfig
 from toolkit.sim.geometry import disc_collides
 from toolkit.sim.motion import move
@@ -277,3 +277,56 @@ def test_the_follower_aims_through_the_middle_of_a_doorway_it_only_just_fits():
     m = map_view(known, occ, np.zeros_like(known), clear_of(codes == O, 0.5 / res), rows, cols, res=res)
     tx, ty = centred(m, pose[0], pose[1], (52 + 0.5) * res, (r0 + 0.5) * res, 0.37)
     assert abs(ty - middle_y) <= res / 4 + 1e-9
+
+
+def _open_room(unseen_from_row, res=0.1, size=30):
+    """A size x size room at ``res`` m, seen and free, but unseen from row
+    ``unseen_from_row`` up (no obstacle anywhere: only the grid's edge)."""
+    codes = np.full((size, size), F, np.uint8)
+    codes[unseen_from_row:] = U
+    known, occ = robot_planes(codes)
+    return map_view(known, occ, np.zeros_like(known), clear_of(codes == O, 1.0 / res), size, size, res=res)
+
+
+_P = Params(method=CAMERA, mode=ROBOT_MAP, replan=10.0, reach=0.5, lookahead=1.0, turn=0.6, v_max=0.6, w_max=1.25,
+            dt=0.5, deadline_speed=0.5, deadline_slack=20.0, radius=0.35, substep=0.25, margin=0.01, recovery=True)
+
+
+def test_a_step_inside_the_stops_margin_keeps_off_cells_no_sensor_has_seen():
+    # Regression (nav2_warehouse at 0.03 m, the guide-driven selector with its path at
+    # 0.02 m): the LiDAR stop held the robot before a shelf whose corner no beam had
+    # hit, the guide's follower took the step instead (``NarrowPass``), the map check
+    # let it (those unseen cells lay beside no sensed obstacle) and it drove into the
+    # corner. Here the cells from y = 1.6 m up are unseen, the robot at (1.5, 1.0) m
+    # heads +y: the step of 0.6 m/s x 0.5 s ends 0.3 m from them, under the radius and a
+    # millimetre; at half the speed 0.45 m.
+    m = _open_room(16)
+    assert safe_speed(m, _P, 1.5, 1.0, math.pi / 2, 0.6, 0.0) == 0.6  # unseen cells beside nothing: no bar
+    assert safe_speed(m, _P, 1.5, 1.0, math.pi / 2, 0.6, 0.0, True) == 0.3
+    # A robot 0.3 m from them keeps that distance: no step towards them; away from them
+    # at half speed, as near an obstacle (the first try asks for the radius and a mm).
+    assert safe_speed(m, _P, 1.5, 1.3, math.pi / 2, 0.6, 0.0, True) == 0.0
+    assert safe_speed(m, _P, 1.5, 1.3, -math.pi / 2, 0.6, 0.0, True) == 0.3
+    assert safe_speed(m, _P, 1.5, 1.3, -math.pi / 2, 0.6, 0.0) == 0.6
+
+
+def test_point_seen_matches_the_squares_of_the_unseen_cells():
+    # A slow reference: the disc overlaps the square of an unseen cell (or lies partly
+    # outside the grid) when its centre is nearer than ``need`` to it.
+    rng = np.random.default_rng(5)
+    rows, cols, res = 9, 11, 0.2
+    for _ in range(20):
+        codes = np.where(rng.random((rows, cols)) < 0.15, U, F).astype(np.uint8)
+        known, occ = robot_planes(codes)
+        searched = set_bits((codes == U) & (rng.random((rows, cols)) < 0.3))  # the camera's cells count as seen
+        unseen = (codes == U) & ~unpack_plane(searched, rows, cols)
+        m = map_view(known, occ, searched, clear_of(codes == O, 5.0), rows, cols, res=res)
+        for x, y, need in zip(rng.uniform(0, cols * res, 30), rng.uniform(0, rows * res, 30), rng.uniform(0, 0.5, 30)):
+            want = True
+            for r in range(int(math.floor((y - need) / res)), int(math.floor((y + need) / res)) + 1):
+                for c in range(int(math.floor((x - need) / res)), int(math.floor((x + need) / res)) + 1):
+                    d = math.hypot(max(c * res - x, 0.0, x - (c + 1) * res), max(r * res - y, 0.0, y - (r + 1) * res))
+                    outside = not (0 <= r < rows and 0 <= c < cols)
+                    if d < need and (outside or unseen[r, c]):
+                        want = False
+            assert point_seen(m, x, y, need) == want, (x, y, need)

@@ -24,7 +24,7 @@ import math
 
 from numba import njit
 
-from toolkit.frontier.blocks import known_free
+from toolkit.frontier.blocks import is_unknown, known_free
 from toolkit.frontier.costmap import point_clear
 
 
@@ -59,17 +59,47 @@ def segment_safe(m, px, py, tx, ty, need):
     return True
 
 
+@njit(cache=True, inline="always")
+def point_seen(m, px, py, need):
+    """True when the disc of ``need`` metres at world point (px, py) overlaps no cell
+    of map ``m`` that neither the LiDAR nor the camera has seen (outside the grid
+    counts as unseen)."""
+    res = m.res
+    gx = (px - m.ox) / res
+    gy = (py - m.oy) / res
+    n = need / res
+    n2 = n * n
+    tcols = (m.cols + 7) >> 3
+    for rr in range(int(math.floor(gy - n)), int(math.floor(gy + n)) + 1):
+        ny = max(rr - gy, 0.0, gy - (rr + 1))
+        for cc in range(int(math.floor(gx - n)), int(math.floor(gx + n)) + 1):
+            nx = max(cc - gx, 0.0, gx - (cc + 1))
+            if nx * nx + ny * ny >= n2:
+                continue
+            if rr < 0 or cc < 0 or rr >= m.rows or cc >= m.cols or is_unknown(m.known, m.searched, rr, cc, tcols):
+                return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def point_free(m, px, py, need, seen):
+    """``point_seen`` where ``seen``, else ``point_clear`` with the suspects."""
+    if seen:
+        return point_seen(m, px, py, need)
+    return point_clear(m, px, py, need, True)
+
+
 @njit(cache=True)
-def clearance_at(m, px, py, limit):
-    """Metres from (px, py) to the nearest obstacle square of ``m``, or ``limit`` if
-    farther (bisection on ``point_clear`` to a millimetre)."""
-    if point_clear(m, px, py, limit, True):
+def clearance_at(m, px, py, limit, seen=False):
+    """Metres from (px, py) to the nearest obstacle square of ``m`` (to the nearest
+    unseen cell where ``seen``), or ``limit`` if farther (bisection to a millimetre)."""
+    if point_free(m, px, py, limit, seen):
         return limit
     lo = 0.0
     hi = limit
     while hi - lo > 1e-3:
         mid = 0.5 * (lo + hi)
-        if point_clear(m, px, py, mid, True):
+        if point_free(m, px, py, mid, seen):
             lo = mid
         else:
             hi = mid
@@ -77,10 +107,11 @@ def clearance_at(m, px, py, limit):
 
 
 @njit(cache=True)
-def step_safe(m, px, py, yaw, v, w, dt, max_sub, need):
+def step_safe(m, px, py, yaw, v, w, dt, max_sub, need, seen=False):
     """True when every sub-step pose of the simulator's unicycle arc at (v, w) for
     ``dt`` (sub-steps of at most ``max_sub`` metres, as ``toolkit.sim.motion.move``)
-    keeps ``need`` metres from every obstacle square of ``m``."""
+    keeps ``need`` metres from every obstacle square of ``m`` (from every unseen cell
+    where ``seen``)."""
     n = max(1, int(math.ceil(abs(v) * dt / max_sub)))
     h = dt / n
     x = px
@@ -95,23 +126,25 @@ def step_safe(m, px, py, yaw, v, w, dt, max_sub, need):
             th1 = th
             nx = x + v * h * math.cos(th)
             ny = y + v * h * math.sin(th)
-        if not point_clear(m, nx, ny, need, True):
+        if not point_free(m, nx, ny, need, seen):
             return False
         x, y, th = nx, ny, th1
     return True
 
 
 @njit(cache=True)
-def safe_speed(m, p, px, py, yaw, v, w):
+def safe_speed(m, p, px, py, yaw, v, w, seen=False):
     """The speed, ``v`` halved up to five times or 0, at which the step (v, w) from
     (px, py, yaw) keeps ``p.radius`` plus a millimetre from the obstacles of map ``m``
     and the unknown cells beside them (``step_safe``), or the clearance the robot
-    already has if less, so that it can always back out."""
+    already has if less, so that it can always back out. Where ``seen``, from every
+    cell neither sensor has seen instead, or as far as it already is if less."""
     need = p.radius + 1e-3
     tries = 0
-    while not step_safe(m, px, py, yaw, v, w, p.dt, p.substep * m.res, need):
+    while not step_safe(m, px, py, yaw, v, w, p.dt, p.substep * m.res, need, seen):
         if tries == 0:  # the robot may already be nearer than that: then keep what it has
-            need = max(min(need, clearance_at(m, px, py, need)), p.radius)
+            keep = clearance_at(m, px, py, need, seen)
+            need = keep if seen else max(min(need, keep), p.radius)
         tries += 1
         v = 0.5 * v if tries < 6 else 0.0
         if v == 0.0:
