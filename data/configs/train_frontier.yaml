@@ -9,12 +9,15 @@
 # size: the adaptive schedule raised it to 0.01 on the near-certain clone and the
 # choices' entropy collapsed. Entropy 0.03: at 0.01 PPO never left the clone with this
 # driver, at 0.05 it left the planner's choices almost always and searched less
-# (docs/results/2026-12-25-selector-guide-driver.md). selector.driver: planner (CFE's
-# own follower drives) searches 2-4 % less on the held-out sets and keeps CFE's
-# coverage on the real maps (docs/results/2026-12-24-learned-frontier-selector.md).
+# (docs/results/2026-12-25-selector-guide-driver.md). The guide's path keeps the
+# planners' clearance (selector.clearance: 0.02), not guide-follower's 0.3 m, which
+# held the robot inside the safety stop's margin in cluttered rooms
+# (docs/results/2026-12-25-selector-guide-clearance.md). selector.driver: planner
+# (CFE's own follower drives) searches less on the held-out sets
+# (docs/results/2026-12-24-learned-frontier-selector.md).
 #   autosearch train --config data/configs/train_frontier.yaml --out runs/ppo_frontier
 # or clone a dataset of camera frontier's decisions instead of the online clone:
-#   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --set decisions.driver=guide --out datasets/cfe-decisions-train-v0
+#   autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --set decisions.driver=guide --set decisions.clearance=0.02 --out datasets/cfe-decisions-train-v0
 #   autosearch train --config data/configs/train_frontier.yaml --warm-start datasets/cfe-decisions-train-v0 --out runs/ppo_frontier
 worlds: ../worlds/procedural.h5
 subt_worlds: ../worlds/subt.h5
@@ -37,6 +40,7 @@ selector:
   interval: 10
   layers: 1
   driver: guide
+  clearance: 0.02
 ppo:
   num_steps_per_env: 16
   num_learning_epochs: 2

@@ -32,12 +32,15 @@ def _sim(banks, n=3, steps=60):
                     num_envs=n, seed=4)
 
 
-def test_the_guide_driver_taking_the_planners_choice_is_guide_follower_step_for_step(banks):
+@pytest.mark.parametrize("clearance", [0.3, 0.02])
+def test_the_guide_driver_taking_the_planners_choice_is_guide_follower_step_for_step(banks, clearance):
     # Deciding every step, each plan is forced to the choice the guide's planner makes
-    # itself, and guide-follower replanning every step makes the same plans.
+    # itself, and guide-follower replanning every step (its guide's path at the same
+    # clearance) makes the same plans.
     runs = []
-    for make in (lambda s: SelectorPolicy(s, selector=GUIDED),
-                 lambda s: GuideFollower(s, GuideConfig(method="camera-frontier", alpha=0.25, replan_interval=1))):
+    selector = dataclasses.replace(GUIDED, clearance=clearance)
+    guide = GuideConfig(method="camera-frontier", alpha=0.25, replan_interval=1, clearance=clearance)
+    for make in (lambda s: SelectorPolicy(s, selector=selector), lambda s: GuideFollower(s, guide)):
         sim = _sim(banks)
         obs = sim.reset()
         policy = make(sim)
@@ -84,6 +87,11 @@ def test_a_driver_it_does_not_know_is_one_line_and_old_settings_were_the_planner
     assert checkpoint_selector({"config": {"selector": {"method": "camera-frontier"}}}).driver == "planner"
     assert decision_settings({"method": "camera-frontier", "candidates": 8})["driver"] == "planner"
     assert decision_settings({"driver": "guide"})["driver"] == "guide"
+    # ... and from before the guide driver's clearance, which was the guide's 0.3 m
+    assert checkpoint_selector({"config": {"selector": {"method": "camera-frontier"}}}).clearance == 0.3
+    assert decision_settings({"driver": "guide"})["clearance"] == 0.3
+    with pytest.raises(AutosearchError, match="selector.clearance must be 0 or more, got -0.1"):
+        SelectorConfig(method="camera-frontier", clearance=-0.1)
 
 
 def test_collect_records_the_driver_and_a_selector_refuses_another_drivers_decisions(banks, tmp_path):
@@ -96,19 +104,23 @@ def test_collect_records_the_driver_and_a_selector_refuses_another_drivers_decis
     r = runner.invoke(app, ["collect", "--worlds", str(proc), "--split", "train", "--method", "camera-frontier",
                             "--alpha", "0.25", "--decisions", "8", "--episodes", "2", "--envs", "2", "--max-steps",
                             "30", "--beams", "16", "--set", "decisions.interval=5", "--set", "decisions.driver=guide",
-                            "--threads", "1", "--out", str(out)])
+                            "--set", "decisions.clearance=0.02", "--threads", "1", "--out", str(out)])
     assert r.exit_code == 0, r.output
     assert validate(out).ok, validate(out).problems
     with RolloutReader(out) as reader:
         assert reader.metadata["decisions"]["driver"] == "guide"
-        assert "guide-follower's controller driving" in reader.metadata["description"]
+        assert reader.metadata["decisions"]["clearance"] == 0.02
+        assert "guide-follower's controller driving, clearance 0.02 m" in reader.metadata["description"]
     r = runner.invoke(app, ["dataset", "info", str(out)])
-    assert r.exit_code == 0 and "driven by the guide" in r.stdout
-    sel = SelectorConfig(method="camera-frontier", alpha=0.25, candidates=8, interval=5, driver="guide")
+    assert r.exit_code == 0 and "driven by the guide at 0.02 m clearance" in r.stdout
+    sel = SelectorConfig(method="camera-frontier", alpha=0.25, candidates=8, interval=5, driver="guide",
+                         clearance=0.02)
     sim_cfg = dataclasses.replace(SIM, lidar_beams=16, max_steps=30)
     check_datasets([out], sel, sim_cfg)  # its own driver: accepted
     with pytest.raises(AutosearchError, match="driver 'guide' .dataset. vs 'planner'"):
         check_datasets([out], dataclasses.replace(sel, driver="planner"), sim_cfg)
+    with pytest.raises(AutosearchError, match=r"clearance 0.02 \(dataset\) vs 0.3"):
+        check_datasets([out], dataclasses.replace(sel, clearance=0.3), sim_cfg)
     r = runner.invoke(app, ["collect", "--worlds", str(proc), "--method", "camera-frontier", "--alpha", "0.25",
                             "--decisions", "8", "--episodes", "1", "--set", "decisions.driver=car",
                             "--out", str(tmp_path / "bad")])

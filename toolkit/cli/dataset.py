@@ -71,7 +71,7 @@ def collect(
 
     Guide values (train_guided.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method guide-follower --guide camera-frontier --out datasets/follower-guided-train-v0
 
-    Decisions (train_frontier.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --set decisions.driver=guide --out datasets/cfe-decisions-train-v0
+    Decisions (train_frontier.yaml's warm start): autosearch collect --config data/configs/bc_cfe.yaml --method camera-frontier --alpha 0.25 --decisions 32 --set decisions.driver=guide --set decisions.clearance=0.02 --out datasets/cfe-decisions-train-v0
     """
     from toolkit.dataset.collect import collect as run_collect
     from toolkit.dataset.config import build_collect_config
@@ -126,8 +126,11 @@ def dataset_info(
     say(info["description"])
     d = info["decisions"]
     unit = "transition" if d is None else "decision"
-    deciding = "" if d is None else (f"deciding among up to {d.get('candidates')} candidates every {d.get('interval')} "
-                                     f"steps, driven by the {d.get('driver', 'planner')}, ")
+    deciding = ""
+    if d is not None:
+        driven = d.get("driver") + (f" at {d.get('clearance'):g} m clearance" if d.get("driver") == "guide" else "")
+        deciding = (f"deciding among up to {d.get('candidates')} candidates every {d.get('interval')} steps, "
+                    f"driven by the {driven}, ")
     say(f"{info['episodes']} episodes, {info['steps']:,} {unit}s, {info['size_mb']:.1f} MB "
         f"({info['bytes_per_transition']:.0f} B/{unit}); policy {info['policy']} {deciding}"
         f"{'' if info['expert'] is None else 'labelled by ' + info['expert'] + ', '}"

@@ -40,10 +40,14 @@ class DecisionRecording:
     driver: str = "planner"
     """Who drives to each choice (a selector's ``selector.driver``): ``planner`` or
     ``guide``."""
+    clearance: float = 0.3
+    """The ``guide`` driver's path clearance beyond the robot's radius, m (a selector's
+    ``selector.clearance``)."""
 
     def __post_init__(self) -> None:
-        if self.candidates < 0 or self.interval < 1 or not self.spacing >= 0:
-            raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1 and spacing >= 0")
+        if self.candidates < 0 or self.interval < 1 or not self.spacing >= 0 or not self.clearance >= 0:
+            raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1, spacing >= 0 and "
+                                  "clearance >= 0")
         if self.driver not in DRIVERS:
             raise AutosearchError(f"decisions.driver {self.driver!r}: use {' or '.join(DRIVERS)}")
 

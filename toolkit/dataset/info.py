@@ -52,7 +52,7 @@ def dataset_info(path: str | os.PathLike) -> dict[str, Any]:
         "expert": policy.get("expert"),
         "guide": (meta.get("guide") or {}).get("method") if "guide" in (meta.get("info_fields") or {}) else None,
         "alpha_range": policy.get("alpha_range"),
-        "decisions": meta.get("decisions"),
+        "decisions": schema.decision_settings(meta.get("decisions")),
         "seed": meta.get("seed"),
         "sim": {k: saved_value(sim, k) for k in ("max_steps", "dt", "lidar_beams", "crop_size", "crop_scales",
                                                  "crop_pooling")},

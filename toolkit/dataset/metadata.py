@@ -26,7 +26,7 @@ def _description(cfg: CollectConfig, bank: WorldBank) -> str:
     expert = "" if cfg.expert is None else f" labelled by {cfg.expert}"
     expert += f", guided by {cfg.guide.method}" if cfg.guide.enabled else ""
     d = cfg.decisions
-    driven = ", guide-follower's controller driving" if d.driver == "guide" else ""
+    driven = f", guide-follower's controller driving, clearance {d.clearance:g} m" if d.driver == "guide" else ""
     kind = f"decisions (up to {d.candidates} candidates every {d.interval} steps{driven})" if d.enabled else "rollouts"
     return (f"{cfg.method} {kind}{expert}{alpha} on {len(bank)} world(s) of {Path(cfg.worlds).name} ({names}): "
             f"{cfg.episodes} episodes of up to {cfg.sim.max_steps} steps of {cfg.sim.dt:g} s, seed {cfg.seed}{shard}")
@@ -50,7 +50,7 @@ def decisions_entry(cfg: CollectConfig) -> dict[str, Any]:
     return {"method": cfg.method, "alpha": float(cfg.alpha_range[0]) if cfg.method in ("camera-frontier",
                                                                                          "map-frontier") else None,
             "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing, "driver": d.driver,
-            "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
+            "clearance": d.clearance, "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
 
 
 def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:

@@ -55,8 +55,8 @@ class SelectorDriver:
         self.cfg = cfg
         self.follower = None
         if cfg.driver == "guide":
-            self.follower = GuideFollower(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha,
-                                                           replan_interval=cfg.interval), frontier)
+            self.follower = GuideFollower(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha, replan_interval=cfg.interval,
+                                                           clearance=cfg.clearance), frontier)
             self.planner = self.follower.guide.planner
         else:
             planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)

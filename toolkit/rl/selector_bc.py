@@ -98,6 +98,7 @@ def check_datasets(datasets: Sequence[str | os.PathLike], selector: SelectorConf
     trains (metadata only; ``train`` checks them before any work)."""
     want = {"method": selector.method, "alpha": selector.alpha, "candidates": selector.candidates,
             "interval": selector.interval, "spacing": selector.spacing, "driver": selector.driver,
+            "clearance": selector.clearance,
             "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
     planner = to_plain(FrontierConfig())
     for dataset in datasets:

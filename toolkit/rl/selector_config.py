@@ -56,6 +56,11 @@ class SelectorConfig:
     without stopping at its cells, behind the safety stop with its way through
     doorways (``toolkit.frontier.passage``). The candidates are those of the driving
     planner's maps either way."""
+    clearance: float = 0.3
+    """The ``guide`` driver's path keeps this far from known obstacles beyond the
+    robot's radius where it can, m (``GuideConfig.clearance``: a preference; the
+    ``planner`` driver keeps the planners' ``frontier.clearance``). Selectors saved
+    before the setting were driven at 0.3."""
     privileged_critic: bool = False
     """The critic also reads ``PRIVILEGED_FEATURES`` (the world's reachable area and what
     of it is left to search: ground truth the actor never sees), so that its values
@@ -73,6 +78,8 @@ class SelectorConfig:
                                   f"({self.heads})")
         if self.driver not in DRIVERS:
             raise AutosearchError(f"selector.driver {self.driver!r}: use {' or '.join(DRIVERS)}")
+        if not self.clearance >= 0:
+            raise AutosearchError(f"selector.clearance must be 0 or more, got {self.clearance!r}")
         if not self.spacing >= 0:
             raise AutosearchError(f"selector.spacing must be 0 or more, got {self.spacing!r}")
 

@@ -142,13 +142,14 @@ def build_decisions(sim: BatchSim, cfg) -> SelectorPolicy:
     if cfg.method == "ppo-frontier":
         policy = SelectorPolicy(sim, cfg.checkpoint_file)
         sel = policy.selector
-        if (sel.candidates, sel.interval, sel.spacing, sel.driver) != (d.candidates, d.interval, d.spacing, d.driver):
+        if ((sel.candidates, sel.interval, sel.spacing, sel.driver, sel.clearance)
+                != (d.candidates, d.interval, d.spacing, d.driver, d.clearance)):
             raise AutosearchError(f"checkpoint {cfg.checkpoint_file!r} decides among {sel.candidates} candidates every "
-                                  f"{sel.interval} steps (spacing {sel.spacing:g} m, driver {sel.driver}), not "
-                                  f"{d.candidates} every {d.interval} ({d.spacing:g} m, driver {d.driver}): use "
-                                  f"--decisions {sel.candidates} and its decisions.interval, decisions.spacing and "
-                                  "decisions.driver")
+                                  f"{sel.interval} steps (spacing {sel.spacing:g} m, driver {sel.driver}, clearance "
+                                  f"{sel.clearance:g} m), not {d.candidates} every {d.interval} ({d.spacing:g} m, "
+                                  f"driver {d.driver}, {d.clearance:g} m): use --decisions {sel.candidates} and its "
+                                  "decisions.interval, decisions.spacing, decisions.driver and decisions.clearance")
         return policy
     selector = SelectorConfig(method=cfg.method, alpha=float(cfg.alpha_range[0]), candidates=d.candidates,
-                              spacing=d.spacing, interval=d.interval, driver=d.driver)
+                              spacing=d.spacing, interval=d.interval, driver=d.driver, clearance=d.clearance)
     return SelectorPolicy(sim, selector=selector, frontier=cfg.frontier)
