@@ -10,11 +10,9 @@ is the run's (``collect --guide``: the values recorded are the ones it follows) 
 a guided policy's default (``GuideConfig``: camera frontier at alpha 0.5, the point 1 m
 along the path). Its rollouts with their guide values are ``train_guided.yaml``'s warm
 start: its action is a function of what the policy sees, so cloning it loses little.
-It is a reference, not a planner: on real maps it needs the guide's ``clearance``,
-without which the path runs inside the stop's margin and the robot swings between the
-guide's pull and the stop's escape turn. What it searched is in docs/results/
-(2026-12-24-guide-lookahead.md, 2026-12-24-guide-clearance-real-maps.md,
-2026-12-24-narrow-doorway-pass.md).
+It is a reference, not a planner. What it searched, and at which guide clearance, is in
+docs/results/ (2026-12-24-guide-lookahead.md, 2026-12-24-guide-clearance-real-maps.md,
+2026-12-24-narrow-doorway-pass.md, 2026-12-25-selector-guide-clearance.md).
 """
 
 from __future__ import annotations

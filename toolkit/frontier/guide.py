@@ -87,12 +87,15 @@ class GuideConfig:
     (docs/results/2026-12-23-frontier-guide-first-runs.md)."""
     clearance: float = 0.3
     """Extra clearance the guide's path keeps from known obstacles beyond the robot's
-    radius, m (``FrontierConfig.clearance``, the planners' 0.02). On fine real maps a
-    path 0.02 m from a wall runs inside the safety stop's margin, and a robot following
-    it stalls at corners between the guide's pull and the stop's escape turn; a path
-    outside the margin does not (docs/results/2026-12-24-guide-clearance-real-maps.md).
-    A preference: beyond doorways narrower than 2 (radius + clearance) = 1.3 m, where
-    no goal is reachable keeping it, the path keeps the robot's footprint alone."""
+    radius, m (``FrontierConfig.clearance``, the planners' 0.02). A path outside the
+    safety stop's margin keeps a robot that follows it clear of the stop; it was chosen
+    when, 0.02 m from a wall, such a robot stalled at corners between the guide's pull
+    and the stop's escape turn (docs/results/2026-12-24-guide-clearance-real-maps.md).
+    Since the guide's way through (``toolkit.frontier.passage``) it does not stall
+    there, and in cluttered rooms 0.3 m holds it inside the margin
+    (docs/results/2026-12-25-selector-guide-clearance.md). A preference: beyond
+    doorways narrower than 2 (radius + clearance) = 1.3 m, where no goal is reachable
+    keeping it, the path keeps the robot's footprint alone."""
 
     def __post_init__(self) -> None:
         if self.method not in ("none", "camera-frontier", "map-frontier"):
