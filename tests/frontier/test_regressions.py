@@ -330,3 +330,17 @@ def test_point_seen_matches_the_squares_of_the_unseen_cells():
                     if d < need and (outside or unseen[r, c]):
                         want = False
             assert point_seen(m, x, y, need) == want, (x, y, need)
+
+
+def test_the_follower_does_not_drive_into_a_hole_no_beam_has_crossed():
+    # Regression (nav2_warehouse at 0.03 m, camera frontier, 1 of 96 real-map episodes
+    # collided): a 6 cm speck lay in a hole of the robot's free cells between two of the
+    # 36 beams, beside no sensed obstacle, and the follower drove into it at full speed.
+    # Here 0.1 m cells, a 2 x 2 hole at x 1.7-1.9, y 1.5-1.7 m beside the path up x =
+    # 1.55 m; from y = 0.95 m the full step (0.3 m) brings the disc within 0.35 m of it,
+    # half of it does not. Without the hole the step is the full one.
+    codes = np.full((30, 30), F, np.uint8)
+    path = [(r, 15) for r in range(9, 26)]
+    assert follow_on(codes, 0.1, (1.55, 0.95, math.pi / 2), path)[0] == pytest.approx(0.6)
+    codes[15:17, 17:19] = U
+    assert follow_on(codes, 0.1, (1.55, 0.95, math.pi / 2), path)[0] == pytest.approx(0.3)

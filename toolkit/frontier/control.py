@@ -16,8 +16,10 @@ Before it is returned, the step is checked: the simulator's own sub-steps of the
 (``toolkit.sim.motion.move``) must keep the disc clear of every obstacle the planner
 knows and of the unknown cells beside them (likely more of the same obstacle: a
 36-beam LiDAR leaves gaps in surfaces at fine resolutions); the speed is halved until
-they do (turning in place moves no part of the disc). A robot so blocked while facing
-its way turns in place, so that the LiDAR maps what it has not seen.
+they do (turning in place moves no part of the disc). On the robot's map the disc also
+keeps off every cell that neither sensor has seen: a small obstacle can lie between two
+beams of a sparse scan (a 6 cm speck on nav2_warehouse at 0.03 m). A robot so blocked
+while facing its way turns in place, so that the LiDAR maps what it has not seen.
 """
 
 import math
@@ -210,9 +212,9 @@ def follow(m, p, px, py, yaw, path, plen, pos):
     p.margin`` metres clear of known obstacles; where none does (a doorway the robot
     only just fits), ``p.radius`` and a millimetre, driven at ``NARROW_SPEED`` towards the
     doorway's middle (``centred``). The step keeps ``p.radius`` plus a millimetre from
-    known obstacles and the unknown cells beside them (or the clearance the robot
-    already has, if less, so it can always back out); blocked so, it turns in place to
-    map what it has not seen."""
+    known obstacles and the unknown cells beside them, and on the robot's map from every
+    cell no sensor has seen (or the clearance the robot already has, if less, so it can
+    always back out); blocked so, it turns in place to map what it has not seen."""
     cols = m.cols
     res = m.res
     ox = m.ox
@@ -259,6 +261,8 @@ def follow(m, p, px, py, yaw, path, plen, pos):
         v = min(v, NARROW_SPEED * v_max)
     if v > 0.0:
         v = safe_speed(m, p, px, py, yaw, v, w)
+        if v > 0.0 and not m.mode_gt:  # an oracle knows what no sensor has seen
+            v = safe_speed(m, p, px, py, yaw, v, w, True)
         if v == 0.0 and abs(w) < 0.25 * p.w_max:
             # Blocked facing the way on: turn in place, so that the LiDAR maps what it
             # has not seen (the unknown cells beside a jamb count as obstacle till then).

@@ -10,11 +10,10 @@ robot's own map (a guide's), which has a way through, with three more rules:
 - where the stop leaves a robot that asked to drive forward standing
   (``SafetyStop.stuck``), the planner's own follower takes the step instead
   (``control.follow``: through a doorway the robot only just fits, slowly and towards
-  its middle), while the planner has a goal; else the stop's escape turn stands. Such
-  a step also keeps the disc off every cell neither sensor has seen (or no nearer
-  than it is): the stop's margin keeps the robot off what no beam has hit yet (the
-  corner of a shelf between two beams), and the follower's step inside that margin
-  must not run into it;
+  its middle), while the planner has a goal; else the stop's escape turn stands. The
+  follower's step keeps the disc off every cell neither sensor has seen: the stop's
+  margin keeps the robot off what no beam has hit yet (the corner of a shelf between
+  two beams), and a step inside that margin must not run into it;
 - every step, the robot's or the follower's, then keeps the radius plus a millimetre
   from every obstacle the robot has sensed and from the unknown cells beside them
   (``control.safe_speed``, the follower's own check of the simulator's sub-steps).
@@ -51,13 +50,13 @@ from toolkit.sim.safety import SafetyStop
 
 
 @njit(cache=True)
-def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, seen, out):
+def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out):
     w = env.world[i]
     px = env.pose[i, 0]
     py = env.pose[i, 1]
     # an exhausted or turning planner's step left its costmap as it was
     stale = st.exhausted[i] or st.recover[i] > 0
-    if limit <= 0.0 and not stale and not seen:
+    if limit <= 0.0 and not stale:
         # The usual case, far from what the map holds: the costmap's distance at the
         # robot's cell, less the way to the cell's centre and a cell's diagonal for the
         # unknown cells beside obstacles, outreaches the whole step.
@@ -79,20 +78,20 @@ def _check(i, p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, seen
     if limit > 0.0:
         out[i] = clearance_at(m, px, py, limit)
     else:
-        out[i] = safe_speed(m, p, px, py, env.pose[i, 2], actions[i, 0], actions[i, 1], seen)
+        out[i] = safe_speed(m, p, px, py, env.pose[i, 2], actions[i, 0], actions[i, 1])
 
 
 @njit(parallel=True, cache=True)
-def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, out, seen=False):
+def check_steps(p, env, ws, planes, geo, tm, em, st, scratch, rows, actions, limit, out):
     """For each env i of ``rows``, on the map of the planner whose kernel arguments
     these are (``FrontierPolicy.kernel_args``), which has just acted on this state (so
     its costmap holds every obstacle sensed, or is brought up to date here where the
     planner's step did not): with ``limit`` > 0, the robot's clearance up to ``limit`` m
     (``control.clearance_at``) in ``out[i]``; else the speed at which it may take the
-    step ``actions[i]`` of v > 0 (``control.safe_speed``; with ``seen``, keeping off the
-    cells neither sensor has seen instead). Other envs are left as they are."""
+    step ``actions[i]`` of v > 0 (``control.safe_speed``). Other envs are left as they
+    are."""
     for k in prange(rows.shape[0]):
-        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, seen, out)
+        _check(rows[k], p, env, ws, planes, geo, tm, em, st, scratch, actions, limit, out)
 
 
 @njit(cache=True)
@@ -217,11 +216,6 @@ class NarrowPass(MapCheck):
         self.through = take & inside
         self.passed += int(take.sum())
         self.checked(out)
-        # The stop's margin also keeps the robot off what no beam has hit yet; a step it
-        # would not take keeps off the cells no sensor has seen instead.
-        ahead = np.flatnonzero(take & (out[:, 0] > 0))
-        check_steps(*self.planner.kernel_args(sim), ahead, out, 0.0, self._v, True)
-        out[ahead, 0] = np.minimum(out[ahead, 0], self._v[ahead])
         # The follower, wedged in a doorway it fits by a centimetre, can swing between
         # its blocked turn and its turn back to the path, scanning from the same two
         # headings: after STILL such steps, turn once round so the LiDAR maps the jambs.
