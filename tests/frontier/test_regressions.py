@@ -8,7 +8,8 @@ import pytest
 from tests.frontier.maps import F, O, U, clear_of, map_view, robot_planes, set_bits
 from tests.frontier.test_policy import begin
 from toolkit.frontier.constants import CAMERA, ROBOT_MAP
-from toolkit.frontier.control import follow, point_seen, safe_speed, segment_safe
+from toolkit.frontier.control import follow, safe_speed, segment_safe
+from toolkit.frontier.costmap import point_clear
 from toolkit.frontier.policy import FrontierPolicy
 from toolkit.frontier.state import Params
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
@@ -310,7 +311,7 @@ def test_a_step_inside_the_stops_margin_keeps_off_cells_no_sensor_has_seen():
     assert safe_speed(m, _P, 1.5, 1.3, -math.pi / 2, 0.6, 0.0) == 0.6
 
 
-def test_point_seen_matches_the_squares_of_the_unseen_cells():
+def test_point_clear_of_unseen_cells_matches_their_squares():
     # A slow reference: the disc overlaps the square of an unseen cell (or lies partly
     # outside the grid) when its centre is nearer than ``need`` to it.
     rng = np.random.default_rng(5)
@@ -329,7 +330,7 @@ def test_point_seen_matches_the_squares_of_the_unseen_cells():
                     outside = not (0 <= r < rows and 0 <= c < cols)
                     if d < need and (outside or unseen[r, c]):
                         want = False
-            assert point_seen(m, x, y, need) == want, (x, y, need)
+            assert point_clear(m, x, y, need, True, True) == want, (x, y, need)
 
 
 def test_the_follower_does_not_drive_into_a_hole_no_beam_has_crossed():

@@ -26,7 +26,7 @@ import math
 
 from numba import njit
 
-from toolkit.frontier.blocks import is_unknown, known_free
+from toolkit.frontier.blocks import known_free
 from toolkit.frontier.costmap import point_clear
 
 
@@ -61,47 +61,17 @@ def segment_safe(m, px, py, tx, ty, need):
     return True
 
 
-@njit(cache=True, inline="always")
-def point_seen(m, px, py, need):
-    """True when the disc of ``need`` metres at world point (px, py) overlaps no cell
-    of map ``m`` that neither the LiDAR nor the camera has seen (outside the grid
-    counts as unseen)."""
-    res = m.res
-    gx = (px - m.ox) / res
-    gy = (py - m.oy) / res
-    n = need / res
-    n2 = n * n
-    tcols = (m.cols + 7) >> 3
-    for rr in range(int(math.floor(gy - n)), int(math.floor(gy + n)) + 1):
-        ny = max(rr - gy, 0.0, gy - (rr + 1))
-        for cc in range(int(math.floor(gx - n)), int(math.floor(gx + n)) + 1):
-            nx = max(cc - gx, 0.0, gx - (cc + 1))
-            if nx * nx + ny * ny >= n2:
-                continue
-            if rr < 0 or cc < 0 or rr >= m.rows or cc >= m.cols or is_unknown(m.known, m.searched, rr, cc, tcols):
-                return False
-    return True
-
-
-@njit(cache=True, inline="always")
-def point_free(m, px, py, need, seen):
-    """``point_seen`` where ``seen``, else ``point_clear`` with the suspects."""
-    if seen:
-        return point_seen(m, px, py, need)
-    return point_clear(m, px, py, need, True)
-
-
 @njit(cache=True)
 def clearance_at(m, px, py, limit, seen=False):
     """Metres from (px, py) to the nearest obstacle square of ``m`` (to the nearest
     unseen cell where ``seen``), or ``limit`` if farther (bisection to a millimetre)."""
-    if point_free(m, px, py, limit, seen):
+    if point_clear(m, px, py, limit, True, seen):
         return limit
     lo = 0.0
     hi = limit
     while hi - lo > 1e-3:
         mid = 0.5 * (lo + hi)
-        if point_free(m, px, py, mid, seen):
+        if point_clear(m, px, py, mid, True, seen):
             lo = mid
         else:
             hi = mid
@@ -128,7 +98,7 @@ def step_safe(m, px, py, yaw, v, w, dt, max_sub, need, seen=False):
             th1 = th
             nx = x + v * h * math.cos(th)
             ny = y + v * h * math.sin(th)
-        if not point_free(m, nx, ny, need, seen):
+        if not point_clear(m, nx, ny, need, True, seen):
             return False
         x, y, th = nx, ny, th1
     return True

@@ -200,13 +200,14 @@ def _suspect(known, occ, rows, cols, r, c, tcols):
 # Inlined: the follower calls it for every sample of its segments and sub-steps, and a
 # call passes the whole MapView.
 @njit(cache=True, inline="always")
-def point_clear(m, px, py, need, suspects):
+def point_clear(m, px, py, need, suspects, unseen=False):
     """True when the disc of ``need`` metres at world point (px, py) overlaps no obstacle
     square of map ``m`` (a ``MapView``): occupied ground truth with ``m.mode_gt``; else
     known-occupied cells, and with ``suspects`` the unknown cells beside them
-    (``_suspect``); outside the grid is occupied.
+    (``_suspect``); outside the grid is occupied. With ``unseen``, the squares are
+    instead those of the cells neither the LiDAR nor the camera has seen.
 
-    ``clear`` answers first where it can: the point lies |p - centre| from its cell's
+    ``clear`` answers first where it can (not for ``unseen``): the point lies |p - centre| from its cell's
     centre, so it keeps clear - |p - centre| from the obstacles ``clear`` holds (and
     sqrt 2 cells less from the suspects beside them); otherwise the squares within
     ``need`` are tested one by one.
@@ -222,9 +223,10 @@ def point_clear(m, px, py, need, suspects):
     c = int(math.floor(gx))
     if r < 0 or c < 0 or r >= rows or c >= cols:
         return False
-    slack = m.clear[r * cols + c] - math.hypot(gx - (c + 0.5), gy - (r + 0.5))
-    if slack - (math.sqrt(2.0) if suspects and not mode_gt else 0.0) >= n:
-        return True
+    if not unseen:
+        slack = m.clear[r * cols + c] - math.hypot(gx - (c + 0.5), gy - (r + 0.5))
+        if slack - (math.sqrt(2.0) if suspects and not mode_gt else 0.0) >= n:
+            return True
     tcols = (cols + 7) >> 3
     n2 = n * n
     for rr in range(int(math.floor(gy - n)), int(math.floor(gy + n)) + 1):
@@ -235,7 +237,11 @@ def point_clear(m, px, py, need, suspects):
                 continue
             if rr < 0 or cc < 0 or rr >= rows or cc >= cols:
                 return False
-            if mode_gt:
+            if unseen:
+                word, mask = tile_index(rr, cc, tcols)
+                if not (m.known[word] | m.searched[word]) & mask:
+                    return False
+            elif mode_gt:
                 if m.grids[m.off + rr * cols + cc] != 0:
                     return False
             else:
