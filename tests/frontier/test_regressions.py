@@ -316,6 +316,7 @@ def test_point_clear_of_unseen_cells_matches_their_squares():
     # outside the grid) when its centre is nearer than ``need`` to it.
     rng = np.random.default_rng(5)
     rows, cols, res = 9, 11, 0.2
+    outcomes = set()
     for _ in range(20):
         codes = np.where(rng.random((rows, cols)) < 0.15, U, F).astype(np.uint8)
         known, occ = robot_planes(codes)
@@ -331,6 +332,8 @@ def test_point_clear_of_unseen_cells_matches_their_squares():
                     if d < need and (outside or unseen[r, c]):
                         want = False
             assert point_clear(m, x, y, need, True, True) == want, (x, y, need)
+            outcomes.add(want)
+    assert outcomes == {True, False}  # the draws meet both answers
 
 
 def test_the_follower_does_not_drive_into_a_hole_no_beam_has_crossed():

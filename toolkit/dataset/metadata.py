@@ -50,7 +50,8 @@ def decisions_entry(cfg: CollectConfig) -> dict[str, Any]:
     return {"method": cfg.method, "alpha": float(cfg.alpha_range[0]) if cfg.method in ("camera-frontier",
                                                                                          "map-frontier") else None,
             "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing, "driver": d.driver,
-            "clearance": d.clearance, "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
+            "clearance": d.clearance, "candidate_features": list(CANDIDATE_FEATURES),
+            "decision_features": list(DECISION_FEATURES)}
 
 
 def build_metadata(cfg: CollectConfig, bank: WorldBank, dataset_id: str, argv: list[str] | None) -> dict[str, Any]:

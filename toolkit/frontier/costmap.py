@@ -207,10 +207,10 @@ def point_clear(m, px, py, need, suspects, unseen=False):
     (``_suspect``); outside the grid is occupied. With ``unseen``, the squares are
     instead those of the cells neither the LiDAR nor the camera has seen.
 
-    ``clear`` answers first where it can (not for ``unseen``): the point lies |p - centre| from its cell's
-    centre, so it keeps clear - |p - centre| from the obstacles ``clear`` holds (and
-    sqrt 2 cells less from the suspects beside them); otherwise the squares within
-    ``need`` are tested one by one.
+    ``clear`` answers first where it can (not for ``unseen``): the point lies
+    |p - centre| from its cell's centre, so it keeps clear - |p - centre| from the
+    obstacles ``clear`` holds (and sqrt 2 cells less from the suspects beside them);
+    otherwise the squares within ``need`` are tested one by one.
     """
     rows = m.rows
     cols = m.cols

@@ -55,8 +55,9 @@ class SelectorDriver:
         self.cfg = cfg
         self.follower = None
         if cfg.driver == "guide":
-            self.follower = GuideFollower(sim, GuideConfig(method=cfg.method, alpha=cfg.alpha, replan_interval=cfg.interval,
-                                                           clearance=cfg.clearance), frontier)
+            guide = GuideConfig(method=cfg.method, alpha=cfg.alpha, replan_interval=cfg.interval,
+                                clearance=cfg.clearance)
+            self.follower = GuideFollower(sim, guide, frontier)
             self.planner = self.follower.guide.planner
         else:
             planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)
