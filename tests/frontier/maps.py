@@ -95,8 +95,8 @@ def env_graph(em: EnvMaps, rows, cols, k) -> PlanGraph:
 def buffers(cells: int, stamp: int = 1) -> tuple[SearchBuffers, np.ndarray]:
     """The ``SearchBuffers`` of a search over ``cells`` entries, filled with -1 as the
     policy allocates them, at ``stamp``, and an ``order`` array for the graph search."""
-    rows = np.full((cells, SEARCH_FIELDS), -1, np.int32)
-    return search_buffers(rows, stamp), rows[:, 6]
+    rows = np.full((SEARCH_FIELDS, cells), -1, np.int32)
+    return search_buffers(rows, stamp), rows[6]
 
 
 def clear_of(obstacles: np.ndarray, cap: float) -> np.ndarray:

@@ -34,7 +34,7 @@ within the inflation radius of new obstacles).
 import numpy as np
 from numba import njit
 
-from toolkit.frontier.constants import CAMERA, MAX_COMPONENTS
+from toolkit.frontier.constants import CAMERA, MAX_COMPONENTS, Q_STEPS
 from toolkit.frontier.costmap import DIRTY_FRONT, DIRTY_GRAPH, cell_cost, mark_blocks
 from toolkit.sim.bits import popcount, tile_index
 
@@ -107,10 +107,28 @@ def _label_cells(mode_gt, m, label):
         r1 = min(r1, rows)
         c1 = min(c1, cols)
         label[:rows * cols] = 0
+    # ``traversable`` and ``cell_cost`` written out: helpers taking the arrays kept their
+    # reference counts at every cell
+    lethal = m.lethal
+    grids = m.grids
+    off = m.off
+    known = m.known
+    occ = m.occ
+    searched = m.searched
+    tcols = (cols + 7) >> 3
+    top = table.shape[0] - 1
     for r in range(r0, r1):
         for c in range(c0, c1):
             k = r * cols + c
-            label[k] = 1 + cell_cost(clear, k, table) if traversable(mode_gt, m, r, c) else 0
+            q = clear[k]
+            free = False
+            if q >= lethal:
+                if mode_gt:
+                    free = grids[off + k] == 0
+                else:
+                    word, bit = tile_index(r, c, tcols)
+                    free = (((known[word] & ~occ[word]) | searched[word]) & bit) != 0
+            label[k] = 1 + table[min(int(q * Q_STEPS), top)] if free else 0
 
 
 @njit(cache=True)

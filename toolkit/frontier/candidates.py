@@ -80,18 +80,6 @@ def disc_count(pre, r0, c0, r, c, half_widths):
     return total
 
 
-@njit(cache=True, inline="always")
-def node_candidate(method, k, plane, cols, cand, node):
-    """The candidate cell of a settled node for ``method``, or -1: at k = 1 the cell
-    itself where ``plane`` (``blocks.candidate_plane``) holds it."""
-    if k == 1:
-        r = node // cols
-        c = node - r * cols
-        word, bit = tile_index(r, c, (cols + 7) >> 3)
-        return node if plane[word] & bit else -1
-    return cand[2 * node + method]
-
-
 @njit(cache=True)
 def gather(method, m, g, order, settled, dist, choice, cand_cell, cand_node):
     """The candidates of ``method`` among the first ``settled`` nodes of the graph
@@ -107,28 +95,42 @@ def gather(method, m, g, order, settled, dist, choice, cand_cell, cand_node):
     n_black = choice.n_black
     blacklist_radius = choice.black_radius
     plane = choice.planes[1]
+    tcols = (cols + 7) >> 3
     if k == 1:  # every cell's frontier test at once, by whole words
         grid_valid(rows, cols, choice.planes[0])
         candidate_plane(method, m.known, m.occ, m.searched, rows, cols, choice.planes[0], choice.planes[2:4], plane)
+    black_r = np.empty(n_black, np.int64)  # once per gather, not once per candidate
+    black_c = np.empty(n_black, np.int64)
+    for b in range(n_black):
+        black_r[b] = blacklist[b] // cols
+        black_c[b] = blacklist[b] - black_r[b] * cols
     n = 0
     for j in range(settled):
         x = order[j]
         if dist[x] < min_cost:
             continue
-        cell = node_candidate(method, k, plane, cols, cand, x)
-        if cell < 0:
-            continue
-        r = cell // cols
-        c = cell - r * cols
-        black = False
-        for b in range(n_black):
-            br = blacklist[b] // cols
-            bc = blacklist[b] - br * cols
-            if abs(br - r) <= blacklist_radius and abs(bc - c) <= blacklist_radius:
-                black = True
-                break
-        if black:
-            continue
+        # the node's candidate cell: at k = 1 the cell itself where ``plane`` holds it
+        # (written out: a helper taking the arrays kept their reference counts per node)
+        if k == 1:
+            r = x // cols
+            word, bit = tile_index(r, x - r * cols, tcols)
+            if plane[word] & bit == 0:
+                continue
+            cell = x
+        else:
+            cell = cand[2 * x + method]
+            if cell < 0:
+                continue
+        if n_black > 0:
+            r = cell // cols
+            c = cell - r * cols
+            black = False
+            for b in range(n_black):
+                if abs(black_r[b] - r) <= blacklist_radius and abs(black_c[b] - c) <= blacklist_radius:
+                    black = True
+                    break
+            if black:
+                continue
         cand_cell[n] = cell
         cand_node[n] = x
         n += 1

@@ -221,7 +221,7 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
     if n_seeds == 0:
         placeholder(i, out)
         return
-    order = scratch.graph[numba.get_thread_id()][:, 6]
+    order = scratch.graph[numba.get_thread_id()][6]
     cand_cell = np.empty(settled, np.int64)
     cand_node = np.empty(settled, np.int64)
     n = 0

@@ -136,7 +136,7 @@ def graph_search(m, g, geo, w, sr, sc, scratch):
     gsearch = buffers(scratch.graph[tid], _next_stamp(scratch, tid))
     settled = 0
     if n_seeds > 0:
-        settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, scratch.graph[tid][:, 6])
+        settled = graph_dijkstra(g, seeds, seed_dist, n_seeds, gsearch, scratch.graph[tid][6])
     return start, n_seeds, settled, gsearch
 
 
@@ -175,7 +175,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
     if n_seeds == 0:
         st.stats[i, 0] = -1  # the robot could not leave its cell: its candidates are unknown
         return -1, 0, 0.0
-    order = scratch.graph[tid][:, 6]
+    order = scratch.graph[tid][6]
     dist = gsearch.dist
     parent = gsearch.parent
     per = 1 if k == 1 else MAX_COMPONENTS
@@ -217,7 +217,7 @@ def plan_env(i, method, m, g, geo, w, sr, sc, st, scratch):
         blacklist(i, st, wp)
     if not found:
         return -1, 0, 0.0
-    fparent = scratch.fine[tid][:, 1]
+    fparent = scratch.fine[tid][1]
     length = 0
     x = wp
     while x >= 0:

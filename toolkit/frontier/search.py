@@ -16,14 +16,13 @@ the axis moves as bits, so that the diagonals after them read their side cells t
 Buffers (one thread's, ``state.SearchBuffers``) are reused by every search without
 clearing: an entry counts only where ``seen[x] == stamp`` (else the distance is
 infinite), ``done[x] == stamp`` marks settled entries; each search takes a new stamp.
-Ties settle last-in first. An entry's fields lie side by side (int32 columns of one
-array), so a search on buffers that other envs' plans pushed out of the cache loads
-one line per entry, not six.
+Ties settle last-in first. Each field is a contiguous int32 row of one array (a
+search ran 1.2x faster so than with an entry's fields side by side).
 
-(The inner loops' helpers take integers and return one: under numba 0.68 a longer
-inlined helper that took the arrays kept reference counts at every call and made the
-searches several times slower, and one that returned a tuple compiled into more
-instructions than the same lines written out.)
+(The inner loops' helpers take integers and return integers: under numba 0.68 a
+helper that takes arrays keeps their reference counts at every call, inlined or not,
+which made the graph search twice as slow with the queue operations as
+helpers, and four times with ``_relax``; the hottest loops write those lines out.)
 """
 
 import numpy as np
@@ -70,9 +69,9 @@ def step_cost(j, q):
 
 @njit(cache=True, inline="always")
 def buffers(rows, stamp):
-    """The ``SearchBuffers`` over the first six columns of int32 (n, ``SEARCH_FIELDS``)
+    """The ``SearchBuffers`` over the first six rows of int32 (``SEARCH_FIELDS``, n)
     ``rows`` (dist, parent, seen, done, nxt, prv: a ``Scratch`` buffer) with ``stamp``."""
-    return SearchBuffers(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], rows[:, 4], rows[:, 5], stamp)
+    return SearchBuffers(rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], stamp)
 
 
 @njit(cache=True, inline="always")
@@ -115,17 +114,6 @@ def _seed(head, sb, x, d, key, mask):
     sb.dist[x] = d
     sb.parent[x] = -1
     _push(head, sb.nxt, sb.prv, x, key, mask)
-
-
-@njit(cache=True, inline="always")
-def _pop(head, nxt, prv, cur, mask):
-    """Take the first entry of the first bucket from key ``cur`` on that holds one (the
-    queue is not empty): (entry, its key)."""
-    while head[cur & mask] < 0:
-        cur += 1
-    x = head[cur & mask]
-    _unlink(head, nxt, prv, x, cur & mask)
-    return x, cur
 
 
 @njit(cache=True, inline="always")
@@ -259,7 +247,13 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
     offer = np.empty(8 * MAX_COMPONENTS, np.int64)
     offer_dist = np.empty(8 * MAX_COMPONENTS, np.int64)
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, mask)
+        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
+            cur += 1
+        x = head[cur & mask]
+        h = nxt[x]
+        head[cur & mask] = h
+        if h >= 0:
+            prv[h] = -1
         queued -= 1
         done[x] = stamp
         order[settled] = x
@@ -310,13 +304,25 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
             if seen[y] == stamp:
                 if nd >= dist[y]:
                     continue
-                _unlink(head, nxt, prv, y, dist[y] & mask)
+                p = prv[y]  # ``_unlink``, written out
+                h = nxt[y]
+                if p >= 0:
+                    nxt[p] = h
+                else:
+                    head[dist[y] & mask] = h
+                if h >= 0:
+                    prv[h] = p
             else:
                 seen[y] = stamp
                 queued += 1
             dist[y] = nd
             parent[y] = x
-            _push(head, nxt, prv, y, nd, mask)
+            h = head[nd & mask]  # ``_push``, written out
+            prv[y] = -1
+            nxt[y] = h
+            if h >= 0:
+                prv[h] = y
+            head[nd & mask] = y
     return settled
 
 
@@ -361,7 +367,13 @@ def escape(m, g, start, sb, seeds, seed_dist):
     cur = 0
     n_seeds = 0
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, mask)
+        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
+            cur += 1
+        x = head[cur & mask]
+        h = nxt[x]
+        head[cur & mask] = h
+        if h >= 0:
+            prv[h] = -1
         queued -= 1
         done[x] = stamp
         if label[x] > 0:  # traversable: a seed, not crossed further
@@ -424,7 +436,13 @@ def corridor_astar(m, g, start, mark, mstamp, goal, sb):
     queued = 1
     cur = h0
     while queued > 0:
-        x, cur = _pop(head, nxt, prv, cur, mask)
+        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
+            cur += 1
+        x = head[cur & mask]
+        h = nxt[x]
+        head[cur & mask] = h
+        if h >= 0:
+            prv[h] = -1
         queued -= 1
         done[x] = stamp
         if x == goal:

@@ -142,10 +142,10 @@ class Scratch(NamedTuple):
     """Planning buffers per numba thread."""
 
     fine: np.ndarray
-    """int32 (threads, cells, ``SEARCH_FIELDS``): the fine searches' ``SearchBuffers``."""
+    """int32 (threads, ``SEARCH_FIELDS``, cells): the fine searches' ``SearchBuffers``."""
     graph: np.ndarray
-    """int32 (threads, nodes, ``SEARCH_FIELDS``): the graph search's ``SearchBuffers``, its
-    settle order in column 6."""
+    """int32 (threads, ``SEARCH_FIELDS``, nodes): the graph search's ``SearchBuffers``, its
+    settle order in row 6."""
     mark: np.ndarray
     """int64 (threads, nodes): corridor marks."""
     label: np.ndarray
@@ -324,9 +324,8 @@ class PlanGraph(NamedTuple):
 
 class SearchBuffers(NamedTuple):
     """One search's buffers (a thread's, reused by every search without clearing:
-    ``search``) and the stamp that marks its entries: columns of one int32 (n,
-    ``SEARCH_FIELDS``) array (``search.buffers``), so that an entry's fields share a
-    cache line."""
+    ``search``) and the stamp that marks its entries: rows of one int32
+    (``SEARCH_FIELDS``, n) array (``search.buffers``), each field contiguous."""
 
     dist: np.ndarray
     """int32 (n,): distance, where ``seen == stamp``."""
@@ -343,8 +342,8 @@ class SearchBuffers(NamedTuple):
     stamp: int
 
 
-#: Columns of a search's buffer array: the six of ``SearchBuffers``, the graph search's
-#: settle order, one unused (32 bytes an entry).
+#: Rows of a search's buffer array: the six of ``SearchBuffers``, the graph search's
+#: settle order, one unused.
 SEARCH_FIELDS = 8
 
 

@@ -126,8 +126,8 @@ def allocate(sim: BatchSim, geo: Geometry, mode: int, threads: int) -> tuple[Env
     nodes = int(np.where(fine, MAX_COMPONENTS * blocks, cells).max())
     window = int(((2 * geo.reach + 1) ** 2).max())
     scratch = Scratch(
-        fine=np.full((threads, int(cells.max()), SEARCH_FIELDS), -1, np.int32),
-        graph=np.full((threads, nodes, SEARCH_FIELDS), -1, np.int32),
+        fine=np.full((threads, SEARCH_FIELDS, int(cells.max())), -1, np.int32),
+        graph=np.full((threads, SEARCH_FIELDS, nodes), -1, np.int32),
         mark=np.full((threads, nodes), -1, np.int64), label=np.zeros((threads, most(cells, ~fine & robot)), np.uint8),
         stack=np.zeros((threads, int((geo.k ** 2).max())), np.int64),
         rowbuf=np.zeros((threads, 3, int(geo.k.max()) + 2), np.uint64), seeds=np.zeros((threads, 2, window), np.int64),
