@@ -13,7 +13,7 @@ from toolkit.frontier.blocks import (build_graph, is_candidate, label_cells, mar
 from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
 from toolkit.frontier.costmap import cell_cost, cost_table, stamp_new_obstacles, stamp_offsets
 from toolkit.frontier.planner import reset_env
-from toolkit.sim.bits import popcount, unpack_plane
+from toolkit.sim.bits import popcount, tile_index, unpack_plane
 
 
 def test_row_bits_and_popcount_against_unpacked_planes():
@@ -146,7 +146,8 @@ def reference_front(g):
         for c in range(g.cols):
             b = (r // g.k) * g.bcols + c // g.k
             for m in (CAMERA, MAP):
-                ucount[2 * b + m] += utility_cell(m, g.known, g.occ, g.searched, r, c, tcols)
+                word, bit = tile_index(r, c, tcols)
+                ucount[2 * b + m] += utility_cell(m, g.known[word], g.occ[word], g.searched[word], np.uint64(bit))
                 if lab[r, c] and is_candidate(m, g.known, g.occ, g.searched, g.rows, g.cols, r, c):
                     slot = 2 * (b * MAX_COMPONENTS + int(lab[r, c]) - 1) + m
                     if cand[slot] < 0 or g.clear[r * g.cols + c] > g.clear[cand[slot]]:

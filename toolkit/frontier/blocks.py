@@ -66,13 +66,13 @@ def traversable(mode_gt, m, r, c):
 
 
 @njit(cache=True, inline="always")
-def utility_cell(method, known, occ, searched, r, c, tcols):
+def utility_cell(method, known, occ, searched, mask):
     """Counts for the utility: camera, unsearched and not known-occupied; map, unknown
-    (neither crossed by the LiDAR nor searched)."""
-    word, mask = tile_index(r, c, tcols)
+    (neither crossed by the LiDAR nor searched). Takes the cell's three tile words and
+    its bit (``tile_index``), not the planes: it is called for every cell of a window."""
     if method == CAMERA:
-        return ((searched[word] | (known[word] & occ[word])) & mask) == 0
-    return ((known[word] | searched[word]) & mask) == 0
+        return ((searched | (known & occ)) & mask) == 0
+    return ((known | searched) & mask) == 0
 
 
 @njit(cache=True)

@@ -53,7 +53,8 @@ def utility_prefix(method, m, g, r0, r1, c0, c1):
         acc = 0
         for c in range(c0, c1):
             if k == 1:
-                if utility_cell(method, known, occ, searched, r, c, tcols):
+                word, bit = tile_index(r, c, tcols)
+                if utility_cell(method, known[word], occ[word], searched[word], bit):
                     acc += 1
             else:
                 acc += int(ucount[2 * (r * bcols + c) + method])
