@@ -16,13 +16,13 @@ the axis moves as bits, so that the diagonals after them read their side cells t
 Buffers (one thread's, ``state.SearchBuffers``) are reused by every search without
 clearing: an entry counts only where ``seen[x] == stamp`` (else the distance is
 infinite), ``done[x] == stamp`` marks settled entries; each search takes a new stamp.
-Ties settle last-in first. Each field is a contiguous int32 row of one array (a
-search ran 1.2x faster so than with an entry's fields side by side).
+Ties settle last-in first. Each field is a contiguous int32 row of one array, which
+searched faster than an entry's fields side by side.
 
 (The inner loops' helpers take integers and return integers: under numba 0.68 a
 helper that takes arrays keeps their reference counts at every call, inlined or not,
-which made the graph search twice as slow with the queue operations as
-helpers, and four times with ``_relax``; the hottest loops write those lines out.)
+so the graph search writes out its queue operations and its relaxation, the hottest
+lines of the planners: docs/results/2026-12-25-planner-array-helpers.md.)
 """
 
 import numpy as np
