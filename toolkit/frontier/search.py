@@ -117,6 +117,18 @@ def _seed(head, sb, x, d, key, mask):
 
 
 @njit(cache=True, inline="always")
+def _pop(head, nxt, prv, cur, mask):
+    """Take the first entry of the first bucket from key ``cur`` on that holds one (the
+    queue is not empty): (entry, its key). The small searches call it; the graph
+    search writes it out."""
+    while head[cur & mask] < 0:
+        cur += 1
+    x = head[cur & mask]
+    _unlink(head, nxt, prv, x, cur & mask)
+    return x, cur
+
+
+@njit(cache=True, inline="always")
 def _relax(head, nxt, prv, dist, seen, parent, stamp, y, x, nd, h, mask):
     """Offer distance ``nd`` to ``y`` from ``x`` (queue key ``nd + h``, ``h`` the
     heuristic of ``y``, 0 for Dijkstra); returns how many entries the queue gained."""
@@ -247,7 +259,7 @@ def graph_dijkstra(g, seeds, seed_dist, n_seeds, sb, order):
     offer = np.empty(8 * MAX_COMPONENTS, np.int64)
     offer_dist = np.empty(8 * MAX_COMPONENTS, np.int64)
     while queued > 0:
-        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
+        while head[cur & mask] < 0:  # ``_pop``, written out
             cur += 1
         x = head[cur & mask]
         h = nxt[x]
@@ -367,13 +379,7 @@ def escape(m, g, start, sb, seeds, seed_dist):
     cur = 0
     n_seeds = 0
     while queued > 0:
-        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
-            cur += 1
-        x = head[cur & mask]
-        h = nxt[x]
-        head[cur & mask] = h
-        if h >= 0:
-            prv[h] = -1
+        x, cur = _pop(head, nxt, prv, cur, mask)
         queued -= 1
         done[x] = stamp
         if label[x] > 0:  # traversable: a seed, not crossed further
@@ -436,13 +442,7 @@ def corridor_astar(m, g, start, mark, mstamp, goal, sb):
     queued = 1
     cur = h0
     while queued > 0:
-        while head[cur & mask] < 0:  # take the first entry of the first bucket that holds one
-            cur += 1
-        x = head[cur & mask]
-        h = nxt[x]
-        head[cur & mask] = h
-        if h >= 0:
-            prv[h] = -1
+        x, cur = _pop(head, nxt, prv, cur, mask)
         queued -= 1
         done[x] = stamp
         if x == goal:
