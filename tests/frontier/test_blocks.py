@@ -229,3 +229,23 @@ def test_k1_labels_match_the_cell_rule_everywhere_in_a_reused_buffer(shape):
                          for r in range(rows) for c in range(cols)], np.uint8)
         assert np.array_equal(label[:rows * cols], want), case
         assert (want > 0).any() == (case != 3)
+
+
+def test_k1_oracle_labels_match_the_cell_rule_at_the_worlds_offset():
+    # The oracles label every cell from the ground truth of their world, which sits at
+    # an offset in the bank's concatenated grids; the robot's planes play no part.
+    rng = np.random.default_rng(5)
+    rows, cols = 21, 19
+    table = cost_table(0.4, 3.0, 2.0, 0.5)
+    truth = (rng.random((rows, cols)) < 0.2).astype(np.uint8)
+    off = 37
+    grids = np.concatenate([np.ones(off, np.uint8), truth.ravel(), np.ones(11, np.uint8)])
+    empty = set_bits(np.zeros((rows, cols), bool))
+    m = map_view(empty, empty, empty, clear_of(truth == 1, 2.0), rows, cols, 0.4, table)._replace(
+        mode_gt=True, grids=grids, off=off)
+    label = np.full(rows * cols, 7, np.uint8)
+    label_cells(m, label)
+    want = np.array([1 + cell_cost(m.clear, r * cols + c, table) if traversable(True, m, r, c) else 0
+                     for r in range(rows) for c in range(cols)], np.uint8)
+    assert np.array_equal(label, want)
+    assert len(set(want[want > 0].tolist())) > 2 and (want[truth.ravel() == 1] == 0).all()
