@@ -9,7 +9,7 @@ from scipy import ndimage
 from tests.frontier.maps import (F, O, U, clear_of, env_graph, env_maps, map_view, plan_graph, robot_planes,
                                  set_bits)
 from toolkit.frontier.blocks import (build_graph, is_candidate, label_cells, mark_knowledge, rebuild_dirty,
-                                     rebuild_fronts, row_bits, traversable, utility_cell)
+                                     rebuild_fronts, row_bits, traversable, update_labels, utility_cell)
 from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
 from toolkit.frontier.costmap import cell_cost, cost_table, stamp_new_obstacles, stamp_offsets
 from toolkit.frontier.planner import reset_env
@@ -229,6 +229,63 @@ def test_k1_labels_match_the_cell_rule_everywhere_in_a_reused_buffer(shape):
                          for r in range(rows) for c in range(cols)], np.uint8)
         assert np.array_equal(label[:rows * cols], want), case
         assert (want > 0).any() == (case != 3)
+
+
+@pytest.mark.parametrize("cap", [2.0, 2.6])
+def test_k1_labels_kept_between_plans_equal_labels_built_afresh(cap):
+    # At k = 1 each env keeps its labels and relabels, at a plan, the cells within the
+    # inflation radius of the tiles sensed anew. The robot map is revealed in rounds
+    # (rectangles, walls among them, searched patches), new obstacles stamped at every
+    # round as at every step, and the labels brought up to date every few rounds only,
+    # as plans are: they must equal labels built from scratch each time.
+    rng = np.random.default_rng(int(10 * cap))
+    rows, cols, lethal = 43, 50, 1.2
+    reach = int(np.ceil(cap))  # tables.geometry's dirty_reach
+    dr, dc, d = stamp_offsets(cap)
+    assert np.abs(dr).max() <= reach
+    truth = np.where(rng.random((rows, cols)) < 0.08, O, F).astype(np.uint8)
+    codes = np.full((rows, cols), U, np.uint8)
+    searched = np.zeros((rows, cols), bool)
+    em = env_maps(rows, cols, 1)
+    g = env_graph(em, rows, cols, 1)
+    em.label[0] = 9  # a reset must clear what an earlier episode left
+    em.seen_known[0] = 5
+    reset_env(em, 0, g, True, cap)
+    table = cost_table(lethal, cap, 3.0, 0.5)
+    relabelled = 0
+    for round_ in range(14):
+        r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
+        h, w = rng.integers(3, 12), rng.integers(3, 12)
+        codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
+        searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
+        known, occ = robot_planes(codes)
+        m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
+        stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
+        if round_ % 3 != 2:
+            continue
+        relabelled += update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach)
+        assert update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach) == 0  # nothing new
+        fresh = np.full(rows * cols, 7, np.uint8)
+        label_cells(m, fresh)
+        assert np.array_equal(g.label, fresh), round_
+    assert relabelled > 0 and len(set(g.label.tolist())) > 3
+    # A wall cell sensed alone at a tile's east edge (column 7) makes the cells up to
+    # ``reach`` columns into the next tile, which did not change, less clear.
+    codes = np.full((rows, cols), F, np.uint8)
+    codes[8, 7] = U
+    em = env_maps(rows, cols, 1)
+    g = env_graph(em, rows, cols, 1)
+    reset_env(em, 0, g, True, cap)
+    for step in range(2):
+        known, occ = robot_planes(codes)
+        m = map_view(known, occ, set_bits(np.zeros((rows, cols), bool)), em.clear[0], rows, cols, lethal, table)
+        stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
+        assert update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach) == (6 * 7 if step == 0 else 1)  # all 6 x 7 tiles, then one
+        fresh = np.zeros(rows * cols, np.uint8)
+        label_cells(m, fresh)
+        assert np.array_equal(g.label, fresh), step
+        codes[8, 7] = O
+    assert g.label[8 * cols + 7 + reach] != g.label[8 * cols + 7 + reach + 1]
 
 
 def test_k1_oracle_labels_match_the_cell_rule_at_the_worlds_offset():

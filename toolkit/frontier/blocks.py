@@ -82,31 +82,56 @@ def label_cells(m, label):
     search then reads one byte per cell."""
     # A constant mode compiles a loop of its own, free of the test of the mode.
     if m.mode_gt:
-        _label_cells(True, m, label)
-    else:
-        _label_cells(False, m, label)
+        _label_box(True, m, label, 0, m.rows, 0, m.cols)
+        return
+    # On the robot's map a cell neither known nor searched is never traversable: label
+    # only the tiles' box about what it has sensed, zero the rest.
+    rows = m.rows
+    cols = m.cols
+    tcols = (cols + 7) >> 3
+    r0, r1, c0, c1 = rows, 0, cols, 0
+    for w in range(((rows + 7) >> 3) * tcols):
+        if (m.known[w] | m.searched[w]) != 0:
+            tr = w // tcols
+            tc = w - tr * tcols
+            r0, r1, c0, c1 = min(r0, 8 * tr), max(r1, 8 * tr + 8), min(c0, 8 * tc), max(c1, 8 * tc + 8)
+    label[:rows * cols] = 0
+    _label_box(False, m, label, r0, min(r1, rows), c0, min(c1, cols))
 
 
 @njit(cache=True)
-def _label_cells(mode_gt, m, label):
+def update_labels(m, label, seen_known, seen_searched, reach):
+    """k = 1 on the robot's map: bring ``label`` (as ``label_cells`` writes it) up to
+    date by relabelling, around every 8 x 8 tile whose known or searched bits changed
+    since the last call (``seen_known``, ``seen_searched``: the tiles as then, updated
+    here), the cells within ``reach`` of it (the inflation radius). A label reads the
+    cell's bits and its clearance; the clearance changes only within ``reach`` of a new
+    obstacle, which is a newly known cell. Returns the tiles that changed."""
     rows = m.rows
+    cols = m.cols
+    known = m.known
+    searched = m.searched
+    tcols = (cols + 7) >> 3
+    n = 0
+    for w in range(((rows + 7) >> 3) * tcols):
+        if known[w] == seen_known[w] and searched[w] == seen_searched[w]:
+            continue
+        seen_known[w] = known[w]
+        seen_searched[w] = searched[w]
+        tr = w // tcols
+        tc = w - tr * tcols
+        _label_box(False, m, label, max(8 * tr - reach, 0), min(8 * tr + 8 + reach, rows), max(8 * tc - reach, 0),
+                   min(8 * tc + 8 + reach, cols))
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _label_box(mode_gt, m, label, r0, r1, c0, c1):
+    """``label_cells``' rule for rows r0..r1-1, columns c0..c1-1 of the grid."""
     cols = m.cols
     clear = m.clear
     table = m.table
-    r0, r1, c0, c1 = 0, rows, 0, cols
-    if not mode_gt:
-        # On the robot's map a cell neither known nor searched is never traversable:
-        # label only the tiles' box about what it has sensed, zero the rest.
-        tcols = (cols + 7) >> 3
-        r0, r1, c0, c1 = rows, 0, cols, 0
-        for w in range(((rows + 7) >> 3) * tcols):
-            if (m.known[w] | m.searched[w]) != 0:
-                tr = w // tcols
-                tc = w - tr * tcols
-                r0, r1, c0, c1 = min(r0, 8 * tr), max(r1, 8 * tr + 8), min(c0, 8 * tc), max(c1, 8 * tc + 8)
-        r1 = min(r1, rows)
-        c1 = min(c1, cols)
-        label[:rows * cols] = 0
     # ``traversable`` and ``cell_cost`` written out: helpers taking the arrays kept their
     # reference counts at every cell
     lethal = m.lethal

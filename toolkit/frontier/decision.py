@@ -210,7 +210,7 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
         return
     w = env.world[i]
     m, g = sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, w)
-    refresh_graph(m, g, em, i, scratch)
+    refresh_graph(m, g, em, i, scratch, geo.dirty_reach[w])
     pose = env.pose
     px, py, yaw = pose[i, 0], pose[i, 1], pose[i, 2]
     res = m.res

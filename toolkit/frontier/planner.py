@@ -33,7 +33,8 @@ from numba import njit, prange
 
 import numpy as np
 
-from toolkit.frontier.blocks import build_graph, known_free, label_cells, mark_knowledge, rebuild_dirty, rebuild_fronts
+from toolkit.frontier.blocks import (build_graph, known_free, label_cells, mark_knowledge, rebuild_dirty, rebuild_fronts,
+                                     update_labels)
 from toolkit.frontier.candidates import choose
 from toolkit.frontier.constants import CAMERA, GROUND_TRUTH, MAP, MAX_COMPONENTS, ORTH
 from toolkit.frontier.control import follow
@@ -87,13 +88,14 @@ def reset_env(em, i, g, robot_map, cap):
     if robot_map:
         reset_clearance(em.clear[i], rows, cols, cap)
         em.seen_occ[i, :words] = 0
-    if k > 1:
+        em.label[i, :rows * cols] = 0
+    if k > 1 or robot_map:
         em.seen_known[i, :words] = 0
         em.seen_searched[i, :words] = 0
+    if k > 1:
         bcols = g.bcols
         nb = g.brows * bcols
         if robot_map:
-            em.label[i, :rows * cols] = 0
             em.ncomp[i, :nb] = 0
             em.mask_e[i, :nb] = 0
             em.mask_n[i, :nb] = 0
@@ -292,8 +294,7 @@ def frontier_actions(p, env, ws, planes, geo, tm, em, st, actions, scratch):
 @njit(cache=True)
 def env_views(i, p, ws, planes, geo, tm, em, scratch, w):
     """Env i's map and planning graph on world w (``MapView``, ``PlanGraph``): rows of
-    the sim's ``planes`` and of ``em``, the oracles' from ``tm``. At k = 1 on the robot's
-    map the labels are the calling thread's (``Scratch.label``, set at each plan)."""
+    the sim's ``planes`` and of ``em``, the oracles' from ``tm``."""
     gt = p.mode == GROUND_TRUTH
     rows = ws.rows[w]
     cols = ws.cols[w]
@@ -313,7 +314,7 @@ def env_views(i, p, ws, planes, geo, tm, em, scratch, w):
         mask_n = tm.mask_n[b0:b1]
         ncost = tm.ncost[MAX_COMPONENTS * b0:MAX_COMPONENTS * b1]
     else:
-        label = em.label[i] if k > 1 else scratch.label[numba.get_thread_id()]
+        label = em.label[i]
         mask_e = em.mask_e[i]
         mask_n = em.mask_n[i]
         ncost = em.ncost[i]
@@ -341,15 +342,16 @@ def sync_maps(i, p, env, ws, planes, geo, tm, em, scratch, w):
 
 
 @njit(cache=True)
-def refresh_graph(m, g, em, i, scratch):
+def refresh_graph(m, g, em, i, scratch, reach):
     """Bring env i's planning graph up to date before a search: the dirty blocks of a
-    graph coarser than the grid, every cell's label at k = 1 on the robot's map."""
+    graph coarser than the grid; at k = 1 on the robot's map, the labels of the cells
+    within ``reach`` (the inflation radius, cells) of the tiles sensed anew."""
     tid = numba.get_thread_id()
     if g.k > 1:
         mark_knowledge(m, g, em, i)
         rebuild_dirty(m, g, em, i, not m.mode_gt, scratch.stack[tid], scratch.rowbuf[tid])
     elif not m.mode_gt:
-        label_cells(m, g.label)
+        update_labels(m, g.label, em.seen_known[i], em.seen_searched[i], reach)
 
 
 @njit(cache=True)
@@ -404,7 +406,7 @@ def act_env(i, p, env, ws, planes, geo, tm, em, st, actions, scratch):
         st.decisions[i] += 1
         st.since_plan[i] = 0
         st.path_pos[i] = 0
-        refresh_graph(m, g, em, i, scratch)
+        refresh_graph(m, g, em, i, scratch, geo.dirty_reach[w])
         got, length, cells = plan_env(i, p.method, m, g, geo, w, sr, sc, st, scratch)
         st.path_need[i] = m.lethal
         if got < 0:  # nothing keeping the margin: where the robot itself fits

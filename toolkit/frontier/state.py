@@ -111,11 +111,12 @@ class EnvMaps(NamedTuple):
     seen_occ: np.ndarray
     """uint64 (N, words): obstacles already stamped."""
     seen_known: np.ndarray
-    """uint64 (N, words): LiDAR map as last turned into dirty blocks (k > 1)."""
+    """uint64 (N, words): LiDAR map as last turned into dirty blocks (k > 1) or labels
+    (k = 1, robot map)."""
     seen_searched: np.ndarray
     """uint64 (N, words): searched layer, likewise."""
     label: np.ndarray
-    """uint8 (N, cells): labels (robot map, k > 1)."""
+    """uint8 (N, cells): labels (robot map)."""
     ncomp: np.ndarray
     """uint8 (N, blocks)."""
     mask_e: np.ndarray
@@ -148,8 +149,6 @@ class Scratch(NamedTuple):
     settle order in row 6."""
     mark: np.ndarray
     """int64 (threads, nodes): corridor marks."""
-    label: np.ndarray
-    """uint8 (threads, cells): labels rebuilt at each plan (robot map, k = 1)."""
     stack: np.ndarray
     """int64 (threads, k²): component flood fill."""
     rowbuf: np.ndarray

@@ -112,11 +112,11 @@ def allocate(sim: BatchSim, geo: Geometry, mode: int, threads: int) -> tuple[Env
         return int(values[mask].max()) if mask.any() else 0
 
     c_all = most(cells, robot)
-    c_fine, b_fine, w_fine = most(cells, fine & robot), most(blocks, fine), most(words, fine)
+    b_fine, w_seen = most(blocks, fine), most(words, fine | robot)
     maps = EnvMaps(
         clear=np.zeros((n, c_all), np.float32), seen_occ=np.zeros((n, most(words, robot)), np.uint64),
-        seen_known=np.zeros((n, w_fine), np.uint64), seen_searched=np.zeros((n, w_fine), np.uint64),
-        label=np.zeros((n, c_fine), np.uint8), ncomp=np.zeros((n, most(blocks, fine & robot)), np.uint8),
+        seen_known=np.zeros((n, w_seen), np.uint64), seen_searched=np.zeros((n, w_seen), np.uint64),
+        label=np.zeros((n, c_all), np.uint8), ncomp=np.zeros((n, most(blocks, fine & robot)), np.uint8),
         mask_e=np.zeros((n, most(blocks, fine & robot)), np.uint16),
         mask_n=np.zeros((n, most(blocks, fine & robot)), np.uint16),
         ncost=np.zeros((n, MAX_COMPONENTS * most(blocks, fine & robot)), np.uint8),
@@ -128,7 +128,7 @@ def allocate(sim: BatchSim, geo: Geometry, mode: int, threads: int) -> tuple[Env
     scratch = Scratch(
         fine=np.full((threads, SEARCH_FIELDS, int(cells.max())), -1, np.int32),
         graph=np.full((threads, SEARCH_FIELDS, nodes), -1, np.int32),
-        mark=np.full((threads, nodes), -1, np.int64), label=np.zeros((threads, most(cells, ~fine & robot)), np.uint8),
+        mark=np.full((threads, nodes), -1, np.int64),
         stack=np.zeros((threads, int((geo.k ** 2).max())), np.int64),
         rowbuf=np.zeros((threads, 3, int(geo.k.max()) + 2), np.uint64), seeds=np.zeros((threads, 2, window), np.int64),
         stamps=np.zeros(threads, np.int64),
