@@ -132,6 +132,68 @@ def test_dijkstra_matches_a_slow_reference_on_random_maps(lethal):
     assert big >= 10
 
 
+def slow_bucket_order(label, clear, table, seeds):
+    """Dial's algorithm with unlinking, slowly: buckets as Python lists, a node pushed
+    (and, at a shorter distance, moved) to the front of its distance's bucket, the
+    neighbours offered in move order (north, south, east, west, then NE, NW, SE, SW),
+    the first entry of the least bucket settled next. Returns the settle order, each
+    node's distance and parent, and the pushes made."""
+    rows, cols = label.shape
+    moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+    dist, parent, buckets, done, order, pushes = {}, {}, {}, set(), [], 0
+    for x, d in seeds:
+        dist[x], parent[x] = d, -1
+        buckets.setdefault(d, []).insert(0, x)
+        pushes += 1
+    while any(buckets.values()):
+        x = buckets[min(key for key, b in buckets.items() if b)].pop(0)
+        done.add(x)
+        order.append(x)
+        r, c = divmod(x, cols)
+        for dr, dc in moves:
+            rr, cc = r + dr, c + dc
+            y = rr * cols + cc
+            if not (0 <= rr < rows and 0 <= cc < cols) or not label[rr, cc] or y in done:
+                continue
+            diag = dr != 0 and dc != 0
+            if diag and not (label[r, cc] and label[rr, c]):
+                continue
+            base = DIAG if diag else ORTH
+            nd = dist[x] + base + base * int(cell_cost(clear, y, table)) // 100
+            if nd >= dist.get(y, 1 << 60):
+                continue
+            if y in dist:
+                buckets[dist[y]].remove(y)
+            dist[y], parent[y] = nd, x
+            buckets.setdefault(nd, []).insert(0, y)
+            pushes += 1
+    return order, dist, parent, pushes
+
+
+def test_graph_search_settles_ties_as_the_slow_bucket_queue():
+    # Ties settle last-in first: the planners' choices among equally distant goals hang
+    # on the order, so it is pinned, with every distance and parent, from three seeds at
+    # their own distances.
+    rng = np.random.default_rng(61)
+    table = cost_table(0.0, 3.0, 4.0, 0.1)
+    moved = 0
+    for case in range(12):
+        shape = (int(rng.integers(20, 40)), int(rng.integers(20, 40)))
+        codes = rng.choice([U, F, O], size=shape, p=[0.05, 0.85, 0.1]).astype(np.uint8)
+        m, label = fine_labels(codes, 0.0, 3.0, table)
+        cells = np.flatnonzero(label > 0)
+        seeds = [(int(x), int(d)) for x, d in zip(rng.choice(cells, 3, replace=False), rng.integers(0, 250, 3))]
+        order_ref, dist_ref, parent_ref, pushes = slow_bucket_order(label.reshape(shape), m.clear, table, seeds)
+        sb, order = buffers(label.size, case + 1)
+        n = graph_dijkstra(plan_graph(*shape, 1, label), np.array([x for x, _ in seeds]),
+                           np.array([d for _, d in seeds], np.int64), 3, sb, order)
+        assert order[:n].tolist() == order_ref, case
+        assert [int(sb.dist[x]) for x in order_ref] == [dist_ref[x] for x in order_ref]
+        assert [int(sb.parent[x]) for x in order_ref] == [parent_ref[x] for x in order_ref]
+        moved += pushes > len(order_ref)
+    assert moved >= 6  # nodes reached again at a shorter distance, moved between buckets
+
+
 @pytest.mark.parametrize("k", [2, 4, 6])
 def test_block_graph_search_settles_exactly_the_start_component(k):
     # k > 1: the nodes settled are those joined to the start's (``Graph.components``);
