@@ -166,6 +166,18 @@ def test_bit_row_candidates_match_the_per_cell_tests(k):
         assert np.array_equal(g.cand, cand) and np.array_equal(g.ucount, ucount)
 
 
+def reveal(rng, codes, truth, searched, side):
+    """One round of a robot map revealed in place: a random rectangle (sides 3 to
+    ``side`` - 1) of ``codes`` takes the ``truth``, and a fresh draw of 30 % of the
+    map's free cells joins ``searched``; returns the robot's known and occupied planes."""
+    rows, cols = codes.shape
+    r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
+    h, w = rng.integers(3, side), rng.integers(3, side)
+    codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
+    searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
+    return robot_planes(codes)
+
+
 def test_incremental_rebuilds_equal_full_ones():
     # A robot map revealed in rounds (rectangles becoming known, walls among them,
     # searched patches), maintained as the planner does: new obstacles stamped, changed
@@ -187,11 +199,7 @@ def test_incremental_rebuilds_equal_full_ones():
         assert g.ucount[2 * b] == g.ucount[2 * b + 1] == n
     table = cost_table(lethal, cap, 3.0, 0.1)
     for _ in range(10):
-        r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
-        h, w = rng.integers(3, 15), rng.integers(3, 15)
-        codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
-        searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
-        known, occ = robot_planes(codes)
+        known, occ = reveal(rng, codes, truth, searched, 15)
         m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
         stamp_new_obstacles(m, g, em, 0, dr, dc, d, int(np.ceil(cap)))
         mark_knowledge(m, g, em, 0)
@@ -254,11 +262,7 @@ def test_k1_labels_kept_between_plans_equal_labels_built_afresh(cap):
     table = cost_table(lethal, cap, 3.0, 0.5)
     relabelled = 0
     for round_ in range(14):
-        r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
-        h, w = rng.integers(3, 12), rng.integers(3, 12)
-        codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
-        searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
-        known, occ = robot_planes(codes)
+        known, occ = reveal(rng, codes, truth, searched, 12)
         m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
         stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
         if round_ % 3 != 2:
@@ -280,7 +284,8 @@ def test_k1_labels_kept_between_plans_equal_labels_built_afresh(cap):
         known, occ = robot_planes(codes)
         m = map_view(known, occ, set_bits(np.zeros((rows, cols), bool)), em.clear[0], rows, cols, lethal, table)
         stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
-        assert update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach) == (6 * 7 if step == 0 else 1)  # all 6 x 7 tiles, then one
+        changed = update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach)
+        assert changed == (6 * 7 if step == 0 else 1)  # all 6 x 7 tiles, then the wall's
         fresh = np.zeros(rows * cols, np.uint8)
         label_cells(m, fresh)
         assert np.array_equal(g.label, fresh), step

@@ -109,21 +109,32 @@ def update_labels(m, label, seen_known, seen_searched, reach):
     obstacle, which is a newly known cell. Returns the tiles that changed."""
     rows = m.rows
     cols = m.cols
-    known = m.known
-    searched = m.searched
     tcols = (cols + 7) >> 3
-    n = 0
-    for w in range(((rows + 7) >> 3) * tcols):
-        if known[w] == seen_known[w] and searched[w] == seen_searched[w]:
-            continue
-        seen_known[w] = known[w]
-        seen_searched[w] = searched[w]
+    tiles = take_changed_tiles(m, seen_known, seen_searched)
+    for w in tiles:
         tr = w // tcols
         tc = w - tr * tcols
         _label_box(False, m, label, max(8 * tr - reach, 0), min(8 * tr + 8 + reach, rows), max(8 * tc - reach, 0),
                    min(8 * tc + 8 + reach, cols))
-        n += 1
-    return n
+    return len(tiles)
+
+
+@njit(cache=True)
+def take_changed_tiles(m, seen_known, seen_searched):
+    """The 8 x 8 tiles (words) of ``m`` whose known or searched bits differ from
+    ``seen_known`` and ``seen_searched`` (the tiles as last seen), which take them."""
+    known = m.known
+    searched = m.searched
+    words = ((m.rows + 7) >> 3) * ((m.cols + 7) >> 3)
+    tiles = np.empty(words, np.int64)
+    n = 0
+    for w in range(words):
+        if known[w] != seen_known[w] or searched[w] != seen_searched[w]:
+            seen_known[w] = known[w]
+            seen_searched[w] = searched[w]
+            tiles[n] = w
+            n += 1
+    return tiles[:n]
 
 
 @njit(cache=True)
@@ -512,16 +523,9 @@ def mark_knowledge(m, g, em, i):
     8 x 8 tile of ``m`` whose known or searched bits changed since they were last seen
     (their graph too), and the blocks within one cell of it (a cell's candidate test
     reads its neighbours), and record the tiles as seen."""
-    rows, cols, known, searched = m.rows, m.cols, m.known, m.searched
-    seen_known, seen_searched = em.seen_known[i], em.seen_searched[i]
     dirty, dirty_list, dirty_n = em.dirty[i], em.dirty_list[i], em.dirty_n
-    tcols = (cols + 7) >> 3
-    trows = (rows + 7) >> 3
-    for word in range(trows * tcols):
-        if known[word] == seen_known[word] and searched[word] == seen_searched[word]:
-            continue
-        seen_known[word] = known[word]
-        seen_searched[word] = searched[word]
+    tcols = (m.cols + 7) >> 3
+    for word in take_changed_tiles(m, em.seen_known[i], em.seen_searched[i]):
         tr = word // tcols
         tc = word - tr * tcols
         mark_blocks(dirty, dirty_list, dirty_n, i, g, tr * 8 - 1, tr * 8 + 8, tc * 8 - 1, tc * 8 + 8, DIRTY_FRONT)
