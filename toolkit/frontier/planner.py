@@ -18,12 +18,12 @@ and plans again; only then is it *exhausted*: it stops and keeps its score
 (``map_complete`` when no frontier of its kind was left, map frontier's paper rule).
 
 A plan: (1) bring the planning graph up to date (``blocks``: the dirty blocks of grids
-finer than the planning resolution; every cell's label at k = 1); (2) seed the graph
-search at the robot's node, or, when the robot stands in a lethal cell, at the nodes
-an escape search reaches through cells at least as clear as its own; (3) Dijkstra over
-the graph; (4) choose the waypoint; (5) A* on the fine grid along the corridor of
-blocks the graph path crosses, which always holds a path because the graph's joins
-are the fine grid's.
+finer than the planning resolution; at k = 1 the labels about the tiles sensed since
+the last plan); (2) seed the graph search at the robot's node, or, when the robot
+stands in a lethal cell, at the nodes an escape search reaches through cells at least
+as clear as its own; (3) Dijkstra over the graph; (4) choose the waypoint; (5) A* on
+the fine grid along the corridor of blocks the graph path crosses, which always holds
+a path because the graph's joins are the fine grid's.
 """
 
 import math
