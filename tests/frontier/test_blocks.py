@@ -168,13 +168,16 @@ def test_bit_row_candidates_match_the_per_cell_tests(k):
 
 def reveal(rng, codes, truth, searched, side):
     """One round of a robot map revealed in place: a random rectangle (sides 3 to
-    ``side`` - 1) of ``codes`` takes the ``truth``, and a fresh draw of 30 % of the
-    map's free cells joins ``searched``; returns the robot's known and occupied planes."""
+    ``side`` - 1) of ``codes`` takes the ``truth``; a fresh draw of 30 % of the map's
+    known free cells joins ``searched``, and of 5 % of its unknown free ones (the
+    camera searches cells the LiDAR has not mapped). Returns the robot's known and
+    occupied planes."""
     rows, cols = codes.shape
     r0, c0 = rng.integers(0, rows - 5), rng.integers(0, cols - 5)
     h, w = rng.integers(3, side), rng.integers(3, side)
     codes[r0:r0 + h, c0:c0 + w] = truth[r0:r0 + h, c0:c0 + w]
-    searched |= (codes == F) & (rng.random((rows, cols)) < 0.3)
+    draw = rng.random((rows, cols))
+    searched |= (codes == F) & (draw < 0.3) | (codes == U) & (truth == F) & (draw > 0.95)
     return robot_planes(codes)
 
 
@@ -243,54 +246,64 @@ def test_k1_labels_match_the_cell_rule_everywhere_in_a_reused_buffer(shape):
 def test_k1_labels_kept_between_plans_equal_labels_built_afresh(cap):
     # At k = 1 each env keeps its labels and relabels, at a plan, the cells within the
     # inflation radius of the tiles sensed anew. The robot map is revealed in rounds
-    # (rectangles, walls among them, searched patches), new obstacles stamped at every
-    # round as at every step, and the labels brought up to date every few rounds only,
-    # as plans are: they must equal labels built from scratch each time.
+    # (rectangles, walls among them, searched patches, some beyond the mapped cells),
+    # new obstacles stamped at every round as at every step, and the labels brought up
+    # to date every few rounds only, as plans are: they must equal labels built from
+    # scratch each time, in a first episode and in a second one on the same env.
     rng = np.random.default_rng(int(10 * cap))
     rows, cols, lethal = 43, 50, 1.2
     reach = int(np.ceil(cap))  # tables.geometry's dirty_reach
     dr, dc, d = stamp_offsets(cap)
     assert np.abs(dr).max() <= reach
     truth = np.where(rng.random((rows, cols)) < 0.08, O, F).astype(np.uint8)
-    codes = np.full((rows, cols), U, np.uint8)
-    searched = np.zeros((rows, cols), bool)
+    table = cost_table(lethal, cap, 3.0, 0.5)
     em = env_maps(rows, cols, 1)
     g = env_graph(em, rows, cols, 1)
     em.label[0] = 9  # a reset must clear what an earlier episode left
-    em.seen_known[0] = 5
-    reset_env(em, 0, g, True, cap)
-    table = cost_table(lethal, cap, 3.0, 0.5)
-    relabelled = 0
-    for round_ in range(14):
-        known, occ = reveal(rng, codes, truth, searched, 12)
+
+    def update_and_check(codes, searched, what):
+        known, occ = robot_planes(codes)
         m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
         stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
-        if round_ % 3 != 2:
-            continue
-        relabelled += update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach)
+        changed = update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach)
         assert update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach) == 0  # nothing new
         fresh = np.full(rows * cols, 7, np.uint8)
         label_cells(m, fresh)
-        assert np.array_equal(g.label, fresh), round_
-    assert relabelled > 0 and len(set(g.label.tolist())) > 3
-    # A wall cell sensed alone at a tile's east edge (column 7) makes the cells up to
-    # ``reach`` columns into the next tile, which did not change, less clear.
-    codes = np.full((rows, cols), F, np.uint8)
-    codes[8, 7] = U
-    em = env_maps(rows, cols, 1)
-    g = env_graph(em, rows, cols, 1)
+        assert np.array_equal(g.label, fresh), what
+        return changed, fresh
+
+    for episode in range(2):
+        reset_env(em, 0, g, True, cap)
+        codes = np.full((rows, cols), U, np.uint8)
+        searched = np.zeros((rows, cols), bool)
+        relabelled = 0
+        for round_ in range(14):
+            known, occ = reveal(rng, codes, truth, searched, 12)
+            if round_ % 3 != 2:
+                m = map_view(known, occ, set_bits(searched), em.clear[0], rows, cols, lethal, table)
+                stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
+                continue
+            relabelled += update_and_check(codes, searched, (episode, round_))[0]
+        assert relabelled > 0 and len(set(g.label.tolist())) > 3
+    # A third episode sensing at once the map the second ended with: every tile as the
+    # env last saw it, so only the reset of what it saw makes it relabel them.
     reset_env(em, 0, g, True, cap)
-    for step in range(2):
-        known, occ = robot_planes(codes)
-        m = map_view(known, occ, set_bits(np.zeros((rows, cols), bool)), em.clear[0], rows, cols, lethal, table)
-        stamp_new_obstacles(m, g, em, 0, dr, dc, d, reach)
-        changed = update_labels(m, g.label, em.seen_known[0], em.seen_searched[0], reach)
-        assert changed == (6 * 7 if step == 0 else 1)  # all 6 x 7 tiles, then the wall's
-        fresh = np.zeros(rows * cols, np.uint8)
-        label_cells(m, fresh)
-        assert np.array_equal(g.label, fresh), step
-        codes[8, 7] = O
-    assert g.label[8 * cols + 7 + reach] != g.label[8 * cols + 7 + reach + 1]
+    assert update_and_check(codes, searched, "same map")[0] > 0
+    # Walls sensed alone, each in a corner of its tile, two tiles apart: at (8, 7) (its
+    # tile's first row, last column) and (31, 24) (last row, first column). They change
+    # the labels of cells up to ``reach`` cells into the tiles beyond the four sides,
+    # which did not change.
+    codes = np.full((rows, cols), F, np.uint8)
+    codes[8, 7] = codes[31, 24] = U
+    none = np.zeros((rows, cols), bool)
+    reset_env(em, 0, g, True, cap)
+    assert update_and_check(codes, none, "all free")[0] == 6 * 7  # every tile
+    before = g.label.reshape(rows, cols).copy()
+    codes[8, 7] = codes[31, 24] = O
+    assert update_and_check(codes, none, "walls")[0] == 2
+    moved = g.label.reshape(rows, cols) != before
+    assert moved[8, 7 + reach] and moved[8 - reach, 7] and moved[31 + reach, 24] and moved[31, 24 - reach]
+    assert not (moved[8, 8 + reach] or moved[7 - reach, 7] or moved[32 + reach, 24] or moved[31, 23 - reach])
 
 
 def test_k1_oracle_labels_match_the_cell_rule_at_the_worlds_offset():

@@ -24,7 +24,9 @@ side.)
 
 With k = 1 (grids as coarse as the planning resolution) a block is a cell, and the
 planner reads labels only (``label_cells``: 1 + the cell's inflation cost); candidates
-and utility are then taken per cell on the fly.
+and utility are then taken per cell on the fly. On the robot's map each env keeps its
+labels and relabels only the cells within the inflation radius of the 8 x 8 tiles its
+sensors changed (``update_labels``).
 
 Finer grids keep these arrays per env and rebuild only the blocks whose cells' inputs
 changed (the env's dirty list: cells the sensors changed and their neighbours, blocks
