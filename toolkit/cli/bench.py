@@ -140,6 +140,7 @@ def bench_train(
     """
     from toolkit.rl.bench import run_bench
     from toolkit.rl.config import load_train_config
+    from toolkit.rl.step_parts import PARTS
     from toolkit.settings import parse_sets
     from toolkit.threads import set_threads
 
@@ -160,8 +161,12 @@ def bench_train(
     rows = [("env-steps/s (collection + update)", f"{r['env_steps_per_s']:,.0f}")]
     if r["decisions_per_s"]:
         rows.append(("decisions/s (a step of the policy)", f"{r['decisions_per_s']:,.0f}"))
-    rows += [("simulator, planner and candidates" if r["decisions_per_s"] else "simulator", share("sim")),
-             ("inference (act, store)", share("inference")), ("update", share("update")),
+    rows.append(("the env's step" if r["parts_s"] else "simulator", share("sim")))
+    for name, seconds in r["parts_s"].items():
+        rows.append((f"  {PARTS[name]}", f"{seconds:.2f} s ({100 * r['parts_share'][name]:.0f} %)"))
+    if r["parts_s"]:
+        rows.append(("  Python between them", share("python")))
+    rows += [("inference (act, store)", share("inference")), ("update", share("update")),
              ("actor / critic parameters", f"{r['actor_parameters']:,} / {r['critic_parameters']:,}")]
     for name, value in rows:
         table.add_row(name, value)

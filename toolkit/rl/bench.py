@@ -1,6 +1,7 @@
 """Training speed: env-steps/s of the full PPO loop (collection + update) and the split
-between simulator, inference (acting and storing) and the update, median over timed
-iterations after warm-up."""
+between simulator, inference (acting and storing) and the update, the simulator's share
+split again by the parts of the env's step (``toolkit.rl.step_parts``) and the Python
+between them; median over timed iterations after warm-up."""
 
 from __future__ import annotations
 
@@ -34,7 +35,10 @@ def run_bench(cfg: TrainConfig, iterations: int = 5, warmup: int = 2) -> dict[st
         "env_steps_per_s": steps / total[k],
         "decisions_per_s": decisions / total[k] if decisions else None, "sim_s": s.sim_s, "inference_s": s.inference_s, "update_s": s.update_s,
         "sim_share": s.sim_s / total[k], "inference_share": s.inference_s / total[k],
-        "update_share": s.update_s / total[k], "actor_parameters": count(trainer.alg.actor),
+        "update_share": s.update_s / total[k], "parts_s": s.parts,
+        "parts_share": {name: t / total[k] for name, t in s.parts.items()},
+        "python_s": s.sim_s - sum(s.parts.values()), "python_share": (s.sim_s - sum(s.parts.values())) / total[k],
+        "actor_parameters": count(trainer.alg.actor),
         "critic_parameters": count(trainer.alg.critic), "torch_threads": torch.get_num_threads(),
         "numba_threads": numba.get_num_threads(), "model": to_plain(cfg.model),
         "epochs": cfg.ppo.num_learning_epochs, "mini_batches": cfg.ppo.num_mini_batches,

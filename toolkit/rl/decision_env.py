@@ -11,16 +11,21 @@ a step begins its next one at once and drives it by the planner's own rule until
 next decision (those steps earn nothing here). ``dones`` = collision or time limit
 inside the step; ``extras["time_outs"]`` marks the time limit. ``expert`` is the
 planner's own choice at the last observation (the clone's target).
-Finished episodes' records are kept in ``finished`` as ``SearchVecEnv`` keeps them.
+Finished episodes' records are kept in ``finished`` as ``SearchVecEnv`` keeps them;
+``parts`` sums the seconds of the simulator, the driver and the candidates
+(``toolkit.rl.step_parts``).
 """
 
 from __future__ import annotations
+
+from time import perf_counter
 
 import numpy as np
 import torch
 
 from toolkit.rl.decisions import SelectorConfig, SelectorDriver
 from toolkit.rl.env import finished_episodes
+from toolkit.rl.step_parts import CANDIDATES, PLANNER, SIMULATOR, StepParts
 from toolkit.sim.batch import BatchSim
 
 
@@ -58,6 +63,7 @@ class DecisionVecEnv:
         self._all = np.ones(n, bool)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         self.finished: list[dict] = []
+        self.parts = StepParts(SIMULATOR, PLANNER, CANDIDATES)
         sim.reset()
         self.driver.begin_episodes(np.arange(n))
         self._obs = self.driver.observe(sim, self._all)
@@ -76,7 +82,7 @@ class DecisionVecEnv:
         return self.driver.last.expert
 
     def step(self, actions: torch.Tensor):
-        sim, driver = self.sim, self.driver
+        sim, driver, parts = self.sim, self.driver, self.parts
         driver.choose(self._all, np.rint(actions.detach().to("cpu").numpy().reshape(-1)).astype(np.int64))
         reward, done, trunc = self._reward, self._done, self._trunc
         reward[:] = 0.0
@@ -84,7 +90,12 @@ class DecisionVecEnv:
         trunc[:] = False
         logs = []
         for _ in range(self.sim_steps_per_step):
-            _, r, _, truncated, info = sim.step(driver.act(sim))
+            t0 = perf_counter()
+            act = driver.act(sim)
+            t1 = perf_counter()
+            _, r, _, truncated, info = sim.step(act)
+            parts.add(PLANNER, t1 - t0)
+            parts.add(SIMULATOR, perf_counter() - t1)
             live = ~done
             reward[live] += r[live]
             ended = info["done"]
@@ -96,7 +107,9 @@ class DecisionVecEnv:
                 logs.append(log)
                 done |= ended
                 driver.begin_episodes(ids)
+        t0 = perf_counter()
         self._obs = driver.observe(sim, self._all)
+        parts.add(CANDIDATES, perf_counter() - t0)
         self._rewards.copy_(torch.from_numpy(reward * self.reward_scale))
         self._dones.copy_(torch.from_numpy(done))
         self._time_outs.copy_(torch.from_numpy(trunc))

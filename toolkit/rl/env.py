@@ -12,7 +12,8 @@ dt, or the collision penalty) plus ``artifact_bonus`` per artifact found that st
 the scan the policy saw; with a guide, the stop with the guide's way through narrow
 doorways, ``toolkit.frontier.passage``). ``dones`` = collision or time limit;
 ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it); ``extras["log"]``
-holds per-field tensors of the episodes that just finished.
+holds per-field tensors of the episodes that just finished. ``parts`` sums the seconds
+of the simulator and of the guide with the safety stop (``toolkit.rl.step_parts``).
 
 Two preallocated TensorDicts are filled in turn: rsl-rl keeps a reference to the
 observation it acted on until after the next ``step``, so returning one buffer twice
@@ -22,12 +23,15 @@ would store the next observation in its place. Finished episodes' records are ke
 
 from __future__ import annotations
 
+from time import perf_counter
+
 import numpy as np
 import torch
 from tensordict import TensorDict
 
 from toolkit.frontier.guide import DIM, FrontierGuide
 from toolkit.frontier.passage import safety_stop
+from toolkit.rl.step_parts import GUIDE, SIMULATOR, StepParts
 from toolkit.sim import observation
 from toolkit.sim.batch import EPISODE_FIELDS, BatchSim
 
@@ -146,6 +150,7 @@ class SearchVecEnv:
         self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
         self.safety = safety_stop(sim, guide) if safety and not self.discrete else None
         self.finished: list[dict] = []
+        self.parts = StepParts(SIMULATOR, GUIDE)
         self._all = np.arange(n)
         self._obs = self._fill(sim.reset(), self._all)
 
@@ -158,9 +163,11 @@ class SearchVecEnv:
         if self.safety is not None and begun is not None and len(begun):
             self.safety.begin_episodes(begun)
         if self.guide is not None:
+            t0 = perf_counter()
             if begun is not None and len(begun):
                 self.guide.begin_episodes(begun)
             guide = self.guide.observe(self.sim)
+            self.parts.add(GUIDE, perf_counter() - t0)
         return write(obs, guide)
 
     def get_observations(self) -> TensorDict:
@@ -178,9 +185,14 @@ class SearchVecEnv:
     def step(self, actions: torch.Tensor):
         sim = self.sim
         act = self.to_sim_actions(actions)
+        t0 = perf_counter()
         if self.safety is not None:
             act = self.safety(sim.obs["lidar"], act)
+        t1 = perf_counter()
         obs, reward, terminated, truncated, info = sim.step(act)
+        self.parts.add(SIMULATOR, perf_counter() - t1)
+        if self.safety is not None:
+            self.parts.add(GUIDE, t1 - t0)
         self._obs = self._fill(obs, np.flatnonzero(info["done"]))
         self._rewards.copy_(torch.from_numpy(reward))
         if self.artifact_bonus:

@@ -78,6 +78,8 @@ class IterationStats:
     episodes that ended, staggered ones included (NaN before the first)."""
     mean_episode_length: float = float("nan")
     """rsl-rl's ``Train/mean_episode_length``: their mean length in steps."""
+    parts: dict[str, float] = dataclasses.field(default_factory=dict)
+    """Seconds of ``sim_s`` in each part of the env's step (``toolkit.rl.step_parts``)."""
     mean_std: float = float("nan")
     """rsl-rl's ``Policy/mean_std``: the mean spread of the action distribution."""
 
@@ -168,6 +170,8 @@ class Trainer:
         self._length = np.zeros(cfg.envs, np.int64)
         self.recent: deque[tuple[float, int]] = deque(maxlen=100)
         """(return, length) of the last 100 episodes that ended, as rsl-rl's logger keeps them."""
+        self.last_parts: dict[str, float] = {}
+        """Seconds of the last rollout's env steps in each of their parts."""
 
     # --- state ---------------------------------------------------------------------------
     def load_weights(self, ckpt: dict[str, Any], optimizer: bool = False, critic: bool = True) -> None:
@@ -248,8 +252,10 @@ class Trainer:
 
     def collect(self) -> tuple[float, list[dict]]:
         """One rollout into PPO's storage, returns computed: (simulator seconds,
-        records of the episodes that finished)."""
+        records of the episodes that finished); the seconds of the step's parts in
+        ``last_parts``."""
         env, alg = self.env, self.alg
+        env.parts.take()  # what was summed before this rollout (resets, restarts)
         sim_s = 0.0
         done_records: list[dict] = []
         obs = env.get_observations()
@@ -267,6 +273,7 @@ class Trainer:
                     self._record(env.finished)
                     env.finished = []
             alg.compute_returns(obs)
+        self.last_parts = env.parts.take()
         return sim_s, done_records
 
     def _count_returns(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
@@ -297,7 +304,7 @@ class Trainer:
             iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes, wall_s=self.wall_s,
             steps_per_s=steps / (t2 - t0), sim_s=sim_s, inference_s=t1 - t0 - sim_s, update_s=t2 - t1,
             search_speed=mean("search_speed"), search_rate=mean("search_rate"), collisions=mean("collision"),
-            level=float(self.curriculum.level.mean()), losses=losses,
+            level=float(self.curriculum.level.mean()), losses=losses, parts=self.last_parts,
             mean_reward=float(np.mean([r for r, _ in self.recent])) if self.recent else float("nan"),
             mean_episode_length=float(np.mean([n for _, n in self.recent])) if self.recent else float("nan"),
             mean_std=float(alg.get_policy().output_std.detach().mean()))
@@ -394,6 +401,8 @@ class Trainer:
         writer.add_scalar("Perf/steps_per_s", s.steps_per_s, it)
         for key in ("sim_s", "inference_s", "update_s"):
             writer.add_scalar(f"Perf/{key}", getattr(s, key), it)
+        for name, seconds in s.parts.items():
+            writer.add_scalar(f"Perf/{name}_s", seconds, it)
         # rsl-rl's own names, where its users (and their dashboards) look
         writer.add_scalar("Perf/total_fps", int(s.steps_per_s), it)
         writer.add_scalar("Perf/collection_time", s.sim_s + s.inference_s, it)
