@@ -54,7 +54,11 @@ class PPOConfig:
     lam: float = 0.95
     """GAE lambda."""
     entropy_coef: float = 0.005
-    """Entropy bonus."""
+    """Entropy bonus (at the run's start, with ``entropy_coef_final``)."""
+    entropy_coef_final: float | None = None
+    """With a value, the entropy bonus falls linearly from ``entropy_coef`` to this
+    over the run: by the wall time spent over ``time_limit_s`` where the run has one,
+    else by the iterations done over ``iterations``. None: constant."""
     value_loss_coef: float = 1.0
     """Weight of the value loss."""
     max_grad_norm: float = 1.0
@@ -74,6 +78,17 @@ class PPOConfig:
         for name in ("entropy_coef", "value_loss_coef"):
             if not getattr(self, name) >= 0:
                 raise AutosearchError(f"ppo.{name} must be 0 or more, got {getattr(self, name)!r}")
+        if self.entropy_coef_final is not None and not self.entropy_coef_final >= 0:
+            raise AutosearchError(f"ppo.entropy_coef_final must be 0 or more (or left out: a constant bonus), got "
+                                  f"{self.entropy_coef_final!r}")
+
+    def entropy_at(self, progress: float) -> float:
+        """The entropy bonus at ``progress`` (0 at the run's start, 1 at its end;
+        clipped to [0, 1])."""
+        if self.entropy_coef_final is None:
+            return self.entropy_coef
+        f = min(max(progress, 0.0), 1.0)
+        return self.entropy_coef + f * (self.entropy_coef_final - self.entropy_coef)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -285,8 +285,17 @@ class Trainer:
             self._return[ended] = 0.0
             self._length[ended] = 0
 
+    def progress(self) -> float:
+        """How far the run is: the wall time spent over ``time_limit_s`` where it has
+        one, else the iterations done over ``iterations`` (under torchrun rank 0's
+        clock, which every rank holds after an iteration, so all ranks agree)."""
+        if self.cfg.time_limit_s:
+            return self.wall_s / self.cfg.time_limit_s
+        return self.iteration / max(self.cfg.iterations, 1)
+
     def run_iteration(self) -> IterationStats:
         env, alg = self.env, self.alg
+        alg.entropy_coef = self.cfg.ppo.entropy_at(self.progress())
         t0 = time.perf_counter()
         sim_s, done_records = self.collect()
         t1 = time.perf_counter()
@@ -398,6 +407,7 @@ class Trainer:
         for key, value in s.losses.items():
             writer.add_scalar(f"Loss/{key}", value, it)
         writer.add_scalar("Loss/learning_rate", self.alg.learning_rate, it)
+        writer.add_scalar("Loss/entropy_coef", self.alg.entropy_coef, it)
         writer.add_scalar("Perf/steps_per_s", s.steps_per_s, it)
         for key in ("sim_s", "inference_s", "update_s"):
             writer.add_scalar(f"Perf/{key}", getattr(s, key), it)
