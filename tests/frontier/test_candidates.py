@@ -9,7 +9,7 @@ import pytest
 
 from tests.frontier.maps import F, O, U, buffers, map_view, plan_graph, robot_planes, set_bits
 from toolkit.frontier.blocks import candidate_plane, grid_valid, is_candidate, label_cells
-from toolkit.frontier.candidates import choose, disc_count, disc_half_widths, utility_prefix
+from toolkit.frontier.candidates import choose, disc_count, disc_half_widths, far_utilities, utility_prefix
 from toolkit.frontier.constants import CAMERA, MAP
 from toolkit.frontier.search import graph_dijkstra
 from toolkit.frontier.state import Choice
@@ -84,6 +84,32 @@ def test_disc_count_matches_brute_force_everywhere_including_edges(method, radiu
     for r in range(4, 9):
         for c in range(5, 11):
             assert disc_count(pre, r0, c0, r, c, hw) == slow_count(indicator, r, c, radius), (r, c)
+
+
+@pytest.mark.parametrize("far_tiles", [0, 1, 3])
+def test_far_utilities_count_the_tiles_about_a_candidate_as_a_slow_count(far_tiles):
+    rng = np.random.default_rng(far_tiles)
+    rows, cols = 29, 35  # edge tiles of 5 rows and 3 columns
+    codes = rng.choice([U, F, O], size=(rows, cols), p=[0.3, 0.5, 0.2]).astype(np.uint8)
+    searched = (codes == F) & (rng.random((rows, cols)) < 0.5)
+    known, occ = robot_planes(codes)
+    m = map_view(known, occ, set_bits(searched), np.zeros(rows * cols, np.float32), rows, cols)
+    camera = ~searched & (codes != O)
+    unknown = codes == U
+    cells = np.arange(rows * cols, dtype=np.int64)
+    got_cam, got_map = np.empty(len(cells)), np.empty(len(cells))
+    far_utilities(m, cells, len(cells), far_tiles, got_cam, got_map)
+    for cell in cells:
+        r, c = divmod(int(cell), cols)
+        # the cells of the tiles within far_tiles of (r // 8, c // 8), inside the grid
+        box = (slice(max(r // 8 - far_tiles, 0) * 8, (r // 8 + far_tiles + 1) * 8),
+               slice(max(c // 8 - far_tiles, 0) * 8, (c // 8 + far_tiles + 1) * 8))
+        assert got_cam[cell] == camera[box].sum() / camera[box].size, (r, c)
+        assert got_map[cell] == unknown[box].sum() / unknown[box].size, (r, c)
+    # by hand: cell (28, 34) lies in the corner tile, 5 rows x 3 columns of cells
+    corner = (slice(24, 29), slice(32, 35))
+    if far_tiles == 0:
+        assert got_map[-1] == unknown[corner].sum() / 15
 
 
 def test_disc_count_at_a_corner_by_hand():

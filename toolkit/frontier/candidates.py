@@ -16,6 +16,9 @@
 - Candidates closer than ``min_cost`` (the robot is already there) or within
   ``blacklist_radius`` cells (Chebyshev) of a blacklisted waypoint are skipped.
 - Ties go to the candidate settled first (the nearer), so choices are deterministic.
+- Far utilities (``far_utilities``, a learned selector's features): the same two
+  counts over a square of whole 8 x 8 tiles about the candidate's, what lies well
+  beyond the camera's reach of it.
 """
 
 import math
@@ -25,7 +28,7 @@ from numba import njit
 
 from toolkit.frontier.blocks import candidate_plane, grid_valid, utility_cell
 from toolkit.frontier.constants import MAX_COMPONENTS
-from toolkit.sim.bits import tile_index
+from toolkit.sim.bits import box_mask, popcount, tile_index
 
 
 def disc_half_widths(radius_cells: float) -> np.ndarray:
@@ -160,6 +163,41 @@ def utilities(method, m, g, cand_node, n, half_widths, disc_cells, out):
         b = cand_node[j] // per
         br = b // bcols
         out[j] = disc_count(pre, r0, c0, br, b - br * bcols, half_widths) / disc_cells
+
+
+@njit(cache=True)
+def far_utilities(m, cells, n, far_tiles, out_cam, out_map):
+    """The camera and map utility of each of the first n candidate cells (flat) of map
+    ``m`` over the tiles within ``far_tiles`` tiles (Chebyshev) of the candidate's own,
+    those inside the grid: the share of their cells that count for the camera
+    (``utility_cell``: unsearched, not known occupied) into ``out_cam[:n]`` and for the
+    map (unknown) into ``out_map[:n]``. Whole words: one popcount per tile and count."""
+    rows = m.rows
+    cols = m.cols
+    trows = (rows + 7) >> 3
+    tcols = (cols + 7) >> 3
+    known = m.known
+    occ = m.occ
+    searched = m.searched
+    for j in range(n):
+        r = cells[j] // cols
+        tr = r >> 3
+        tc = (cells[j] - r * cols) >> 3
+        n_cam = 0
+        n_map = 0
+        n_cells = 0
+        for a in range(max(tr - far_tiles, 0), min(tr + far_tiles + 1, trows)):
+            last_row = min(8, rows - 8 * a) - 1
+            for b in range(max(tc - far_tiles, 0), min(tc + far_tiles + 1, tcols)):
+                inside = box_mask(0, last_row, 0, min(8, cols - 8 * b) - 1)  # an edge tile's cells in the grid
+                w = a * tcols + b
+                kn = known[w]
+                se = searched[w]
+                n_cam += popcount(~(se | (kn & occ[w])) & inside)
+                n_map += popcount(~(kn | se) & inside)
+                n_cells += popcount(inside)
+        out_cam[j] = n_cam / n_cells
+        out_map[j] = n_map / n_cells
 
 
 @njit(cache=True)
