@@ -118,3 +118,40 @@ def test_an_env_with_nothing_to_choose_shows_the_placeholder(worlds):
             pol.state.exhausted[1] = False
 
     run(worlds, 40, 10, check)
+
+
+def test_a_far_radius_adds_the_far_utilities_of_the_kept_candidates_and_changes_nothing_else(worlds):
+    from tests.frontier.maps import map_view
+    from toolkit.frontier.candidates import far_utilities
+
+    base = len(decision.CANDIDATE_FEATURES)
+    near = decision.allocate(len(worlds), 8)
+    far = decision.allocate(len(worlds), 8, far_utility=15.0)
+    assert far.feats.shape[2] == base + 2 and decision.candidate_features(15.0)[base:] == decision.FAR_FEATURES
+    # 15 m in tiles of 8 cells: 3.75 -> 4 at 0.5 m, 18.75 -> 19 at 0.1 m, 0 under 2 m at 0.5 m
+    assert (decision.far_tiles(15.0, 0.5), decision.far_tiles(15.0, 0.1), decision.far_tiles(1.9, 0.5)) == (4, 19, 0)
+    checked = {"rows": 0}
+
+    def check(t, pol, sim):
+        rows = np.ones(len(worlds), bool)
+        decision.decide_rows(pol, sim, rows, near)
+        decision.decide_rows(pol, sim, rows, far, far_utility=15.0)
+        assert np.array_equal(near.feats, far.feats[:, :, :base]) and np.array_equal(near.cells, far.cells)
+        assert np.array_equal(near.expert, far.expert) and np.array_equal(near.mask, far.mask)
+        for i in range(len(worlds)):
+            n = int(near.mask[i].sum())
+            if near.cells[i, 0] < 0:
+                continue
+            w = sim.world[i]
+            rows_, cols_ = int(sim.store.rows[w]), int(sim.store.cols[w])
+            m = map_view(sim.planes.known[i], sim.planes.occupied[i], sim.planes.searched[i],
+                         np.zeros(rows_ * cols_, np.float32), rows_, cols_)
+            cam, unk = np.empty(n), np.empty(n)
+            far_utilities(m, near.cells[i, :n].copy(), n, 4, cam, unk)
+            assert np.array_equal(far.feats[i, :n, base], cam.astype(np.float32))
+            assert np.array_equal(far.feats[i, :n, base + 1], unk.astype(np.float32))
+            assert (far.feats[i, n:, base:] == 0).all()
+            checked["rows"] += 1
+
+    run(worlds, 60, 20, check)
+    assert checked["rows"] >= 8

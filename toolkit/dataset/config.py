@@ -43,11 +43,15 @@ class DecisionRecording:
     clearance: float = 0.3
     """The ``guide`` driver's path clearance beyond the robot's radius, m (a selector's
     ``selector.clearance``)."""
+    far_utility: float = 0.0
+    """The radius of the candidates' far utilities, m (a selector's
+    ``selector.far_utility``; 0: not recorded)."""
 
     def __post_init__(self) -> None:
-        if self.candidates < 0 or self.interval < 1 or not self.spacing >= 0 or not self.clearance >= 0:
-            raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1, spacing >= 0 and "
-                                  "clearance >= 0")
+        if (self.candidates < 0 or self.interval < 1 or not self.spacing >= 0 or not self.clearance >= 0
+                or not self.far_utility >= 0):
+            raise AutosearchError("decisions needs candidates >= 0 (0: off), interval >= 1, spacing >= 0, "
+                                  "clearance >= 0 and far_utility >= 0")
         if self.driver not in DRIVERS:
             raise AutosearchError(f"decisions.driver {self.driver!r}: use {' or '.join(DRIVERS)}")
 
@@ -168,10 +172,10 @@ def check_collect_memory(cfg: CollectConfig) -> None:
     sim = cfg.sim
     envs = min(cfg.envs, len(cfg.episode_range))
     if cfg.decisions.enabled:
-        from toolkit.frontier.decision import CANDIDATE_FEATURES
+        from toolkit.frontier.decision import candidate_features
 
         d = cfg.decisions
-        row = 4 * d.candidates * (len(CANDIDATE_FEATURES) + 1) + 64  # candidates, mask, the rest
+        row = 4 * d.candidates * (len(candidate_features(d.far_utility)) + 1) + 64  # candidates, mask, the rest
         rows = -(-sim.max_steps // d.interval) + 1
         check_fits(envs * rows * row * 2, f"recording {envs} episodes of {rows:,} decisions at once",
                    "use fewer --envs or fewer --decisions")

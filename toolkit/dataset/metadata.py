@@ -10,7 +10,7 @@ from typing import Any
 
 from toolkit.dataset import schema
 from toolkit.dataset.config import CollectConfig
-from toolkit.frontier.decision import CANDIDATE_FEATURES, DECISION_FEATURES
+from toolkit.frontier.decision import DECISION_FEATURES, candidate_features
 from toolkit.gym_spec import env_spec_json
 from toolkit.methods import method_source
 from toolkit.provenance import code_permalink, file_sha256, git_commit, git_identity, package_versions
@@ -50,7 +50,8 @@ def decisions_entry(cfg: CollectConfig) -> dict[str, Any]:
     return {"method": cfg.method, "alpha": float(cfg.alpha_range[0]) if cfg.method in ("camera-frontier",
                                                                                          "map-frontier") else None,
             "candidates": d.candidates, "interval": d.interval, "spacing": d.spacing, "driver": d.driver,
-            "clearance": d.clearance, "candidate_features": list(CANDIDATE_FEATURES),
+            "clearance": d.clearance, "far_utility": d.far_utility,
+            "candidate_features": list(candidate_features(d.far_utility)),
             "decision_features": list(DECISION_FEATURES)}
 
 

@@ -159,7 +159,7 @@ def decision_spaces(decisions: dict[str, Any]) -> tuple[dict[str, Any], dict[str
 
 #: Entries of metadata ``decisions`` added after decision datasets were first written,
 #: with the value a dataset without one was collected with.
-DECISION_DEFAULTS = {"driver": "planner", "clearance": 0.3}
+DECISION_DEFAULTS = {"driver": "planner", "clearance": 0.3, "far_utility": 0.0}
 
 
 def decision_settings(decisions: Any) -> Any:

@@ -13,6 +13,8 @@ for camera frontier, map frontiers), and writes, per env, up to K candidates:
   line (m) and its bearing in the robot's frame (cos, sin), camera and map utility, the
   costmap clearance (m), the planner's score f = alpha d + (1 - alpha)(1 - u) at the
   ``FEATURE_ALPHAS`` with a flag on each one's best, a flag on the current waypoint;
+  with a far radius, the camera and map utility over the 8 x 8 tiles within it
+  (``FAR_FEATURES``, ``candidates.far_utilities``): what lies beyond the camera's 5 m;
 - its cell (``cells``), a mask (1: a real candidate), the index of the planner's own
   choice at the env's alpha (``expert``) and how many candidates there were (``count``).
 
@@ -37,12 +39,14 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from toolkit.frontier.candidates import gather, utilities
+from toolkit.frontier.candidates import far_utilities, gather, utilities
 from toolkit.frontier.constants import CAMERA, MAP
 from toolkit.frontier.planner import attempt_choice, graph_search, refresh_graph, sync_maps
 
 CANDIDATE_FEATURES = ("path_m", "path_d", "line_m", "bearing_cos", "bearing_sin", "camera_u", "map_u", "clearance_m",
                       "f_025", "f_050", "f_075", "best_025", "best_050", "best_075", "current", "none")
+#: The features a far radius adds after ``CANDIDATE_FEATURES`` (``candidate_features``).
+FAR_FEATURES = ("camera_u_far", "map_u_far")
 
 #: A decision as a learned selector observes it (``toolkit.rl.decisions``) and a decision
 #: dataset stores it: its groups' names, and the features of the whole decision
@@ -69,13 +73,27 @@ _F_AT = _F["f_025"]
 _BEST_AT = _F["best_025"]
 _CURRENT = _F["current"]
 _NONE = _F["none"]
+_FAR = len(CANDIDATE_FEATURES)
+
+
+def candidate_features(far_utility: float = 0.0) -> tuple[str, ...]:
+    """The features of a candidate, in their order, with a far radius of
+    ``far_utility`` m (0: none)."""
+    return CANDIDATE_FEATURES + (FAR_FEATURES if far_utility > 0 else ())
+
+
+@njit(cache=True)
+def far_tiles(far_utility, res):
+    """The far radius ``far_utility`` (m) in 8 x 8 tiles of ``res`` m cells, to the
+    nearest (0: the candidate's tile alone)."""
+    return int(math.floor(far_utility / (8.0 * res) + 0.5))
 
 
 class Decisions(NamedTuple):
     """One decision of N envs over at most K candidates (the module doc)."""
 
     feats: np.ndarray
-    """float32 (N, K, len(CANDIDATE_FEATURES))."""
+    """float32 (N, K, F): F = len(candidate_features(far_utility))."""
     mask: np.ndarray
     """float32 (N, K): 1 for a real candidate (or the placeholder), 0 for padding."""
     cells: np.ndarray
@@ -86,12 +104,14 @@ class Decisions(NamedTuple):
     """int64 (N,): candidates before the cut (0: the placeholder)."""
 
 
-def allocate(num_envs: int, k: int) -> Decisions:
-    """Empty decisions of ``num_envs`` envs over at most ``k`` candidates."""
+def allocate(num_envs: int, k: int, far_utility: float = 0.0) -> Decisions:
+    """Empty decisions of ``num_envs`` envs over at most ``k`` candidates, with the far
+    features of a radius ``far_utility`` m > 0."""
     if k < 1:
         raise ValueError(f"a decision shows at least one candidate, got K = {k}")
-    return Decisions(np.zeros((num_envs, k, len(CANDIDATE_FEATURES)), np.float32), np.zeros((num_envs, k), np.float32),
-                     np.full((num_envs, k), -1, np.int64), np.zeros(num_envs, np.int64), np.zeros(num_envs, np.int64))
+    return Decisions(np.zeros((num_envs, k, len(candidate_features(far_utility))), np.float32),
+                     np.zeros((num_envs, k), np.float32), np.full((num_envs, k), -1, np.int64),
+                     np.zeros(num_envs, np.int64), np.zeros(num_envs, np.int64))
 
 
 @njit(cache=True)
@@ -197,8 +217,9 @@ def placeholder(i, out):
 
 
 @njit(cache=True)
-def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
-    """Env i's candidates into row i of ``out`` (``Decisions``)."""
+def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, far_m, out):
+    """Env i's candidates into row i of ``out`` (``Decisions``; the far features where
+    it has their columns, of radius ``far_m`` m)."""
     k_max = out.mask.shape[1]
     out.feats[i] = 0.0
     out.mask[i] = 0.0
@@ -255,6 +276,14 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
     best = np.empty(len(FEATURE_ALPHAS_ARRAY), np.int64)
     for q in range(len(FEATURE_ALPHAS_ARRAY)):
         best[q] = best_at(FEATURE_ALPHAS_ARRAY[q], d, u, n)
+    far = out.feats.shape[2] > _FAR
+    far_cam = np.empty(n_keep)
+    far_map = np.empty(n_keep)
+    if far:
+        kept_cells = np.empty(n_keep, np.int64)
+        for s in range(n_keep):
+            kept_cells[s] = cand_cell[keep[s]]
+        far_utilities(m, kept_cells, n_keep, far_tiles(far_m, res), far_cam, far_map)
     wr = st.waypoint[i] // cols if st.waypoint[i] >= 0 else -10
     wc = st.waypoint[i] - wr * cols if st.waypoint[i] >= 0 else -10
     f = out.feats[i]
@@ -279,6 +308,9 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
             f[s, _F_AT + q] = fa * d[j] + (1.0 - fa) * (1.0 - u[j])
             f[s, _BEST_AT + q] = 1.0 if best[q] == j else 0.0
         f[s, _CURRENT] = 1.0 if abs(r - wr) <= 1 and abs(c - wc) <= 1 else 0.0
+        if far:
+            f[s, _FAR] = far_cam[s]
+            f[s, _FAR + 1] = far_map[s]
         out.cells[i, s] = cell
         out.mask[i, s] = 1.0
         if j == expert:
@@ -287,19 +319,20 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out):
 
 
 @njit(parallel=True, cache=True)
-def decide(p, env, ws, planes, geo, tm, em, st, scratch, rows, spacing, out):
+def decide(p, env, ws, planes, geo, tm, em, st, scratch, rows, spacing, far_m, out):
     """Every env of ``rows`` (bool (N,)) that is active: its decision into ``out``."""
     active = env.active
     for i in prange(active.shape[0]):
         if rows[i] and active[i]:
-            decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, out)
+            decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, far_m, out)
 
 
-def decide_rows(policy, sim, rows: np.ndarray, out: Decisions, spacing: float = 2.0) -> Decisions:
+def decide_rows(policy, sim, rows: np.ndarray, out: Decisions, spacing: float = 2.0,
+                far_utility: float = 0.0) -> Decisions:
     """The decisions of ``policy`` (a ``FrontierPolicy`` driving ``sim``) for the envs
-    of ``rows`` (bool (N,)) into ``out`` (``spacing``, m: see ``cut``); other rows keep
-    what they held."""
-    decide(*policy.kernel_args(sim), np.ascontiguousarray(rows, np.bool_), float(spacing), out)
+    of ``rows`` (bool (N,)) into ``out`` (``spacing``, m: see ``cut``; ``out`` allocated
+    with the far radius ``far_utility`` m); other rows keep what they held."""
+    decide(*policy.kernel_args(sim), np.ascontiguousarray(rows, np.bool_), float(spacing), float(far_utility), out)
     return out
 
 

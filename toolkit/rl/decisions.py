@@ -63,7 +63,7 @@ class SelectorDriver:
             planner_cfg = dataclasses.replace(frontier or FrontierConfig(), replan_interval=cfg.interval)
             self.planner = FrontierPolicy(sim, cfg.method, (cfg.alpha, cfg.alpha), planner_cfg)
         n = sim.num_envs
-        self._dec = tuple(decision.allocate(n, cfg.candidates) for _ in range(2))
+        self._dec = tuple(decision.allocate(n, cfg.candidates, cfg.far_utility) for _ in range(2))
         self._glob = tuple(np.zeros((n, len(DECISION_FEATURES)), np.float32) for _ in range(2))
         self._priv = tuple(np.zeros((n, len(PRIVILEGED_FEATURES)), np.float32) for _ in range(2))
         self._cpu = torch.device(device).type == "cpu"
@@ -93,7 +93,7 @@ class SelectorDriver:
         j = self._next
         self._next = 1 - j
         dec, glob = self._dec[j], self._glob[j]
-        decision.decide_rows(self.planner, sim, rows, dec, self.cfg.spacing)
+        decision.decide_rows(self.planner, sim, rows, dec, self.cfg.spacing, self.cfg.far_utility)
         res = sim.store.res[sim.world]
         glob[:, 0] = sim.t / sim.config.max_steps
         glob[:, 1] = sim.searched_cells * res * res / 100.0

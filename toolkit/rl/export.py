@@ -177,16 +177,17 @@ def _export_selector(ckpt: dict, selector, sim: SimConfig, targets: list[Path], 
     candidate, float), K any number of candidates."""
     from tensordict import TensorDict
 
-    from toolkit.frontier.decision import CANDIDATE_FEATURES
+    from toolkit.frontier.decision import candidate_features
 
+    features = list(candidate_features(selector.far_utility))
     shapes = group_shapes(selector)
     obs = TensorDict({k: torch.zeros(2, *v) for k, v in shapes.items()}, batch_size=[2])
     obs[MASK][:, 0] = 1.0
     module = build_actor(ckpt, obs, 1).as_onnx().eval()
     names = [CANDIDATES, MASK, DECISION]
     example = tuple(obs[k] for k in names)
-    inputs = {CANDIDATES: {"shape": ["batch", "candidates", len(CANDIDATE_FEATURES)], "dtype": "float32",
-                           "features": list(CANDIDATE_FEATURES)},
+    inputs = {CANDIDATES: {"shape": ["batch", "candidates", len(features)], "dtype": "float32",
+                           "features": features},
               MASK: {"shape": ["batch", "candidates"], "dtype": "float32", "meaning": "1 a real candidate, 0 padding"},
               DECISION: {"shape": ["batch", len(DECISION_FEATURES)], "dtype": "float32",
                          "features": list(DECISION_FEATURES)}}

@@ -35,8 +35,8 @@ from toolkit.frontier.config import FrontierConfig
 from toolkit.rl.distributions import MaskedCategoricalDistribution
 from toolkit.rl.bc import discounted_returns
 from toolkit.rl.decisions import privileged_features
-from toolkit.rl.selector_config import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, MASK,
-                                        PRIVILEGED, SELECTOR_SPEC, SelectorConfig)
+from toolkit.rl.selector_config import (CANDIDATES, DECISION, DECISION_FEATURES, MASK, PRIVILEGED, SELECTOR_SPEC,
+                                        SelectorConfig, candidate_features)
 from toolkit.settings import to_plain
 from toolkit.sim import observation
 
@@ -98,8 +98,9 @@ def check_datasets(datasets: Sequence[str | os.PathLike], selector: SelectorConf
     trains (metadata only; ``train`` checks them before any work)."""
     want = {"method": selector.method, "alpha": selector.alpha, "candidates": selector.candidates,
             "interval": selector.interval, "spacing": selector.spacing, "driver": selector.driver,
-            "clearance": selector.clearance,
-            "candidate_features": list(CANDIDATE_FEATURES), "decision_features": list(DECISION_FEATURES)}
+            "clearance": selector.clearance, "far_utility": selector.far_utility,
+            "candidate_features": list(candidate_features(selector.far_utility)),
+            "decision_features": list(DECISION_FEATURES)}
     planner = to_plain(FrontierConfig())
     for dataset in datasets:
         with RolloutReader(dataset) as reader:

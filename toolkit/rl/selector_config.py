@@ -2,7 +2,7 @@
 shapes of what it observes; light to import (no torch), for configs and checks.
 
 Observation groups (batch first, float32): ``candidates`` [N, K, F] (the candidates'
-``toolkit.frontier.decision.CANDIDATE_FEATURES``), ``candidate_mask`` [N, K] and
+``toolkit.frontier.decision.candidate_features(far_utility)``), ``candidate_mask`` [N, K] and
 ``decision`` [N, G] (``DECISION_FEATURES``: elapsed fraction of the episode, m²
 searched so far in hundreds, log(1 + candidates) / 7, 1 where the candidates were cut
 to K).
@@ -14,7 +14,7 @@ import dataclasses
 
 from toolkit.errors import AutosearchError
 from toolkit.frontier.decision import (CANDIDATE_FEATURES, CANDIDATES, DECISION, DECISION_FEATURES, DRIVERS, MASK,
-                                      PRIVILEGED, PRIVILEGED_FEATURES)
+                                      PRIVILEGED, PRIVILEGED_FEATURES, candidate_features)
 from toolkit.settings import from_mapping
 from toolkit.sim.observation import SPEC_FIELDS
 
@@ -61,6 +61,10 @@ class SelectorConfig:
     robot's radius where it can, m (``GuideConfig.clearance``: a preference; the
     ``planner`` driver keeps the planners' ``frontier.clearance``). Selectors saved
     before the setting were driven at 0.3."""
+    far_utility: float = 0.0
+    """Each candidate also shows its camera and map utility over the 8 x 8 tiles within
+    this many metres (``FAR_FEATURES``): what lies beyond the camera's 5 m of it; 0:
+    not shown (selectors saved before the setting)."""
     privileged_critic: bool = False
     """The critic also reads ``PRIVILEGED_FEATURES`` (the world's reachable area and what
     of it is left to search: ground truth the actor never sees), so that its values
@@ -82,6 +86,8 @@ class SelectorConfig:
             raise AutosearchError(f"selector.clearance must be 0 or more, got {self.clearance!r}")
         if not self.spacing >= 0:
             raise AutosearchError(f"selector.spacing must be 0 or more, got {self.spacing!r}")
+        if not self.far_utility >= 0:
+            raise AutosearchError(f"selector.far_utility must be 0 (off) or more, m, got {self.far_utility!r}")
 
     @property
     def enabled(self) -> bool:
@@ -91,7 +97,8 @@ class SelectorConfig:
 def group_shapes(cfg: SelectorConfig) -> dict[str, tuple[int, ...]]:
     """Each observation group's shape per env."""
     k = cfg.candidates
-    shapes = {CANDIDATES: (k, len(CANDIDATE_FEATURES)), MASK: (k,), DECISION: (len(DECISION_FEATURES),)}
+    shapes = {CANDIDATES: (k, len(candidate_features(cfg.far_utility))), MASK: (k,),
+              DECISION: (len(DECISION_FEATURES),)}
     if cfg.privileged_critic:
         shapes[PRIVILEGED] = (len(PRIVILEGED_FEATURES),)
     return shapes

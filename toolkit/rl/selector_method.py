@@ -142,14 +142,16 @@ def build_decisions(sim: BatchSim, cfg) -> SelectorPolicy:
     if cfg.method == "ppo-frontier":
         policy = SelectorPolicy(sim, cfg.checkpoint_file)
         sel = policy.selector
-        if ((sel.candidates, sel.interval, sel.spacing, sel.driver, sel.clearance)
-                != (d.candidates, d.interval, d.spacing, d.driver, d.clearance)):
+        if ((sel.candidates, sel.interval, sel.spacing, sel.driver, sel.clearance, sel.far_utility)
+                != (d.candidates, d.interval, d.spacing, d.driver, d.clearance, d.far_utility)):
             raise AutosearchError(f"checkpoint {cfg.checkpoint_file!r} decides among {sel.candidates} candidates every "
                                   f"{sel.interval} steps (spacing {sel.spacing:g} m, driver {sel.driver}, clearance "
-                                  f"{sel.clearance:g} m), not {d.candidates} every {d.interval} ({d.spacing:g} m, "
-                                  f"driver {d.driver}, {d.clearance:g} m): use --decisions {sel.candidates} and its "
-                                  "decisions.interval, decisions.spacing, decisions.driver and decisions.clearance")
+                                  f"{sel.clearance:g} m, far utility {sel.far_utility:g} m), not {d.candidates} every "
+                                  f"{d.interval} ({d.spacing:g} m, driver {d.driver}, {d.clearance:g} m, "
+                                  f"{d.far_utility:g} m): use --decisions {sel.candidates} and its decisions.interval, "
+                                  "decisions.spacing, decisions.driver, decisions.clearance and decisions.far_utility")
         return policy
     selector = SelectorConfig(method=cfg.method, alpha=float(cfg.alpha_range[0]), candidates=d.candidates,
-                              spacing=d.spacing, interval=d.interval, driver=d.driver, clearance=d.clearance)
+                              spacing=d.spacing, interval=d.interval, driver=d.driver, clearance=d.clearance,
+                              far_utility=d.far_utility)
     return SelectorPolicy(sim, selector=selector, frontier=cfg.frontier)
