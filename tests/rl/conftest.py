@@ -61,3 +61,18 @@ def tiny_yaml(banks, path):
         "curriculum": {"held_out": []},
     }))
     return path
+
+
+def collect_decisions(proc, out, *settings: str):
+    """``autosearch collect --decisions 8`` of camera frontier at alpha 0.25 on the train
+    split of bank ``proc`` (2 episodes of 30 steps, 16 beams, a decision every 5 steps),
+    with ``--set`` ``settings``, into ``out``: the CLI's result."""
+    from typer.testing import CliRunner
+
+    from cli import app
+
+    sets = [a for s in settings for a in ("--set", s)]
+    return CliRunner().invoke(app, ["collect", "--worlds", str(proc), "--split", "train", "--method", "camera-frontier",
+                                    "--alpha", "0.25", "--decisions", "8", "--episodes", "2", "--envs", "2",
+                                    "--max-steps", "30", "--beams", "16", "--set", "decisions.interval=5", *sets,
+                                    "--threads", "1", "--out", str(out)])

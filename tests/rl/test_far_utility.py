@@ -1,31 +1,24 @@
 """``selector.far_utility``: the candidates' far utilities travel with decision datasets
-and checkpoints; a selector refuses decisions recorded with another radius, and what
-lacks the setting had none."""
+and checkpoints, and a selector refuses decisions recorded with another radius (what
+lacks the setting: ``test_selector_driver``)."""
 
 import dataclasses
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
-from cli import app
-from tests.rl.conftest import SIM
-from tests.test_cli_worlds import one_line_error
-from toolkit.dataset.schema import decision_settings
+from tests.rl.conftest import SIM, collect_decisions
+from toolkit.dataset.config import DecisionRecording
 from toolkit.errors import AutosearchError
 from toolkit.frontier.decision import CANDIDATE_FEATURES, FAR_FEATURES
-from toolkit.rl.selector_config import SelectorConfig, checkpoint_selector, group_shapes
-
-runner = CliRunner()
+from toolkit.rl.selector_config import SelectorConfig, group_shapes
 
 
-def test_a_far_radius_adds_two_features_and_what_lacks_it_had_none():
+def test_a_far_radius_adds_two_features():
     near = SelectorConfig(method="camera-frontier", candidates=8)
     far = dataclasses.replace(near, far_utility=15.0)
     assert group_shapes(near)["candidates"] == (8, len(CANDIDATE_FEATURES))
     assert group_shapes(far)["candidates"] == (8, len(CANDIDATE_FEATURES) + 2)
-    assert checkpoint_selector({"config": {"selector": {"method": "camera-frontier"}}}).far_utility == 0.0
-    assert decision_settings({"method": "camera-frontier"})["far_utility"] == 0.0
     with pytest.raises(AutosearchError, match="selector.far_utility must be 0 .off. or more"):
         SelectorConfig(method="camera-frontier", far_utility=-1.0)
 
@@ -37,10 +30,7 @@ def test_collect_records_the_far_utilities_and_a_selector_refuses_another_radius
 
     proc, _ = banks
     out = tmp_path / "far-dec-v0"
-    r = runner.invoke(app, ["collect", "--worlds", str(proc), "--split", "train", "--method", "camera-frontier",
-                            "--alpha", "0.25", "--decisions", "8", "--episodes", "2", "--envs", "2", "--max-steps",
-                            "30", "--beams", "16", "--set", "decisions.interval=5", "--set", "decisions.far_utility=6",
-                            "--threads", "1", "--out", str(out)])
+    r = collect_decisions(proc, out, "decisions.far_utility=6")
     assert r.exit_code == 0, r.output
     assert validate(out).ok, validate(out).problems
     with RolloutReader(out) as reader:
@@ -57,11 +47,8 @@ def test_collect_records_the_far_utilities_and_a_selector_refuses_another_radius
     check_datasets([out], sel, sim_cfg)
     with pytest.raises(AutosearchError, match=r"far_utility 6.0 \(dataset\) vs 0.0"):
         check_datasets([out], dataclasses.replace(sel, far_utility=0.0), sim_cfg)
-    r = runner.invoke(app, ["collect", "--worlds", str(proc), "--method", "camera-frontier", "--alpha", "0.25",
-                            "--decisions", "8", "--episodes", "1", "--set", "decisions.far_utility=-2",
-                            "--out", str(tmp_path / "bad")])
-    one_line_error(r, "far_utility >= 0")
-    assert not (tmp_path / "bad").exists()
+    with pytest.raises(AutosearchError, match="far_utility >= 0"):  # the CLI's refusal: test_selector_driver's
+        DecisionRecording(candidates=8, far_utility=-2.0)
 
 
 def test_a_selector_with_far_utilities_observes_them(banks):

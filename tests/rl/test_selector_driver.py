@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cli import app
-from tests.rl.conftest import SIM
+from tests.rl.conftest import SIM, collect_decisions
 from tests.test_cli_worlds import one_line_error
 from toolkit.dataset.schema import decision_settings
 from toolkit.errors import AutosearchError
@@ -90,6 +90,9 @@ def test_a_driver_it_does_not_know_is_one_line_and_old_settings_were_the_planner
     # ... and from before the guide driver's clearance, which was the guide's 0.3 m
     assert checkpoint_selector({"config": {"selector": {"method": "camera-frontier"}}}).clearance == 0.3
     assert decision_settings({"driver": "guide"})["clearance"] == 0.3
+    # ... and from before the far utilities, which showed none
+    assert checkpoint_selector({"config": {"selector": {"driver": "guide"}}}).far_utility == 0.0
+    assert decision_settings({"method": "camera-frontier"})["far_utility"] == 0.0
     with pytest.raises(AutosearchError, match="selector.clearance must be 0 or more, got -0.1"):
         SelectorConfig(method="camera-frontier", clearance=-0.1)
 
@@ -101,10 +104,7 @@ def test_collect_records_the_driver_and_a_selector_refuses_another_drivers_decis
 
     proc, _ = banks
     out = tmp_path / "gf-dec-v0"
-    r = runner.invoke(app, ["collect", "--worlds", str(proc), "--split", "train", "--method", "camera-frontier",
-                            "--alpha", "0.25", "--decisions", "8", "--episodes", "2", "--envs", "2", "--max-steps",
-                            "30", "--beams", "16", "--set", "decisions.interval=5", "--set", "decisions.driver=guide",
-                            "--set", "decisions.clearance=0.02", "--threads", "1", "--out", str(out)])
+    r = collect_decisions(proc, out, "decisions.driver=guide", "decisions.clearance=0.02")
     assert r.exit_code == 0, r.output
     assert validate(out).ok, validate(out).problems
     with RolloutReader(out) as reader:
