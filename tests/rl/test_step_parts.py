@@ -78,7 +78,7 @@ def test_a_guided_step_times_the_simulator_and_the_guide_with_its_safety_stop(mo
     assert env.parts.take() == {SIMULATOR: 12.0, GUIDE: 24.0}
     plain = SearchVecEnv(BatchSim([room("a")], SIM, num_envs=2, seed=1))
     plain.step(torch.zeros(2, 2))
-    assert list(plain.parts.take()) == [SIMULATOR, GUIDE] and plain.parts.seconds[GUIDE] == 0.0
+    assert list(plain.parts.take()) == [SIMULATOR]  # no guide, no safety stop: no such part to report
 
 
 def test_bench_train_splits_the_env_step_into_its_parts_and_python(banks):

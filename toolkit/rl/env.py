@@ -13,7 +13,8 @@ the scan the policy saw; with a guide, the stop with the guide's way through nar
 doorways, ``toolkit.frontier.passage``). ``dones`` = collision or time limit;
 ``extras["time_outs"]`` marks the time limit (PPO bootstraps on it); ``extras["log"]``
 holds per-field tensors of the episodes that just finished. ``parts`` sums the seconds
-of the simulator and of the guide with the safety stop (``toolkit.rl.step_parts``).
+of the simulator and, where there is one, of the guide with the safety stop
+(``toolkit.rl.step_parts``).
 
 Two preallocated TensorDicts are filled in turn: rsl-rl keeps a reference to the
 observation it acted on until after the next ``step``, so returning one buffer twice
@@ -150,7 +151,7 @@ class SearchVecEnv:
         self.episode_length_buf = torch.from_numpy(sim.t)  # a view: it follows the simulator
         self.safety = safety_stop(sim, guide) if safety and not self.discrete else None
         self.finished: list[dict] = []
-        self.parts = StepParts(SIMULATOR, GUIDE)
+        self.parts = StepParts(SIMULATOR, *([GUIDE] if guide is not None or self.safety is not None else []))
         self._all = np.arange(n)
         self._obs = self._fill(sim.reset(), self._all)
 
