@@ -36,7 +36,7 @@ within the inflation radius of new obstacles).
 import numpy as np
 from numba import njit
 
-from toolkit.frontier.constants import CAMERA, MAX_COMPONENTS, Q_STEPS
+from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS, Q_STEPS
 from toolkit.frontier.costmap import DIRTY_FRONT, DIRTY_GRAPH, cell_cost, mark_blocks
 from toolkit.sim.bits import popcount, tile_index
 
@@ -68,13 +68,21 @@ def traversable(mode_gt, m, r, c):
 
 
 @njit(cache=True, inline="always")
-def utility_cell(method, known, occ, searched, mask):
-    """Counts for the utility: camera, unsearched and not known-occupied; map, unknown
-    (neither crossed by the LiDAR nor searched). Takes the cell's three tile words and
-    its bit (``tile_index``), not the planes: it is called for every cell of a window."""
+def utility_bits(method, known, occ, searched):
+    """The bits of three words of the planes (or rows of them) whose cells count for the
+    utility: camera, unsearched and not known-occupied; map, unknown (neither crossed by
+    the LiDAR nor searched). Bits beyond the grid are the caller's to mask."""
     if method == CAMERA:
-        return ((searched | (known & occ)) & mask) == 0
-    return ((known | searched) & mask) == 0
+        return ~(searched | (known & occ))
+    return ~(known | searched)
+
+
+@njit(cache=True, inline="always")
+def utility_cell(method, known, occ, searched, mask):
+    """The cell of bit ``mask`` (``tile_index``) counts for the utility (``utility_bits``).
+    Takes the cell's three tile words, not the planes: it is called for every cell of a
+    window."""
+    return (utility_bits(method, known, occ, searched) & mask) != 0
 
 
 @njit(cache=True)
@@ -443,8 +451,8 @@ def rebuild_fronts(m, g, blocks, count, rowbuf):
                 hi = min(c0 - 1 + w, cols) - (c0 - 1)
                 inside = ((_U1 << np.uint64(hi - lo)) - _U1) << np.uint64(lo)
             S[i] = se
-            U[i] = ~se & ~(kn & oc) & inside
-            Z[i] = ~kn & ~se & inside
+            U[i] = utility_bits(CAMERA, kn, oc, se) & inside
+            Z[i] = utility_bits(MAP, kn, oc, se) & inside
         base = b * MAX_COMPONENTS
         for j in range(2 * MAX_COMPONENTS):
             cand[2 * base + j] = -1

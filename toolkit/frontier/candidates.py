@@ -26,8 +26,8 @@ import math
 import numpy as np
 from numba import njit
 
-from toolkit.frontier.blocks import candidate_plane, grid_valid, utility_cell
-from toolkit.frontier.constants import MAX_COMPONENTS
+from toolkit.frontier.blocks import candidate_plane, grid_valid, utility_bits, utility_cell
+from toolkit.frontier.constants import CAMERA, MAP, MAX_COMPONENTS
 from toolkit.sim.bits import box_mask, popcount, tile_index
 
 
@@ -170,7 +170,7 @@ def far_utilities(m, cells, n, far_tiles, out_cam, out_map):
     """The camera and map utility of each of the first n candidate cells (flat) of map
     ``m`` over the tiles within ``far_tiles`` tiles (Chebyshev) of the candidate's own,
     those inside the grid: the share of their cells that count for the camera
-    (``utility_cell``: unsearched, not known occupied) into ``out_cam[:n]`` and for the
+    (``utility_bits``: unsearched, not known occupied) into ``out_cam[:n]`` and for the
     map (unknown) into ``out_map[:n]``. Whole words: one popcount per tile and count."""
     rows = m.rows
     cols = m.cols
@@ -191,10 +191,8 @@ def far_utilities(m, cells, n, far_tiles, out_cam, out_map):
             for b in range(max(tc - far_tiles, 0), min(tc + far_tiles + 1, tcols)):
                 inside = box_mask(0, last_row, 0, min(8, cols - 8 * b) - 1)  # an edge tile's cells in the grid
                 w = a * tcols + b
-                kn = known[w]
-                se = searched[w]
-                n_cam += popcount(~(se | (kn & occ[w])) & inside)
-                n_map += popcount(~(kn | se) & inside)
+                n_cam += popcount(utility_bits(CAMERA, known[w], occ[w], searched[w]) & inside)
+                n_map += popcount(utility_bits(MAP, known[w], occ[w], searched[w]) & inside)
                 n_cells += popcount(inside)
         out_cam[j] = n_cam / n_cells
         out_map[j] = n_map / n_cells

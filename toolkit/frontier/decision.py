@@ -277,8 +277,8 @@ def decide_env(i, p, env, ws, planes, geo, tm, em, st, scratch, spacing, far_m, 
     for q in range(len(FEATURE_ALPHAS_ARRAY)):
         best[q] = best_at(FEATURE_ALPHAS_ARRAY[q], d, u, n)
     far = out.feats.shape[2] > _FAR
-    far_cam = np.empty(n_keep)
-    far_map = np.empty(n_keep)
+    far_cam = np.empty(n_keep if far else 0)
+    far_map = np.empty(n_keep if far else 0)
     if far:
         kept_cells = np.empty(n_keep, np.int64)
         for s in range(n_keep):
